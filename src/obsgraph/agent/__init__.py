@@ -1,0 +1,1 @@
+"""Tier 3: the task-aware loop (observations in, action out) and its episode trace."""

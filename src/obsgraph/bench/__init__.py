@@ -1,0 +1,1 @@
+"""Tier 4: benchmark tasks, metrics, the resumable runner and reports."""

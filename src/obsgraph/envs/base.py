@@ -1,0 +1,57 @@
+"""The :class:`Environment` protocol (DESIGN §7): what an agent's world must offer."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from obsgraph.core.actions import Action
+from obsgraph.core.geometry import Pose
+from obsgraph.core.observation import Observation
+
+__all__ = ["Environment", "StepResult"]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class StepResult:
+    """What one :meth:`Environment.step` returns.
+
+    Attributes:
+        observations: the frames taken at the new position (the rig's views, forward last).
+        path_length_m: metres walked by this action.
+        agent_pose: the rig's base pose after the action (z-up, at floor height).
+        done: whether the episode has ended (a :class:`~obsgraph.core.Stop` was received).
+    """
+
+    observations: tuple[Observation, ...]
+    path_length_m: float
+    agent_pose: Pose
+    done: bool = False
+
+
+@runtime_checkable
+class Environment(Protocol):
+    """A world the agent observes and moves in, in DESIGN §3 conventions."""
+
+    def reset(self, start: Pose | None = None) -> tuple[Observation, ...]:
+        """Start an episode at ``start`` (the default start when None); return the first views."""
+
+    def step(self, action: Action) -> StepResult:
+        """Carry out ``action``; bad targets raise a :class:`~obsgraph.core.NavigationError`."""
+
+    @property
+    def agent_pose(self) -> Pose:
+        """The rig's current base pose."""
+
+    @property
+    def path_length_m(self) -> float:
+        """Total metres walked since :meth:`reset`."""
+
+    def is_navigable(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether each ``(..., 2)`` world position is navigable."""
+
+    def geodesic_distance(self, start_xy: NDArray[np.float64], goal_xy: NDArray[np.float64]) -> float:
+        """Shortest navigable path length in metres (``inf`` when unreachable)."""

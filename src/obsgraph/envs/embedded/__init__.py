@@ -1,0 +1,1 @@
+"""The embedded world: procedural houses, renderers and a kinematic environment."""

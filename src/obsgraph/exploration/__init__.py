@@ -1,0 +1,1 @@
+"""Tier 2: occupancy, frontiers, room exploration, view refinement and exploration options."""

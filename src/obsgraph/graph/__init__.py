@@ -1,0 +1,1 @@
+"""Tier 1: the observation-centric scene graph (object, view and room layers)."""

@@ -1,0 +1,1 @@
+"""Tier 1: perception — detectors, embedders and room classifiers (oracle and learned backends)."""

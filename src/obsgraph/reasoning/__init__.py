@@ -1,0 +1,1 @@
+"""Tier 1: reasoning — LLM clients, prompts, reply parsing, cache, replay, offline reasoner."""

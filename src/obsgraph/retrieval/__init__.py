@@ -1,0 +1,1 @@
+"""Tier 2: hierarchical coarse-to-fine retrieval over the scene graph."""

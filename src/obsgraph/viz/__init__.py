@@ -1,0 +1,1 @@
+"""Tier 4: read-only observers — top-down plots, HTML reports."""
