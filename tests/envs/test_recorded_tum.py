@@ -1,0 +1,114 @@
+"""TUM RGB-D sequences: list files, timestamp association, depth scale, quaternion poses, cameras."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from obsgraph.core import ConfigError, FormatError
+from obsgraph.envs.recorded import TumConfig, detect_format, open_episode, read_tum_rgbd_episode
+from obsgraph.envs.recorded.tum import associate_timestamps
+
+W, H = 8, 6
+S = np.sqrt(0.5)
+
+RGB_TIMES = ["1305031102.000000", "1305031102.033000", "1305031102.066000"]
+DEPTH_TIMES = ["1305031102.005000", "1305031102.040000", "1305031102.300000"]
+#: timestamp tx ty tz qx qy qz qw
+GROUNDTRUTH = [
+    "1305031101.995000 1 2 3 0 0 0.7071067811865476 0.7071067811865476",  # 90 degrees about z
+    "1305031102.012000 9 9 9 0 0 0 1",
+    "1305031102.030000 -1 0 0.5 0 0 0 1",
+    "1305031102.045000 9 9 9 0 0 0 1",
+]
+
+
+def _write_sequence(root: Path) -> Path:
+    (root / "rgb").mkdir(parents=True)
+    (root / "depth").mkdir()
+    header = "# color images\n# file: 'rgbd_dataset.bag'\n# timestamp filename\n"
+    (root / "rgb.txt").write_text(header + "".join(f"{t} rgb/{t}.png\n" for t in RGB_TIMES))
+    depth_lines = "".join(f"{t} depth/{t}.png\n" for t in DEPTH_TIMES)
+    (root / "depth.txt").write_text(header.replace("color", "depth") + depth_lines)
+    pose_header = "# ground truth trajectory\n# timestamp tx ty tz qx qy qz qw\n"
+    (root / "groundtruth.txt").write_text(pose_header + "\n".join(GROUNDTRUTH) + "\n")
+    for i, t in enumerate(RGB_TIMES):
+        Image.fromarray(np.full((H, W, 3), 50 * i, np.uint8)).save(root / "rgb" / f"{t}.png")
+    for i, t in enumerate(DEPTH_TIMES):
+        depth = np.full((H, W), 5000 * (i + 1), np.uint16)
+        depth[0, 0] = 0
+        Image.fromarray(depth).save(root / "depth" / f"{t}.png")
+    return root
+
+
+@pytest.fixture
+def sequence(tmp_path: Path) -> Path:
+    return _write_sequence(tmp_path / "rgbd_dataset_freiburg1_xyz")
+
+
+def test_association_is_greedy_one_to_one_like_associate_py() -> None:
+    # Pairs by difference: (1,0) 0.003, (0,0) 0.007, (1,1) 0.009, (0,1) 0.019 -> (1,0) then (0,1).
+    first, second = associate_timestamps([0.0, 0.010], [0.007, 0.019], 0.02)
+    assert first.tolist() == [0, 1] and second.tolist() == [1, 0]
+    first, second = associate_timestamps([0.0, 1.0], [0.021, 1.019], 0.02)  # strictly closer than 0.02
+    assert first.tolist() == [1] and second.tolist() == [1]
+    empty = associate_timestamps([], [1.0], 0.02)
+    assert empty[0].size == 0 and empty[1].size == 0
+
+
+def test_reader_associates_converts_depth_and_poses(sequence: Path) -> None:
+    assert detect_format(sequence) == "tum-rgbd"
+    episode = open_episode(sequence)
+    assert episode.source_format == "tum-rgbd"
+    # rgb 0 <-> depth 0 (5 ms), rgb 1 <-> depth 1 (7 ms); rgb 2 has no depth within 20 ms.
+    assert episode.frame_indices == (0, 1) and len(episode) == 2
+    first, second = episode
+    assert first.time_s == pytest.approx(1305031102.0) and second.time_s == pytest.approx(1305031102.033)
+    assert first.depth[0, 0] == 0.0 and first.depth[1, 1] == pytest.approx(1.0)
+    assert second.depth[1, 1] == pytest.approx(2.0)
+    assert np.all(second.rgb == 50)
+    # rgb 0 <-> pose 0 (5 ms, not the 12 ms one), rgb 1 <-> pose 2 (3 ms).
+    expected = np.array([[0, -1, 0, 1], [1, 0, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1.0]])
+    assert np.allclose(first.world_T_cam.matrix, expected, atol=1e-12)
+    assert np.allclose(second.world_T_cam.matrix, [[1, 0, 0, -1], [0, 1, 0, 0], [0, 0, 1, 0.5], [0, 0, 0, 1]])
+
+
+def test_depth_scale_stride_and_time_window(sequence: Path) -> None:
+    assert open_episode(sequence, depth_scale=1000.0).frame(0).depth[1, 1] == pytest.approx(5.0)
+    assert open_episode(sequence, stride=2).frame_indices == (0,)
+    assert len(read_tum_rgbd_episode(sequence, TumConfig(max_time_difference_s=0.0065))) == 1  # only the 5 ms pair
+    with pytest.raises(ConfigError, match="depth_scale"):
+        open_episode(sequence, depth_scale=0.0)
+    with pytest.raises(FormatError, match="no frame has colour, depth and pose"):
+        open_episode(sequence, max_time_difference_s=0.001)
+
+
+def test_cameras(sequence: Path, tmp_path: Path) -> None:
+    k = open_episode(sequence).intrinsics  # freiburg1 folder: ROS defaults, scaled to 8x6
+    assert (k.fx, k.fy, k.cx, k.cy) == pytest.approx((525 / 80, 525 / 80, 320 / 80, 240 / 80))
+    k3 = open_episode(_write_sequence(tmp_path / "rgbd_dataset_freiburg3_office")).intrinsics
+    assert (k3.fx, k3.fy, k3.cx, k3.cy) == pytest.approx((535.4 / 80, 539.2 / 80, 320.6 / 80, 248.1 / 80))
+    k1 = open_episode(sequence, camera="freiburg1").intrinsics
+    assert k1.fx == pytest.approx(517.3 / 80)
+    explicit = open_episode(sequence, intrinsics_fx_fy_cx_cy=(5.0, 5.5, 3.5, 2.5)).intrinsics
+    assert (explicit.fx, explicit.fy, explicit.cx, explicit.cy, explicit.width) == (5.0, 5.5, 4.0, 3.0, W)
+
+
+def test_malformed_or_missing_files(sequence: Path) -> None:
+    (sequence / "depth" / f"{DEPTH_TIMES[1]}.png").unlink()
+    with pytest.raises(FormatError, match=DEPTH_TIMES[1].replace(".", r"\.")):
+        open_episode(sequence)
+    (sequence / "groundtruth.txt").write_text("1305031102.0 1 2 3\n")
+    with pytest.raises(FormatError, match="8 columns"):
+        open_episode(sequence)
+    (sequence / "rgb.txt").write_text("1305031102.0\n")
+    with pytest.raises(FormatError, match=r"rgb\.txt:1"):
+        open_episode(sequence)
+    (sequence / "groundtruth.txt").unlink()
+    with pytest.raises(FormatError, match="unknown episode layout"):
+        detect_format(sequence)
+    with pytest.raises(FormatError, match="groundtruth.txt"):
+        open_episode(sequence, format="tum-rgbd")
