@@ -1,0 +1,200 @@
+"""The offline image embedder (colour histograms over a spatial grid) and :func:`make_embedder`.
+
+:class:`ColorHistogramEmbedder` needs no weights and no extra packages, so the whole loop runs in
+CI. It describes **colour layout, not semantics**: two different objects of the same colours look
+alike to it (a red chair and a red sofa), and one object under very different lighting or seen
+from a side of another colour looks different. Use it for view-to-view and crop-to-crop
+similarity inside one run; it has no text side (``has_text`` is False), so image–text retrieval
+must go through labels and captions instead. The learned alternative is
+:class:`~obsgraph.perception.clip.OpenClipEmbedder`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from obsgraph.core.config import config_from_dict
+from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.observation import Detection
+from obsgraph.perception.base import Embedder, as_rgb_crops, crop_detection
+from obsgraph.perception.clip import OpenClipConfig, OpenClipEmbedder
+
+__all__ = ["ColorHistogramConfig", "ColorHistogramEmbedder", "EMBEDDER_NAMES", "make_embedder"]
+
+#: The names :func:`make_embedder` knows.
+EMBEDDER_NAMES: tuple[str, ...] = ("histogram", "clip")
+
+
+@dataclass(frozen=True, slots=True)
+class ColorHistogramConfig:
+    """Layout of :class:`ColorHistogramEmbedder`'s vector.
+
+    Attributes:
+        color_space: ``"hsv"`` (hue, saturation, value; robust to shading) or ``"rgb"``.
+        bins_per_channel: number of equal-width bins of each channel (all ``>= 1``); the
+            histogram is joint over the three channels. In HSV the hue bins are centred on
+            red, so red does not straddle the hue wrap-around.
+        grid_rows: rows of the spatial grid laid over each crop.
+        grid_cols: columns of that grid.
+        include_global: whether a whole-crop histogram is appended to the grid cells.
+    """
+
+    color_space: Literal["hsv", "rgb"] = "hsv"
+    bins_per_channel: tuple[int, int, int] = (8, 4, 4)
+    grid_rows: int = 2
+    grid_cols: int = 2
+    include_global: bool = True
+
+    def __post_init__(self) -> None:
+        if self.color_space not in ("hsv", "rgb"):
+            raise ConfigError(f"ColorHistogramConfig.color_space must be 'hsv' or 'rgb', got {self.color_space!r}")
+        if len(self.bins_per_channel) != 3 or not all(1 <= b <= 256 for b in self.bins_per_channel):
+            raise ConfigError(
+                f"ColorHistogramConfig.bins_per_channel must be 3 values in [1, 256], got {self.bins_per_channel}"
+            )
+        if self.grid_rows < 1 or self.grid_cols < 1:
+            raise ConfigError(f"ColorHistogramConfig grid must be at least 1x1, got {self.grid_rows}x{self.grid_cols}")
+
+    @property
+    def cell_count(self) -> int:
+        """Histograms per vector: the grid cells, plus one when ``include_global``."""
+        return self.grid_rows * self.grid_cols + int(self.include_global)
+
+    @property
+    def bins_per_cell(self) -> int:
+        """Joint colour bins of one histogram."""
+        return int(np.prod(self.bins_per_channel))
+
+
+class ColorHistogramEmbedder:
+    """An :class:`~obsgraph.perception.base.Embedder` of joint colour histograms over a grid.
+
+    The vector of a crop is, for each cell of a ``grid_rows × grid_cols`` grid over the crop (row
+    by row) and then for the whole crop, the fraction of its counted pixels in each joint colour
+    bin; the concatenation is L2-normalised. With a mask, only mask pixels are counted (a cell
+    without any contributes zeros). Deterministic; ``dim = cell_count · bins_per_cell``
+    (640 by default).
+
+    >>> embedder = ColorHistogramEmbedder()
+    >>> red = np.zeros((8, 8, 3), np.uint8); red[..., 0] = 255
+    >>> vectors = embedder.embed_images([red, red])
+    >>> vectors.shape, round(float(vectors[0] @ vectors[1]), 6)
+    ((2, 640), 1.0)
+    """
+
+    def __init__(self, config: ColorHistogramConfig = ColorHistogramConfig()) -> None:
+        self.config = config
+        bins = np.asarray(config.bins_per_channel, dtype=np.int64)
+        strides = np.array([bins[1] * bins[2], bins[2], 1], dtype=np.int64)
+        levels = np.arange(256, dtype=np.int64)
+        # In HSV the hue circle turns by half a hue bin (PIL hue: 256 = full turn) so that the
+        # first hue bin is centred on red.
+        hue_offset = 128 // int(bins[0]) if config.color_space == "hsv" else 0
+        first = ((levels + hue_offset) % 256) * bins[0] // 256 * strides[0]
+        #: (3, 256) contribution of each channel level to the joint bin index
+        second, third = levels * bins[1] // 256 * strides[1], levels * bins[2] // 256
+        self._bin_lut = np.stack([first, second, third]).astype(np.int32)
+
+    @property
+    def dim(self) -> int:
+        """Length of every embedding: ``cell_count · bins_per_cell``."""
+        return self.config.cell_count * self.config.bins_per_cell
+
+    @property
+    def has_text(self) -> bool:
+        """Always False: colour histograms have no text side."""
+        return False
+
+    def embed_images(
+        self, crops: Sequence[NDArray[np.uint8]], masks: Sequence[NDArray[np.bool_]] | None = None
+    ) -> NDArray[np.float32]:
+        """Embed ``N`` crops as ``(N, dim)`` float32 unit rows.
+
+        Args:
+            crops: ``(h, w, 3)`` uint8 RGB images, any sizes.
+            masks: optional ``(h, w)`` bool mask per crop; only its pixels are counted.
+
+        Raises:
+            FormatError: a crop is not uint8 RGB, a mask does not match its crop, or a mask
+                selects no pixel.
+        """
+        checked = as_rgb_crops(crops)
+        if masks is not None and len(masks) != len(checked):
+            raise FormatError(f"got {len(masks)} masks for {len(checked)} crops")
+        if not checked:
+            return np.zeros((0, self.dim), dtype=np.float32)
+        weights = None if masks is None else self._checked_mask_weights(checked, masks)
+        config = self.config
+        grid_cells = config.grid_rows * config.grid_cols
+        # All crops' pixels in one row: one colour conversion and one bincount for the batch.
+        pixels = np.concatenate([crop.reshape(-1, 3) for crop in checked])
+        colour_bin = self._colour_bins(pixels)
+        cell = np.concatenate([self._cells(crop.shape[0], crop.shape[1]).ravel() for crop in checked])
+        crop_index = np.repeat(np.arange(len(checked)), [crop.shape[0] * crop.shape[1] for crop in checked])
+        index = (crop_index * grid_cells + cell) * config.bins_per_cell + colour_bin
+        histograms = np.bincount(index, weights=weights, minlength=len(checked) * grid_cells * config.bins_per_cell)
+        histograms = histograms.astype(np.float64).reshape(len(checked), grid_cells, config.bins_per_cell)
+        if config.include_global:
+            histograms = np.concatenate([histograms, histograms.sum(axis=1, keepdims=True)], axis=1)
+        counts = histograms.sum(axis=2, keepdims=True)
+        fractions = np.divide(histograms, counts, out=np.zeros_like(histograms), where=counts > 0)
+        fractions = fractions.reshape(len(checked), self.dim)
+        return (fractions / np.linalg.norm(fractions, axis=1, keepdims=True)).astype(np.float32)
+
+    def embed_crops(self, image: NDArray[np.uint8], detections: Sequence[Detection]) -> NDArray[np.float32]:
+        """Embed each detection's box crop of ``image`` (``(H, W, 3)`` uint8 RGB), counting only its
+        mask pixels; ``(len(detections), dim)`` float32 unit rows."""
+        pairs = [crop_detection(image, detection) for detection in detections]
+        return self.embed_images([crop for crop, _ in pairs], [mask for _, mask in pairs])
+
+    @staticmethod
+    def _checked_mask_weights(
+        crops: list[NDArray[np.uint8]], masks: Sequence[NDArray[np.bool_]]
+    ) -> NDArray[np.float64]:
+        """The masks of all crops as one float row of pixel weights, after checking each."""
+        for index, (crop, mask) in enumerate(zip(crops, masks)):
+            mask = np.asarray(mask)
+            if mask.shape != crop.shape[:2] or mask.dtype != np.bool_:
+                raise FormatError(f"mask {index} must be bool {crop.shape[:2]}, got {mask.dtype} {mask.shape}")
+            if not mask.any():
+                raise FormatError(f"mask {index} selects no pixel of its crop")
+        return np.concatenate([np.asarray(mask).ravel() for mask in masks]).astype(np.float64)
+
+    def _colour_bins(self, pixels: NDArray[np.uint8]) -> NDArray[np.int32]:
+        """Joint colour bin of each of ``(P, 3)`` RGB pixels, ``(P,)`` in ``[0, bins_per_cell)``."""
+        if self.config.color_space == "hsv":
+            pixels = np.asarray(Image.fromarray(pixels[None]).convert("HSV"))[0]
+        lut = self._bin_lut
+        return lut[0][pixels[:, 0]] + lut[1][pixels[:, 1]] + lut[2][pixels[:, 2]]
+
+    def _cells(self, height: int, width: int) -> NDArray[np.int64]:
+        """``(height, width)`` grid-cell index of each pixel, row by row."""
+        cell_row = np.arange(height) * self.config.grid_rows // height
+        cell_col = np.arange(width) * self.config.grid_cols // width
+        return cell_row[:, None] * self.config.grid_cols + cell_col[None, :]
+
+
+def make_embedder(name: str, **options: Any) -> Embedder:
+    """Build an embedder by name, options checked strictly against its config.
+
+    ``"histogram"``: :class:`ColorHistogramEmbedder` with :class:`ColorHistogramConfig` options;
+    ``"clip"``: :class:`~obsgraph.perception.clip.OpenClipEmbedder` with
+    :class:`~obsgraph.perception.clip.OpenClipConfig` options (e.g. ``pretrained=...``).
+
+    >>> make_embedder("histogram", grid_rows=1, grid_cols=1).dim
+    256
+
+    Raises:
+        ConfigError: unknown name or option, or a bad option value.
+    """
+    if name == "histogram":
+        return ColorHistogramEmbedder(config_from_dict(ColorHistogramConfig, options))
+    if name == "clip":
+        return OpenClipEmbedder.from_config(config_from_dict(OpenClipConfig, options))
+    raise ConfigError(f"unknown embedder {name!r}; known: {list(EMBEDDER_NAMES)}")
