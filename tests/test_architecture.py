@@ -110,7 +110,7 @@ def test_every_module_imports_with_core_dependencies_only() -> None:
         modules.append(".".join(parts))
     script = textwrap.dedent(
         f"""
-        import importlib, importlib.abc, sys
+        import importlib, importlib.abc, importlib.machinery, sys
         allowed = {sorted(CORE_DEPENDENCIES)!r}
         stdlib = set(sys.stdlib_module_names)
         class Block(importlib.abc.MetaPathFinder):
@@ -118,6 +118,8 @@ def test_every_module_imports_with_core_dependencies_only() -> None:
                 top = name.split('.')[0]
                 if top in stdlib or top in allowed or top == 'obsgraph' or top.startswith('_'):
                     return None
+                if importlib.machinery.PathFinder.find_spec(top) is None:
+                    return None  # not installed: the normal ImportError follows
                 raise ImportError('blocked non-core package: ' + name)
         sys.meta_path.insert(0, Block())
         before = dict(__import__('os').environ)

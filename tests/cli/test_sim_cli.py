@@ -1,0 +1,43 @@
+"""``obsgraph sim``: house JSON, rendered pictures, recorded tours, and errors without tracebacks."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from PIL import Image
+
+from obsgraph.cli.main import main
+from obsgraph.envs.embedded.house import House
+from obsgraph.envs.recorded import open_episode
+
+
+def test_sim_house_writes_loadable_json(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "house.json"
+    assert main(["sim", "house", "--seed", "4", "--out", str(out)]) == 0
+    house = House.load(out)
+    assert house.seed == 4 and "rooms" in capsys.readouterr().out
+
+
+def test_sim_render_writes_pictures(tmp_path: Path) -> None:
+    out = tmp_path / "render"
+    args = ["sim", "render", "--seed", "1", "--views", "2", "--width", "80", "--height", "60", "--out", str(out)]
+    assert main(args + ["--renderer", "numpy"]) == 0
+    rgb = sorted(out.glob("*-rgb.png"))
+    assert len(rgb) == 2 and len(list(out.glob("*-depth.png"))) == 2 and len(list(out.glob("*-ids.png"))) == 2
+    assert Image.open(rgb[0]).size == (80, 60)
+    assert (out / "top_down.png").exists()
+
+
+def test_sim_record_writes_an_episode(tmp_path: Path) -> None:
+    out = tmp_path / "tour"
+    args = ["sim", "record", "--seed", "2", "--rooms", "4", "--width", "48", "--height", "36", "--renderer", "numpy"]
+    assert main(args + ["--out", str(out)]) == 0
+    assert len(open_episode(out)) > 10
+    assert main(args + ["--out", str(out)]) == 2  # refuses to overwrite, with a message, no traceback
+
+
+def test_bad_input_is_a_message(tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert main(["sim", "render", "--seed", "0", "--rooms", "99", "--out", str(tmp_path / "x")]) == 2
+    assert "error" in capsys.readouterr().err
