@@ -1,0 +1,430 @@
+"""Benchmark metrics: LLM-Match, LLM-SPL (A-EQA), GOAT-Bench success and SPL, bootstrap intervals.
+
+Definitions (``../shared/reference/benchmarks.md`` §5, §7.2; ``../shared/reference/3dmem.md`` §4.4):
+
+LLM-Match
+    A judge gives each answer a mark ``s`` in 1–5; the question scores ``100·(s − 1)/4`` and
+    LLM-Match is the mean. OpenEQA's scorer clips ``s`` to 1–5 and gives a missing answer the
+    mark 1 (0 points); here marks must already be integers in 1–5.
+LLM-SPL (3D-Mem-AEQA-Eval ``get-scores.py``)
+    ``mean_i[100·(s_i − 1)/4 · l_i / max(l_i, p_i)]`` with ``l_i`` the human episode-history
+    trajectory length and ``p_i`` the agent's path length (metres). A question the agent did
+    not answer keeps the blind LLM's mark and ``p_i = ∞`` (weight 0).
+GOAT-Bench success and SPL
+    A subtask succeeds when the distance from the agent's final position to the nearest view
+    point of any goal instance is below ``success_distance_m`` — geodesic in both the official
+    benchmark (0.25 m) and 3D-Mem (1.0 m, the default here, as in 3D-Mem's reported numbers).
+    ``SPL = S · l / max(l, p)`` with ``l`` the shortest path length from where the subtask
+    started to the nearest view point and ``p`` the agent's path length during the subtask;
+    ``l = p = 0`` counts as 1. Reported as means over subtasks (percent), overall, per subtask
+    kind and per episode.
+
+Everything here is a pure function over records; distances come from the environment.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from obsgraph.bench.datasets import GOAT_KINDS, GOATKind
+from obsgraph.core.errors import ConfigError, FormatError
+
+__all__ = [
+    "GroupMean",
+    "LLMMatchSummary",
+    "AEQAOutcome",
+    "AEQACategorySummary",
+    "AEQASummary",
+    "GOATMetricsConfig",
+    "SubtaskOutcome",
+    "GOATGroupSummary",
+    "GOATEpisodeSummary",
+    "GOATSummary",
+    "llm_match_score",
+    "aggregate_llm_match",
+    "llm_spl_weight",
+    "aggregate_aeqa",
+    "goat_success",
+    "goat_spl",
+    "aggregate_goat",
+    "bootstrap_ci",
+]
+
+#: Resampled values drawn at once by :func:`bootstrap_ci` (bounds its memory to ~80 MB).
+_BOOTSTRAP_CHUNK_ELEMENTS = 10_000_000
+
+
+def _check_raw_score(raw_score: object, where: str = "") -> int:
+    if isinstance(raw_score, bool) or not isinstance(raw_score, (int, np.integer)) or not 1 <= raw_score <= 5:
+        raise FormatError(f"{where}an LLM-Match mark is an integer in 1..5, got {raw_score!r}")
+    return int(raw_score)
+
+
+def _group_means(labels: Sequence[str], values: NDArray[np.float64]) -> tuple[list[str], NDArray[np.float64], NDArray[np.int64]]:
+    """Sorted distinct labels, the mean of ``values`` (``(N,)`` or ``(N, K)``) per label, and counts."""
+    names, inverse = np.unique(np.asarray(labels, dtype=object).astype(str), return_inverse=True)
+    counts = np.bincount(inverse, minlength=len(names))
+    columns = values.reshape(len(values), -1)
+    sums = np.stack([np.bincount(inverse, weights=columns[:, k], minlength=len(names)) for k in range(columns.shape[1])], axis=1)
+    return [str(n) for n in names], sums / counts[:, None], counts
+
+
+# -- LLM-Match ------------------------------------------------------------------------------
+
+
+def llm_match_score(raw_score: int) -> float:
+    """The LLM-Match points of one judge mark: ``100·(s − 1)/4`` (1 -> 0, 3 -> 50, 5 -> 100).
+
+    Raises:
+        FormatError: the mark is not an integer in 1..5.
+    """
+    return 100.0 * (_check_raw_score(raw_score) - 1) / 4.0
+
+
+@dataclass(frozen=True, slots=True)
+class GroupMean:
+    """The mean score of one group of questions.
+
+    Attributes:
+        name: the group (a category, a source, ...).
+        mean: the mean LLM-Match of its questions, 0–100.
+        count: how many questions it has.
+    """
+
+    name: str
+    mean: float
+    count: int
+
+
+@dataclass(frozen=True, slots=True)
+class LLMMatchSummary:
+    """LLM-Match over a question set.
+
+    Attributes:
+        overall: the mean over all questions, 0–100.
+        count: the number of questions.
+        per_category: the mean per category, sorted by name.
+    """
+
+    overall: float
+    count: int
+    per_category: tuple[GroupMean, ...]
+
+    def find_category(self, name: str) -> GroupMean | None:
+        """The group ``name``, or None when no question has it."""
+        return next((g for g in self.per_category if g.name == name), None)
+
+
+def aggregate_llm_match(raw_scores: Sequence[int], categories: Sequence[str]) -> LLMMatchSummary:
+    """LLM-Match overall and per category from judge marks (1–5) and each question's category.
+
+    Any labels work as categories (e.g. ``"hm3d"`` / ``"scannet"`` for a per-source breakdown).
+
+    >>> s = aggregate_llm_match([5, 1, 3], ["a", "b", "b"])
+    >>> s.overall, s.find_category("b").mean
+    (50.0, 25.0)
+
+    Raises:
+        FormatError: no questions, a mark outside 1..5, or lengths that differ.
+    """
+    if len(raw_scores) != len(categories):
+        raise FormatError(f"{len(raw_scores)} marks but {len(categories)} categories")
+    if len(raw_scores) == 0:
+        raise FormatError("LLM-Match needs at least one question")
+    points = np.array([llm_match_score(s) for s in raw_scores], dtype=np.float64)
+    names, means, counts = _group_means(categories, points)
+    groups = tuple(GroupMean(n, float(m[0]), int(c)) for n, m, c in zip(names, means, counts))
+    return LLMMatchSummary(overall=float(points.mean()), count=len(points), per_category=groups)
+
+
+# -- LLM-SPL (A-EQA) ------------------------------------------------------------------------
+
+
+def llm_spl_weight(reference_path_length_m: float, agent_path_length_m: float) -> float:
+    """The efficiency weight ``l / max(l, p)`` of LLM-SPL, in [0, 1]; ``p = ∞`` (unanswered) gives 0.
+
+    Raises:
+        FormatError: ``l`` not positive and finite, or ``p`` negative or NaN.
+    """
+    if not (math.isfinite(reference_path_length_m) and reference_path_length_m > 0.0):
+        raise FormatError(f"reference path length must be positive and finite, got {reference_path_length_m}")
+    if math.isnan(agent_path_length_m) or agent_path_length_m < 0.0:
+        raise FormatError(f"agent path length must be >= 0 (or inf when unanswered), got {agent_path_length_m}")
+    return reference_path_length_m / max(reference_path_length_m, agent_path_length_m)
+
+
+@dataclass(frozen=True, slots=True)
+class AEQAOutcome:
+    """The result of one A-EQA question.
+
+    Attributes:
+        question_id: the OpenEQA question id.
+        category: its category.
+        raw_score: the judge's mark 1–5 of the agent's answer, or of the blind LLM's answer when
+            the agent gave none (3D-Mem's protocol).
+        reference_path_length_m: the human trajectory length ``l`` (``gt_path_length.json``).
+        agent_path_length_m: the agent's path length ``p``; ``inf`` when it gave no answer.
+    """
+
+    question_id: str
+    category: str
+    raw_score: int
+    reference_path_length_m: float
+    agent_path_length_m: float = math.inf
+
+    def __post_init__(self) -> None:
+        _check_raw_score(self.raw_score, f"question {self.question_id}: ")
+        llm_spl_weight(self.reference_path_length_m, self.agent_path_length_m)
+
+    @property
+    def answered(self) -> bool:
+        """Whether the agent answered (its path length is finite)."""
+        return math.isfinite(self.agent_path_length_m)
+
+
+@dataclass(frozen=True, slots=True)
+class AEQACategorySummary:
+    """LLM-Match and LLM-SPL of one group of A-EQA questions (both 0–100)."""
+
+    name: str
+    llm_match: float
+    llm_spl: float
+    count: int
+
+
+@dataclass(frozen=True, slots=True)
+class AEQASummary:
+    """A-EQA results.
+
+    Attributes:
+        llm_match: mean LLM-Match, 0–100 (blind marks included for unanswered questions).
+        llm_spl: mean LLM-SPL, 0–100.
+        count: the number of questions.
+        answered_count: how many the agent answered.
+        per_category: both metrics per category, sorted by name.
+    """
+
+    llm_match: float
+    llm_spl: float
+    count: int
+    answered_count: int
+    per_category: tuple[AEQACategorySummary, ...]
+
+    def find_category(self, name: str) -> AEQACategorySummary | None:
+        """The group ``name``, or None when no question has it."""
+        return next((g for g in self.per_category if g.name == name), None)
+
+
+def aggregate_aeqa(outcomes: Sequence[AEQAOutcome]) -> AEQASummary:
+    """LLM-Match and LLM-SPL overall and per category (3D-Mem-AEQA-Eval's ``get-scores.py``).
+
+    Raises:
+        FormatError: no outcomes, or a question id twice.
+    """
+    if not outcomes:
+        raise FormatError("A-EQA needs at least one outcome")
+    ids = [o.question_id for o in outcomes]
+    if len(set(ids)) != len(ids):
+        raise FormatError("an A-EQA question id appears twice among the outcomes")
+    points = np.array([llm_match_score(o.raw_score) for o in outcomes])
+    weights = np.array([llm_spl_weight(o.reference_path_length_m, o.agent_path_length_m) for o in outcomes])
+    table = np.stack([points, points * weights], axis=1)
+    names, means, counts = _group_means([o.category for o in outcomes], table)
+    return AEQASummary(
+        llm_match=float(table[:, 0].mean()),
+        llm_spl=float(table[:, 1].mean()),
+        count=len(outcomes),
+        answered_count=sum(o.answered for o in outcomes),
+        per_category=tuple(AEQACategorySummary(n, float(m[0]), float(m[1]), int(c)) for n, m, c in zip(names, means, counts)),
+    )
+
+
+# -- GOAT-Bench -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class GOATMetricsConfig:
+    """GOAT-Bench scoring protocol.
+
+    Attributes:
+        success_distance_m: a subtask succeeds when the final distance to the nearest goal view
+            point is below this: 1.0 m in 3D-Mem (default), 0.25 m in official GOAT-Bench.
+    """
+
+    success_distance_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.success_distance_m) and self.success_distance_m > 0.0):
+            raise ConfigError(f"success_distance_m must be positive and finite, got {self.success_distance_m}")
+
+
+@dataclass(frozen=True, slots=True)
+class SubtaskOutcome:
+    """The result of one GOAT-Bench subtask.
+
+    Attributes:
+        scene_id: the episode's scene (e.g. ``"00877-4ok3usBNeis"``).
+        episode_id: the episode within the scene.
+        subtask_index: the subtask's position in the episode.
+        kind: ``"object"``, ``"description"`` or ``"image"``.
+        final_distance_m: distance from the agent's final position to the nearest view point of
+            any goal instance (geodesic where the environment has one); ``inf`` if unreachable.
+        shortest_path_length_m: ``l``, the shortest path length from the subtask's start to the
+            nearest view point.
+        agent_path_length_m: ``p``, the path length the agent walked during the subtask.
+    """
+
+    scene_id: str
+    episode_id: int
+    subtask_index: int
+    kind: GOATKind
+    final_distance_m: float
+    shortest_path_length_m: float
+    agent_path_length_m: float
+
+    def __post_init__(self) -> None:
+        where = f"{self.scene_id} episode {self.episode_id} subtask {self.subtask_index}"
+        if self.kind not in GOAT_KINDS:
+            raise FormatError(f"{where}: kind must be one of {GOAT_KINDS}, got {self.kind!r}")
+        if math.isnan(self.final_distance_m) or self.final_distance_m < 0.0:
+            raise FormatError(f"{where}: final_distance_m must be >= 0, got {self.final_distance_m}")
+        for name in ("shortest_path_length_m", "agent_path_length_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise FormatError(f"{where}: {name} must be finite and >= 0, got {value}")
+
+
+def goat_success(outcome: SubtaskOutcome, config: GOATMetricsConfig | None = None) -> bool:
+    """Whether the subtask succeeded: final distance to the nearest view point < ``success_distance_m``."""
+    cfg = config or GOATMetricsConfig()
+    return outcome.final_distance_m < cfg.success_distance_m
+
+
+def goat_spl(outcome: SubtaskOutcome, config: GOATMetricsConfig | None = None) -> float:
+    """Success weighted by path length, ``S · l / max(l, p)`` in [0, 1] (1 when ``l = p = 0`` and S)."""
+    if not goat_success(outcome, config):
+        return 0.0
+    longest = max(outcome.shortest_path_length_m, outcome.agent_path_length_m)
+    return 1.0 if longest == 0.0 else outcome.shortest_path_length_m / longest
+
+
+@dataclass(frozen=True, slots=True)
+class GOATGroupSummary:
+    """Success rate and SPL of a group of subtasks (percent)."""
+
+    name: str
+    success_rate_pct: float
+    spl_pct: float
+    count: int
+
+
+@dataclass(frozen=True, slots=True)
+class GOATEpisodeSummary:
+    """Success rate and SPL over one episode's subtasks (percent)."""
+
+    scene_id: str
+    episode_id: int
+    success_rate_pct: float
+    spl_pct: float
+    count: int
+
+
+@dataclass(frozen=True, slots=True)
+class GOATSummary:
+    """GOAT-Bench results: means over subtasks.
+
+    Attributes:
+        success_rate_pct: mean subtask success, percent.
+        spl_pct: mean subtask SPL, percent.
+        count: the number of subtasks.
+        success_distance_m: the success threshold used.
+        per_kind: per subtask kind, in the order object, description, image (kinds present).
+        per_episode: per episode, sorted by scene and episode id.
+    """
+
+    success_rate_pct: float
+    spl_pct: float
+    count: int
+    success_distance_m: float
+    per_kind: tuple[GOATGroupSummary, ...]
+    per_episode: tuple[GOATEpisodeSummary, ...]
+
+    def find_kind(self, kind: str) -> GOATGroupSummary | None:
+        """The summary of subtask kind ``kind``, or None when there is none."""
+        return next((g for g in self.per_kind if g.name == kind), None)
+
+
+def aggregate_goat(outcomes: Sequence[SubtaskOutcome], config: GOATMetricsConfig | None = None) -> GOATSummary:
+    """Success rate and SPL overall, per subtask kind and per episode (means over subtasks).
+
+    Raises:
+        FormatError: no outcomes, or the same (scene, episode, subtask) twice.
+    """
+    cfg = config or GOATMetricsConfig()
+    if not outcomes:
+        raise FormatError("GOAT-Bench needs at least one subtask outcome")
+    keys = [(o.scene_id, o.episode_id, o.subtask_index) for o in outcomes]
+    if len(set(keys)) != len(keys):
+        raise FormatError("a GOAT-Bench subtask appears twice among the outcomes")
+    table = 100.0 * np.array([[goat_success(o, cfg), goat_spl(o, cfg)] for o in outcomes], dtype=np.float64)
+    kinds, kind_means, kind_counts = _group_means([o.kind for o in outcomes], table)
+    by_kind = {k: GOATGroupSummary(k, float(m[0]), float(m[1]), int(c)) for k, m, c in zip(kinds, kind_means, kind_counts)}
+    episode_keys = sorted({(o.scene_id, o.episode_id) for o in outcomes})
+    episode_index = {key: i for i, key in enumerate(episode_keys)}
+    inverse = np.array([episode_index[(o.scene_id, o.episode_id)] for o in outcomes])
+    counts = np.bincount(inverse, minlength=len(episode_keys))
+    sums = np.stack([np.bincount(inverse, weights=table[:, k], minlength=len(episode_keys)) for k in range(2)], axis=1)
+    per_episode = tuple(
+        GOATEpisodeSummary(scene, episode, float(s[0] / c), float(s[1] / c), int(c))
+        for (scene, episode), s, c in zip(episode_keys, sums, counts)
+    )
+    return GOATSummary(
+        success_rate_pct=float(table[:, 0].mean()),
+        spl_pct=float(table[:, 1].mean()),
+        count=len(outcomes),
+        success_distance_m=cfg.success_distance_m,
+        per_kind=tuple(by_kind[k] for k in GOAT_KINDS if k in by_kind),
+        per_episode=per_episode,
+    )
+
+
+# -- confidence intervals -------------------------------------------------------------------
+
+
+def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float = 0.05) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of the mean.
+
+    Draws ``n`` resamples (with replacement, the sample's size) with ``numpy.random.default_rng(seed)``
+    and returns the ``alpha/2`` and ``1 − alpha/2`` quantiles of their means.
+
+    >>> bootstrap_ci([2.0, 2.0, 2.0])
+    (2.0, 2.0)
+
+    Raises:
+        FormatError: no values, a non-finite value, or not a 1-D sequence.
+        ConfigError: ``n < 1`` or ``alpha`` outside (0, 1).
+    """
+    sample = np.asarray(values, dtype=np.float64)
+    if sample.ndim != 1 or sample.size == 0:
+        raise FormatError(f"bootstrap_ci needs a non-empty 1-D sequence, got shape {sample.shape}")
+    if not np.isfinite(sample).all():
+        raise FormatError("bootstrap_ci values must be finite")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ConfigError(f"n must be a positive integer, got {n!r}")
+    if not 0.0 < alpha < 1.0:
+        raise ConfigError(f"alpha must be in (0, 1), got {alpha}")
+    rng = np.random.default_rng(seed)
+    rows_per_chunk = max(1, _BOOTSTRAP_CHUNK_ELEMENTS // sample.size)
+    means = np.concatenate(
+        [
+            sample[rng.integers(0, sample.size, size=(min(rows_per_chunk, n - start), sample.size))].mean(axis=1)
+            for start in range(0, int(n), rows_per_chunk)
+        ]
+    )
+    low, high = np.quantile(means, [alpha / 2.0, 1.0 - alpha / 2.0])
+    return float(low), float(high)
