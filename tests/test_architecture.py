@@ -27,9 +27,32 @@ ALLOWED: dict[str, set[str]] = {
     "cli": {"core", "graph", "perception", "reasoning", "envs", "retrieval", "exploration", "agent", "bench", "viz"},
 }
 
-#: The distributions ``pip install obsgraph`` brings (import names).
-CORE_DEPENDENCIES = {"numpy", "scipy", "PIL", "pydantic", "pydantic_core", "tqdm", "typing_extensions", "annotated_types",
-                     "typing_inspection", "sklearn", "joblib", "threadpoolctl"}
+def _core_import_names() -> set[str]:
+    """Import names of the distributions ``pip install obsgraph`` brings (no extras), transitively."""
+    from importlib import metadata
+
+    from packaging.requirements import Requirement
+
+    seen: set[str] = set()
+    todo = [r for r in metadata.requires("obsgraph") or [] if "extra ==" not in r]
+    while todo:
+        req = Requirement(todo.pop())
+        if req.marker is not None and not req.marker.evaluate({"extra": ""}):
+            continue
+        name = req.name.lower().replace("_", "-")
+        if name in seen:
+            continue
+        seen.add(name)
+        try:
+            todo.extend(metadata.requires(name) or [])
+        except metadata.PackageNotFoundError:
+            continue
+    names = set()
+    for top, dists in metadata.packages_distributions().items():
+        if any(d.lower().replace("_", "-") in seen for d in dists):
+            names.add(top)
+    return names
+
 
 #: Heavy packages that only backend modules may import, and only inside functions.
 HEAVY = {"torch", "mujoco", "openai", "open_clip", "ultralytics", "habitat_sim", "rerun", "ray",
@@ -111,7 +134,7 @@ def test_every_module_imports_with_core_dependencies_only() -> None:
     script = textwrap.dedent(
         f"""
         import importlib, importlib.abc, importlib.machinery, sys
-        allowed = {sorted(CORE_DEPENDENCIES)!r}
+        allowed = {sorted(_core_import_names())!r}
         stdlib = set(sys.stdlib_module_names)
         class Block(importlib.abc.MetaPathFinder):
             def find_spec(self, name, path=None, target=None):
@@ -120,7 +143,7 @@ def test_every_module_imports_with_core_dependencies_only() -> None:
                     return None
                 if importlib.machinery.PathFinder.find_spec(top) is None:
                     return None  # not installed: the normal ImportError follows
-                raise ImportError('blocked non-core package: ' + name)
+                raise ModuleNotFoundError('blocked non-core package: ' + name, name=name)
         sys.meta_path.insert(0, Block())
         before = dict(__import__('os').environ)
         for m in {modules!r}:

@@ -96,3 +96,17 @@ def test_config_round_trip_and_strictness() -> None:
         config_from_dict(_Outer, {"inner": {"radius_m": "far"}})
     with pytest.raises(ConfigError):
         config_from_dict(_Outer, {"steps": True})
+
+
+@dataclass(frozen=True)
+class _Holder:
+    inner: _Inner = field(default_factory=lambda: _Inner(radius_m=2.0, names=("z",)))
+
+
+def test_partial_nested_config_overrides_the_fields_own_default() -> None:
+    assert config_from_dict(_Holder, {"inner": {"names": ["q"]}}) == _Holder(_Inner(2.0, ("q",)))
+
+
+def test_backend_unavailable_can_name_its_own_install_steps() -> None:
+    err = BackendUnavailable("habitat_sim", "habitat", "no module", install="build habitat-sim from source")
+    assert "build habitat-sim from source" in str(err) and "pip install" not in str(err)

@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.core.geometry import Intrinsics, Pose
+from obsgraph.core.geometry import Intrinsics, Pose, base_pose
 from obsgraph.envs.recorded.openeqa import WORLD_R_HABITAT, world_T_cam_from_habitat
 
 __all__ = [
@@ -68,7 +68,6 @@ __all__ = [
     "load_goat_episodes",
     "world_position_from_habitat",
     "world_yaw_from_habitat_quaternion",
-    "base_pose",
 ]
 
 #: The type of :attr:`EQAQuestion.category` in parsed files: the seven OpenEQA categories.
@@ -134,13 +133,6 @@ def world_yaw_from_habitat_quaternion(quat_xyzw: ArrayLike) -> NDArray[np.float6
     forward_habitat = Rotation.from_quat(q.reshape(-1, 4)).apply([0.0, 0.0, -1.0])
     forward = forward_habitat @ WORLD_R_HABITAT.T
     return np.arctan2(forward[:, 1], forward[:, 0]).reshape(q.shape[:-1])
-
-
-def base_pose(position: Sequence[float], yaw: float) -> Pose:
-    """A z-up base pose ``world_T_base`` (x axis along ``yaw``, at ``position``), as
-    :meth:`~obsgraph.envs.Environment.reset` takes it."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return Pose.from_rt([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], position)
 
 
 def _xyz(values: NDArray[np.float64]) -> tuple[float, float, float]:

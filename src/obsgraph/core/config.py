@@ -52,11 +52,25 @@ def config_from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") 
     if unknown:
         raise ConfigError(f"{path or cls.__name__}: unknown key(s) {unknown}; known: {sorted(fields)}")
     hints = typing.get_type_hints(cls)
-    kwargs = {name: _coerce(hints[name], value, f"{path}{name}") for name, value in data.items()}
+    kwargs = {}
+    for name, value in data.items():
+        default = _field_default(fields[name])
+        if isinstance(value, dict) and dataclasses.is_dataclass(default):
+            # A partial nested mapping overrides the field's own default, not the nested class's.
+            value = {**config_to_dict(default), **value}
+        kwargs[name] = _coerce(hints[name], value, f"{path}{name}")
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{path or cls.__name__}: {exc}") from exc
+
+
+def _field_default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
 
 
 def _coerce(hint: Any, value: Any, path: str) -> Any:

@@ -37,13 +37,15 @@ class ConfigError(ObsGraphError, ValueError):
 class BackendUnavailable(ObsGraphError, ImportError):
     """An optional backend is not installed.
 
-    The message names the exact install command, e.g. ``pip install 'obsgraph[openai]'``.
+    The message names the exact install command, e.g. ``pip install 'obsgraph[openai]'``; a backend
+    that no pip extra provides (Habitat) passes its own ``install`` instructions instead.
     """
 
-    def __init__(self, backend: str, extra: str, detail: str = "") -> None:
+    def __init__(self, backend: str, extra: str, detail: str = "", install: str | None = None) -> None:
         self.backend = backend
         self.extra = extra
-        message = f"{backend} is not available: install it with pip install 'obsgraph[{extra}]'"
+        how = install or f"install it with pip install 'obsgraph[{extra}]'"
+        message = f"{backend} is not available: {how}"
         if detail:
             message += f" ({detail})"
         super().__init__(message)

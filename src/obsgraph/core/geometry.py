@@ -23,6 +23,9 @@ __all__ = [
     "project",
     "transform_points",
     "camera_pose_from_yaw_pitch",
+    "base_pose",
+    "heading_of",
+    "is_base_pose",
 ]
 
 #: Rotation taking OpenCV camera axes to a z-up "body" frame looking along +x with zero pitch:
@@ -138,6 +141,29 @@ def camera_pose_from_yaw_pitch(position: ArrayLike, yaw: float, pitch: float = 0
     """
     body = Rotation.from_euler("ZY", [yaw, -pitch]).as_matrix()
     return Pose.from_rt(body @ _BODY_R_CV, position)
+
+
+def base_pose(position: ArrayLike, yaw: float) -> Pose:
+    """A z-up base pose ``world_T_base`` (an agent standing on the floor): x axis along ``yaw``
+    (radians), z axis up, at ``position`` — ``(x, y)`` on the floor z = 0, or ``(x, y, z)``."""
+    p = np.asarray(position, dtype=np.float64)
+    if p.shape not in ((2,), (3,)):
+        raise FormatError(f"a base position is (x, y) or (x, y, z), got shape {p.shape}")
+    c, s = math.cos(yaw), math.sin(yaw)
+    z = float(p[2]) if p.shape == (3,) else 0.0
+    return Pose.from_rt([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], [p[0], p[1], z])
+
+
+def is_base_pose(pose: Pose) -> bool:
+    """Whether ``pose`` is a z-up base pose (its third axis points up) rather than a camera pose."""
+    return bool(pose.rotation[2, 2] > 0.99)
+
+
+def heading_of(pose: Pose) -> float:
+    """The heading (radians, counter-clockwise from +x) of a base pose (its x axis) or of a camera
+    pose (its optical axis); 0 when that axis is vertical."""
+    forward = pose.rotation[:, 0] if is_base_pose(pose) else pose.rotation[:, 2]
+    return math.atan2(forward[1], forward[0]) if math.hypot(forward[0], forward[1]) > 1e-6 else 0.0
 
 
 def transform_points(a_T_b: Pose, points: ArrayLike) -> NDArray[np.float64]:

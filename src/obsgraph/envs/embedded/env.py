@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from obsgraph.core.actions import Action, MoveTo, Stop
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError
-from obsgraph.core.geometry import Intrinsics, Pose, camera_pose_from_yaw_pitch
+from obsgraph.core.geometry import Intrinsics, Pose, base_pose, camera_pose_from_yaw_pitch, heading_of
 from obsgraph.core.observation import Observation
 from obsgraph.envs.base import StepResult
 from obsgraph.envs.embedded.house import House
@@ -114,9 +114,8 @@ class EmbeddedEnv:
         :meth:`default_start`, and take the first step's views."""
         start = self.default_start() if start is None else start
         xy = self.nav.snap(np.asarray(start.translation[:2], dtype=np.float64))
-        forward = start.rotation[:, 2] if not _is_base_pose(start) else start.rotation[:, 0]
         self._position_xy = np.asarray(xy, dtype=np.float64)
-        self._yaw = math.atan2(forward[1], forward[0]) if np.linalg.norm(forward[:2]) > 1e-6 else 0.0
+        self._yaw = heading_of(start)
         self._path_length_m = 0.0
         self._frame_counter = 0
         self._step_counter = 0
@@ -155,8 +154,7 @@ class EmbeddedEnv:
     @property
     def agent_pose(self) -> Pose:
         """The rig's base pose: at floor height, x axis along the heading, z up."""
-        c, s = math.cos(self._yaw), math.sin(self._yaw)
-        return Pose.from_rt([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], [*self._position_xy, 0.0])
+        return base_pose(self._position_xy, self._yaw)
 
     @property
     def heading(self) -> float:
@@ -231,8 +229,7 @@ class EmbeddedEnv:
         xmin, ymin, xmax, ymax = self.house.bounds_xy
         towards = np.array([(xmin + xmax) / 2.0, (ymin + ymax) / 2.0]) - xy
         yaw = math.atan2(towards[1], towards[0]) if np.linalg.norm(towards) > 1e-6 else 0.0
-        c, s = math.cos(yaw), math.sin(yaw)
-        return Pose.from_rt([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]], [xy[0], xy[1], 0.0])
+        return base_pose(xy, yaw)
 
     def close(self) -> None:
         """Release the renderer (its GL context)."""
@@ -243,8 +240,3 @@ class EmbeddedEnv:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _is_base_pose(pose: Pose) -> bool:
-    """Whether ``pose`` is a z-up base pose (third axis up) rather than an OpenCV camera pose."""
-    return bool(pose.rotation[2, 2] > 0.99)
