@@ -99,8 +99,6 @@ __all__ = [
     "segment_rooms",
 ]
 
-#: The embedded world's room types (``obsgraph.envs.embedded.catalog.ROOM_TYPES`` order).
-
 #: Version of the plain-data layout written by :meth:`RoomLayer.to_state`.
 STATE_VERSION = 1
 

@@ -66,8 +66,6 @@ DEFAULT_ROOM_DESCRIPTIONS: Mapping[str, str] = MappingProxyType(
     }
 )
 
-#: The embedded world's room types (``obsgraph.envs.embedded.catalog.ROOM_TYPES`` order).
-
 #: Description of a room type that has none of its own, filled with ``room_type``.
 GENERIC_ROOM_DESCRIPTION = "a {room_type}"
 
