@@ -401,3 +401,23 @@ def test_mujoco_renderers_coexist_and_close(mujoco_renderer: render_mujoco.Mujoc
     with pytest.raises(RenderError, match="closed"):
         empty.render(pose, k)
     empty.close()
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_mujoco_matches_numpy_in_generated_houses(seed: int) -> None:
+    """The same rig views of a generated house agree: ids on >= 99.9 % of pixels, depth to 1 mm."""
+    from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
+    from obsgraph.envs.embedded.house import generate_house
+
+    house = generate_house(seed)
+    try:
+        gl = render_mujoco.MujocoBoxRenderer(house.boxes())
+    except (BackendUnavailable, RenderError) as exc:
+        pytest.skip(f"no MuJoCo GL context: {exc}")
+    config = EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy"))
+    with gl, EmbeddedEnv(house, config) as env:
+        for room in house.rooms[:4]:
+            xy = env.nav.snap_to_largest_component(np.asarray(room.polygon_xy).mean(axis=0))
+            for yaw in np.linspace(0.0, 2.0 * np.pi, 3, endpoint=False):
+                pose = env.camera_pose(xy, float(yaw))
+                assert_frames_agree(gl.render(pose, config.rig.intrinsics), env.render_pose(pose))

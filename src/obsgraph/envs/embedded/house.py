@@ -1651,7 +1651,11 @@ class _HouseBuilder:
                                   if o[0] >= run_lo - 1e-6 and o[1] <= run_hi + 1e-6)
                 wall_id = self._new_id()
                 boxes: list[tuple[float, float, float, float, float]] = []
-                cursor = run_lo - t / 2.0
+                # Runs along x cover the corners; runs along y stop at the x runs' faces. Both
+                # reach _CORNER_OVERLAP_M into the wall they meet, so no two walls share a face
+                # plane (coplanar faces of different ids would z-fight in a GL renderer).
+                end_extension = t / 2.0 - _CORNER_OVERLAP_M if axis == "x" else -(t / 2.0 - _CORNER_OVERLAP_M)
+                cursor = run_lo - end_extension
                 for lo, hi, z0, z1, doorway in openings:
                     if lo > cursor:
                         boxes.append((cursor, lo, 0.0, h, t))
@@ -1660,7 +1664,7 @@ class _HouseBuilder:
                     if doorway is None:
                         boxes.append((lo, hi, z1, h, t))
                     cursor = hi
-                boxes.append((cursor, run_hi + t / 2.0, 0.0, h, t))
+                boxes.append((cursor, run_hi + end_extension, 0.0, h, t))
                 parts = tuple(_line_box(axis, line, a, b, z0, z1, th, wall_rgb, wall_id) for a, b, z0, z1, th in boxes)
                 background.append(BackgroundSpec(wall_id, BackgroundKind.WALL, None, parts))
         for plan in self.plans:
@@ -1688,6 +1692,10 @@ class _HouseBuilder:
                            ((ox1 - ox0) / 2.0 + t / 2.0, (oy1 - oy0) / 2.0 + t / 2.0, 0.025), _CEILING_RGB, ceiling_id)
         background.append(BackgroundSpec(ceiling_id, BackgroundKind.CEILING, None, (ceiling,)))
         return background
+
+
+#: How far a wall run reaches into the perpendicular wall it meets (see ``_background``).
+_CORNER_OVERLAP_M = 1e-3
 
 
 def _merge_intervals(intervals: list[tuple[float, float]]) -> list[tuple[float, float]]:
