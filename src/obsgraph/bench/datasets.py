@@ -33,8 +33,7 @@ Heights
 from __future__ import annotations
 
 import gzip
-import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import Annotated, Literal, TypeVar, get_args

@@ -36,6 +36,7 @@ import numpy as np
 import pydantic
 from numpy.typing import NDArray
 
+from obsgraph.core.vocabulary import EXPLORATION_KINDS, REFINEMENT_STRATEGIES, ExplorationKind, RefinementStrategy
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import NodeId
 from obsgraph.reasoning.images import check_rgb_image
@@ -89,15 +90,6 @@ TaskKind = Literal["eqa", "goat_object", "goat_description", "goat_image"]
 #: The accepted :data:`TaskKind` values.
 TASK_KINDS: tuple[str, ...] = get_args(TaskKind)
 
-#: The three exploration options of the paper (§3.3).
-ExplorationKind = Literal["frontier", "room_exploration", "view_refinement"]
-#: The accepted :data:`ExplorationKind` values.
-EXPLORATION_KINDS: tuple[str, ...] = get_args(ExplorationKind)
-
-#: How a view refinement moves: closer (more pixels), wider (more context), another angle.
-RefinementStrategy = Literal["closer", "wider", "different_angle"]
-#: The accepted :data:`RefinementStrategy` values.
-REFINEMENT_STRATEGIES: tuple[str, ...] = get_args(RefinementStrategy)
 
 #: Why a :class:`VisualAnswerer` could not tell from what it saw (``"none"``: no such reason).
 VisualLimitation = Literal["none", "too_small", "occluded", "needs_context"]

@@ -1,0 +1,360 @@
+"""Text-prompted segmentation for view refinement: the region a VLM describes, as a mask.
+
+View refinement (paper §3.3) asks the VLM for a view and a description of its task-relevant
+region ("the knobs of the stove"); a :class:`Segmenter` turns that description into a mask of
+the view, from which :func:`~obsgraph.exploration.refinement.refinement_target` computes where
+to go.
+
+The protocol lives here rather than in :mod:`obsgraph.perception` because exploration may import
+only ``core`` and ``graph`` (DESIGN §2); the backends sit beside it and keep their heavy imports
+inside their constructors.
+
+Two implementations:
+
+* :class:`OracleSegmenter` reads the ground-truth instance-id buffer of the view (the embedded
+  simulator, recorded data with instance ids). It resolves the description to a label of an
+  instance visible in the image, then returns that instance's mask:
+
+  1. the description is split into lower-case words; a label (possibly several words, e.g.
+     ``"table lamp"``) *occurs* where its words appear consecutively, each word also matching
+     its plural (``+s``, ``+es``);
+  2. among the labels of the instances visible with at least ``min_mask_area_px`` pixels, the
+     one occurring earliest wins — English puts the head noun before its modifiers ("the lamp
+     next to the bed" is a lamp) — then the longer label ("table lamp" over "table"), then
+     the alphabetically first;
+  3. among the visible instances with that label, those whose attributes (e.g. a colour) occur
+     most often in the description are kept when any occurs, and the largest of them (most
+     pixels; ties: the smallest id) is returned with score 1.
+
+  Nothing occurs: the result has no mask (score 0).
+* :class:`SamSegmenter` is the model backend (``pip install 'obsgraph[perception]'``). SAM-family
+  models segment from points or boxes, not from text, so it is grounded: an open-vocabulary
+  detector (ultralytics YOLO-World, its classes set to the description) gives the best box, and
+  SAM (ultralytics ``SAM``: SAM, SAM 2, MobileSAM weights) segments that box. Weights are local
+  files only; nothing is downloaded. The detector's score is the result's score.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
+
+__all__ = [
+    "DETECTOR_WEIGHTS_HINT",
+    "OracleSegmenter",
+    "OracleSegmenterConfig",
+    "SAM_WEIGHTS_HINT",
+    "SamSegmenter",
+    "SamSegmenterConfig",
+    "SegmentationResult",
+    "Segmenter",
+    "description_words",
+]
+
+#: What to download for :attr:`SamSegmenterConfig.sam_weights_path`.
+SAM_WEIGHTS_HINT = (
+    "download SAM weights for ultralytics, e.g. sam2.1_b.pt from "
+    "https://github.com/ultralytics/assets/releases, and pass its path"
+)
+#: What to download for :attr:`SamSegmenterConfig.detector_weights_path`.
+DETECTOR_WEIGHTS_HINT = (
+    "download YOLO-World weights for ultralytics, e.g. yolov8s-worldv2.pt from "
+    "https://github.com/ultralytics/assets/releases, and pass its path"
+)
+
+_WORD = re.compile(r"[a-z0-9]+")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class SegmentationResult:
+    """The mask a :class:`Segmenter` found for a description.
+
+    Attributes:
+        mask: ``(H, W)`` bool mask of the region in the image, or None when nothing matched.
+            Read-only.
+        score: confidence in ``[0, 1]`` (the oracle: 1 with a mask, 0 without).
+        label: what the description was resolved to (the oracle's label, the backend's prompt),
+            or None.
+        instance_id: the ground-truth instance of the mask (oracle only), or None.
+    """
+
+    mask: NDArray[np.bool_] | None
+    score: float
+    label: str | None = None
+    instance_id: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.mask is not None:
+            mask = np.array(self.mask)
+            if mask.ndim != 2 or mask.dtype != np.bool_:
+                raise FormatError(f"a segmentation mask must be a 2-D bool array, got {mask.dtype} {mask.shape}")
+            mask.setflags(write=False)
+            object.__setattr__(self, "mask", mask)
+        if isinstance(self.score, bool) or not isinstance(self.score, (int, float)) or not 0.0 <= self.score <= 1.0:
+            raise FormatError(f"a segmentation score must be in [0, 1], got {self.score!r}")
+
+    @property
+    def has_mask(self) -> bool:
+        """Whether a region was found."""
+        return self.mask is not None
+
+
+@runtime_checkable
+class Segmenter(Protocol):
+    """Turns a description of a region of an image into its mask."""
+
+    def segment(
+        self, image_rgb: NDArray[np.uint8], description: str, *, instance_ids: NDArray[np.integer] | None = None
+    ) -> SegmentationResult:
+        """The mask of the region ``description`` names in the ``(H, W, 3)`` uint8 ``image_rgb``.
+
+        ``instance_ids`` is the image's ``(H, W)`` ground-truth instance-id buffer, when the
+        data has one (oracle segmenters need it; model backends ignore it).
+        """
+        ...
+
+
+def description_words(text: str) -> tuple[str, ...]:
+    """The lower-case words (letters and digits) of ``text``.
+
+    >>> description_words("The lamp, next to the BED!")
+    ('the', 'lamp', 'next', 'to', 'the', 'bed')
+    """
+    return tuple(_WORD.findall(text.lower()))
+
+
+@dataclass(frozen=True, slots=True)
+class OracleSegmenterConfig:
+    """Settings of :class:`OracleSegmenter`.
+
+    Attributes:
+        min_mask_area_px: instances with fewer visible pixels are not candidates.
+    """
+
+    min_mask_area_px: int = 10
+
+    def __post_init__(self) -> None:
+        value = self.min_mask_area_px
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ConfigError(f"OracleSegmenterConfig.min_mask_area_px must be an integer >= 1, got {value!r}")
+
+
+class OracleSegmenter:
+    """A :class:`Segmenter` reading the ground-truth instance-id buffer (rules in the module docstring).
+
+    Args:
+        labels: ``instance id -> label`` (lower case, e.g. ``"table lamp"``); ids missing from it
+            are never returned.
+        attributes: optional ``instance id -> attribute phrases`` (e.g. ``("red",)``) used to
+            tell instances of one label apart.
+        config: settings (defaults when None).
+
+    >>> ids = np.zeros((4, 6), np.int32); ids[:, :2] = 3; ids[:, 3:] = 5
+    >>> oracle = OracleSegmenter({3: "lamp", 5: "bed"}, config=OracleSegmenterConfig(min_mask_area_px=1))
+    >>> result = oracle.segment(np.zeros((4, 6, 3), np.uint8), "the lamp next to the bed", instance_ids=ids)
+    >>> result.label, result.instance_id, int(result.mask.sum())
+    ('lamp', 3, 8)
+    """
+
+    def __init__(
+        self,
+        labels: Mapping[int, str],
+        attributes: Mapping[int, Sequence[str]] | None = None,
+        config: OracleSegmenterConfig | None = None,
+    ) -> None:
+        self._config = OracleSegmenterConfig() if config is None else config
+        self._label_words: dict[int, tuple[str, ...]] = {}
+        self._labels: dict[int, str] = {}
+        for instance, label in labels.items():
+            words = description_words(label) if isinstance(label, str) else ()
+            if isinstance(instance, bool) or not isinstance(instance, (int, np.integer)) or not words:
+                raise FormatError(
+                    f"labels must map integer instance ids to non-empty labels, got {instance!r}: {label!r}"
+                )
+            self._labels[int(instance)] = " ".join(words)
+            self._label_words[int(instance)] = words
+        self._attribute_words: dict[int, tuple[tuple[str, ...], ...]] = {}
+        for instance, phrases in (attributes or {}).items():
+            if isinstance(phrases, str):
+                raise FormatError(f"attributes of instance {instance} must be a sequence of phrases, got {phrases!r}")
+            self._attribute_words[int(instance)] = tuple(w for w in (description_words(p) for p in phrases) if w)
+
+    @property
+    def config(self) -> OracleSegmenterConfig:
+        """The segmenter's settings."""
+        return self._config
+
+    def segment(
+        self, image_rgb: NDArray[np.uint8], description: str, *, instance_ids: NDArray[np.integer] | None = None
+    ) -> SegmentationResult:
+        """The mask of the instance ``description`` names (module docstring, steps 1–3).
+
+        Raises:
+            FormatError: a malformed image or description, or ``instance_ids`` missing or not
+                matching the image.
+        """
+        image = _check_rgb(image_rgb)
+        words = _check_description(description)
+        if instance_ids is None:
+            raise FormatError("the oracle segmenter reads the instance-id buffer: pass instance_ids")
+        ids = np.asarray(instance_ids)
+        if ids.shape != image.shape[:2] or not np.issubdtype(ids.dtype, np.integer):
+            raise FormatError(
+                f"instance_ids must be an integer array of shape {image.shape[:2]}, got {ids.dtype} {ids.shape}"
+            )
+        present, areas = np.unique(ids[ids > 0], return_counts=True)
+        visible = {
+            int(i): int(a)
+            for i, a in zip(present, areas)
+            if a >= self._config.min_mask_area_px and int(i) in self._labels
+        }
+        best: tuple[int, int, str] | None = None
+        for label, label_words in {self._labels[i]: self._label_words[i] for i in visible}.items():
+            start = _first_occurrence(words, label_words)
+            if start is not None:
+                key = (start, -len(label_words), label)
+                best = key if best is None or key < best else best
+        if best is None:
+            return SegmentationResult(mask=None, score=0.0)
+        label = best[2]
+        candidates = [i for i in visible if self._labels[i] == label]
+        matches = {
+            i: sum(_first_occurrence(words, phrase) is not None for phrase in self._attribute_words.get(i, ()))
+            for i in candidates
+        }
+        if max(matches.values()) > 0:
+            candidates = [i for i in candidates if matches[i] == max(matches.values())]
+        chosen = min(candidates, key=lambda i: (-visible[i], i))
+        return SegmentationResult(mask=ids == chosen, score=1.0, label=label, instance_id=chosen)
+
+
+def _first_occurrence(words: tuple[str, ...], phrase: tuple[str, ...]) -> int | None:
+    """Index of the first run of ``words`` matching ``phrase`` word by word (plurals too), or None."""
+    for start in range(len(words) - len(phrase) + 1):
+        if all(w in (p, p + "s", p + "es") for w, p in zip(words[start : start + len(phrase)], phrase)):
+            return start
+    return None
+
+
+@dataclass(frozen=True, slots=True)
+class SamSegmenterConfig:
+    """Settings of :class:`SamSegmenter`.
+
+    Attributes:
+        sam_weights_path: local ultralytics SAM-family weights (``sam2.1_b.pt``, ``sam_b.pt``,
+            ``mobile_sam.pt``); required.
+        detector_weights_path: local ultralytics YOLO-World weights (``yolov8s-worldv2.pt``);
+            required. Setting its classes runs its CLIP text encoder, whose weights ultralytics
+            keeps in its own cache: have them there beforehand when offline.
+        device: torch device of both models (``"cpu"``, ``"cuda:0"``).
+        min_box_confidence: detector boxes below this score are ignored, in ``[0, 1]``.
+    """
+
+    sam_weights_path: str | None = None
+    detector_weights_path: str | None = None
+    device: str = "cpu"
+    min_box_confidence: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.device, str) or not self.device:
+            raise ConfigError(f"SamSegmenterConfig.device must be a non-empty string, got {self.device!r}")
+        value = self.min_box_confidence
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+            raise ConfigError(f"SamSegmenterConfig.min_box_confidence must be in [0, 1], got {value!r}")
+
+
+class SamSegmenter:
+    """A :class:`Segmenter` grounding SAM with YOLO-World boxes (module docstring).
+
+    Args:
+        config: weights files, device and box threshold.
+
+    Raises:
+        ConfigError: a weights path is missing (the message says which file to download) or
+            does not exist, or ultralytics cannot load it.
+        BackendUnavailable: ultralytics is not installed (``pip install 'obsgraph[perception]'``).
+    """
+
+    def __init__(self, config: SamSegmenterConfig | None = None) -> None:
+        self._config = SamSegmenterConfig() if config is None else config
+        sam_path = _weights_file(self._config.sam_weights_path, "sam_weights_path", SAM_WEIGHTS_HINT)
+        detector_path = _weights_file(
+            self._config.detector_weights_path, "detector_weights_path", DETECTOR_WEIGHTS_HINT
+        )
+        try:
+            from ultralytics import SAM, YOLOWorld
+        except ImportError as exc:
+            raise BackendUnavailable("SAM segmenter", "perception", str(exc)) from exc
+        try:
+            self._sam: Any = SAM(str(sam_path))
+            self._detector: Any = YOLOWorld(str(detector_path))
+        except (RuntimeError, OSError, ValueError, KeyError, TypeError, NotImplementedError) as exc:
+            raise ConfigError(f"ultralytics could not load {sam_path} and {detector_path}: {exc}") from exc
+        self._prompt: str | None = None
+
+    @property
+    def config(self) -> SamSegmenterConfig:
+        """The segmenter's settings."""
+        return self._config
+
+    def segment(
+        self, image_rgb: NDArray[np.uint8], description: str, *, instance_ids: NDArray[np.integer] | None = None
+    ) -> SegmentationResult:
+        """The SAM mask of the best YOLO-World box for ``description`` (``instance_ids`` is ignored).
+
+        Raises:
+            FormatError: a malformed image or description.
+        """
+        image = _check_rgb(image_rgb)
+        prompt = " ".join(_check_description(description))
+        if prompt != self._prompt:
+            self._detector.set_classes([prompt])
+            self._prompt = prompt
+        bgr = np.ascontiguousarray(image[..., ::-1])  # ultralytics reads numpy images as OpenCV BGR
+        device, threshold = self._config.device, self._config.min_box_confidence
+        boxes = self._detector.predict(bgr, conf=threshold, device=device, verbose=False)[0].boxes
+        if boxes is None or len(boxes) == 0:
+            return SegmentationResult(mask=None, score=0.0, label=prompt)
+        confidences = boxes.conf.cpu().numpy()
+        best = int(np.argmax(confidences))
+        box = [float(v) for v in boxes.xyxy[best].cpu().numpy()]
+        masks = self._sam.predict(bgr, bboxes=[box], device=device, verbose=False)[0].masks
+        if masks is None or len(masks) == 0:
+            return SegmentationResult(mask=None, score=0.0, label=prompt)
+        mask = masks.data[0].cpu().numpy() > 0.5
+        if mask.shape != image.shape[:2]:
+            resized = Image.fromarray(mask).resize((image.shape[1], image.shape[0]), Image.Resampling.NEAREST)
+            mask = np.asarray(resized, dtype=bool)
+        return SegmentationResult(mask=mask, score=float(np.clip(confidences[best], 0.0, 1.0)), label=prompt)
+
+
+def _weights_file(path: str | None, name: str, hint: str) -> Path:
+    if path is None:
+        raise ConfigError(f"SamSegmenterConfig.{name} is not set: {hint}")
+    weights = Path(path).expanduser()
+    if not weights.is_file():
+        raise ConfigError(f"SamSegmenterConfig.{name}: no weights file at {weights} ({hint})")
+    return weights
+
+
+def _check_rgb(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
+    array = np.asarray(image)
+    if array.ndim != 3 or array.shape[2] != 3 or array.dtype != np.uint8:
+        raise FormatError(f"image_rgb must be a uint8 (H, W, 3) image, got {array.dtype} {array.shape}")
+    return array
+
+
+def _check_description(description: str) -> tuple[str, ...]:
+    words = description_words(description) if isinstance(description, str) else ()
+    if not words:
+        raise FormatError(f"a region description must contain words, got {description!r}")
+    return words

@@ -1,0 +1,455 @@
+"""Hierarchical coarse-to-fine retrieval over the scene graph (paper §3.2, DESIGN §5).
+
+:class:`HierarchicalRetriever` asks a :class:`~obsgraph.reasoning.reasoner.Reasoner` at most three
+queries per retrieval, each selecting at most ``k`` entries, the candidates of each layer
+restricted to the nodes connected to the previous layer's selection:
+
+1. **Rooms.** Every room of the graph is a candidate, described by its type (``"unknown"`` while
+   no evidence typed it) and the sorted classes of the objects assigned to it
+   (``select_rooms``, ≤ :attr:`RetrievalConfig.k_rooms`). The candidate views are then the views
+   assigned to the selected rooms (:meth:`SceneGraph.views_of_room`), ascending.
+   *Fallback:* when the graph has no rooms yet, when the query selects none, or when the selected
+   rooms have no views, the candidate views are all views of the view layer; a
+   :class:`RetrievalNote` in the trace says which case happened. A graph without rooms costs no
+   room query, so a retrieval never makes more than three calls.
+2. **Views, two stages.** (a) The candidate classes are the labels of the objects the candidate
+   views see, sorted alphabetically (labels that differ only in case or spacing count once); the
+   reasoner picks the task-relevant ones (``select_classes``, ≤ :attr:`RetrievalConfig.k_classes`).
+   (b) :func:`greedy_class_cover` picks the fewest candidate views covering those classes: each
+   step takes the view that sees the most still-uncovered relevant classes (ties: more objects of
+   relevant classes seen, then the lower view id), until every relevant class is covered, no view
+   adds one, or :attr:`RetrievalConfig.k_views` views are chosen. Each pick is a
+   :class:`CoverStep` of the trace.
+3. **Objects.** The candidates are the objects of the relevant classes that the selected views
+   see, ascending; when the candidate views came from selected rooms, objects assigned to a room
+   outside that selection are left out (unassigned objects stay). Each is given with its best
+   crop; the reasoner keeps those whose focused crop matters (``select_objects``,
+   ≤ :attr:`RetrievalConfig.k_objects`).
+
+A query whose candidate list would be empty is not asked. Every reply is filtered again with
+:func:`~obsgraph.reasoning.reasoner.filter_selection` (known candidates only, no repeats, at most
+``k``), whatever the reasoner; what was dropped is noted in the trace.
+
+Ablations are configurations (DESIGN §1.6): ``use_rooms=False`` is R1 (view layer only: no room
+query, the classes of all views, the cover, the objects: two calls), ``include_crops=False`` is R3
+(no instance layer: the object query is not asked and the evidence has no object crops).
+
+The output, a :class:`Retrieval`, is the interface to termination, exploration and answering;
+:meth:`Retrieval.evidence` turns it into the reasoning layer's
+:class:`~obsgraph.reasoning.reasoner.Evidence`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TypeAlias
+
+import numpy as np
+
+from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.ids import Layer, NodeId
+from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.reasoning.reasoner import (
+    ClassCandidates,
+    Evidence,
+    ObjectCandidate,
+    QueryTrace,
+    Reasoner,
+    RoomCandidate,
+    Task,
+    ViewEvidence,
+    check_selection_size,
+    filter_selection,
+    normalise_id,
+    normalise_label,
+)
+
+__all__ = [
+    "UNKNOWN_ROOM_TYPE",
+    "CoverStep",
+    "HierarchicalRetriever",
+    "Retrieval",
+    "RetrievalConfig",
+    "RetrievalNote",
+    "TraceEntry",
+    "greedy_class_cover",
+    "object_evidence",
+    "room_candidate",
+    "view_evidence",
+]
+
+#: How a room without a type (no evidence located in it yet) is described to the reasoner.
+UNKNOWN_ROOM_TYPE = "unknown"
+
+
+# --- configuration -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class RetrievalConfig:
+    """Settings of :class:`HierarchicalRetriever`.
+
+    Attributes:
+        k_rooms: most rooms the room query selects.
+        k_classes: most task-relevant classes the class query selects.
+        k_views: most views the greedy class cover picks.
+        k_objects: most objects the object query selects.
+        use_rooms: ask the room query and restrict the views to the selected rooms; False is
+            ablation R1 (the view layer only: classes over all views).
+        include_crops: ask the object query and put object crops in the evidence; False is
+            ablation R3 (no instance layer).
+    """
+
+    k_rooms: int = 5
+    k_classes: int = 5
+    k_views: int = 5
+    k_objects: int = 5
+    use_rooms: bool = True
+    include_crops: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("k_rooms", "k_classes", "k_views", "k_objects"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"RetrievalConfig.{name} must be a positive integer, got {value!r}")
+        for name in ("use_rooms", "include_crops"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"RetrievalConfig.{name} must be true or false, got {getattr(self, name)!r}")
+
+
+# --- records -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class CoverStep:
+    """One pick of :func:`greedy_class_cover`.
+
+    Attributes:
+        view_id: the view picked.
+        covered_classes: the relevant classes it newly covered, in the relevant classes' order.
+        n_relevant_objects: how many objects of relevant classes the view sees (the first
+            tie-break).
+    """
+
+    view_id: NodeId
+    covered_classes: tuple[str, ...]
+    n_relevant_objects: int
+
+
+@dataclass(frozen=True, slots=True)
+class RetrievalNote:
+    """A decision of the retriever that no query made: a fallback, or ids dropped from a reply.
+
+    Attributes:
+        text: what happened, in a sentence (``"no rooms in the graph: ..."``).
+    """
+
+    text: str
+
+
+#: One entry of a retrieval's trace: a reasoner reply's trace, a cover step or a note.
+TraceEntry: TypeAlias = QueryTrace | CoverStep | RetrievalNote
+
+
+def _check_node_ids(ids: tuple[NodeId, ...], layer: Layer, what: str) -> None:
+    if not isinstance(ids, tuple) or not all(isinstance(i, NodeId) and i.layer is layer for i in ids):
+        raise FormatError(f"Retrieval.{what} must be a tuple of {layer.name.lower()} ids, got {ids!r}")
+    if len(set(ids)) != len(ids):
+        raise FormatError(f"Retrieval.{what} must not repeat ids, got {[str(i) for i in ids]}")
+
+
+@dataclass(frozen=True, slots=True)
+class Retrieval:
+    """What a retrieval found for a task (DESIGN §5).
+
+    Attributes:
+        rooms: the selected rooms, most relevant first.
+        classes: the task-relevant object classes, most relevant first, spelled as in the graph.
+        views: the views picked by the class cover, in selection order.
+        objects: the objects whose crops matter, most useful first.
+        trace: the reasoner replies' traces, the cover steps and the retriever's notes, in the
+            order they happened.
+        n_llm_calls: reasoner queries asked (at most three for :class:`HierarchicalRetriever`).
+    """
+
+    rooms: tuple[NodeId, ...] = ()
+    classes: tuple[str, ...] = ()
+    views: tuple[NodeId, ...] = ()
+    objects: tuple[NodeId, ...] = ()
+    trace: tuple[TraceEntry, ...] = ()
+    n_llm_calls: int = 0
+
+    def __post_init__(self) -> None:
+        _check_node_ids(self.rooms, Layer.ROOM, "rooms")
+        _check_node_ids(self.views, Layer.VIEW, "views")
+        _check_node_ids(self.objects, Layer.OBJECT, "objects")
+        if not isinstance(self.classes, tuple) or not all(isinstance(c, str) and c.strip() for c in self.classes):
+            raise FormatError(f"Retrieval.classes must be a tuple of non-empty strings, got {self.classes!r}")
+        if isinstance(self.n_llm_calls, bool) or not isinstance(self.n_llm_calls, int) or self.n_llm_calls < 0:
+            raise FormatError(f"Retrieval.n_llm_calls must be a non-negative integer, got {self.n_llm_calls!r}")
+
+    @property
+    def is_empty(self) -> bool:
+        """Whether nothing to look at was retrieved (no view and no object)."""
+        return not self.views and not self.objects
+
+    @property
+    def query_traces(self) -> tuple[QueryTrace, ...]:
+        """The traces of the reasoner's replies, in query order."""
+        return tuple(entry for entry in self.trace if isinstance(entry, QueryTrace))
+
+    @property
+    def cover_steps(self) -> tuple[CoverStep, ...]:
+        """The picks of the class cover, in order."""
+        return tuple(entry for entry in self.trace if isinstance(entry, CoverStep))
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """The retriever's notes (fallbacks, dropped ids), in order."""
+        return tuple(entry.text for entry in self.trace if isinstance(entry, RetrievalNote))
+
+    def evidence(self, graph: SceneGraph, include_crops: bool = True) -> Evidence:
+        """The retrieved rooms, views (images, every object each shows, instance ids when the
+        frame store kept them) and objects (best crops unless ``include_crops`` is False, their
+        instance ids) as reasoning :class:`Evidence`, in this record's order.
+
+        Raises:
+            NodeNotFound: an id is not in ``graph`` (it is not the graph this was retrieved from).
+        """
+        return Evidence(
+            views=tuple(view_evidence(graph, v) for v in self.views),
+            objects=tuple(object_evidence(graph, o, include_crops) for o in self.objects),
+            rooms=tuple(room_candidate(graph, r) for r in self.rooms),
+        )
+
+
+# --- graph -> reasoning records ------------------------------------------------------------------
+
+
+def room_candidate(graph: SceneGraph, room: NodeId | str) -> RoomCandidate:
+    """The room as the room query sees it: its id, its type (:data:`UNKNOWN_ROOM_TYPE` when
+    untyped) and the sorted distinct classes of the objects assigned to it.
+
+    Raises:
+        NodeNotFound: ``room`` is not a room of ``graph``.
+    """
+    node = graph.get_room(room)
+    classes = sorted({obj.label for obj in graph.objects_of_room(node.id)})
+    return RoomCandidate(str(node.id), node.room_type or UNKNOWN_ROOM_TYPE, tuple(classes))
+
+
+def view_evidence(graph: SceneGraph, view: NodeId | str, object_ids: Sequence[NodeId] | None = None) -> ViewEvidence:
+    """A view as evidence: its decoded ``(H, W, 3)`` uint8 image (None when the frame store did
+    not keep it), ground-truth instance ids when the frame has them, and the labels and ids of
+    ``object_ids`` (default: every object the view sees), in that order.
+
+    Raises:
+        NodeNotFound: ``view`` or one of ``object_ids`` is not in ``graph``.
+    """
+    node = graph.get_view(view)
+    shown = node.object_ids if object_ids is None else tuple(object_ids)
+    labels = tuple(graph.get_object(o).label for o in shown)
+    image = node.image
+    return ViewEvidence(
+        view_id=str(node.id),
+        image=None if image is None else image.rgb,
+        object_labels=labels,
+        object_ids=tuple(str(o) for o in shown),
+        instance_ids=None if image is None else image.instance_ids,
+    )
+
+
+def object_evidence(graph: SceneGraph, obj: NodeId | str, include_crop: bool = True) -> ObjectCandidate:
+    """An object as evidence: its id, label and, when ``include_crop``, its best crop
+    (``(h, w, 3)`` uint8) with the crop's instance ids when known.
+
+    Raises:
+        NodeNotFound: ``obj`` is not an object of ``graph``.
+    """
+    node = graph.get_object(obj)
+    if not include_crop:
+        return ObjectCandidate(str(node.id), node.label)
+    return ObjectCandidate(
+        str(node.id), node.label, crop=node.best_crop.pixels, crop_instance_ids=node.crop_instance_ids
+    )
+
+
+# --- the class cover -----------------------------------------------------------------------------
+
+
+def greedy_class_cover(
+    graph: SceneGraph, view_ids: Sequence[NodeId | str], classes: Sequence[str], k: int
+) -> tuple[CoverStep, ...]:
+    """The fewest of ``view_ids`` (greedily) whose objects cover ``classes`` (DESIGN §5, step 2).
+
+    Each step picks the view seeing the most still-uncovered classes; ties go to the view seeing
+    more objects of the relevant classes, then to the lower view id. It stops when every class is
+    covered, when no view covers another one, or after ``k`` views. Labels are compared in
+    :func:`~obsgraph.reasoning.reasoner.normalise_label` form.
+
+    >>> greedy_class_cover(SceneGraph(), [], ["sofa"], k=5)
+    ()
+
+    Raises:
+        ConfigError: ``k`` is not a positive integer.
+        NodeNotFound: a view id is not in ``graph``.
+    """
+    check_selection_size(k)
+    relevant: dict[str, str] = {}
+    for label in classes:
+        relevant.setdefault(normalise_label(label), label)
+    views = sorted({graph.get_view(v).id for v in view_ids})
+    if not views or not relevant:
+        return ()
+    column = {key: j for j, key in enumerate(relevant)}
+    hits = [
+        (row, column[key])
+        for row, view in enumerate(views)
+        for obj in graph.objects_of_view(view)
+        if (key := normalise_label(obj.label)) in column
+    ]
+    rows, cols = np.array(hits, dtype=np.int64).reshape(-1, 2).T
+    covers = np.zeros((len(views), len(relevant)), dtype=bool)
+    covers[rows, cols] = True
+    n_relevant = np.bincount(rows, minlength=len(views))
+    uncovered = np.ones(len(relevant), dtype=bool)
+    spellings = list(relevant.values())
+    steps: list[CoverStep] = []
+    while len(steps) < k and uncovered.any():
+        gain = (covers & uncovered).sum(axis=1)
+        best = int(np.lexsort((np.arange(len(views)), -n_relevant, -gain))[0])
+        if gain[best] == 0:
+            break
+        new = covers[best] & uncovered
+        uncovered &= ~new
+        steps.append(CoverStep(views[best], tuple(spellings[j] for j in np.flatnonzero(new)), int(n_relevant[best])))
+    return tuple(steps)
+
+
+# --- the retriever -------------------------------------------------------------------------------
+
+
+class HierarchicalRetriever:
+    """ObsGraph's coarse-to-fine retrieval: rooms, then classes and a view cover, then objects
+    (module docstring).
+
+    Args:
+        reasoner: answers the room, class and object queries.
+        config: settings (:class:`RetrievalConfig`).
+
+    Raises:
+        ConfigError: ``config`` is not a :class:`RetrievalConfig`.
+    """
+
+    def __init__(self, reasoner: Reasoner, config: RetrievalConfig = RetrievalConfig()) -> None:
+        if not isinstance(config, RetrievalConfig):
+            raise ConfigError(f"config must be a RetrievalConfig, got {type(config).__name__}")
+        self._reasoner = reasoner
+        self._config = config
+
+    @property
+    def config(self) -> RetrievalConfig:
+        """The settings."""
+        return self._config
+
+    def __repr__(self) -> str:
+        return f"HierarchicalRetriever({self._reasoner!r}, {self._config!r})"
+
+    def retrieve(self, task: Task, graph: SceneGraph) -> Retrieval:
+        """Retrieve what ``graph`` holds for ``task`` with at most three reasoner queries."""
+        trace: list[TraceEntry] = []
+        rooms, candidate_views, from_rooms, room_calls = self._rooms(task, graph, trace)
+        classes, class_calls = self._classes(task, graph, candidate_views, trace)
+        steps = greedy_class_cover(graph, candidate_views, classes, self._config.k_views)
+        trace.extend(steps)
+        views = tuple(step.view_id for step in steps)
+        objects, object_calls = self._objects(task, graph, views, classes, rooms if from_rooms else None, trace)
+        return Retrieval(rooms, classes, views, objects, tuple(trace), room_calls + class_calls + object_calls)
+
+    def _rooms(
+        self, task: Task, graph: SceneGraph, trace: list[TraceEntry]
+    ) -> tuple[tuple[NodeId, ...], tuple[NodeId, ...], bool, int]:
+        """Step 1: ``(selected rooms, candidate views, whether the views came from the rooms, calls)``."""
+        all_views = tuple(graph.views)
+        if not self._config.use_rooms:
+            return (), all_views, False, 0
+        if not graph.rooms:
+            trace.append(RetrievalNote(f"no rooms in the graph: the candidate views are all {len(all_views)} views"))
+            return (), all_views, False, 0
+        candidates = [room_candidate(graph, r) for r in graph.rooms]
+        reply = self._reasoner.select_rooms(task, candidates, k=self._config.k_rooms)
+        kept = _kept(reply.room_ids, [c.room_id for c in candidates], self._config.k_rooms, "room ids",
+                     normalise_id, reply.trace, trace)
+        rooms = tuple(NodeId.parse(r) for r in kept)
+        room_views = tuple(sorted({v.id for r in rooms for v in graph.views_of_room(r)}))
+        if room_views:
+            return rooms, room_views, True, 1
+        why = "the room query selected no room" if not rooms else f"the selected rooms {', '.join(kept)} have no views"
+        trace.append(RetrievalNote(f"{why}: the candidate views are all {len(all_views)} views"))
+        return rooms, all_views, False, 1
+
+    def _classes(
+        self, task: Task, graph: SceneGraph, candidate_views: tuple[NodeId, ...], trace: list[TraceEntry]
+    ) -> tuple[tuple[str, ...], int]:
+        """Step 2a: ``(task-relevant classes among those the candidate views see, calls)``."""
+        spelling: dict[str, str] = {}
+        for label in sorted(graph.classes_of_views(candidate_views)):
+            spelling.setdefault(normalise_label(label), label)
+        if not spelling:
+            trace.append(RetrievalNote("the candidate views see no objects: the class query was not asked"))
+            return (), 0
+        candidates = ClassCandidates(tuple(spelling.values()))
+        reply = self._reasoner.select_classes(task, candidates, k=self._config.k_classes)
+        kept = _kept(reply.classes, candidates.classes, self._config.k_classes, "classes",
+                     normalise_label, reply.trace, trace)
+        return kept, 1
+
+    def _objects(
+        self,
+        task: Task,
+        graph: SceneGraph,
+        views: tuple[NodeId, ...],
+        classes: tuple[str, ...],
+        rooms: tuple[NodeId, ...] | None,
+        trace: list[TraceEntry],
+    ) -> tuple[tuple[NodeId, ...], int]:
+        """Step 3: ``(objects whose crops matter, calls)``; ``rooms`` restricts the candidates
+        when the views came from selected rooms (None otherwise)."""
+        if not self._config.include_crops or not views:
+            return (), 0
+        relevant = {normalise_label(c) for c in classes}
+        object_ids = sorted({
+            obj.id
+            for v in views
+            for obj in graph.objects_of_view(v)
+            if normalise_label(obj.label) in relevant
+            and (rooms is None or obj.room_id is None or obj.room_id in rooms)
+        })
+        if not object_ids:
+            trace.append(RetrievalNote(
+                "the selected views see no relevant object in the selected rooms: the object query was not asked"
+            ))
+            return (), 0
+        candidates = [object_evidence(graph, o) for o in object_ids]
+        reply = self._reasoner.select_objects(task, candidates, k=self._config.k_objects)
+        kept = _kept(reply.object_ids, [c.object_id for c in candidates], self._config.k_objects, "object ids",
+                     normalise_id, reply.trace, trace)
+        return tuple(NodeId.parse(o) for o in kept), 1
+
+
+def _kept(
+    returned: Sequence[str],
+    allowed: Sequence[str],
+    k: int,
+    what: str,
+    key: Callable[[str], str],
+    reply_trace: QueryTrace | None,
+    trace: list[TraceEntry],
+) -> tuple[str, ...]:
+    """Record a reply's trace, re-filter its selection and note what was dropped."""
+    if reply_trace is not None:
+        trace.append(reply_trace)
+    kept, violations = filter_selection(returned, allowed, k, key, what)
+    trace.extend(RetrievalNote(f"retriever: {v}") for v in violations)
+    return kept
