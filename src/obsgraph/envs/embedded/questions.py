@@ -1,0 +1,964 @@
+"""Questions about an embedded house, with answers, covering the OpenEQA categories (DESIGN §8).
+
+:func:`generate_questions` reads a :class:`~obsgraph.envs.embedded.house.House`'s ground truth
+and writes :class:`EmbeddedQuestion` records. Each question is built from a *template* (its
+:attr:`~EmbeddedQuestion.kind`) and kept only when its answer is unambiguous in that house:
+
+========================  ===========================  ==================================================
+kind                      OpenEQA category             example
+========================  ===========================  ==================================================
+``colour``                attribute recognition        What colour is the lamp in bedroom 2?
+``state``                 object state recognition     Is the fridge open or closed?
+``what_on``               object recognition           What is on the nightstand in bedroom 1?
+``above``                 object recognition           What is hanging above the sofa?
+``count``                 object recognition           How many chairs are in the dining room?
+``presence``              object recognition           Is there a piano in the living room?
+``room_of``               object localization          Which room is the washing machine in?
+``next_to``               spatial understanding        What is next to the bed in bedroom 1?
+``on_which``              spatial understanding        What is the kettle in the kitchen standing on?
+``function_object``       functional reasoning         What can I use to heat up food in the kitchen?
+``function_room``         functional reasoning         Where could I take a shower?
+``knowledge``             world knowledge              Which appliance in the kitchen keeps food cold?
+========================  ===========================  ==================================================
+
+**Naming an object.** A question names its object by category and, where needed, by room
+("the lamp in the bedroom"): a category found in several rooms is always qualified by the
+room, and only when that room holds exactly one instance of it; a category unique in the house
+is qualified with probability :attr:`QuestionConfig.optional_room_probability`. Instances count
+under their *head noun* too: a table lamp is a lamp, an alarm clock is a clock, an office chair
+is a chair (:func:`names_category`), so "the lamp in the bedroom" is rejected when the bedroom
+holds a lamp and a table lamp.
+
+**Answers** are canonical short strings, lower case: a colour name, ``open``/``closed``,
+``on``/``off``, ``up``/``down``, a category, a room type, ``yes``/``no`` or a number word.
+:attr:`EmbeddedQuestion.extra_answers` lists accepted synonyms (``gray``, ``television``, the
+room's name ``bedroom 2`` for the room type ``bedroom``); :func:`exact_match` is the
+exact-answer judge.
+
+**What a question says** is also kept machine-readable in :attr:`EmbeddedQuestion.spec`
+(a :class:`QuestionSpec`: kind, named category, named room, reference object, function or fact
+phrase), the part of a question a VLM reads from its text. The visual oracle
+(:mod:`obsgraph.envs.embedded.visual_oracle`) answers from a spec and images only; it never sees
+the answer, the evidence ids or the target.
+
+>>> from obsgraph.envs.embedded.house import generate_house
+>>> questions = generate_questions(generate_house(0), n=7, seed=0)
+>>> sorted({q.category for q in questions}) == sorted(OPENEQA_CATEGORIES)
+True
+>>> questions[0].question_id
+'0-000'
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Literal, get_args
+
+import numpy as np
+
+from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.envs.embedded.catalog import CATEGORIES, Placement, get_category, get_room_type
+from obsgraph.envs.embedded.house import GroundTruthObject, House
+
+__all__ = [
+    "OPENEQA_CATEGORIES",
+    "QUESTION_KINDS",
+    "CATEGORY_OF_KIND",
+    "NEEDS_TAGS",
+    "FUNCTION_PHRASES",
+    "KNOWLEDGE_FACTS",
+    "SYNONYMS",
+    "NUMBER_WORDS",
+    "NEXT_TO_RADIUS_M",
+    "ABOVE_MARGIN_M",
+    "ABOVE_MAX_GAP_M",
+    "OpenEQACategory",
+    "QuestionKind",
+    "NeedsTag",
+    "QuestionSpec",
+    "EmbeddedQuestion",
+    "QuestionConfig",
+    "QuestionMix",
+    "generate_questions",
+    "question_mix_report",
+    "exact_match",
+    "normalise_answer",
+    "names_category",
+    "plural_of",
+    "number_word",
+    "xy_gap_m",
+    "hangs_above",
+    "is_furniture",
+    "is_wall_item",
+]
+
+#: The seven OpenEQA question categories, spelled as in ``open-eqa-v0.json``.
+OpenEQACategory = Literal[
+    "object recognition",
+    "attribute recognition",
+    "object state recognition",
+    "object localization",
+    "spatial understanding",
+    "functional reasoning",
+    "world knowledge",
+]
+#: The accepted :data:`OpenEQACategory` values, in OpenEQA's order.
+OPENEQA_CATEGORIES: tuple[str, ...] = get_args(OpenEQACategory)
+
+#: The question templates (see the module table).
+QuestionKind = Literal[
+    "colour", "state", "what_on", "room_of", "next_to", "function_object", "knowledge",
+    "count", "on_which", "function_room", "above", "presence",
+]
+#: The accepted :data:`QuestionKind` values. Their order is the default round-robin order of
+#: :func:`generate_questions`: the first seven cover all seven OpenEQA categories.
+QUESTION_KINDS: tuple[str, ...] = get_args(QuestionKind)
+
+#: The OpenEQA category of each template.
+CATEGORY_OF_KIND: Mapping[str, str] = MappingProxyType(
+    {
+        "colour": "attribute recognition",
+        "state": "object state recognition",
+        "what_on": "object recognition",
+        "above": "object recognition",
+        "count": "object recognition",
+        "presence": "object recognition",
+        "room_of": "object localization",
+        "next_to": "spatial understanding",
+        "on_which": "spatial understanding",
+        "function_object": "functional reasoning",
+        "function_room": "functional reasoning",
+        "knowledge": "world knowledge",
+    }
+)
+
+#: The mechanisms of DESIGN §8 a question can need:
+#: ``room_context`` — the category exists in several rooms and the question names one;
+#: ``covisibility`` — the answer needs one image showing two objects;
+#: ``crop`` — a state, or an attribute or identity of a small object, needs more pixels than a
+#: wide view gives; ``room_exploration`` — the whole named room must be looked at (counts, and
+#: "no" answers); ``termination`` — stopping at the first look gives a wrong answer ("no").
+NeedsTag = Literal["room_context", "covisibility", "crop", "room_exploration", "termination"]
+#: The accepted :data:`NeedsTag` values.
+NEEDS_TAGS: tuple[str, ...] = get_args(NeedsTag)
+
+#: Functional phrases ("what can I use to …", "where could I …") and the categories that serve
+#: them; the visual oracle maps a phrase back to these categories, as a VLM's common sense would.
+FUNCTION_PHRASES: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "heat up food": ("microwave", "stove"),
+        "boil water": ("kettle", "stove"),
+        "make toast": ("toaster",),
+        "keep my drinks cold": ("fridge",),
+        "wash my hands": ("sink",),
+        "wash the dishes": ("dishwasher", "sink"),
+        "take a shower": ("shower",),
+        "have a bath": ("bathtub",),
+        "wash my clothes": ("washing machine",),
+        "dry my laundry": ("dryer",),
+        "iron a shirt": ("ironing board",),
+        "sleep for the night": ("bed",),
+        "hang up my coat": ("coat rack",),
+        "put away my shoes": ("shoe rack",),
+        "check how I look": ("mirror",),
+        "print a document": ("printer",),
+        "throw away rubbish": ("trash can",),
+        "watch a film": ("tv",),
+        "play some music": ("piano", "speaker"),
+        "read the time": ("clock", "alarm clock"),
+        "hang up my clothes": ("wardrobe",),
+        "repair a bicycle on a sturdy table": ("workbench",),
+    }
+)
+
+#: World-knowledge facts: category -> (the kind of thing it is, a fact that identifies it).
+KNOWLEDGE_FACTS: Mapping[str, tuple[str, str]] = MappingProxyType(
+    {
+        "fridge": ("appliance", "keeps food cold"),
+        "stove": ("appliance", "has burners that get hot"),
+        "microwave": ("appliance", "heats food with electromagnetic waves"),
+        "dishwasher": ("appliance", "cleans dirty plates with hot water"),
+        "washing machine": ("appliance", "spins clothes in a drum of soapy water"),
+        "dryer": ("appliance", "tumbles wet clothes in warm air"),
+        "toaster": ("appliance", "browns slices of bread"),
+        "kettle": ("appliance", "boils water for tea"),
+        "radiator": ("object", "warms the room when hot water runs through it"),
+        "piano": ("instrument", "has black and white keys"),
+        "bicycle": ("vehicle", "has two wheels and pedals"),
+        "car": ("vehicle", "runs on petrol or electricity"),
+        "plant": ("thing", "needs sunlight and water to grow"),
+        "candle": ("object", "gives light while its wick burns"),
+        "bookshelf": ("piece of furniture", "is made for storing books"),
+        "mirror": ("object", "shows your reflection"),
+        "whiteboard": ("object", "is written on with dry-erase markers"),
+        "toilet": ("fixture", "should be flushed after use"),
+        "shower": ("fixture", "sprays water from overhead"),
+        "bathtub": ("fixture", "can be filled with water to lie in"),
+    }
+)
+
+#: Accepted alternative answers, by canonical answer.
+SYNONYMS: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "grey": ("gray",),
+        "tv": ("television", "tv set"),
+        "fridge": ("refrigerator",),
+        "sofa": ("couch",),
+        "washing machine": ("washer",),
+        "trash can": ("bin", "garbage can", "wastebasket"),
+        "nightstand": ("bedside table",),
+        "laundry basket": ("hamper",),
+        "monitor": ("computer screen", "screen"),
+        "computer": ("pc", "desktop computer"),
+        "armchair": ("arm chair",),
+        "bathtub": ("bath", "tub"),
+        "cooking pot": ("pot",),
+        "tv stand": ("tv cabinet",),
+        "microwave": ("microwave oven",),
+        "stove": ("cooker",),
+        "plant": ("potted plant",),
+        "picture": ("painting",),
+        "living room": ("lounge",),
+        "on": ("switched on", "turned on"),
+        "off": ("switched off", "turned off"),
+        "open": ("opened",),
+        "closed": ("shut",),
+        "up": ("raised",),
+        "down": ("lowered",),
+    }
+)
+
+#: Number words by value, ``NUMBER_WORDS[3] == "three"``.
+NUMBER_WORDS: tuple[str, ...] = (
+    "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+    "eleven", "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen", "nineteen", "twenty",
+)
+
+#: Default footprint gap (metres) within which floor furniture is "next to" a reference.
+NEXT_TO_RADIUS_M = 0.5
+#: Default margin (metres) around furniture within which a wall item's centre hangs "above" it.
+ABOVE_MARGIN_M = 0.15
+#: Default largest height (metres) of a wall item's bottom above the furniture it hangs over.
+ABOVE_MAX_GAP_M = 1.0
+
+#: Categories no template asks about by default (a door belongs to the two rooms it joins).
+_DEFAULT_EXCLUDED = ("door",)
+#: How colour questions name a category whose colour is that of one part (a window's frame).
+_COLOUR_NOUNS = {"window": "window frame"}
+
+
+# --------------------------------------------------------------------------------------------
+# Records.
+
+
+@dataclass(frozen=True, slots=True)
+class QuestionSpec:
+    """What a question says, machine-readable: all a VLM would read from its text.
+
+    Attributes:
+        kind: the template (:data:`QuestionKind`).
+        category: the object category the question names as its subject (``"lamp"`` in
+            "Is the lamp in the bedroom on or off?"), or None when the subject is what is asked
+            (``what_on``, ``next_to``, ``above``, ``function_*``, ``knowledge``).
+        room: the room the question names, as it names it (a room name: ``"kitchen"``,
+            ``"bedroom 2"``), or None.
+        reference: the category of the reference object of a relation (the support of
+            ``what_on``, the neighbour of ``next_to``, the furniture under ``above``), or None.
+        phrase: the function phrase (a key of :data:`FUNCTION_PHRASES`) of ``function_*``, or
+            the fact (a value's second item in :data:`KNOWLEDGE_FACTS`) of ``knowledge``; else
+            None.
+    """
+
+    kind: QuestionKind
+    category: str | None = None
+    room: str | None = None
+    reference: str | None = None
+    phrase: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in QUESTION_KINDS:
+            raise FormatError(f"question kind must be one of {QUESTION_KINDS}, got {self.kind!r}")
+        if self.kind in ("function_object", "function_room") and self.phrase not in FUNCTION_PHRASES:
+            raise FormatError(f"a {self.kind} question needs a phrase of FUNCTION_PHRASES, got {self.phrase!r}")
+        if self.kind == "knowledge" and self.phrase not in {fact for _, fact in KNOWLEDGE_FACTS.values()}:
+            raise FormatError(f"a knowledge question needs a fact of KNOWLEDGE_FACTS, got {self.phrase!r}")
+
+    @property
+    def phrase_categories(self) -> tuple[str, ...]:
+        """The categories the function phrase or fact refers to (``()`` for other kinds)."""
+        if self.kind in ("function_object", "function_room") and self.phrase is not None:
+            return FUNCTION_PHRASES[self.phrase]
+        if self.kind == "knowledge":
+            return tuple(c for c, (_, fact) in KNOWLEDGE_FACTS.items() if fact == self.phrase)
+        return ()
+
+
+@dataclass(frozen=True, slots=True)
+class EmbeddedQuestion:
+    """One question about an embedded house, with its answer.
+
+    Attributes:
+        question_id: stable id ``f"{house_seed}-{n:03d}"`` (``n``: position in the generated list).
+        house_seed: the seed of the house it is about.
+        text: the question.
+        answer: the canonical short answer, lower case (module doc).
+        category: its OpenEQA category (:data:`OPENEQA_CATEGORIES`).
+        kind: its template (:data:`QUESTION_KINDS`).
+        spec: what the question says, machine-readable (:class:`QuestionSpec`).
+        evidence: the instance ids whose pixels answer it: the target, plus the reference object
+            of a relation; every counted instance of a count; ``()`` for a "no".
+        target_instance_id: the instance the question is about or whose category is the answer,
+            or None (counts, "no" answers).
+        room_index: the index of the room the question names, or None.
+        needs: the mechanisms it needs (:data:`NEEDS_TAGS`).
+        extra_answers: other accepted answers (synonyms, room names).
+    """
+
+    question_id: str
+    house_seed: int
+    text: str
+    answer: str
+    category: OpenEQACategory
+    kind: QuestionKind
+    spec: QuestionSpec
+    evidence: tuple[int, ...]
+    target_instance_id: int | None
+    room_index: int | None
+    needs: tuple[NeedsTag, ...] = ()
+    extra_answers: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.category not in OPENEQA_CATEGORIES:
+            raise FormatError(f"category must be one of {OPENEQA_CATEGORIES}, got {self.category!r}")
+        if self.kind != self.spec.kind or CATEGORY_OF_KIND[self.kind] != self.category:
+            raise FormatError(f"question {self.question_id}: kind {self.kind!r}, spec kind {self.spec.kind!r} and "
+                              f"category {self.category!r} disagree")
+        unknown = [t for t in self.needs if t not in NEEDS_TAGS]
+        if unknown:
+            raise FormatError(f"question {self.question_id}: unknown needs tags {unknown}; known: {NEEDS_TAGS}")
+        if not self.text.strip() or not self.answer.strip() or self.answer != self.answer.lower():
+            raise FormatError(f"question {self.question_id}: needs a text and a lower-case answer")
+
+
+@dataclass(frozen=True, slots=True)
+class QuestionConfig:
+    """Knobs of :func:`generate_questions`.
+
+    Attributes:
+        kinds: the templates to use, in round-robin order (a subset of :data:`QUESTION_KINDS`).
+        max_per_kind: at most this many questions of one template per house.
+        min_attribute_size_m: colour and state questions only about objects whose largest
+            bounding-box side is at least this (metres).
+        small_object_size_m: objects whose largest side is below this need a crop (``"crop"``)
+            for their colour or identity.
+        optional_room_probability: chance that an object whose category is unique in the house
+            is still named with its room.
+        next_to_radius_m: ``next_to`` candidates are floor-standing objects whose footprint lies
+            within this distance of the reference's footprint (metres); a question is kept only
+            when all candidates share one category.
+        above_margin_m: a wall item hangs above a piece of furniture when its footprint centre
+            lies within this distance of the furniture's footprint (metres) …
+        above_max_gap_m: … and its bottom is at most this far above the furniture's top (metres).
+        min_count: counts are asked only for at least this many instances …
+        max_count: … and at most this many.
+        absent_fraction: the share of ``presence`` questions whose answer is "no".
+        excluded_categories: categories no template asks about or answers with.
+    """
+
+    kinds: tuple[str, ...] = QUESTION_KINDS
+    max_per_kind: int = 4
+    min_attribute_size_m: float = 0.15
+    small_object_size_m: float = 0.35
+    optional_room_probability: float = 0.5
+    next_to_radius_m: float = NEXT_TO_RADIUS_M
+    above_margin_m: float = ABOVE_MARGIN_M
+    above_max_gap_m: float = ABOVE_MAX_GAP_M
+    min_count: int = 2
+    max_count: int = 8
+    absent_fraction: float = 0.5
+    excluded_categories: tuple[str, ...] = _DEFAULT_EXCLUDED
+
+    def __post_init__(self) -> None:
+        unknown = [k for k in self.kinds if k not in QUESTION_KINDS]
+        if not self.kinds or unknown or len(set(self.kinds)) != len(self.kinds):
+            raise ConfigError(f"kinds must be distinct kinds of {QUESTION_KINDS}, got {self.kinds}")
+        if self.max_per_kind < 1:
+            raise ConfigError(f"max_per_kind must be >= 1, got {self.max_per_kind}")
+        for name in ("min_attribute_size_m", "small_object_size_m", "next_to_radius_m", "above_margin_m",
+                     "above_max_gap_m"):
+            if not 0.0 <= getattr(self, name) <= 5.0:
+                raise ConfigError(f"{name} must be in [0, 5] metres, got {getattr(self, name)}")
+        for name in ("optional_room_probability", "absent_fraction"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if not 1 <= self.min_count <= self.max_count <= len(NUMBER_WORDS) - 1:
+            raise ConfigError(f"counts need 1 <= min_count <= max_count <= {len(NUMBER_WORDS) - 1}, got "
+                              f"{self.min_count}, {self.max_count}")
+        unknown_categories = [c for c in self.excluded_categories if c not in {s.name for s in CATEGORIES}]
+        if unknown_categories:
+            raise ConfigError(f"excluded_categories names unknown categories {unknown_categories}")
+
+
+@dataclass(frozen=True, slots=True)
+class QuestionMix:
+    """How many questions of each OpenEQA category and template a list holds.
+
+    Attributes:
+        by_category: count per OpenEQA category, every category listed (zeros included).
+        by_kind: count per template, every template listed.
+        total: the number of questions.
+    """
+
+    by_category: Mapping[str, int]
+    by_kind: Mapping[str, int]
+    total: int
+
+    def format(self) -> str:
+        """A plain-text table, one category per line, then the templates."""
+        lines = [f"{name:26s} {count:4d}" for name, count in self.by_category.items()]
+        lines.append(f"{'total':26s} {self.total:4d}")
+        lines.append("kinds: " + ", ".join(f"{k}={n}" for k, n in self.by_kind.items()))
+        return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers shared with the visual oracle.
+
+
+def names_category(name: str, category: str) -> bool:
+    """Whether the noun ``name`` names instances of ``category``: the category itself or one whose
+    head noun it is (``"lamp"`` names ``"table lamp"``, ``"chair"`` names ``"office chair"``)."""
+    return category == name or category.endswith(" " + name)
+
+
+def plural_of(noun: str) -> str:
+    """English plural of a category name (``"shelf"`` → ``"shelves"``, ``"bench"`` → ``"benches"``)."""
+    head, _, last = noun.rpartition(" ")
+    if last.endswith("f"):
+        word = last[:-1] + "ves"
+    elif last.endswith(("s", "sh", "ch", "x")):
+        word = last + "es"
+    else:
+        word = last + "s"
+    return f"{head} {word}" if head else word
+
+
+def number_word(value: int) -> str:
+    """The word for a count from 0 to 20 (``3`` → ``"three"``); raises :class:`FormatError` beyond."""
+    if not 0 <= value < len(NUMBER_WORDS):
+        raise FormatError(f"no number word for {value} (0 to {len(NUMBER_WORDS) - 1})")
+    return NUMBER_WORDS[value]
+
+
+def xy_gap_m(a: GroundTruthObject, b: GroundTruthObject) -> float:
+    """Distance (metres) between two objects' axis-aligned footprints in the floor plane (0 when
+    they overlap)."""
+    dx = max(a.bbox_min[0] - b.bbox_max[0], b.bbox_min[0] - a.bbox_max[0], 0.0)
+    dy = max(a.bbox_min[1] - b.bbox_max[1], b.bbox_min[1] - a.bbox_max[1], 0.0)
+    return float(np.hypot(dx, dy))
+
+
+def hangs_above(item: GroundTruthObject, furniture: GroundTruthObject, margin_m: float, max_gap_m: float) -> bool:
+    """Whether wall item ``item`` hangs above ``furniture``: the centre of its footprint lies within
+    ``margin_m`` of the furniture's footprint and its bottom is between the furniture's top (less
+    5 cm) and ``max_gap_m`` above it (metres, world frame)."""
+    cx = (item.bbox_min[0] + item.bbox_max[0]) / 2.0
+    cy = (item.bbox_min[1] + item.bbox_max[1]) / 2.0
+    inside = (furniture.bbox_min[0] - margin_m <= cx <= furniture.bbox_max[0] + margin_m
+              and furniture.bbox_min[1] - margin_m <= cy <= furniture.bbox_max[1] + margin_m)
+    gap = item.bbox_min[2] - furniture.bbox_max[2]
+    return inside and -0.05 <= gap <= max_gap_m
+
+
+def is_furniture(category: str) -> bool:
+    """Whether ``category`` stands on the floor and blocks walking (a bed, not a rug or a door)."""
+    spec = get_category(category)
+    return spec.placement in (Placement.FLOOR_WALL, Placement.FLOOR_FREE) and spec.blocks_walking
+
+
+def is_wall_item(category: str) -> bool:
+    """Whether ``category`` hangs on a wall (a picture, a mirror, a shelf; not a window)."""
+    return get_category(category).placement is Placement.WALL
+
+
+_ARTICLES = frozenset({"a", "an", "the"})
+_LEADING_PREPOSITIONS = frozenset({"in", "on", "at", "inside"})
+_NUMBER_INDEX = {word: str(i) for i, word in enumerate(NUMBER_WORDS)}
+
+
+def normalise_answer(text: str) -> str:
+    """An answer in comparable form: lower case, punctuation and articles dropped, a leading
+    preposition dropped (``"In the kitchen."`` → ``"kitchen"``), number words as digits."""
+    words = re.sub(r"[^a-z0-9 ]+", " ", text.lower().replace("-", " ")).split()
+    words = [w for w in words if w not in _ARTICLES]
+    if len(words) > 1 and words[0] in _LEADING_PREPOSITIONS:
+        words = words[1:]
+    return " ".join(_NUMBER_INDEX.get(w, w) for w in words)
+
+
+def exact_match(answer: str | None, question: EmbeddedQuestion) -> bool:
+    """The exact-answer judge: whether ``answer`` equals the question's answer or one of its
+    extra answers after :func:`normalise_answer` (a category answer may also be plural).
+    ``None`` (cannot tell) never matches."""
+    if answer is None:
+        return False
+    given = normalise_answer(answer)
+    accepted = {normalise_answer(a) for a in (question.answer, *question.extra_answers)}
+    accepted |= {normalise_answer(plural_of(a)) for a in (question.answer, *question.extra_answers)}
+    return given in accepted
+
+
+# --------------------------------------------------------------------------------------------
+# Generation.
+
+
+@dataclass(frozen=True, slots=True)
+class _Draft:
+    kind: QuestionKind
+    text: str
+    answer: str
+    spec: QuestionSpec
+    evidence: tuple[int, ...]
+    target: int | None
+    room_index: int | None
+    needs: tuple[NeedsTag, ...]
+    extra_answers: tuple[str, ...] = ()
+
+
+@dataclass(slots=True)
+class _Context:
+    """The house as the builders read it: rows by room, the rng and the config."""
+
+    house: House
+    config: QuestionConfig
+    rng: np.random.Generator
+    objects: tuple[GroundTruthObject, ...] = field(init=False)
+    by_id: dict[int, GroundTruthObject] = field(init=False)
+    by_room: dict[int, list[GroundTruthObject]] = field(init=False)
+
+    def __post_init__(self) -> None:
+        excluded = set(self.config.excluded_categories)
+        self.objects = tuple(o for o in self.house.ground_truth().objects if o.category not in excluded)
+        self.by_id = {o.instance_id: o for o in self.objects}
+        self.by_room = {r.index: [] for r in self.house.rooms}
+        for o in self.objects:
+            self.by_room[o.room_index].append(o)
+
+    def pick(self, options: Sequence[str]) -> str:
+        """One of ``options``, drawn with the rng."""
+        return options[int(self.rng.integers(len(options)))]
+
+    def named(self, name: str, room_index: int | None = None) -> list[GroundTruthObject]:
+        """Instances ``name`` names (head nouns included), in the house or in one room."""
+        rows = self.objects if room_index is None else self.by_room[room_index]
+        return [o for o in rows if names_category(name, o.category)]
+
+    def room_name(self, room_index: int) -> str:
+        return self.house.rooms[room_index].name
+
+    def room_type(self, room_index: int) -> str:
+        return self.house.rooms[room_index].room_type
+
+    def naming(self, row: GroundTruthObject) -> tuple[int | None, tuple[NeedsTag, ...]] | None:
+        """How a question names ``row`` by category: ``(room named or None, needs)``, or None when
+        its category cannot name it unambiguously (module doc)."""
+        if len(self.named(row.category, row.room_index)) != 1:
+            return None
+        if len(self.named(row.category)) > 1:
+            return row.room_index, ("room_context",)
+        if self.rng.random() < self.config.optional_room_probability:
+            return row.room_index, ()
+        return None, ()
+
+    def is_small(self, row: GroundTruthObject) -> bool:
+        return _size_m(row) < self.config.small_object_size_m
+
+
+def _size_m(row: GroundTruthObject) -> float:
+    return float(max(hi - lo for lo, hi in zip(row.bbox_min, row.bbox_max)))
+
+
+def _the_room(name: str) -> str:
+    """``"the kitchen"``, or ``"bedroom 2"`` for a numbered room name."""
+    return name if name[-1].isdigit() else f"the {name}"
+
+
+def _in_room(name: str) -> str:
+    """``"in the kitchen"``, or ``"in bedroom 2"`` for a numbered room name."""
+    return f"in {_the_room(name)}"
+
+
+def _qualified(category: str, room: str | None) -> str:
+    """``"lamp in bedroom 2"`` or ``"lamp"``."""
+    return f"{category} {_in_room(room)}" if room is not None else category
+
+
+def _article(noun: str) -> str:
+    return ("an " if noun[0] in "aeiou" else "a ") + noun
+
+
+def _room_answer_extras(ctx: _Context, rooms: set[int], answer: str) -> tuple[str, ...]:
+    names = sorted({ctx.room_name(r) for r in rooms} - {answer})
+    return tuple(SYNONYMS.get(answer, ())) + tuple(names)
+
+
+def _colour(ctx: _Context) -> list[_Draft]:
+    templates = ("What colour is the {x}?", "What color is the {x}?", "Which colour is the {x}?",
+                 "What is the colour of the {x}?")
+    drafts = []
+    for row in ctx.objects:
+        if _size_m(row) < ctx.config.min_attribute_size_m:
+            continue
+        naming = ctx.naming(row)
+        if naming is None:
+            continue
+        room_index, needs = naming
+        room = ctx.room_name(room_index) if room_index is not None else None
+        text = ctx.pick(templates).format(x=_qualified(_COLOUR_NOUNS.get(row.category, row.category), room))
+        needs = needs + (("crop",) if ctx.is_small(row) else ())
+        drafts.append(_Draft("colour", text, row.colour, QuestionSpec("colour", row.category, room),
+                             (row.instance_id,), row.instance_id, room_index, needs,
+                             SYNONYMS.get(row.colour, ())))
+    return drafts
+
+
+def _state(ctx: _Context) -> list[_Draft]:
+    templates = {
+        "closed": ("Is the {c}{r} open or closed?", "Is the {c}{r} currently open or shut?",
+                   "Has the {c}{r} been left open, or is it closed?"),
+        "off": ("Is the {c}{r} on or off?", "Is the {c}{r} switched on or off?",
+                "Is the {c}{r} turned on right now, or off?"),
+        "down": ("Is the seat of the {c}{r} up or down?", "Is the {c} seat{r} up or down?",
+                 "Has the seat of the {c}{r} been left up, or is it down?"),
+    }
+    drafts = []
+    for row in ctx.objects:
+        spec = get_category(row.category).state
+        if spec is None or row.state is None or _size_m(row) < ctx.config.min_attribute_size_m:
+            continue
+        naming = ctx.naming(row)
+        if naming is None:
+            continue
+        room_index, needs = naming
+        room = ctx.room_name(room_index) if room_index is not None else None
+        suffix = f" {_in_room(room)}" if room is not None else ""
+        text = ctx.pick(templates[spec.values[0]]).format(c=row.category, r=suffix)
+        drafts.append(_Draft("state", text, row.state, QuestionSpec("state", row.category, room),
+                             (row.instance_id,), row.instance_id, room_index, ("crop",) + needs,
+                             SYNONYMS.get(row.state, ())))
+    return drafts
+
+
+def _supported_by(ctx: _Context, support: GroundTruthObject) -> list[GroundTruthObject]:
+    return [o for o in ctx.objects if o.support_id == support.instance_id]
+
+
+def _what_on(ctx: _Context) -> list[_Draft]:
+    templates = ("What is on the {x}?", "What is standing on the {x}?", "What object sits on top of the {x}?")
+    drafts = []
+    for support in ctx.objects:
+        items = _supported_by(ctx, support)
+        if not items or len({o.category for o in items}) != 1:
+            continue
+        naming = ctx.naming(support)
+        if naming is None:
+            continue
+        room_index, needs = naming
+        room = ctx.room_name(room_index) if room_index is not None else None
+        answer = items[0].category
+        text = ctx.pick(templates).format(x=_qualified(support.category, room))
+        needs = ("covisibility",) + needs + (("crop",) if all(ctx.is_small(o) for o in items) else ())
+        drafts.append(_Draft("what_on", text, answer, QuestionSpec("what_on", None, room, support.category),
+                             (items[0].instance_id, support.instance_id), items[0].instance_id, room_index, needs,
+                             SYNONYMS.get(answer, ())))
+    return drafts
+
+
+def _above(ctx: _Context) -> list[_Draft]:
+    templates = ("What is hanging above the {x}?", "What is on the wall above the {x}?",
+                 "What hangs on the wall over the {x}?")
+    drafts = []
+    for furniture in ctx.objects:
+        if not is_furniture(furniture.category):
+            continue
+        items = [o for o in ctx.by_room[furniture.room_index] if is_wall_item(o.category)
+                 and hangs_above(o, furniture, ctx.config.above_margin_m, ctx.config.above_max_gap_m)]
+        if not items or len({o.category for o in items}) != 1:
+            continue
+        naming = ctx.naming(furniture)
+        if naming is None:
+            continue
+        room_index, needs = naming
+        room = ctx.room_name(room_index) if room_index is not None else None
+        answer = items[0].category
+        text = ctx.pick(templates).format(x=_qualified(furniture.category, room))
+        drafts.append(_Draft("above", text, answer, QuestionSpec("above", None, room, furniture.category),
+                             (items[0].instance_id, furniture.instance_id), items[0].instance_id, room_index,
+                             ("covisibility",) + needs, SYNONYMS.get(answer, ())))
+    return drafts
+
+
+def _count(ctx: _Context) -> list[_Draft]:
+    templates = ("How many {p} are {r}?", "How many {p} are there {r}?", "Count the {p} {r}: how many are there?")
+    drafts = []
+    for room in ctx.house.rooms:
+        counts = Counter(o.category for o in ctx.by_room[room.index])
+        for category in sorted(counts):
+            rows = ctx.named(category, room.index)
+            if len(rows) != counts[category] or not ctx.config.min_count <= len(rows) <= ctx.config.max_count:
+                continue
+            text = ctx.pick(templates).format(p=plural_of(category), r=_in_room(room.name))
+            needs: tuple[NeedsTag, ...] = ("room_exploration",)
+            if len(ctx.named(category)) > len(rows):
+                needs = ("room_context",) + needs
+            drafts.append(_Draft("count", text, number_word(len(rows)), QuestionSpec("count", category, room.name),
+                                 tuple(o.instance_id for o in rows), None, room.index, needs, (str(len(rows)),)))
+    return drafts
+
+
+def _presence(ctx: _Context) -> list[_Draft]:
+    templates = ("Is there {a} {r}?", "Does {n} have {a}?", "Can you see any {p} {r}?")
+    present: list[tuple[int, str]] = []
+    absent: list[tuple[int, str]] = []
+    for room in ctx.house.rooms:
+        here = {o.category for o in ctx.by_room[room.index]}
+        for spec in CATEGORIES:
+            if spec.name in ctx.config.excluded_categories:
+                continue
+            rows = ctx.named(spec.name, room.index)
+            if spec.name in here and all(o.category == spec.name for o in rows):
+                present.append((room.index, spec.name))
+            elif not rows and spec.weight_in(room.room_type) > 0 and not _is_anchor_of(spec.name, room.room_type):
+                absent.append((room.index, spec.name))
+    n_each = ctx.config.max_per_kind
+    n_absent = round(n_each * ctx.config.absent_fraction)
+    chosen = [(r, c, True) for r, c in _sample(ctx, present, n_each - n_absent)]
+    chosen += [(r, c, False) for r, c in _sample(ctx, absent, n_absent)]
+    drafts = []
+    for room_index, category, is_there in chosen:
+        room = ctx.room_name(room_index)
+        text = ctx.pick(templates).format(a=_article(category), r=_in_room(room), n=_the_room(room),
+                                          p=plural_of(category))
+        rows = ctx.named(category, room_index)
+        needs: tuple[NeedsTag, ...] = ("room_exploration", "termination") if not is_there else (
+            ("room_context",) if len(ctx.named(category)) > len(rows) else ())
+        drafts.append(_Draft("presence", text, "yes" if is_there else "no", QuestionSpec("presence", category, room),
+                             tuple(o.instance_id for o in rows), rows[0].instance_id if rows else None, room_index,
+                             needs))
+    return drafts
+
+
+def _is_anchor_of(category: str, room_type: str) -> bool:
+    """Whether every room of ``room_type`` is furnished with ``category`` (asking is pointless)."""
+    return any(category in a.categories and len(a.categories) == 1 and a.probability >= 1.0
+               for a in get_room_type(room_type).anchors)
+
+
+def _sample(ctx: _Context, items: list[tuple[int, str]], n: int) -> list[tuple[int, str]]:
+    order = ctx.rng.permutation(len(items))[:n]
+    return [items[int(i)] for i in sorted(order)]
+
+
+def _room_of(ctx: _Context) -> list[_Draft]:
+    templates = ("Which room is the {x} in?", "Where is the {x}?", "In which room can I find the {x}?",
+                 "Which room has the {x}?")
+    drafts = []
+    for category in sorted({o.category for o in ctx.objects}):
+        rows = ctx.named(category)
+        if len(rows) != 1:
+            continue
+        row = rows[0]
+        answer = ctx.room_type(row.room_index)
+        text = ctx.pick(templates).format(x=category)
+        drafts.append(_Draft("room_of", text, answer, QuestionSpec("room_of", category), (row.instance_id,),
+                             row.instance_id, None, (), _room_answer_extras(ctx, {row.room_index}, answer)))
+    return drafts
+
+
+def _next_to(ctx: _Context) -> list[_Draft]:
+    templates = ("What is next to the {x}?", "What stands beside the {x}?",
+                 "What piece of furniture is right next to the {x}?")
+    drafts = []
+    for reference in ctx.objects:
+        if not is_furniture(reference.category):
+            continue
+        near = sorted((xy_gap_m(o, reference), o.instance_id) for o in ctx.by_room[reference.room_index]
+                      if o.support_id is None and is_furniture(o.category)
+                      and not names_category(reference.category, o.category)
+                      and not names_category(o.category, reference.category)
+                      and xy_gap_m(o, reference) <= ctx.config.next_to_radius_m)
+        categories = {ctx.by_id[i].category for _, i in near}
+        if len(categories) != 1:
+            continue
+        nearest = ctx.by_id[near[0][1]]
+        naming = ctx.naming(reference)
+        if naming is None:
+            continue
+        room_index, needs = naming
+        room = ctx.room_name(room_index) if room_index is not None else None
+        text = ctx.pick(templates).format(x=_qualified(reference.category, room))
+        drafts.append(_Draft("next_to", text, nearest.category, QuestionSpec("next_to", None, room, reference.category),
+                             tuple(i for _, i in near) + (reference.instance_id,), nearest.instance_id, room_index,
+                             ("covisibility",) + needs, SYNONYMS.get(nearest.category, ())))
+    return drafts
+
+
+def _on_which(ctx: _Context) -> list[_Draft]:
+    templates = ("What is the {x} standing on?", "What piece of furniture is the {x} on?",
+                 "On what is the {x} placed?")
+    drafts = []
+    for row in ctx.objects:
+        support = ctx.by_id.get(row.support_id) if row.support_id is not None else None
+        if support is None:
+            continue
+        naming = ctx.naming(row)
+        if naming is None:
+            continue
+        room_index, needs = naming
+        room = ctx.room_name(room_index) if room_index is not None else None
+        text = ctx.pick(templates).format(x=_qualified(row.category, room))
+        needs = ("covisibility",) + needs + (("crop",) if ctx.is_small(row) else ())
+        drafts.append(_Draft("on_which", text, support.category, QuestionSpec("on_which", row.category, room),
+                             (row.instance_id, support.instance_id), support.instance_id, room_index, needs,
+                             SYNONYMS.get(support.category, ())))
+    return drafts
+
+
+def _function_object(ctx: _Context) -> list[_Draft]:
+    templates = ("What can I use to {f} {r}?", "If I want to {f} {r}, what should I use?",
+                 "What is there {r} that I could use to {f}?")
+    drafts = []
+    for room in ctx.house.rooms:
+        for phrase, categories in FUNCTION_PHRASES.items():
+            rows = [o for c in categories for o in ctx.named(c, room.index)]
+            found = {o.category for o in rows}
+            if len(found) != 1 or found - set(categories):
+                continue
+            answer = found.pop()
+            text = ctx.pick(templates).format(f=phrase, r=_in_room(room.name))
+            needs: tuple[NeedsTag, ...] = ("room_context",) if any(
+                o.room_index != room.index for c in categories for o in ctx.named(c)) else ()
+            drafts.append(_Draft("function_object", text, answer,
+                                 QuestionSpec("function_object", None, room.name, None, phrase),
+                                 tuple(o.instance_id for o in rows), rows[0].instance_id, room.index, needs,
+                                 SYNONYMS.get(answer, ())))
+    return drafts
+
+
+def _function_room(ctx: _Context) -> list[_Draft]:
+    templates = ("Where could I {f}?", "Which room should I go to if I want to {f}?", "Where in the house can I {f}?")
+    drafts = []
+    for phrase, categories in FUNCTION_PHRASES.items():
+        rows = [o for c in categories for o in ctx.named(c)]
+        types = {ctx.room_type(o.room_index) for o in rows}
+        if len(types) != 1:
+            continue
+        answer = types.pop()
+        text = ctx.pick(templates).format(f=phrase)
+        drafts.append(_Draft("function_room", text, answer, QuestionSpec("function_room", None, None, None, phrase),
+                             tuple(o.instance_id for o in rows), rows[0].instance_id, None, (),
+                             _room_answer_extras(ctx, {o.room_index for o in rows}, answer)))
+    return drafts
+
+
+def _knowledge(ctx: _Context) -> list[_Draft]:
+    templates = ("Which {k} {r} {f}?", "What {k} {r} {f}?", "{R}, which {k} {f}?")
+    drafts = []
+    for room in ctx.house.rooms:
+        for category, (kind_noun, fact) in KNOWLEDGE_FACTS.items():
+            rows = ctx.named(category, room.index)
+            if not rows or any(o.category != category for o in rows):
+                continue
+            in_room = _in_room(room.name)
+            text = ctx.pick(templates).format(k=kind_noun, r=in_room, f=fact, R=in_room[0].upper() + in_room[1:])
+            needs: tuple[NeedsTag, ...] = ("room_context",) if len(ctx.named(category)) > len(rows) else ()
+            drafts.append(_Draft("knowledge", text, category, QuestionSpec("knowledge", None, room.name, None, fact),
+                                 tuple(o.instance_id for o in rows), rows[0].instance_id, room.index, needs,
+                                 SYNONYMS.get(category, ())))
+    return drafts
+
+
+_BUILDERS: Mapping[str, Callable[[_Context], list[_Draft]]] = MappingProxyType(
+    {
+        "colour": _colour,
+        "state": _state,
+        "what_on": _what_on,
+        "room_of": _room_of,
+        "next_to": _next_to,
+        "function_object": _function_object,
+        "knowledge": _knowledge,
+        "count": _count,
+        "on_which": _on_which,
+        "function_room": _function_room,
+        "above": _above,
+        "presence": _presence,
+    }
+)
+
+
+def generate_questions(
+    house: House, n: int | None = None, seed: int = 0, config: QuestionConfig | None = None
+) -> list[EmbeddedQuestion]:
+    """Questions about ``house`` with unambiguous answers (module doc), deterministic in ``seed``.
+
+    Every template of ``config.kinds`` lists its valid questions in the house (phrasing and
+    optional room names drawn with the seed), shuffles them and keeps ``config.max_per_kind``;
+    the questions are then interleaved round-robin over the templates in ``config.kinds``
+    order, and the first ``n`` kept (all when ``n`` is None; fewer when the house offers fewer).
+    A shorter ``n`` gives a prefix of a longer one. Question texts are unique.
+
+    Raises:
+        ConfigError: ``n`` is negative, or ``seed`` is not a non-negative integer.
+    """
+    config = QuestionConfig() if config is None else config
+    if n is not None and (isinstance(n, bool) or n < 0):
+        raise ConfigError(f"n must be a non-negative integer or None, got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    ctx = _Context(house, config, np.random.default_rng([seed, house.seed]))
+    per_kind: list[list[_Draft]] = []
+    texts: set[str] = set()
+    for kind in config.kinds:
+        drafts = _BUILDERS[kind](ctx)
+        kept = []
+        for i in ctx.rng.permutation(len(drafts)):
+            draft = drafts[int(i)]
+            if draft.text not in texts and len(kept) < config.max_per_kind:
+                texts.add(draft.text)
+                kept.append(draft)
+        per_kind.append(kept)
+    ordered = [drafts[i] for i in range(config.max_per_kind) for drafts in per_kind if i < len(drafts)]
+    if n is not None:
+        ordered = ordered[:n]
+    return [
+        EmbeddedQuestion(
+            question_id=f"{house.seed}-{index:03d}",
+            house_seed=house.seed,
+            text=d.text,
+            answer=d.answer,
+            category=CATEGORY_OF_KIND[d.kind],  # type: ignore[arg-type]
+            kind=d.kind,
+            spec=d.spec,
+            evidence=d.evidence,
+            target_instance_id=d.target,
+            room_index=d.room_index,
+            needs=d.needs,
+            extra_answers=d.extra_answers,
+        )
+        for index, d in enumerate(ordered)
+    ]
+
+
+def question_mix_report(questions: Sequence[EmbeddedQuestion]) -> QuestionMix:
+    """Count ``questions`` per OpenEQA category and per template (every one listed, zeros included)."""
+    by_category = Counter(q.category for q in questions)
+    by_kind = Counter(q.kind for q in questions)
+    return QuestionMix(
+        MappingProxyType({c: by_category.get(c, 0) for c in OPENEQA_CATEGORIES}),
+        MappingProxyType({k: by_kind.get(k, 0) for k in QUESTION_KINDS}),
+        len(questions),
+    )
