@@ -8,11 +8,12 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.core.actions import Action
+from obsgraph.core.actions import Action, MoveTo, Stop
+from obsgraph.core.errors import FormatError, NavigationError
 from obsgraph.core.geometry import Pose
 from obsgraph.core.observation import Observation
 
-__all__ = ["Environment", "StepResult"]
+__all__ = ["Environment", "StepResult", "parse_action"]
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -55,3 +56,25 @@ class Environment(Protocol):
 
     def geodesic_distance(self, start_xy: NDArray[np.float64], goal_xy: NDArray[np.float64]) -> float:
         """Shortest navigable path length in metres (``inf`` when unreachable)."""
+
+
+def parse_action(action: Action, *, started: bool, done: bool) -> NDArray[np.float64] | None:
+    """Check ``action`` against an episode's state: the :class:`MoveTo` goal ``(x, y)``, or None
+    for a :class:`Stop`.
+
+    Raises:
+        NavigationError: before ``reset()`` or after the episode ended.
+        FormatError: an unknown action or a non-finite target.
+    """
+    if not started:
+        raise NavigationError("call reset() before step()")
+    if done:
+        raise NavigationError("the episode has ended (Stop was received); call reset()")
+    if isinstance(action, Stop):
+        return None
+    if not isinstance(action, MoveTo):
+        raise FormatError(f"unknown action {action!r}")
+    goal = np.array([action.x, action.y], dtype=np.float64)
+    if not np.isfinite(goal).all():
+        raise FormatError(f"MoveTo target must be finite, got {goal}")
+    return goal

@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from obsgraph.core.actions import Action, MoveTo, Stop
+from obsgraph.core.actions import Action
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import (
     BackendUnavailable,
@@ -62,7 +62,7 @@ from obsgraph.core.errors import (
 )
 from obsgraph.core.geometry import Pose, heading_of, is_base_pose
 from obsgraph.core.observation import Observation
-from obsgraph.envs.base import StepResult
+from obsgraph.envs.base import StepResult, parse_action
 from obsgraph.envs.embedded.env import RigConfig
 from obsgraph.envs.recorded.openeqa import WORLD_R_HABITAT, world_T_cam_from_habitat
 
@@ -368,18 +368,10 @@ class HabitatEnv:
         ``snap_radius_m``, else :class:`~obsgraph.core.TargetNotNavigable`; no path raises
         :class:`~obsgraph.core.TargetUnreachable`), then faces ``action.yaw`` or the direction walked;
         a :class:`Stop` ends the episode."""
-        if not self._started:
-            raise NavigationError("call reset() before step()")
-        if self._done:
-            raise NavigationError("the episode has ended (Stop was received); call reset()")
-        if isinstance(action, Stop):
+        goal_xy = parse_action(action, started=self._started, done=self._done)
+        if goal_xy is None:
             self._done = True
             return StepResult((), 0.0, self.agent_pose, done=True)
-        if not isinstance(action, MoveTo):
-            raise FormatError(f"unknown action {action!r}")
-        goal_xy = np.array([action.x, action.y], dtype=np.float64)
-        if not np.isfinite(goal_xy).all():
-            raise FormatError(f"MoveTo target must be finite, got {goal_xy}")
         goal = self._snap(self._habitat_at_floor(goal_xy), "target")
         path_points = self._find_path(self._position_habitat, goal)
         if path_points is None:

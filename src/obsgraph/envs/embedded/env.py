@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.core.actions import Action, MoveTo, Stop
-from obsgraph.core.errors import ConfigError, FormatError, NavigationError
+from obsgraph.core.actions import Action
+from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import Intrinsics, Pose, base_pose, camera_pose_from_yaw_pitch, heading_of
 from obsgraph.core.observation import Observation
-from obsgraph.envs.base import StepResult
+from obsgraph.envs.base import StepResult, parse_action
 from obsgraph.envs.embedded.house import House
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.render import RenderConfig, Renderer, make_renderer
@@ -128,18 +128,10 @@ class EmbeddedEnv:
         path (targets off the navigable space are snapped within ``snap_radius_m``, else
         :class:`~obsgraph.core.TargetNotNavigable`; disconnected targets raise
         :class:`~obsgraph.core.TargetUnreachable`); a :class:`Stop` ends the episode."""
-        if not self._started:
-            raise NavigationError("call reset() before step()")
-        if self._done:
-            raise NavigationError("the episode has ended (Stop was received); call reset()")
-        if isinstance(action, Stop):
+        goal = parse_action(action, started=self._started, done=self._done)
+        if goal is None:
             self._done = True
             return StepResult((), 0.0, self.agent_pose, done=True)
-        if not isinstance(action, MoveTo):
-            raise FormatError(f"unknown action {action!r}")
-        goal = np.array([action.x, action.y], dtype=np.float64)
-        if not np.isfinite(goal).all():
-            raise FormatError(f"MoveTo target must be finite, got {goal}")
         move = self.nav.advance(self._position_xy, goal, self.config.navigation.step_length_m)
         walked = np.asarray(move.position, dtype=np.float64) - self._position_xy
         if action.yaw is not None:
