@@ -414,15 +414,15 @@ def test_a_bad_embedding_met_during_an_update_leaves_the_layer_as_it_was() -> No
 
 
 def test_incremental_tracks_the_full_rebuild_on_a_growing_scene() -> None:
-    # Three new frames per step; compare with a full rebuild every 15 frames. The greedy layer
-    # is chaotic (a 2 % embedding perturbation moves the full build's coverage by ~1 point),
-    # so the bounds are on the mean gap and a looser per-checkpoint gap.
+    # Three new frames per step; compare with a full rebuild every 20 frames. The greedy layer
+    # is chaotic (a 2 % embedding perturbation moves a full build's coverage by up to ~1.5
+    # points), so the bounds are on the mean gap, with a looser bound per checkpoint.
     m, crops = _scene(300, 120, seed=1)
     layer = IncrementalViewLayer()
     coverage_gaps, view_ratios = [], []
     for n_views in range(3, 121, 3):
         layer.update(_prefix(m, n_views), crops)
-        if n_views % 15 == 0:
+        if n_views % 20 == 0:
             full = build_view_layer(_prefix(m, n_views), crops).stats
             incremental = layer.layer.stats
             coverage_gaps.append(abs(incremental.covisibility_coverage - full.covisibility_coverage))

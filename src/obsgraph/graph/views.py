@@ -37,6 +37,8 @@ n_objects)`` bool, ``M[v, o]`` iff object ``o`` was detected in view ``v``):
 :class:`IncrementalViewLayer` keeps the hierarchy and the assignment between steps and updates
 them locally (see its docstring); :class:`ViewSelector` is the protocol it shares with 3D-Mem's
 snapshot memory (:mod:`obsgraph.graph.snapshots`), so either can be the view layer of a graph.
+Both persist as a :class:`ViewSelectorState` (``to_state`` / ``from_state``). Views and objects
+are row and column indices of ``M`` here; the scene graph maps them to its ``V``/``O`` ids.
 """
 
 from __future__ import annotations
@@ -646,6 +648,7 @@ class _ViewAssigner:
         self._threshold = threshold
         self._preferred = preferred
         self._rows: dict[int, list[int]] = {}
+        self._row_reach: dict[int, int] = {}
         self.taken: set[int] = set()
         self.compared_mask = 0
 
@@ -663,7 +666,21 @@ class _ViewAssigner:
 
     def _members(self, view: int, objects: frozenset[int]) -> list[int]:
         """Positions, in the view's row, of the cluster's objects it detects."""
-        return [position for position, obj in enumerate(self._row(view)) if obj in objects]
+        row = self._row(view)
+        if objects.issuperset(row):
+            return list(range(len(row)))
+        return [position for position, obj in enumerate(row) if obj in objects]
+
+    def _reach(self, view: int, group: list[int]) -> int:
+        """Views that see one of the objects at ``group`` positions of the view's row."""
+        row = self._row(view)
+        if len(group) == len(row):
+            mask = self._row_reach.get(view)
+            if mask is None:
+                mask = functools.reduce(operator.or_, (self._object_masks[obj] for obj in row), 0)
+                self._row_reach[view] = mask
+            return mask
+        return functools.reduce(operator.or_, (self._object_masks[row[position]] for position in group), 0)
 
     def _descriptors(self, views: Sequence[int], groups: Sequence[list[int]]) -> NDArray[np.float64]:
         """``(len(views), d)`` unit descriptors (zero rows where nothing is known)."""
@@ -715,33 +732,24 @@ class _ViewAssigner:
         vectors = np.zeros((len(fresh) + len(relevant), self._crops.dim or 1))
         for index, vector in found:
             vectors[index] = vector
-        cosines = np.clip(vectors[: len(fresh)] @ vectors[len(fresh) :].T, -1.0, 1.0)
-        return cosines.max(axis=1).tolist()
+        return (vectors[: len(fresh)] @ vectors[len(fresh) :].T).max(axis=1).tolist()
 
     def _scores(self, fresh: list[int], fresh_groups: list[list[int]], objects: frozenset[int]) -> list[float]:
         """Per candidate, the highest cosine to a compared view sharing one of its cluster objects."""
         if len(objects) == 1:
             return self._leaf_scores(fresh, next(iter(objects)))
-        reach = []
-        for view, group in zip(fresh, fresh_groups, strict=True):
-            row = self._row(view)
-            mask = 0
-            for position in group:
-                mask |= self._object_masks[row[position]]
-            reach.append(mask & self.compared_mask)
+        reach = [self._reach(view, group) & self.compared_mask for view, group in zip(fresh, fresh_groups, strict=True)]
         relevant = _bits(functools.reduce(operator.or_, reach, 0))
         if not relevant:
             return [0.0] * len(fresh)
-        column = {view: index for index, view in enumerate(relevant)}
-        shared = np.zeros((len(fresh), len(relevant)), dtype=bool)
-        for index, mask in enumerate(reach):
-            shared[index, [column[view] for view in _bits(mask)]] = True
+        shared = np.array([[mask >> view & 1 for view in relevant] for mask in reach], dtype=bool)
         descriptors = self._descriptors(
             fresh + relevant, fresh_groups + [self._members(view, objects) for view in relevant]
         )
-        cosines = np.clip(descriptors[: len(fresh)] @ descriptors[len(fresh) :].T, -1.0, 1.0)
-        scores = np.where(shared, cosines, -np.inf).max(axis=1)
-        return np.where(np.isfinite(scores), scores, 0.0).tolist()
+        cosines = descriptors[: len(fresh)] @ descriptors[len(fresh) :].T
+        # -2 (below any cosine) marks views sharing nothing; a candidate sharing with none scores 0.
+        scores = np.where(shared, cosines, -2.0).max(axis=1)
+        return np.where(scores < -1.5, 0.0, scores).tolist()
 
     def choose(self, objects: frozenset[int], candidates: Iterable[int], reserved: Container[int] = ()) -> int | None:
         """Select and return the representative view of a cluster, or None to prune it.
