@@ -17,7 +17,7 @@ from obsgraph.core.errors import ObsGraphError
 __all__ = ["main", "build_parser"]
 
 #: Modules that contribute sub-commands, in the order they appear in ``--help``.
-COMMAND_MODULES: tuple[str, ...] = ("obsgraph.cli.sim",)
+COMMAND_MODULES: tuple[str, ...] = ("obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.bench", "obsgraph.cli.ask", "obsgraph.cli.demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,782 @@
+"""The task-aware agent loop (paper §3, DESIGN §6–§7): observations in, one action out.
+
+One :class:`Agent` runs every method; the methods are configurations (DESIGN §1.6,
+:data:`METHODS`). Each :meth:`Agent.step`:
+
+1. **Observe.** Integrates the step's frames (3 per step, 7 at the first, as the rig takes them)
+   into the :class:`~obsgraph.exploration.occupancy.OccupancyGrid` and marks the agent.
+2. **Update the graph.** Detects objects in every frame and calls
+   :meth:`~obsgraph.graph.builder.GraphBuilder.update`, with the grid's free cells as the free
+   space of the room segmentation and the agent's position for the view selector.
+3. **Retrieve** (:class:`~obsgraph.retrieval.hierarchical.HierarchicalRetriever`, or 3D-Mem's
+   :class:`~obsgraph.retrieval.baselines.ThreeDMemRetriever`) and turn the result into
+   :class:`~obsgraph.reasoning.reasoner.Evidence`.
+4. **Terminate?** ``check_termination`` on that evidence (its own query; not asked when nothing
+   was retrieved). A stop ends the episode with the reasoner's answer.
+5. **Options.** Updates the frontiers (new frontier views are rendered through the optional
+   ``render_view`` callback; offline, frontiers without images are fine), computes the room
+   exploration targets of the agent's room (the room of the room segmentation at the agent's
+   position) when retrieval returned it, and builds the option set
+   (:func:`~obsgraph.exploration.options.build_option_set`): frontiers always, room exploration
+   when the agent's room was retrieved, view refinement when views were retrieved.
+6. **Choose.** ``choose_exploration`` gets the options as reasoning records (one image each: the
+   option's first), the previous choice's option id and the evidence; it never outputs
+   coordinates. :func:`~obsgraph.exploration.options.resolve_choice` turns the choice into a
+   target and the step returns ``MoveTo(x, y, yaw)``; the environment walks at most its step
+   length (1 m) towards it.
+
+**Current target.** The previous choice is passed to the reasoner, which keeps going only if it
+picks the same option again: a frontier keeps its id across steps (the tracker matches it), so
+the offline reasoner's continuation bonus applies; a refinement chosen again reuses the target
+computed when it was first chosen (the viewpoint does not move while the agent walks to it).
+
+**Failures never crash the loop.** A refinement that cannot be resolved (the segmenter finds no
+region, no navigable viewpoint) falls back to the best-placed option with a precomputed target
+(the previous choice, else the first frontier, else the first room exploration); a move the
+environment refused (:meth:`Agent.report_failed_move`) excludes that option for the next step.
+Both are noted in the step's trace.
+
+**Budget.** After ``max_steps`` moves the agent stops with ``reasoner.answer`` on the last
+evidence. With no option left (nothing to explore) it stops the same way.
+
+**Search tasks (GOAT; hook, tested with EQA here).** ``check_termination`` returns the goal's
+object id. The agent stops when it is within ``goal_reach_distance_m`` of the camera position
+of the nearest view that shows that object; otherwise it walks there (choice kind ``"goal"``).
+
+**3D-Mem** (``method="3dmem"``): the builder should use the snapshot memory
+(:func:`builder_config_for`), the retriever is 3D-Mem's prefilter, the options are frontiers
+only, and when the reasoner implements
+:class:`~obsgraph.reasoning.reasoner.ThreeDMemReasoner` its single ``choose_snapshot`` query
+decides both: an answering snapshot ends the episode, a frontier is walked to. **E1** never
+activates room exploration; **E2** never activates view refinement.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Literal, get_args
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from obsgraph.agent.trace import (
+    ActionRecord,
+    ChoiceRecord,
+    EpisodeTrace,
+    LedgerDelta,
+    OptionRecord,
+    QueryRecord,
+    RetrievalSummary,
+    StepTrace,
+    StopReason,
+    TerminationRecord,
+    ledger_delta,
+)
+from obsgraph.core.actions import MoveTo, Stop
+from obsgraph.core.config import config_to_dict
+from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
+from obsgraph.core.geometry import Pose, heading_of
+from obsgraph.core.ids import NodeId, room_id
+from obsgraph.core.observation import Observation
+from obsgraph.exploration.frontiers import FrontierConfig, FrontierTracker
+from obsgraph.exploration.occupancy import CellState, OccupancyConfig, OccupancyGrid
+from obsgraph.exploration.options import (
+    ExplorationOption,
+    NavigationTarget,
+    OptionSet,
+    OptionSetConfig,
+    RoomContext,
+    ViewData,
+    build_option_set,
+    resolve_choice,
+)
+from obsgraph.exploration.room_exploration import room_exploration_targets, room_mask_on_grid
+from obsgraph.exploration.segmentation import Segmenter
+from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfig
+from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.perception.base import Detector
+from obsgraph.reasoning import reasoner as reasoning
+from obsgraph.reasoning.llm import Accounting
+from obsgraph.reasoning.reasoner import Evidence, QueryTrace, Reasoner, Task, ThreeDMemReasoner
+from obsgraph.retrieval.baselines import SnapshotRetrieval, ThreeDMemRetrievalConfig, ThreeDMemRetriever
+from obsgraph.retrieval.hierarchical import HierarchicalRetriever, Retrieval, RetrievalConfig
+
+__all__ = [
+    "METHODS",
+    "Agent",
+    "AgentConfig",
+    "AgentDecision",
+    "Method",
+    "builder_config_for",
+    "make_retriever",
+    "method_preset",
+]
+
+#: The methods one agent runs: ObsGraph, the 3D-Mem baseline, and the exploration ablations E1
+#: (no room exploration) and E2 (no view refinement).
+Method = Literal["obsgraph", "3dmem", "E1", "E2"]
+#: The accepted :data:`Method` values.
+METHODS: tuple[str, ...] = get_args(Method)
+
+#: Renders the rig camera at a pose (e.g. a frontier's view pose) for the options' pictures.
+RenderView = Callable[[Pose], Observation]
+
+
+@dataclass(frozen=True, slots=True)
+class AgentConfig:
+    """Settings of :class:`Agent` (strict: :func:`~obsgraph.core.config_from_dict`).
+
+    Attributes:
+        method: which method the loop runs (:data:`METHODS`, module docstring).
+        max_steps: the step budget: moves before the agent must answer.
+        retrieval: ObsGraph's hierarchical retrieval (methods other than ``"3dmem"``).
+        threedmem_retrieval: 3D-Mem's prefilter (``"3dmem"``).
+        occupancy: the occupancy grid.
+        frontiers: frontier extraction and tracking.
+        options: the option set (room pictures, refinement presets).
+        goal_reach_distance_m: a search stops within this distance of a view of its goal.
+        target_reached_m: a target counts as reached within this distance of the agent.
+        min_progress_m: a step that moves the agent less than this towards its target made no
+            progress.
+    """
+
+    method: Method = "obsgraph"
+    max_steps: int = 50
+    retrieval: RetrievalConfig = field(default_factory=RetrievalConfig)
+    threedmem_retrieval: ThreeDMemRetrievalConfig = field(default_factory=ThreeDMemRetrievalConfig)
+    occupancy: OccupancyConfig = field(default_factory=OccupancyConfig)
+    frontiers: FrontierConfig = field(default_factory=FrontierConfig)
+    options: OptionSetConfig = field(default_factory=OptionSetConfig)
+    goal_reach_distance_m: float = 1.0
+    target_reached_m: float = 0.5
+    min_progress_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(f"AgentConfig.method must be one of {METHODS}, got {self.method!r}")
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 0:
+            raise ConfigError(f"AgentConfig.max_steps must be a non-negative integer, got {self.max_steps!r}")
+        for name in ("goal_reach_distance_m", "target_reached_m", "min_progress_m"):
+            distance = getattr(self, name)
+            if isinstance(distance, bool) or not isinstance(distance, (int, float)) or not (
+                math.isfinite(distance) and distance > 0
+            ):
+                raise ConfigError(f"AgentConfig.{name} must be positive, got {distance!r}")
+
+    @property
+    def offers_room_exploration(self) -> bool:
+        """Whether room exploration can be activated (not for 3D-Mem and E1)."""
+        return self.method in ("obsgraph", "E2")
+
+    @property
+    def offers_view_refinement(self) -> bool:
+        """Whether view refinement can be activated (not for 3D-Mem and E2)."""
+        return self.method in ("obsgraph", "E1")
+
+
+def method_preset(method: Method, max_steps: int = 50) -> AgentConfig:
+    """The default configuration of ``method`` with a step budget of ``max_steps``."""
+    return AgentConfig(method=method, max_steps=max_steps)
+
+
+def builder_config_for(method: Method, base: GraphBuilderConfig | None = None) -> GraphBuilderConfig:
+    """The graph builder configuration ``method`` needs: ``base`` (default settings when None)
+    with 3D-Mem's snapshot memory as the view selector for ``"3dmem"``, ObsGraph's view layer
+    otherwise."""
+    if method not in METHODS:
+        raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
+    base = GraphBuilderConfig() if base is None else base
+    return replace(base, view_selector="3dmem" if method == "3dmem" else "obsgraph")
+
+
+def make_retriever(config: AgentConfig, reasoner: Reasoner) -> HierarchicalRetriever | ThreeDMemRetriever:
+    """The retriever of ``config.method``: 3D-Mem's prefilter for ``"3dmem"`` (the reasoner must
+    implement ``prefilter_classes``), ObsGraph's hierarchical retrieval otherwise."""
+    if config.method == "3dmem":
+        if not isinstance(reasoner, ThreeDMemReasoner):
+            raise ConfigError("the 3dmem method needs a reasoner with prefilter_classes and choose_snapshot")
+        return ThreeDMemRetriever(reasoner, config.threedmem_retrieval)
+    return HierarchicalRetriever(reasoner, config.retrieval)
+
+
+@dataclass(frozen=True, slots=True)
+class AgentDecision:
+    """What one :meth:`Agent.step` returns.
+
+    Attributes:
+        action: the action for the environment: :class:`MoveTo` or :class:`Stop`.
+        step_trace: what happened at the step.
+    """
+
+    action: MoveTo | Stop
+    step_trace: StepTrace
+
+
+@dataclass(frozen=True, slots=True)
+class _CurrentTarget:
+    """The option being walked to and its resolved target."""
+
+    option_id: str
+    target: NavigationTarget
+
+
+class Agent:
+    """The task-aware loop (module docstring); components are injected by the composition root.
+
+    Args:
+        config: the method and its settings.
+        reasoner: answers every query (an LLM reasoner or the offline reasoner).
+        detector: finds objects in each frame (e.g. the oracle detector).
+        builder: the scene-graph builder (fresh; :meth:`reset` needs one per episode — pass a
+            new agent or builder for each).
+        retriever: :class:`HierarchicalRetriever` (ObsGraph, E1, E2) or
+            :class:`ThreeDMemRetriever` (3D-Mem); see :func:`make_retriever`.
+        segmenter: gives the region mask of a view refinement; None disables resolving
+            refinements (they fall back, see the module docstring).
+        render_view: renders a camera pose (frontier views); None: frontiers have no image.
+        accounting: the ledger of the reasoner's LLM client, for the per-step cost; None: zeros.
+
+    Raises:
+        ConfigError: the retriever does not match ``config.method``.
+    """
+
+    def __init__(
+        self,
+        config: AgentConfig,
+        reasoner: Reasoner,
+        detector: Detector,
+        builder: GraphBuilder,
+        retriever: HierarchicalRetriever | ThreeDMemRetriever,
+        segmenter: Segmenter | None = None,
+        render_view: RenderView | None = None,
+        accounting: Accounting | None = None,
+    ) -> None:
+        if not isinstance(config, AgentConfig):
+            raise ConfigError(f"config must be an AgentConfig, got {type(config).__name__}")
+        wants_snapshots = config.method == "3dmem"
+        if wants_snapshots != isinstance(retriever, ThreeDMemRetriever):
+            expected = "ThreeDMemRetriever" if wants_snapshots else "HierarchicalRetriever"
+            raise ConfigError(f"method {config.method!r} needs a {expected}, got {type(retriever).__name__}")
+        self.config = config
+        self._reasoner = reasoner
+        self._detector = detector
+        self._builder = builder
+        self._retriever = retriever
+        self._segmenter = segmenter
+        self._render_view = render_view
+        self._accounting = accounting
+        self._task: Task | None = None
+        self._grid: OccupancyGrid | None = None
+        self._tracker = FrontierTracker(config.frontiers)
+        self._frames: dict[int, Observation] = {}
+        self._steps: list[StepTrace] = []
+        self._step = 0
+        self._max_steps = config.max_steps
+        self._current: _CurrentTarget | None = None
+        self._excluded: set[str] = set()
+        self._spent: set[str] = set()
+        self._pending_notes: list[str] = []
+        self._last_xy: NDArray[np.float64] | None = None
+        self._walked_m = 0.0
+        self._answer: str | None = None
+        self._stopped_by: StopReason | None = None
+
+    # ----------------------------------------------------------------------------- reads
+
+    @property
+    def graph(self) -> SceneGraph:
+        """The current scene graph."""
+        return self._builder.graph
+
+    @property
+    def builder(self) -> GraphBuilder:
+        """The graph builder (for saving the graph)."""
+        return self._builder
+
+    @property
+    def occupancy(self) -> OccupancyGrid:
+        """The occupancy grid of the episode; raises :class:`FormatError` before :meth:`reset`."""
+        if self._grid is None:
+            raise FormatError("the agent has no occupancy grid before reset()")
+        return self._grid
+
+    @property
+    def steps(self) -> tuple[StepTrace, ...]:
+        """The step traces so far."""
+        return tuple(self._steps)
+
+    @property
+    def is_done(self) -> bool:
+        """Whether the agent has stopped."""
+        return self._stopped_by is not None
+
+    def find_frame(self, frame_index: int) -> Observation | None:
+        """The observation of ``frame_index`` seen in this episode, or None."""
+        return self._frames.get(frame_index)
+
+    def trace(self) -> EpisodeTrace:
+        """The episode trace so far; raises :class:`FormatError` before :meth:`reset`."""
+        task = self._get_task()
+        return EpisodeTrace(
+            task_kind=task.kind, task_text=task.text, method=self.config.method, steps=tuple(self._steps),
+            answer=self._answer, stopped_by=self._stopped_by, path_length_m=self._walked_m,
+            config={**config_to_dict(self.config), "max_steps": self._max_steps},
+        )
+
+    # ----------------------------------------------------------------------------- loop
+
+    def reset(self, task: Task, bounds_xy: tuple[float, float, float, float], max_steps: int | None = None) -> None:
+        """Start an episode on ``task`` in the world extent ``bounds_xy`` (``(xmin, ymin, xmax,
+        ymax)``, metres) with a budget of ``max_steps`` moves (the config's when None).
+
+        Raises:
+            FormatError: ``task`` is not a :class:`Task`, or the bounds are malformed.
+            ConfigError: a negative budget, or the builder already holds frames.
+        """
+        if not isinstance(task, Task):
+            raise FormatError(f"task must be a Task, got {type(task).__name__}")
+        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0):
+            raise ConfigError(f"max_steps must be a non-negative integer, got {max_steps!r}")
+        if self._builder.graph.n_frames_seen:
+            raise ConfigError("the graph builder already holds frames: give each episode a fresh builder")
+        self._task = task
+        self._grid = OccupancyGrid(bounds_xy, self.config.occupancy)
+        self._tracker = FrontierTracker(self.config.frontiers)
+        self._frames = {}
+        self._steps = []
+        self._step = 0
+        self._max_steps = self.config.max_steps if max_steps is None else max_steps
+        self._current = None
+        self._excluded = set()
+        self._spent = set()
+        self._pending_notes = []
+        self._last_xy = None
+        self._walked_m = 0.0
+        self._answer = None
+        self._stopped_by = None
+
+    def report_failed_move(self, message: str) -> None:
+        """Tell the agent its last MoveTo was refused (a :class:`NavigationError` of the
+        environment): the option it was walking to is excluded at the next step."""
+        if self._current is not None:
+            self._excluded.add(self._current.option_id)
+            self._current = None
+        self._pending_notes.append(f"the previous move failed: {message}")
+
+    def step(
+        self, observations: Sequence[Observation], agent_pose: Pose, path_length_m: float | None = None
+    ) -> AgentDecision:
+        """One step of the loop (module docstring).
+
+        Args:
+            observations: the frames taken at this step (may be empty after a failed move).
+            agent_pose: the rig's base pose (or any pose whose heading is the agent's).
+            path_length_m: metres walked so far as the environment measured them; by default the
+                sum of straight-line moves between the positions the agent was given.
+
+        Raises:
+            FormatError: called before :meth:`reset` or after the agent stopped, or malformed
+                inputs.
+        """
+        task = self._get_task()
+        if self.is_done:
+            raise FormatError("the agent has stopped; call reset() for a new episode")
+        if not isinstance(agent_pose, Pose):
+            raise FormatError(f"agent_pose must be a Pose, got {type(agent_pose).__name__}")
+        agent_xy = np.asarray(agent_pose.translation[:2], dtype=np.float64)
+        agent_yaw = heading_of(agent_pose)
+        notes = self._pending_notes
+        self._pending_notes = []
+        self._check_progress(agent_xy, notes)
+        self._account_path(agent_xy, path_length_m)
+        before = self._accounting.summary() if self._accounting is not None else None
+        queries: list[QueryTrace] = []
+
+        observations = tuple(observations)
+        self._observe(observations, agent_xy)
+        graph = self._builder.graph
+        retrieval = self._retriever.retrieve(task, graph)
+        queries.extend(e for e in retrieval.trace if isinstance(e, QueryTrace))
+        evidence = retrieval.evidence(graph, self._include_crops)
+        summary = _retrieval_summary(retrieval)
+
+        termination = None
+        if self.config.method != "3dmem" and not retrieval.is_empty:
+            decision = self._reasoner.check_termination(task, evidence)
+            queries.extend(t for t in (decision.trace,) if t is not None)
+            termination = TerminationRecord(decision.stop, decision.answer, decision.confidence, decision.reason)
+            if decision.stop and decision.answer:
+                if not task.is_search:
+                    return self._finish(Stop(decision.answer), "termination", observations, agent_xy, agent_yaw,
+                                        summary, termination, (), (), None, queries, notes, before)
+                goal = self._goal_target(graph, decision.answer, agent_xy, decision.reason)
+                if goal is None:
+                    return self._finish(Stop(decision.answer), "goal_reached", observations, agent_xy, agent_yaw,
+                                        summary, termination, (), (), None, queries, notes, before)
+                return self._move(goal, observations, agent_xy, agent_yaw, summary, termination, (), (), queries,
+                                  notes, before)
+
+        if self._step >= self._max_steps:
+            return self._answer_and_stop("budget", task, evidence, observations, agent_xy, agent_yaw, summary,
+                                         termination, (), (), queries, notes, before)
+
+        option_set = self._option_set(retrieval, graph, agent_xy, agent_yaw, notes)
+        usable = tuple(o for o in option_set.options if o.option_id not in self._spent)
+        offered = tuple(o for o in usable if o.option_id not in self._excluded) or usable
+        self._excluded = set()
+        records = tuple(_option_record(o) for o in offered)
+        if not offered:
+            return self._answer_and_stop("no_options", task, evidence, observations, agent_xy, agent_yaw, summary,
+                                         termination, option_set.activated_kinds, records, queries, notes, before)
+
+        if self.config.method == "3dmem" and isinstance(self._reasoner, ThreeDMemReasoner):
+            snapshot = self._reasoner.choose_snapshot(
+                task, evidence.views, [_reasoning_option(o) for o in offered],
+                current_view=observations[-1].rgb if observations else None, objects=evidence.objects,
+            )
+            queries.extend(t for t in (snapshot.trace,) if t is not None)
+            if snapshot.kind == "snapshot":
+                answer = snapshot.object_id if task.is_search else snapshot.answer
+                if answer:
+                    return self._finish(Stop(answer), "snapshot", observations, agent_xy, agent_yaw, summary,
+                                        termination, option_set.activated_kinds, records, None, queries, notes,
+                                        before)
+                notes.append(f"snapshot {snapshot.option_id} was chosen without an answer: exploring on")
+                chosen_id, reason, refinement = offered[0].option_id, "no frontier was chosen", None
+            else:
+                chosen_id, reason, refinement = snapshot.option_id, snapshot.reason, None
+        else:
+            previous = self._previous_option_id(offered)
+            choice = self._reasoner.choose_exploration(
+                task, [_reasoning_option(o) for o in offered], _context(graph, agent_xy, self._builder),
+                previous_option_id=previous, evidence=None if retrieval.is_empty else evidence,
+            )
+            queries.extend(t for t in (choice.trace,) if t is not None)
+            chosen_id, reason, refinement = choice.option_id, choice.reason, choice.refinement
+
+        chosen = self._resolve(option_set, offered, chosen_id, refinement, reason, notes)
+        return self._move(chosen, observations, agent_xy, agent_yaw, summary, termination,
+                          option_set.activated_kinds, records, queries, notes, before)
+
+    # ----------------------------------------------------------------------------- steps
+
+    @property
+    def _include_crops(self) -> bool:
+        return self.config.method == "3dmem" or self.config.retrieval.include_crops
+
+    def _get_task(self) -> Task:
+        if self._task is None:
+            raise FormatError("call Agent.reset(task, bounds_xy) before stepping")
+        return self._task
+
+    def _check_progress(self, agent_xy: NDArray[np.float64], notes: list[str]) -> None:
+        """Retire a refinement whose viewpoint was reached or that made no progress (it is not
+        offered again), and skip for one step any other option that made no progress."""
+        current = self._current
+        if current is None or self._last_xy is None:
+            return
+        target = np.array([current.target.x, current.target.y])
+        reached = float(np.hypot(*(agent_xy - target))) <= self.config.target_reached_m
+        stuck = float(np.hypot(*(agent_xy - self._last_xy))) < self.config.min_progress_m
+        if current.target.kind == "view_refinement" and (reached or stuck):
+            self._spent.add(current.option_id)
+            self._current = None
+            why = "its viewpoint was reached" if reached else "the agent could not get closer to its viewpoint"
+            notes.append(f"refinement {current.option_id} is done: {why}")
+        elif stuck:
+            self._excluded.add(current.option_id)
+            self._current = None
+            notes.append(f"no progress towards {current.option_id}: not offered at this step")
+
+    def _account_path(self, agent_xy: NDArray[np.float64], path_length_m: float | None) -> None:
+        if path_length_m is not None:
+            if not (isinstance(path_length_m, (int, float)) and math.isfinite(path_length_m) and path_length_m >= 0):
+                raise FormatError(f"path_length_m must be a non-negative number, got {path_length_m!r}")
+            self._walked_m = float(path_length_m)
+        elif self._last_xy is not None:
+            self._walked_m += float(np.hypot(*(agent_xy - self._last_xy)))
+        self._last_xy = agent_xy
+
+    def _observe(self, observations: tuple[Observation, ...], agent_xy: NDArray[np.float64]) -> None:
+        grid = self.occupancy
+        for observation in observations:
+            if not isinstance(observation, Observation):
+                raise FormatError(f"observations must be Observation records, got {type(observation).__name__}")
+            grid.integrate(observation, agent_xy=agent_xy)
+            self._frames[observation.frame_index] = observation
+        grid.mark_agent(agent_xy)
+        if not observations:
+            return
+        detections = [self._detector.detect(o) for o in observations]
+        free = FreeSpaceMap(np.array(grid.state == CellState.FREE), grid.origin_xy, grid.config.cell_size_m)
+        self._builder.update(observations, detections, free_space=free, agent_xy=agent_xy)
+
+    def _view_data(self, graph: SceneGraph, view: NodeId) -> ViewData | None:
+        node = graph.get_view(view)
+        frame = self._frames.get(node.frame_index)
+        if frame is None:
+            return None
+        labels = tuple(graph.get_object(o).label for o in node.object_ids)
+        return ViewData(view, frame, labels)
+
+    def _agent_room(
+        self, retrieval: Retrieval, graph: SceneGraph, agent_xy: NDArray[np.float64]
+    ) -> RoomContext | None:
+        segmentation = graph.room_segmentation
+        index = self._builder.room_layer.room_at(agent_xy)
+        if index is None or segmentation is None or not graph.has_node(room_id(index)):
+            return None
+        room = graph.get_room(room_id(index))
+        if room.id not in retrieval.rooms:
+            return None
+        mask = room_mask_on_grid(self.occupancy, segmentation, room.region_label)
+        targets = room_exploration_targets(self.occupancy, mask, agent_xy, self.config.options.room_exploration)
+        views = tuple(v for v in (self._view_data(graph, view.id) for view in graph.views_of_room(room.id)) if v)
+        labels = tuple(dict.fromkeys(o.label for o in graph.objects_of_room(room.id)))
+        return RoomContext(room.id, room.name, mask, targets, views, labels)
+
+    def _option_set(
+        self,
+        retrieval: Retrieval | SnapshotRetrieval,
+        graph: SceneGraph,
+        agent_xy: NDArray[np.float64],
+        agent_yaw: float,
+        notes: list[str],
+    ) -> OptionSet:
+        grid = self.occupancy
+        frontiers = self._tracker.update(grid, agent_xy, self._step)
+        if self._render_view is not None:
+            for frontier in frontiers:
+                if not frontier.has_image:
+                    self._tracker.attach_image(frontier.id, self._render_view(frontier.view_pose).rgb)
+        frontiers = list(self._tracker.frontiers)
+        rooms: tuple[NodeId, ...] = ()
+        agent_room = None
+        views: list[ViewData] = []
+        if isinstance(retrieval, Retrieval):
+            if self.config.offers_room_exploration:
+                rooms = retrieval.rooms
+                agent_room = self._agent_room(retrieval, graph, agent_xy)
+            if self.config.offers_view_refinement:
+                for view in retrieval.views:
+                    data = self._view_data(graph, view)
+                    if data is None:
+                        notes.append(f"{view} has no stored frame: not offered for refinement")
+                    else:
+                        views.append(data)
+        return build_option_set(frontiers, rooms, agent_room, views, grid, agent_xy, agent_yaw, self.config.options)
+
+    def _previous_option_id(self, offered: Sequence[ExplorationOption]) -> str | None:
+        frontier = self._tracker.find_previous_choice()
+        if frontier is not None and any(o.option_id == frontier.name for o in offered):
+            return frontier.name
+        if self._current is not None and any(o.option_id == self._current.option_id for o in offered):
+            return self._current.option_id
+        return None
+
+    def _resolve(
+        self,
+        option_set: OptionSet,
+        offered: Sequence[ExplorationOption],
+        chosen_id: str,
+        refinement: reasoning.RefinementRequest | None,
+        reason: str,
+        notes: list[str],
+    ) -> ChoiceRecord:
+        """The chosen option's target, or a fallback's when it cannot be resolved."""
+        continued = self._current is not None and self._current.option_id == chosen_id
+        option = next((o for o in offered if o.option_id == chosen_id), None)
+        target: NavigationTarget | None = None
+        if option is None:
+            notes.append(f"the reasoner chose {chosen_id!r}, which is not an offered option")
+        elif continued and option.kind == "view_refinement" and self._current is not None:
+            target = self._current.target
+        else:
+            try:
+                target = resolve_choice(option_set, chosen_id, refinement, self._segmenter, self.occupancy,
+                                        self.config.options)
+            except (NavigationError, FormatError, ConfigError, NodeNotFound) as exc:
+                notes.append(f"{chosen_id} could not be resolved ({exc}): falling back")
+        if target is None:
+            fallback = self._fallback(offered)
+            if fallback is None:
+                raise NavigationError(f"no option with a target to fall back on (offered: {[o.option_id for o in offered]})")
+            x, y, yaw = fallback.get_target()
+            target = NavigationTarget(x, y, yaw, fallback.option_id, fallback.kind,
+                                      f"fallback to {fallback.option_id}: {chosen_id} could not be resolved")
+            continued = self._current is not None and self._current.option_id == fallback.option_id
+        self._current = _CurrentTarget(target.option_id, target)
+        if target.kind == "frontier":
+            self._tracker.mark_chosen(int(target.option_id[1:]))
+        return ChoiceRecord(
+            option_id=target.option_id, kind=target.kind, reason=reason, target_xy=(target.x, target.y),
+            target_yaw=target.yaw, target_reason=target.reason,
+            refinement_strategy=None if target.refinement is None else target.refinement.strategy,
+            refinement_region=None if refinement is None or target.kind != "view_refinement"
+            else refinement.region_description,
+            continued=continued,
+        )
+
+    def _fallback(self, offered: Sequence[ExplorationOption]) -> ExplorationOption | None:
+        movable = [o for o in offered if o.has_target]
+        if self._current is not None:
+            same = next((o for o in movable if o.option_id == self._current.option_id), None)
+            if same is not None:
+                return same
+        frontiers = [o for o in movable if o.kind == "frontier"]
+        return (frontiers or movable or [None])[0]
+
+    def _goal_target(
+        self, graph: SceneGraph, object_text: str, agent_xy: NDArray[np.float64], reason: str
+    ) -> ChoiceRecord | None:
+        """For a found search goal: None when the agent is close enough to stop, else where to walk."""
+        try:
+            views = graph.views_of_object(reasoning.normalise_id(object_text))
+        except (NodeNotFound, FormatError):
+            return None
+        if not views:
+            return None
+        cameras = np.array([v.camera_position[:2] for v in views])
+        distances = np.hypot(*(cameras - agent_xy).T)
+        nearest = int(np.argmin(distances))
+        if distances[nearest] <= self.config.goal_reach_distance_m:
+            return None
+        view = views[nearest]
+        x, y = (float(c) for c in cameras[nearest])
+        self._current = None
+        return ChoiceRecord(object_text, "goal", reason, (x, y), heading_of(view.world_T_cam),
+                            f"the camera position of {view.id}, the nearest view of {object_text}")
+
+    # ----------------------------------------------------------------------------- endings
+
+    def _answer_and_stop(
+        self,
+        why: StopReason,
+        task: Task,
+        evidence: Evidence,
+        observations: tuple[Observation, ...],
+        agent_xy: NDArray[np.float64],
+        agent_yaw: float,
+        summary: RetrievalSummary,
+        termination: TerminationRecord | None,
+        activated: tuple[str, ...],
+        options: tuple[OptionRecord, ...],
+        queries: list[QueryTrace],
+        notes: list[str],
+        before: object,
+    ) -> AgentDecision:
+        answer = self._reasoner.answer(task, evidence)
+        queries.extend(t for t in (answer.trace,) if t is not None)
+        return self._finish(Stop(answer.text), why, observations, agent_xy, agent_yaw, summary, termination,
+                            activated, options, None, queries, notes, before)
+
+    def _finish(
+        self,
+        action: Stop,
+        why: StopReason,
+        observations: tuple[Observation, ...],
+        agent_xy: NDArray[np.float64],
+        agent_yaw: float,
+        summary: RetrievalSummary,
+        termination: TerminationRecord | None,
+        activated: tuple[str, ...],
+        options: tuple[OptionRecord, ...],
+        choice: ChoiceRecord | None,
+        queries: list[QueryTrace],
+        notes: list[str],
+        before: object,
+    ) -> AgentDecision:
+        self._answer = action.answer
+        self._stopped_by = why
+        record = ActionRecord("stop", answer=action.answer)
+        return self._record(action, record, why, observations, agent_xy, agent_yaw, summary, termination, activated,
+                            options, choice, queries, notes, before)
+
+    def _move(
+        self,
+        choice: ChoiceRecord,
+        observations: tuple[Observation, ...],
+        agent_xy: NDArray[np.float64],
+        agent_yaw: float,
+        summary: RetrievalSummary,
+        termination: TerminationRecord | None,
+        activated: tuple[str, ...],
+        options: tuple[OptionRecord, ...],
+        queries: list[QueryTrace],
+        notes: list[str],
+        before: object,
+    ) -> AgentDecision:
+        action = MoveTo(choice.target_xy[0], choice.target_xy[1], choice.target_yaw)
+        record = ActionRecord("move_to", action.x, action.y, action.yaw)
+        decision = self._record(action, record, None, observations, agent_xy, agent_yaw, summary, termination,
+                                activated, options, choice, queries, notes, before)
+        self._step += 1
+        return decision
+
+    def _record(
+        self,
+        action: MoveTo | Stop,
+        record: ActionRecord,
+        why: StopReason | None,
+        observations: tuple[Observation, ...],
+        agent_xy: NDArray[np.float64],
+        agent_yaw: float,
+        summary: RetrievalSummary,
+        termination: TerminationRecord | None,
+        activated: tuple[str, ...],
+        options: tuple[OptionRecord, ...],
+        choice: ChoiceRecord | None,
+        queries: list[QueryTrace],
+        notes: list[str],
+        before: object,
+    ) -> AgentDecision:
+        ledger = LedgerDelta()
+        if self._accounting is not None and before is not None:
+            ledger = ledger_delta(before, self._accounting.summary())  # type: ignore[arg-type]
+        graph_summary = self._builder.graph.summary()
+        trace = StepTrace(
+            step=self._step, agent_xy=(float(agent_xy[0]), float(agent_xy[1])), agent_yaw=float(agent_yaw),
+            frame_indices=tuple(o.frame_index for o in observations), graph_rooms=graph_summary.rooms,
+            graph_views=graph_summary.views, graph_objects=graph_summary.objects, retrieval=summary,
+            termination=termination, activated_kinds=tuple(activated), options=options, choice=choice,
+            action=record, queries=tuple(QueryRecord.from_query_trace(q) for q in queries), ledger=ledger,
+            path_length_m=self._walked_m, notes=tuple(notes), stop_reason=why,
+        )
+        self._steps.append(trace)
+        return AgentDecision(action, trace)
+
+
+# --------------------------------------------------------------------------------- helpers
+
+
+def _retrieval_summary(retrieval: Retrieval | SnapshotRetrieval) -> RetrievalSummary:
+    notes = tuple(e.text for e in retrieval.trace if not isinstance(e, QueryTrace) and hasattr(e, "text"))
+    rooms = retrieval.rooms if isinstance(retrieval, Retrieval) else ()
+    return RetrievalSummary(
+        rooms=tuple(str(r) for r in rooms), classes=tuple(retrieval.classes),
+        views=tuple(str(v) for v in retrieval.views), objects=tuple(str(o) for o in retrieval.objects), notes=notes,
+    )
+
+
+def _option_record(option: ExplorationOption) -> OptionRecord:
+    return OptionRecord(option.option_id, option.kind, option.description, len(option.images), option.target_xy)
+
+
+def _reasoning_option(option: ExplorationOption) -> reasoning.ExplorationOption:
+    """The reasoning layer's record of an option: its first picture only."""
+    image = np.array(option.images[0]) if option.images else None
+    return reasoning.ExplorationOption(option.option_id, option.kind, option.description, image, option.labels)
+
+
+def _context(graph: SceneGraph, agent_xy: ArrayLike, builder: GraphBuilder) -> str:
+    """What is known so far, in words (no coordinates)."""
+    summary = graph.summary()
+    index = builder.room_layer.room_at(agent_xy)
+    where = ""
+    if index is not None and graph.has_node(room_id(index)):
+        room = graph.get_room(room_id(index))
+        where = f" The agent is in {room.id} ({room.name})."
+    return (f"Memory holds {summary.rooms} rooms, {summary.views} views and {summary.objects} objects "
+            f"from {summary.frames_seen} frames.{where}")

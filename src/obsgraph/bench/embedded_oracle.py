@@ -1,0 +1,156 @@
+"""Oracle perception and eyes for embedded houses: the same for every method (DESIGN §8).
+
+:func:`embedded_perception` wires, for one :class:`~obsgraph.envs.embedded.house.House`:
+
+- the **detector**: :class:`~obsgraph.perception.oracle.OracleDetector` over the house's
+  instance labels, with the catalog's confusion groups (used only when the detector's
+  ``confusion_rate`` is positive);
+- the **room classifier** the graph builder calls for each new view:
+  :class:`~obsgraph.perception.rooms.OracleRoomClassifier` over the ground-truth room type of
+  every object, adapted to the builder's ``RoomQuery`` callable;
+- the **segmenter** of view refinement: :class:`~obsgraph.exploration.segmentation.OracleSegmenter`
+  over the instance labels, with each object's colour as an attribute phrase;
+- the **visual answerer** of the offline reasoner: :class:`OracleVisualAnswerer`, the
+  :class:`~obsgraph.envs.embedded.visual_oracle.VisualOracle` behind the reasoning layer's
+  :class:`~obsgraph.reasoning.reasoner.VisualAnswerer` protocol.
+
+:class:`OracleVisualAnswerer` knows the questions it may be asked (the oracle reads a question's
+:class:`~obsgraph.envs.embedded.questions.QuestionSpec`, not its text) and finds the one whose
+text is the task's. Each evidence view with instance ids becomes an oracle ``"view"`` image, each
+object crop with instance ids a ``"crop"`` image (images without instance ids are not shown: the
+oracle cannot see them). The oracle's answer, confidence, reason and limitation pass through (its
+limitation vocabulary is the reasoning layer's: ``"too_small"`` when it saw the target with too
+few pixels, ``"needs_context"`` when it saw it out of context); the view id is that of the first
+view the answer was read from. Search tasks are not answered by this oracle (it reads questions):
+it says it cannot tell.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.envs.embedded.catalog import CATEGORIES
+from obsgraph.envs.embedded.house import House
+from obsgraph.envs.embedded.questions import EmbeddedQuestion
+from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
+from obsgraph.exploration.segmentation import OracleSegmenter, OracleSegmenterConfig
+from obsgraph.graph.builder import RoomClassifierFn, RoomQuery
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
+from obsgraph.perception.oracle import OracleConfig, OracleDetector
+from obsgraph.perception.rooms import OracleRoomClassifier, OracleRoomClassifierConfig, RoomPrediction
+from obsgraph.reasoning.reasoner import Evidence, Task, VisualAnswer
+
+__all__ = ["EmbeddedPerception", "EmbeddedPerceptionConfig", "OracleVisualAnswerer", "embedded_perception"]
+
+
+class OracleVisualAnswerer:
+    """The visual oracle as the offline reasoner's eyes (module docstring).
+
+    Args:
+        oracle: the house's visual oracle.
+        questions: the questions tasks may ask (matched by their exact text).
+
+    Raises:
+        FormatError: two questions share a text.
+    """
+
+    def __init__(self, oracle: VisualOracle, questions: Sequence[EmbeddedQuestion]) -> None:
+        self._oracle = oracle
+        self._questions: dict[str, EmbeddedQuestion] = {}
+        for question in questions:
+            if question.text in self._questions:
+                raise FormatError(f"two questions share the text {question.text!r}")
+            self._questions[question.text] = question
+
+    def __repr__(self) -> str:
+        return f"OracleVisualAnswerer({self._oracle!r}, {len(self._questions)} questions)"
+
+    def get_question(self, task: Task) -> EmbeddedQuestion:
+        """The question whose text is ``task``'s; raises :class:`ConfigError` for an unknown one."""
+        question = self._questions.get(task.text)
+        if question is None:
+            raise ConfigError(f"the oracle visual answerer was not given the question {task.text!r}")
+        return question
+
+    def answer(self, task: Task, evidence: Evidence) -> VisualAnswer:
+        """What the oracle reads from ``evidence``'s images about ``task`` (module docstring)."""
+        if task.is_search:
+            return VisualAnswer(None, 0.0, "the embedded visual oracle answers questions, not searches")
+        question = self.get_question(task)
+        images: list[OracleImage] = []
+        sources: list[str | None] = []
+        for view in evidence.views:
+            if view.image is not None and view.instance_ids is not None:
+                images.append(OracleImage(view.image, view.instance_ids, "view"))
+                sources.append(view.view_id)
+        for obj in evidence.objects:
+            if obj.crop is not None and obj.crop_instance_ids is not None:
+                images.append(OracleImage(obj.crop, obj.crop_instance_ids, "crop"))
+                sources.append(None)
+        if not images:
+            return VisualAnswer(None, 0.0, "no image with instance ids in the evidence")
+        reply = self._oracle.answer(question, images)
+        view_id = next((sources[i] for i in reply.image_indices if sources[i] is not None), None)
+        return VisualAnswer(reply.answer, reply.confidence if reply.answer is not None else 0.0, reply.reason,
+                            reply.limitation, view_id)
+
+
+@dataclass(frozen=True, slots=True)
+class EmbeddedPerceptionConfig:
+    """Settings of the oracle components of :func:`embedded_perception`.
+
+    Attributes:
+        detector: the oracle detector's filters and noise.
+        room_classifier: the oracle room classifier's noise.
+        segmenter: the oracle segmenter's settings.
+        visual_oracle: the visual oracle's pixel thresholds.
+        room_types: the room types of the room layer (the builder's ``rooms.room_types``).
+    """
+
+    detector: OracleConfig = OracleConfig()
+    room_classifier: OracleRoomClassifierConfig = OracleRoomClassifierConfig()
+    segmenter: OracleSegmenterConfig = OracleSegmenterConfig()
+    visual_oracle: VisualOracleConfig = VisualOracleConfig()
+    room_types: tuple[str, ...] = DEFAULT_ROOM_TYPES
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class EmbeddedPerception:
+    """The oracle components for one house (module docstring).
+
+    Attributes:
+        detector: the oracle detector.
+        room_classifier: the builder's room classifier callable (``RoomQuery -> RoomPrediction``).
+        segmenter: the oracle segmenter.
+        visual_answerer: the offline reasoner's eyes.
+    """
+
+    detector: OracleDetector
+    room_classifier: RoomClassifierFn
+    segmenter: OracleSegmenter
+    visual_answerer: OracleVisualAnswerer
+
+
+def embedded_perception(
+    house: House, questions: Sequence[EmbeddedQuestion], config: EmbeddedPerceptionConfig | None = None
+) -> EmbeddedPerception:
+    """The oracle detector, room classifier, segmenter and visual answerer of ``house``."""
+    config = EmbeddedPerceptionConfig() if config is None else config
+    table = house.ground_truth()
+    confusions = {c.name: c.similar for c in CATEGORIES if c.similar}
+    detector = OracleDetector(house.instance_labels, config.detector, confusions=confusions)
+    type_of_room = {room.index: room.room_type for room in table.rooms}
+    classifier = OracleRoomClassifier(
+        {o.instance_id: type_of_room[o.room_index] for o in table.objects}, config.room_types, config.room_classifier
+    )
+
+    def classify(query: RoomQuery) -> RoomPrediction:
+        return classifier.classify(query.object_labels, query.rgb, view_index=query.frame_index,
+                                   view_instance_ids=query.instance_ids)
+
+    segmenter = OracleSegmenter(house.instance_labels, {o.instance_id: (o.colour,) for o in table.objects},
+                                config.segmenter)
+    answerer = OracleVisualAnswerer(VisualOracle(table, config.visual_oracle), questions)
+    return EmbeddedPerception(detector, classify, segmenter, answerer)

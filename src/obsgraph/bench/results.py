@@ -1,0 +1,414 @@
+"""Resumable benchmark results: one JSON file per question, the resolved config, summary tables.
+
+Run folder layout::
+
+    <run>/config.json               the resolved configuration of the run
+    <run>/<method>/<question_id>.json   one :class:`QuestionResult` per question and method
+    <run>/summary.json, summary.md      the summary (:func:`summarise`, :func:`write_summary`)
+
+Result files are written atomically (a temporary file renamed into place), so an interrupted run
+leaves only complete files, and :meth:`ResultStore.has` lets a re-run skip finished questions.
+Each file names what the answering model was given (rooms, views, crops) and what it cost
+(reasoner queries with their prompt names and hashes, LLM calls, images, tokens, latency), so a
+reader can audit why an answer was right or wrong.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import tempfile
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from obsgraph.bench.metrics import bootstrap_ci
+from obsgraph.core.config import config_from_dict, config_to_dict
+from obsgraph.core.errors import ConfigError, FormatError
+
+__all__ = [
+    "CONFIG_FILE",
+    "SUMMARY_JSON",
+    "SUMMARY_MD",
+    "CategoryScore",
+    "MethodSummary",
+    "QueryRecord",
+    "QuestionResult",
+    "ResultStore",
+    "format_markdown",
+    "format_table",
+    "summarise",
+    "write_summary",
+]
+
+CONFIG_FILE = "config.json"
+SUMMARY_JSON = "summary.json"
+SUMMARY_MD = "summary.md"
+#: Config keys that may differ between runs sharing a folder (the methods of a resumed run).
+_RESUMABLE_KEYS = frozenset({"methods", "method_configs", "progress"})
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+@dataclass(frozen=True, slots=True)
+class QueryRecord:
+    """One reasoner query made for a question (offline or LLM, counted the same way).
+
+    Attributes:
+        query: the reasoner method (``"select_rooms"``, ``"answer"``...).
+        model: the model that answered, or ``"offline"``.
+        prompt_name: the prompt file, or None (offline reasoner).
+        prompt_hash: its SHA-256, or None.
+        n_images: images sent with the query.
+    """
+
+    query: str
+    model: str
+    prompt_name: str | None
+    prompt_hash: str | None
+    n_images: int
+
+
+@dataclass(frozen=True, slots=True)
+class QuestionResult:
+    """The outcome of one question under one method.
+
+    Attributes:
+        question_id: the question's id.
+        method: the method's name.
+        scene: the house seed (``"1003"``) or the episode folder it is about.
+        question: the question text.
+        category: its OpenEQA category.
+        kind: its template (embedded) or ``""``.
+        answer: the method's answer.
+        reference: the reference answer.
+        extra_answers: further accepted answers.
+        score: 0–100 (exact judge: 0 or 100; LLM-Match: ``100·(s−1)/4``).
+        correct: whether the exact judge accepted the answer, or None under LLM-Match.
+        judge: ``"exact"`` or ``"llm-match"``.
+        answer_reason: why the answering model answered so.
+        rooms: retrieved room ids (``R2``).
+        classes: task-relevant classes retrieval picked.
+        views: the view ids whose images were given (``V12``; frames for multiframe).
+        objects: the object ids whose crops were given.
+        retrieved_objects: every object id retrieval named (with or without a crop).
+        images_given: images given to the answering model (views + crops).
+        queries: the reasoner queries made, in order (retrieval, answer; not the judge).
+        llm_calls: LLM calls from the ledger (judge excluded), 0 offline.
+        llm_images: images sent over those calls.
+        input_tokens: prompt tokens over those calls.
+        output_tokens: reply tokens over those calls.
+        latency_s: wall-clock seconds of retrieval and answering.
+        notes: the retriever's notes (fallbacks, dropped ids).
+    """
+
+    question_id: str
+    method: str
+    scene: str
+    question: str
+    category: str
+    kind: str
+    answer: str
+    reference: str
+    extra_answers: tuple[str, ...]
+    score: float
+    correct: bool | None
+    judge: str
+    answer_reason: str
+    rooms: tuple[str, ...]
+    classes: tuple[str, ...]
+    views: tuple[str, ...]
+    objects: tuple[str, ...]
+    retrieved_objects: tuple[str, ...]
+    images_given: int
+    queries: tuple[QueryRecord, ...]
+    llm_calls: int
+    llm_images: int
+    input_tokens: int
+    output_tokens: int
+    latency_s: float
+    notes: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.score <= 100.0:
+            raise FormatError(f"{self.method}/{self.question_id}: score must be in [0, 100], got {self.score}")
+        for name in ("question_id", "method"):
+            if not _SAFE_NAME.match(getattr(self, name)):
+                raise FormatError(f"{name} {getattr(self, name)!r} cannot name a result file")
+
+    @property
+    def total_tokens(self) -> int:
+        """``input_tokens + output_tokens``."""
+        return self.input_tokens + self.output_tokens
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The record as plain JSON data."""
+        return config_to_dict(self)
+
+    @classmethod
+    def from_json_dict(cls, data: Mapping[str, Any]) -> QuestionResult:
+        """Parse :meth:`to_json_dict` output; raises :class:`FormatError` on a malformed record."""
+        try:
+            return config_from_dict(cls, dict(data))
+        except ConfigError as exc:
+            raise FormatError(f"malformed question result: {exc}") from exc
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", encoding="utf-8") as file:
+            file.write(text)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+class ResultStore:
+    """The per-question result files of one run folder (module doc).
+
+    >>> import tempfile
+    >>> store = ResultStore(tempfile.mkdtemp())
+    >>> store.has("obsgraph", "1000-000")
+    False
+    """
+
+    def __init__(self, root: str | Path) -> None:
+        self.root = Path(root)
+        if self.root.exists() and not self.root.is_dir():
+            raise FormatError(f"{self.root} exists and is not a folder")
+
+    def __repr__(self) -> str:
+        return f"ResultStore({str(self.root)!r})"
+
+    def path_of(self, method: str, question_id: str) -> Path:
+        """The result file of ``question_id`` under ``method``."""
+        for name in (method, question_id):
+            if not _SAFE_NAME.match(name):
+                raise FormatError(f"{name!r} cannot name a result file")
+        return self.root / method / f"{question_id}.json"
+
+    def has(self, method: str, question_id: str) -> bool:
+        """Whether ``method`` already answered ``question_id`` in this run."""
+        return self.path_of(method, question_id).is_file()
+
+    def write(self, result: QuestionResult) -> Path:
+        """Write ``result`` atomically; returns its path."""
+        path = self.path_of(result.method, result.question_id)
+        _atomic_write_text(path, json.dumps(result.to_json_dict(), indent=1))
+        return path
+
+    def get(self, method: str, question_id: str) -> QuestionResult:
+        """The stored result; raises :class:`FormatError` when missing or malformed."""
+        path = self.path_of(method, question_id)
+        if not path.is_file():
+            raise FormatError(f"no result for {question_id} under {method} in {self.root}")
+        return _read_result(path)
+
+    def methods(self) -> tuple[str, ...]:
+        """The methods with at least one result, sorted."""
+        if not self.root.is_dir():
+            return ()
+        return tuple(sorted(p.name for p in self.root.iterdir() if p.is_dir() and any(p.glob("*.json"))))
+
+    def results(self, method: str) -> tuple[QuestionResult, ...]:
+        """Every stored result of ``method``, by question id."""
+        folder = self.root / method
+        if not folder.is_dir():
+            return ()
+        return tuple(_read_result(p) for p in sorted(folder.glob("*.json")))
+
+    def write_config(self, config: Mapping[str, Any]) -> Path:
+        """Write the run's resolved config to ``config.json``.
+
+        A folder that already holds a config of another run (any key but the methods differs)
+        is refused, so that results of different settings never mix; the methods of a resumed
+        run are merged.
+
+        Raises:
+            ConfigError: the folder holds a different run.
+        """
+        path = self.root / CONFIG_FILE
+        document = dict(config)
+        if path.is_file():
+            previous = json.loads(path.read_text(encoding="utf-8"))
+            changed = sorted(k for k in set(previous) | set(document)
+                             if k not in _RESUMABLE_KEYS and previous.get(k) != document.get(k))
+            if changed:
+                raise ConfigError(f"{self.root} holds a run with other settings ({', '.join(changed)} differ); "
+                                  f"use another --out folder")
+            methods = list(previous.get("methods", []))
+            methods += [m for m in document.get("methods", []) if m not in methods]
+            document["methods"] = methods
+            if "method_configs" in previous or "method_configs" in document:
+                document["method_configs"] = {**previous.get("method_configs", {}), **document.get("method_configs", {})}
+        _atomic_write_text(path, json.dumps(document, indent=1))
+        return path
+
+
+def _read_result(path: Path) -> QuestionResult:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise FormatError(f"{path}: not JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise FormatError(f"{path}: a result file holds a JSON object")
+    try:
+        return QuestionResult.from_json_dict(data)
+    except FormatError as exc:
+        raise FormatError(f"{path}: {exc}") from exc
+
+
+# --- summary -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class CategoryScore:
+    """The mean score of one category.
+
+    Attributes:
+        category: the OpenEQA category.
+        n: questions in it.
+        score: mean score, 0–100.
+    """
+
+    category: str
+    n: int
+    score: float
+
+
+@dataclass(frozen=True, slots=True)
+class MethodSummary:
+    """A method's results over a run.
+
+    Attributes:
+        method: its name.
+        n_questions: questions answered.
+        n_scenes: distinct houses or episodes.
+        score: mean score, 0–100.
+        ci_low: lower end of the bootstrap 95 % confidence interval of the mean.
+        ci_high: upper end.
+        categories: per-category means, categories sorted.
+        frames_per_question: mean images given to the answering model.
+        queries_per_question: mean reasoner queries (retrieval + answer).
+        llm_calls_per_question: mean LLM calls from the ledger (0 offline).
+        tokens_per_question: mean LLM tokens (input + output).
+        latency_s_per_question: mean seconds of retrieval and answering.
+    """
+
+    method: str
+    n_questions: int
+    n_scenes: int
+    score: float
+    ci_low: float
+    ci_high: float
+    categories: tuple[CategoryScore, ...]
+    frames_per_question: float
+    queries_per_question: float
+    llm_calls_per_question: float
+    tokens_per_question: float
+    latency_s_per_question: float
+
+    def find_category(self, category: str) -> CategoryScore | None:
+        """The score of ``category``, or None when the method answered none of it."""
+        return next((c for c in self.categories if c.category == category), None)
+
+
+def summarise(
+    results_by_method: Mapping[str, Sequence[QuestionResult]], n_bootstrap: int = 1000, seed: int = 0
+) -> tuple[MethodSummary, ...]:
+    """One :class:`MethodSummary` per method with results, in the mapping's order.
+
+    The confidence interval is :func:`~obsgraph.bench.metrics.bootstrap_ci` of the per-question
+    scores (``n_bootstrap`` resamples, ``seed``).
+    """
+    summaries = []
+    for method, results in results_by_method.items():
+        if not results:
+            continue
+        scores = np.array([r.score for r in results], dtype=np.float64)
+        low, high = bootstrap_ci(scores, n=n_bootstrap, seed=seed)
+        categories = sorted({r.category for r in results})
+        per_category = tuple(
+            CategoryScore(c, int(sum(r.category == c for r in results)),
+                          float(np.mean([r.score for r in results if r.category == c])))
+            for c in categories
+        )
+        summaries.append(MethodSummary(
+            method=method,
+            n_questions=len(results),
+            n_scenes=len({r.scene for r in results}),
+            score=float(scores.mean()),
+            ci_low=float(low),
+            ci_high=float(high),
+            categories=per_category,
+            frames_per_question=float(np.mean([r.images_given for r in results])),
+            queries_per_question=float(np.mean([len(r.queries) for r in results])),
+            llm_calls_per_question=float(np.mean([r.llm_calls for r in results])),
+            tokens_per_question=float(np.mean([r.total_tokens for r in results])),
+            latency_s_per_question=float(np.mean([r.latency_s for r in results])),
+        ))
+    return tuple(summaries)
+
+
+def _short_category(category: str) -> str:
+    words = category.split()
+    return words[0][:6] + (f".{words[1][:3]}" if len(words) > 1 else "")
+
+
+def _rows(summaries: Sequence[MethodSummary]) -> tuple[list[str], list[list[str]]]:
+    categories = sorted({c.category for s in summaries for c in s.categories})
+    header = ["method", "n", "score", "95% CI", *[_short_category(c) for c in categories],
+              "frames/q", "queries/q", "calls/q", "tokens/q"]
+    rows = []
+    for s in summaries:
+        cells = [s.method, str(s.n_questions), f"{s.score:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]"]
+        for c in categories:
+            found = s.find_category(c)
+            cells.append("-" if found is None else f"{found.score:.1f}")
+        cells += [f"{s.frames_per_question:.1f}", f"{s.queries_per_question:.1f}",
+                  f"{s.llm_calls_per_question:.1f}", f"{s.tokens_per_question:.0f}"]
+        rows.append(cells)
+    return header, rows
+
+
+def _legend(summaries: Sequence[MethodSummary]) -> str:
+    categories = sorted({c.category for s in summaries for c in s.categories})
+    return "categories: " + ", ".join(f"{_short_category(c)} = {c}" for c in categories)
+
+
+def format_table(summaries: Sequence[MethodSummary]) -> str:
+    """The summary as an aligned plain-text table (scores 0–100), with a category legend."""
+    if not summaries:
+        return "no results"
+    header, rows = _rows(summaries)
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([line(header), rule, *(line(r) for r in rows), _legend(summaries)])
+
+
+def format_markdown(summaries: Sequence[MethodSummary]) -> str:
+    """The summary as a Markdown table with a category legend."""
+    if not summaries:
+        return "no results\n"
+    header, rows = _rows(summaries)
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n\n" + _legend(summaries) + "\n"
+
+
+def write_summary(store: ResultStore, summaries: Sequence[MethodSummary]) -> tuple[Path, Path]:
+    """Write ``summary.json`` and ``summary.md`` into the run folder; returns both paths."""
+    json_path, md_path = store.root / SUMMARY_JSON, store.root / SUMMARY_MD
+    _atomic_write_text(json_path, json.dumps({"methods": [config_to_dict(s) for s in summaries]}, indent=1))
+    _atomic_write_text(md_path, format_markdown(summaries))
+    return json_path, md_path

@@ -1,0 +1,99 @@
+"""``obsgraph ask GRAPH_DIR "question"``: retrieve evidence from a saved scene graph and answer.
+
+It loads the graph (:meth:`SceneGraph.load`), runs the
+:class:`~obsgraph.retrieval.hierarchical.HierarchicalRetriever` with the chosen reasoner, prints
+the answer and the retrieved rooms, views and objects with their labels, and writes the retrieved
+view images (``V12.png``) and object crops (``O7.png``) into ``--out`` (default
+``GRAPH_DIR/ask/``).
+
+**What the offline answer means.** ``--reasoner offline`` retrieves with MiniLM text similarity
+and answers with the embedded visual oracle when it can: that needs a graph built from an
+embedded tour (``house.json`` beside the graph, written by ``obsgraph build``) and a question the
+embedded question generator asks about that house (the oracle reads what the question says from
+the generator's records; it never reads the answer). Otherwise the offline reasoner has no eyes
+and answers ``unknown`` — honestly "cannot tell"; the retrieval it prints is still real. Use
+``--reasoner openai`` for free-form questions.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from PIL import Image
+
+from obsgraph.bench.em_eqa import NoVisualAnswerer
+from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
+from obsgraph.cli.bench import add_reasoner_options, make_reasoner_factory
+from obsgraph.cli.graph import HOUSE_FILE
+from obsgraph.envs.embedded.house import House
+from obsgraph.envs.embedded.questions import generate_questions
+from obsgraph.envs.embedded.visual_oracle import VisualOracle
+from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.reasoning.reasoner import Task
+from obsgraph.retrieval.hierarchical import HierarchicalRetriever, RetrievalConfig
+
+__all__ = ["ASK_DIR", "register"]
+
+#: Default output folder of the retrieved images, inside GRAPH_DIR.
+ASK_DIR = "ask"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``ask``."""
+    ask = subparsers.add_parser("ask", help="answer a question from a saved scene graph")
+    ask.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
+    ask.add_argument("question", help="the question")
+    ask.add_argument("--out", type=Path, default=None, help=f"folder of the retrieved images (default GRAPH_DIR/{ASK_DIR})")
+    ask.add_argument("--no-rooms", action="store_true", help="skip the room layer (ablation R1)")
+    ask.add_argument("--no-crops", action="store_true", help="no object crops (ablation R3)")
+    add_reasoner_options(ask)
+    ask.set_defaults(handler=_cmd_ask)
+
+
+def _answerer(graph_dir: Path, question: str) -> OracleVisualAnswerer | None:
+    house_file = graph_dir / HOUSE_FILE
+    if not house_file.is_file():
+        return None
+    house = House.load(house_file)
+    known = [q for q in generate_questions(house) if q.text == question]
+    return OracleVisualAnswerer(VisualOracle.from_house(house), known) if known else None
+
+
+def _cmd_ask(args: argparse.Namespace) -> int:
+    graph = SceneGraph.load(args.graph)
+    make_reasoner, _ledger, description = make_reasoner_factory(args)
+    answerer = _answerer(args.graph, args.question) if args.reasoner == "offline" else None
+    reasoner = make_reasoner(answerer if answerer is not None else NoVisualAnswerer())
+    config = RetrievalConfig(use_rooms=not args.no_rooms, include_crops=not args.no_crops)
+    task = Task("eqa", args.question)
+    retrieval = HierarchicalRetriever(reasoner, config).retrieve(task, graph)
+    evidence = retrieval.evidence(graph, include_crops=config.include_crops)
+    answer = reasoner.answer(task, evidence)
+    print(f"answer: {answer.text}")
+    if answer.reason:
+        print(f"reason: {answer.reason}")
+    if args.reasoner == "offline" and answerer is None:
+        print("note: the offline reasoner has no visual answerer for this graph and question, so it cannot tell")
+    print(f"reasoner: {description}; {retrieval.n_llm_calls + 1} queries")
+    for room in evidence.rooms:
+        print(f"room {room.room_id}: {room.room_type}")
+    for view in evidence.views:
+        print(f"view {view.view_id}: {', '.join(view.object_labels) or '(no objects)'}")
+    for obj in evidence.objects:
+        print(f"object {obj.object_id}: {obj.label}")
+    for note in retrieval.notes:
+        print(f"note: {note}")
+    out = args.out if args.out is not None else args.graph / ASK_DIR
+    out.mkdir(parents=True, exist_ok=True)
+    written = 0
+    for view in evidence.views:
+        if view.image is not None:
+            Image.fromarray(view.image).save(out / f"{view.view_id}.png")
+            written += 1
+    for obj in evidence.objects:
+        if obj.crop is not None:
+            Image.fromarray(obj.crop).save(out / f"{obj.object_id}.png")
+            written += 1
+    print(f"{written} images written to {out}")
+    return 0

@@ -1,0 +1,127 @@
+"""``obsgraph bench em-eqa``: the EM-EQA benchmark (:mod:`obsgraph.bench.em_eqa`) from the command line.
+
+The composition root of the benchmark: it builds the reasoner (``--reasoner offline``: the
+:class:`~obsgraph.reasoning.offline.OfflineReasoner` on MiniLM text embeddings with the embedded
+visual oracle as its eyes; ``--reasoner openai``: an :class:`~obsgraph.reasoning.reasoner.LLMReasoner`
+on an OpenAI-compatible server, key from ``OPENAI_API_KEY``) and the scene-graph factory
+(:func:`obsgraph.cli.graph.build_scene_graph` with oracle perception), runs every method into
+``--out``, prints the summary table and writes ``summary.json`` / ``summary.md`` there. A re-run
+with the same ``--out`` skips the questions already answered.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from obsgraph.bench.em_eqa import (
+    EMBEDDED_SUITE,
+    OPENEQA_SUITE,
+    EMEQAConfig,
+    EMEQARunner,
+    EmbeddedSuiteConfig,
+    GraphFactory,
+    ReasonerFactory,
+)
+from obsgraph.bench.methods import MemoryKind, parse_methods
+from obsgraph.bench.results import format_table, summarise, write_summary
+from obsgraph.cli.graph import BuildConfig, build_scene_graph
+from obsgraph.envs.recorded import RecordedEpisode
+from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.reasoning.llm import Accounting
+from obsgraph.reasoning.offline import OfflineReasoner
+from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
+
+__all__ = ["add_reasoner_options", "make_graph_factory", "make_reasoner_factory", "register"]
+
+
+def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
+    """The ``--reasoner``, ``--model`` and ``--base-url`` options (shared with ``obsgraph ask``)."""
+    parser.add_argument("--reasoner", choices=["offline", "openai"], default="offline",
+                        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server)")
+    parser.add_argument("--model", default="gpt-4o", help="model name for --reasoner openai (default gpt-4o)")
+    parser.add_argument("--base-url", default=None, metavar="URL",
+                        help="server of --reasoner openai (vLLM, Ollama...); default OpenAI's; key from OPENAI_API_KEY")
+
+
+def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
+    """The reasoner factory of ``args``, its LLM ledger (None offline) and a description."""
+    if args.reasoner == "openai":
+        from obsgraph.reasoning.openai_client import OpenAICompatibleClient, OpenAIConfig
+
+        ledger = Accounting()
+        client = OpenAICompatibleClient(OpenAIConfig(model=args.model, base_url=args.base_url), ledger=ledger)
+        reasoner = LLMReasoner(client)
+        return (lambda _answerer: reasoner), ledger, f"openai:{args.model}"
+    from obsgraph.perception.text import MiniLMTextEmbedder
+
+    embedder = MiniLMTextEmbedder()
+
+    def offline(answerer: VisualAnswerer) -> Reasoner:
+        return OfflineReasoner(embedder.embed_texts, visual_answerer=answerer)
+
+    return offline, None, "offline"
+
+
+def make_graph_factory(progress: bool = False) -> GraphFactory:
+    """Scene graphs built with oracle perception (:func:`~obsgraph.cli.graph.build_scene_graph`)."""
+    def build(episode: RecordedEpisode, memory: MemoryKind) -> SceneGraph:
+        builder, _ = build_scene_graph(episode, BuildConfig(view_layer=memory), progress=progress)
+        return builder.graph
+
+    return build
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``bench`` with its ``em-eqa`` sub-command."""
+    bench = subparsers.add_parser("bench", help="run a benchmark")
+    tasks = bench.add_subparsers(dest="bench_task", metavar="TASK")
+    bench.set_defaults(handler=lambda _args: bench.print_help() or 1)
+    em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
+    em.add_argument("--suite", choices=[EMBEDDED_SUITE, OPENEQA_SUITE], default=EMBEDDED_SUITE)
+    em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",
+                    help="methods: obsgraph, 3dmem, multiframe, blind, R1, R2, R3, or all")
+    em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
+    defaults = EmbeddedSuiteConfig()
+    em.add_argument("--houses", type=int, default=defaults.houses, help="embedded: number of houses")
+    em.add_argument("--seed", type=int, default=defaults.seed, help="embedded: first house seed")
+    em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house)
+    em.add_argument("--question-seed", type=int, default=defaults.question_seed)
+    em.add_argument("--width", type=int, default=defaults.rig_width, help="embedded: tour image width")
+    em.add_argument("--height", type=int, default=defaults.rig_height, help="embedded: tour image height")
+    em.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer)
+    em.add_argument("--look-around-views", type=int, default=defaults.look_around_views)
+    em.add_argument("--rooms", type=int, default=None, help="embedded: rooms per house (default: seeded draw)")
+    em.add_argument("--object-density", type=float, default=defaults.object_density)
+    em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
+                    help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
+    em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
+    em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
+                    help="auto: LLM-Match with an LLM, else exact answers (embedded)")
+    add_reasoner_options(em)
+    em.add_argument("--no-progress", action="store_true", help="no progress bar")
+    em.set_defaults(handler=_cmd_em_eqa)
+
+
+def _cmd_em_eqa(args: argparse.Namespace) -> int:
+    methods = parse_methods(args.method)
+    suite = EmbeddedSuiteConfig(houses=args.houses, seed=args.seed, questions_per_house=args.questions_per_house,
+                                question_seed=args.question_seed, rig_width=args.width, rig_height=args.height,
+                                renderer=args.renderer, look_around_views=args.look_around_views,
+                                n_rooms=args.rooms, object_density=args.object_density)
+    make_reasoner, ledger, description = make_reasoner_factory(args)
+    config = EMEQAConfig(
+        suite=args.suite, methods=methods, embedded=suite,
+        openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
+        max_questions=args.max_questions, judge=args.judge, reasoner=description, progress=not args.no_progress,
+    )
+    runner = EMEQARunner(config, args.out, make_reasoner, make_graph_factory(), ledger=ledger)
+    answered = runner.run()
+    summaries = summarise(runner.results(), seed=suite.seed)
+    write_summary(runner.store, summaries)
+    scope = (f"houses {suite.seed}..{suite.seed + suite.houses - 1}" if args.suite == EMBEDDED_SUITE
+             else f"OpenEQA at {args.openeqa_root}")
+    print(f"EM-EQA ({scope}; reasoner {description}; judge {runner.judge}); {answered} answered now, "
+          f"results in {args.out}")
+    print(format_table(summaries))
+    return 0

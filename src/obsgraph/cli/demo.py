@@ -1,0 +1,272 @@
+"""``obsgraph demo``: one active episode end to end, on a CPU, in seconds.
+
+The command generates a small embedded house (``--rooms``, default 5), generates its questions,
+picks one that has to be explored for (:func:`pick_question`), and runs the ObsGraph loop
+(:class:`~obsgraph.agent.loop.Agent`) with oracle perception
+(:func:`~obsgraph.bench.embedded_oracle.embedded_perception`) and the offline reasoner. The
+reasoner's text similarity is MiniLM (:class:`~obsgraph.perception.text.MiniLMTextEmbedder`,
+bundled weights) by default; ``--text-embedder words`` uses :class:`HashedWordEmbedder`
+instead, which needs no model (for tests and machines without torch).
+
+It prints each step (the option chosen and why, the path so far), the answer, whether it matches
+the reference (:func:`~obsgraph.envs.embedded.questions.exact_match`) and the path length, and
+writes to ``--out``: ``report.html`` (:mod:`obsgraph.viz.episode_report`), ``episode_map.png``,
+``trace.json`` (:class:`~obsgraph.agent.trace.EpisodeTrace`), ``graph/`` (the builder's save,
+readable by ``obsgraph show``) and ``house.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from obsgraph.agent.loop import METHODS, Agent, AgentConfig, builder_config_for, make_retriever
+from obsgraph.agent.trace import StepTrace
+from obsgraph.bench.embedded_oracle import embedded_perception
+from obsgraph.bench.episode import EpisodeResult, run_episode
+from obsgraph.core.config import config_from_dict
+from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.observation import Observation
+from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
+from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
+from obsgraph.envs.embedded.questions import EmbeddedQuestion, exact_match, generate_questions
+from obsgraph.envs.embedded.render import RenderConfig
+from obsgraph.graph.builder import GraphBuilder
+from obsgraph.graph.io import GRAPH_FILE
+from obsgraph.perception.embedders import ColorHistogramEmbedder
+from obsgraph.reasoning.offline import OfflineReasoner
+from obsgraph.reasoning.reasoner import Task
+from obsgraph.viz.episode_report import EpisodeOutcome, write_episode_report
+
+__all__ = [
+    "EXPLORATION_KINDS_FIRST",
+    "DemoConfig",
+    "HashedWordEmbedder",
+    "pick_question",
+    "register",
+    "run_demo",
+    "step_line",
+]
+
+#: Question kinds the demo prefers: a colour or state needs a close look at one object.
+EXPLORATION_KINDS_FIRST: tuple[str, ...] = ("colour", "state")
+
+#: Pixels of an instance in a start view above which it counts as visible from the start (the
+#: visual oracle's presence threshold at 360 px).
+_VISIBLE_PX = 150
+
+#: Voxel edge of the object layer for the demo's small frames (as ``obsgraph build``'s default).
+_VOXEL_SIZE_M = 0.025
+
+
+class HashedWordEmbedder:
+    """Texts as bags of hashed words: ``(N, dim)`` float64 counts of each lower-case word's CRC-32
+    bucket, plus a constant component so no row is zero. Deterministic and model-free: texts that
+    share words are similar, synonyms are not (the offline reasoner's synonym groups still are).
+
+    >>> HashedWordEmbedder(8)(["a lamp", "the lamp"]).shape
+    (2, 9)
+    """
+
+    def __init__(self, dim: int = 512) -> None:
+        if isinstance(dim, bool) or not isinstance(dim, int) or dim < 1:
+            raise ConfigError(f"dim must be a positive integer, got {dim!r}")
+        self.dim = dim
+
+    def __repr__(self) -> str:
+        return f"HashedWordEmbedder(dim={self.dim})"
+
+    def __call__(self, texts: Sequence[str]) -> NDArray[np.float64]:
+        """Embed ``texts`` as ``(N, dim + 1)`` rows (the last column is the constant)."""
+        rows = np.zeros((len(texts), self.dim + 1))
+        rows[:, self.dim] = 0.1
+        for i, text in enumerate(texts):
+            if not isinstance(text, str):
+                raise FormatError(f"texts must be strings, got {type(text).__name__}")
+            for word in text.lower().split():
+                rows[i, zlib.crc32(word.strip("?.,!;:").encode()) % self.dim] += 1.0
+        return rows
+
+
+@dataclass(frozen=True, slots=True)
+class DemoConfig:
+    """The options of ``obsgraph demo``.
+
+    Attributes:
+        seed: house seed (and question seed).
+        n_rooms: rooms of the house.
+        question_index: the question (position in the generated list), or None: :func:`pick_question`.
+        max_steps: the agent's move budget.
+        method: the agent's method.
+        width: rig image width in pixels.
+        height: rig image height in pixels.
+        renderer: ``"auto"`` (MuJoCo, numpy fallback), ``"mujoco"`` or ``"numpy"``.
+        text_embedder: ``"minilm"`` or ``"words"`` (:class:`HashedWordEmbedder`).
+    """
+
+    seed: int = 0
+    n_rooms: int = 5
+    question_index: int | None = None
+    max_steps: int = 20
+    method: Literal["obsgraph", "3dmem", "E1", "E2"] = "obsgraph"
+    width: int = 240
+    height: int = 180
+    renderer: Literal["auto", "mujoco", "numpy"] = "auto"
+    text_embedder: Literal["minilm", "words"] = "minilm"
+
+    def __post_init__(self) -> None:
+        if self.seed < 0:
+            raise ConfigError(f"seed must be non-negative, got {self.seed}")
+        if self.max_steps < 0:
+            raise ConfigError(f"max_steps must be non-negative, got {self.max_steps}")
+        if self.question_index is not None and self.question_index < 0:
+            raise ConfigError(f"question_index must be non-negative, got {self.question_index}")
+        if self.method not in METHODS:
+            raise ConfigError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.text_embedder not in ("minilm", "words"):
+            raise ConfigError(f"text_embedder must be 'minilm' or 'words', got {self.text_embedder!r}")
+
+
+def _visible_from(observations: Sequence[Observation], instance_id: int | None) -> bool:
+    if instance_id is None:
+        return False
+    return any(o.instance_ids is not None and int((o.instance_ids == instance_id).sum()) >= _VISIBLE_PX
+               for o in observations)
+
+
+def pick_question(questions: Sequence[EmbeddedQuestion], start_views: Sequence[Observation]) -> EmbeddedQuestion:
+    """The first question of a preferred kind (:data:`EXPLORATION_KINDS_FIRST`, in that order)
+    whose target is not visible from the start views, else the first question of any kind whose
+    target is not, else the first question.
+
+    Raises:
+        ConfigError: no questions.
+    """
+    if not questions:
+        raise ConfigError("the house has no questions")
+    hidden = [q for q in questions if q.target_instance_id is not None
+              and not _visible_from(start_views, q.target_instance_id)]
+    for kind in EXPLORATION_KINDS_FIRST:
+        preferred = next((q for q in hidden if q.kind == kind), None)
+        if preferred is not None:
+            return preferred
+    return hidden[0] if hidden else questions[0]
+
+
+def step_line(step: StepTrace) -> str:
+    """One printed line per step: ``step 3: chose F2 (frontier) — reason; path 2.0 m``."""
+    if step.choice is not None:
+        what = f"chose {step.choice.option_id} ({step.choice.kind})"
+        if step.choice.refinement_strategy is not None:
+            what += f" {step.choice.refinement_strategy} on {step.choice.refinement_region!r}"
+        reason = step.choice.reason
+    else:
+        what = f"stop ({step.stop_reason})"
+        reason = step.termination.reason if step.termination is not None and step.termination.stop else ""
+        reason = f"answer {step.action.answer!r}" + (f": {reason}" if reason else "")
+    options = " ".join(o.option_id for o in step.options)
+    offered = f" [options: {options}]" if options else ""
+    return f"step {step.step}: {what} — {reason}{offered}; path {step.path_length_m:.1f} m"
+
+
+def _text_embedder(name: str):  # noqa: ANN202 - a callable of texts
+    if name == "words":
+        return HashedWordEmbedder()
+    from obsgraph.perception.text import MiniLMTextEmbedder
+
+    return MiniLMTextEmbedder().embed_texts
+
+
+def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[EpisodeResult, EmbeddedQuestion, House]:  # noqa: ANN001
+    """Run the demo episode (module docstring); ``echo`` receives each printed line.
+
+    Returns:
+        The episode result, the question and the house.
+    """
+    house = generate_house(config.seed, config_from_dict(HouseConfig, {"n_rooms": config.n_rooms}))
+    rig = RigConfig(width=config.width, height=config.height)
+    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=config.renderer)))
+    try:
+        questions = generate_questions(house, seed=config.seed)
+        if config.question_index is None:
+            question = pick_question(questions, env.reset())
+        elif config.question_index < len(questions):
+            question = questions[config.question_index]
+        else:
+            raise ConfigError(f"question index {config.question_index} is out of range: the house has "
+                              f"{len(questions)} questions")
+        echo(f"house {config.seed}: {len(house.rooms)} rooms ({', '.join(r.name for r in house.rooms)}), "
+             f"{len(house.objects)} objects; renderer {config.renderer}")
+        echo(f"question ({question.kind}): {question.text}")
+        perception = embedded_perception(house, questions)
+        reasoner = OfflineReasoner(_text_embedder(config.text_embedder), perception.visual_answerer)
+        agent_config = AgentConfig(method=config.method, max_steps=config.max_steps)
+        builder_config = builder_config_for(config.method)
+        builder = GraphBuilder(
+            config_from_dict(type(builder_config), {"view_selector": builder_config.view_selector,
+                                                    "objects": {"voxel_size_m": _VOXEL_SIZE_M}}),
+            room_classifier=perception.room_classifier, embed_crops=ColorHistogramEmbedder().embed_crops,
+        )
+        agent = Agent(agent_config, reasoner, perception.detector, builder, make_retriever(agent_config, reasoner),
+                      perception.segmenter, render_view=env.render_pose)
+        result = run_episode(env, agent, Task("eqa", question.text), max_steps=config.max_steps)
+    finally:
+        env.close()
+    for step in result.trace.steps:
+        echo(step_line(step))
+    correct = exact_match(result.answer, question)
+    echo(f"answer: {result.answer} (reference: {question.answer}) — {'correct' if correct else 'wrong'}")
+    echo(f"path length {result.path_length_m:.1f} m in {result.steps} steps, stopped by {result.stopped_by}; "
+         f"{result.trace.n_queries} reasoner queries")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        graph_dir = out / "graph"
+        if graph_dir.exists():
+            if not (graph_dir / GRAPH_FILE).is_file():
+                raise FormatError(f"{graph_dir} exists and is not a graph folder; refusing to replace it")
+            shutil.rmtree(graph_dir)
+        agent.builder.save(graph_dir)
+        house.save(out / "house.json")
+        result.trace.write(out / "trace.json")
+        page = write_episode_report(out, result.trace, agent.graph, house,
+                                    EpisodeOutcome(question.answer, correct), title=f"ObsGraph demo: {question.text}")
+        echo(f"report: {page}")
+    return result, question, house
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``obsgraph demo``."""
+    demo = subparsers.add_parser("demo", help="run one active episode in a generated house and write its report")
+    demo.add_argument("--seed", type=int, default=0, help="house and question seed (default 0)")
+    demo.add_argument("--rooms", type=int, default=5, help="rooms of the house (default 5)")
+    demo.add_argument("--question-index", type=int, default=None,
+                      help="which generated question (default: one whose target is not visible from the start)")
+    demo.add_argument("--max-steps", type=int, default=DemoConfig().max_steps, help="move budget (default 20)")
+    demo.add_argument("--method", choices=list(METHODS), default="obsgraph", help="agent method (default obsgraph)")
+    demo.add_argument("--width", type=int, default=DemoConfig().width, help="rig image width (default 240)")
+    demo.add_argument("--height", type=int, default=DemoConfig().height, help="rig image height (default 180)")
+    demo.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto",
+                      help="auto: MuJoCo with a numpy fallback (default)")
+    demo.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
+                      help="the offline reasoner's text similarity (default minilm; words needs no model)")
+    demo.add_argument("--out", type=Path, default=Path("obsgraph-demo"), help="output folder (default obsgraph-demo)")
+    demo.set_defaults(handler=_cmd_demo)
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    config = DemoConfig(seed=args.seed, n_rooms=args.rooms, question_index=args.question_index,
+                        max_steps=args.max_steps, method=args.method, width=args.width, height=args.height,
+                        renderer=args.renderer, text_embedder=args.text_embedder)
+    started = time.perf_counter()
+    run_demo(config, args.out)
+    print(f"done in {time.perf_counter() - started:.1f} s")
+    return 0

@@ -1,0 +1,415 @@
+"""``obsgraph build`` and ``obsgraph show``: a scene graph from a recorded episode, and its report.
+
+``obsgraph build EPISODE_DIR --out GRAPH_DIR`` is the composition root of perception and the
+graph (:func:`build_scene_graph`). It opens the episode (any layout
+:func:`~obsgraph.envs.recorded.open_episode` reads), builds
+
+- the **detector**: the oracle (:class:`~obsgraph.perception.oracle.OracleDetector`) reads the
+  frames' instance ids and needs a label table: the embedded house stored in the episode's
+  metadata (``metadata["house"]``, written by ``obsgraph sim record``), else the house
+  ground-truth table of ``ground_truth.json``. Episodes without instance ids (real data) need a
+  learned detector, which :mod:`obsgraph.perception` does not have yet: the command says so and
+  exits with status 2;
+- the **crop embedder**: colour histograms, or open_clip from local weights;
+- the **room classifier**: the oracle (the ground truth's room of each instance) or MiniLM on
+  the object labels; by default the oracle when the episode has a ground truth, else MiniLM;
+- the **free space** of the room segmentation: for an embedded tour the house's walls and door
+  frames rasterised on a :data:`FREE_SPACE_CELL_M` grid (no furniture, which would split rooms,
+  and no inflation), given to the first update; otherwise an
+  :class:`~obsgraph.exploration.occupancy.OccupancyGrid` over the camera positions integrated
+  from every frame's depth, whose free cells are given to every update;
+
+and feeds the frames to a :class:`~obsgraph.graph.builder.GraphBuilder`, ``steps_of`` frames per
+update (an embedded tour step takes three views). The voxel size defaults to
+:func:`default_voxel_size_m` of the frame width. GRAPH_DIR then holds the builder's save
+(``graph.json`` with the resolved builder config, ``arrays.npz``, ``images/``), the plain export
+``graph_plain.json``, ``build.json`` (the episode and the resolved build settings) and, for
+embedded tours, ``house.json``.
+
+``obsgraph show GRAPH_DIR`` writes the report of :mod:`obsgraph.viz.graph_report` to
+``GRAPH_DIR/report`` (or ``--out``), drawn on the house plan when ``house.json`` is there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from collections import Counter
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from tqdm import tqdm
+
+from obsgraph import __version__
+from obsgraph.core.config import config_to_dict
+from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
+from obsgraph.core.observation import Detection, Observation
+from obsgraph.envs.embedded.catalog import BackgroundKind
+from obsgraph.envs.embedded.house import GroundTruthTable, House
+from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
+from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode
+from obsgraph.exploration.occupancy import CellState, OccupancyConfig, OccupancyGrid
+from obsgraph.graph.builder import (
+    FreeSpaceMap,
+    GraphBuilder,
+    GraphBuilderConfig,
+    RoomClassifierFn,
+    RoomQuery,
+)
+from obsgraph.graph.io import GRAPH_FILE
+from obsgraph.graph.objects import ObjectLayerConfig
+from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.perception.embedders import make_embedder
+from obsgraph.perception.oracle import OracleDetector
+from obsgraph.perception.rooms import (
+    MiniLMRoomClassifier,
+    OracleRoomClassifier,
+    RoomClassifier,
+    RoomPrediction,
+)
+from obsgraph.viz.graph_report import write_graph_report
+
+__all__ = [
+    "BUILD_FILE",
+    "FREE_SPACE_CELL_M",
+    "HOUSE_FILE",
+    "NO_INSTANCE_IDS_MESSAGE",
+    "PLAIN_EXPORT_FILE",
+    "REPORT_DIR",
+    "BuildConfig",
+    "build_scene_graph",
+    "default_voxel_size_m",
+    "episode_house",
+    "episode_label_table",
+    "house_free_space",
+    "register",
+    "resolved_config",
+]
+
+#: Files written next to the builder's save in GRAPH_DIR, and the report's folder.
+PLAIN_EXPORT_FILE = "graph_plain.json"
+BUILD_FILE = "build.json"
+HOUSE_FILE = "house.json"
+REPORT_DIR = "report"
+
+#: Cell of the walls-only free space of an embedded house (the navigation grid's default).
+FREE_SPACE_CELL_M = 0.05
+
+#: Frames up to this wide get the coarser voxel of :func:`default_voxel_size_m`.
+_COARSE_VOXEL_MAX_WIDTH_PX = 640
+_COARSE_VOXEL_SIZE_M = 0.025
+#: Box parts whose bottom is above this height do not block the floor (lintels, window frames).
+_WALL_MAX_BOTTOM_Z_M = 1.5
+
+#: What ``build`` says about an episode without instance ids and the oracle detector.
+NO_INSTANCE_IDS_MESSAGE = (
+    "this episode has no instance ids; the oracle detector needs them; run with --detector yolo-world "
+    "--detector-weights FILE (pip install 'obsgraph[perception]')"
+)
+
+
+@dataclass(frozen=True, slots=True)
+class BuildConfig:
+    """What :func:`build_scene_graph` builds with (the ``obsgraph build`` options).
+
+    Attributes:
+        detector: ``"oracle"`` (instance ids and a label table) or ``"yolo-world"``.
+        detector_weights: weights file of a learned detector.
+        embedder: crop embedder, ``"histogram"`` or ``"clip"``.
+        embedder_weights: local open_clip weights (``"clip"`` only).
+        room_classifier: ``"oracle"``, ``"minilm"``, or ``"auto"`` (oracle when the episode has a
+            ground truth, else MiniLM).
+        view_layer: ``"obsgraph"`` (co-visibility view layer) or ``"3dmem"`` (snapshots).
+        voxel_size_m: voxel edge of the object layer; None: :func:`default_voxel_size_m`.
+        steps_of: frames per builder update.
+        floor_z_m: world z of the floor for the occupancy grid (0 in the embedded world).
+    """
+
+    detector: Literal["oracle", "yolo-world"] = "oracle"
+    detector_weights: str | None = None
+    embedder: Literal["histogram", "clip"] = "histogram"
+    embedder_weights: str | None = None
+    room_classifier: Literal["auto", "oracle", "minilm"] = "auto"
+    view_layer: Literal["obsgraph", "3dmem"] = "obsgraph"
+    voxel_size_m: float | None = None
+    steps_of: int = 3
+    floor_z_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.detector not in ("oracle", "yolo-world"):
+            raise ConfigError(f"detector must be 'oracle' or 'yolo-world', got {self.detector!r}")
+        if self.embedder not in ("histogram", "clip"):
+            raise ConfigError(f"embedder must be 'histogram' or 'clip', got {self.embedder!r}")
+        if self.room_classifier not in ("auto", "oracle", "minilm"):
+            raise ConfigError(f"room_classifier must be 'auto', 'oracle' or 'minilm', got {self.room_classifier!r}")
+        if self.detector == "oracle" and self.detector_weights is not None:
+            raise ConfigError("--detector-weights is for a learned detector (--detector yolo-world), not the oracle")
+        if self.embedder == "histogram" and self.embedder_weights is not None:
+            raise ConfigError("--embedder-weights is for --embedder clip; the histogram embedder has no weights")
+        if self.voxel_size_m is not None and not (math.isfinite(self.voxel_size_m) and self.voxel_size_m > 0.0):
+            raise ConfigError(f"voxel_size_m must be positive, got {self.voxel_size_m}")
+        if self.steps_of < 1:
+            raise ConfigError(f"steps_of must be at least 1, got {self.steps_of}")
+        if not math.isfinite(self.floor_z_m):
+            raise ConfigError(f"floor_z_m must be finite, got {self.floor_z_m}")
+
+
+# ----------------------------------------------------------------------------- composition
+
+
+def default_voxel_size_m(width_px: int) -> float:
+    """The object layer's voxel edge for frames ``width_px`` wide: 0.025 m up to 640 px (about
+    3D-Mem's pixels per voxel at these sizes), else ObjectLayerConfig's 0.01 m, which is 3D-Mem's
+    for its 1280 px frames.
+
+    >>> default_voxel_size_m(320), default_voxel_size_m(1280)
+    (0.025, 0.01)
+    """
+    return _COARSE_VOXEL_SIZE_M if width_px <= _COARSE_VOXEL_MAX_WIDTH_PX else ObjectLayerConfig().voxel_size_m
+
+
+def episode_house(episode: RecordedEpisode) -> House | None:
+    """The embedded house an episode was recorded in (``metadata["house"]``), or None.
+
+    Raises:
+        FormatError: the metadata holds a house that does not parse.
+    """
+    document = (episode.metadata or {}).get("house")
+    return None if document is None else House.from_json_dict(document)
+
+
+def episode_label_table(episode: RecordedEpisode, house: House | None) -> GroundTruthTable | None:
+    """The ground-truth table of the episode's instances: the house's, else ``ground_truth.json``
+    when it is a house ground-truth table, else None.
+
+    Raises:
+        FormatError: a ``ground_truth.json`` that claims the house ground-truth format but breaks it.
+    """
+    if house is not None:
+        return house.ground_truth()
+    document = episode.ground_truth
+    if isinstance(document, dict) and document.get("format") == "obsgraph-house-ground-truth":
+        return GroundTruthTable.from_json_dict(document)
+    return None
+
+
+def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> FreeSpaceMap:
+    """The floor of ``house`` that its walls and door frames leave free, on a ``cell_size_m`` grid
+    over :attr:`House.bounds_xy` (rows along y): the walls-only free space the room segmentation
+    wants (furniture narrows passages and would split rooms)."""
+    structure = (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME)
+    footprints = [
+        (p.min_corner[0], p.min_corner[1], p.max_corner[0], p.max_corner[1])
+        for b in house.background if b.kind in structure
+        for p in b.parts if p.min_corner[2] < _WALL_MAX_BOTTOM_Z_M
+    ]
+    grid = NavGrid.from_footprints(footprints, house.bounds_xy, NavGridConfig(cell_size_m=cell_size_m, agent_radius_m=0.0))
+    return FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m)
+
+
+def _detector(config: BuildConfig, episode: RecordedEpisode, table: GroundTruthTable | None) -> OracleDetector:
+    if config.detector == "yolo-world":
+        raise BackendUnavailable(
+            "the YOLO-World detector", "perception",
+            install="obsgraph.perception has no YOLO-World backend yet, so frames without instance ids cannot be "
+                    "detected in this version (the backend will need pip install 'obsgraph[perception]' and "
+                    "--detector-weights FILE)",
+        )
+    if not episode.has_instance_ids:
+        raise ConfigError(NO_INSTANCE_IDS_MESSAGE)
+    if table is None:
+        raise ConfigError(
+            "this episode has instance ids but no label table; the oracle detector reads the labels from the embedded "
+            "house in episode.json's metadata or from a house ground-truth table in ground_truth.json"
+        )
+    labels = {o.instance_id: o.category for o in table.objects}
+    labels.update({b.instance_id: b.kind for b in table.background})
+    return OracleDetector(labels)
+
+
+def _room_classifier(config: BuildConfig, table: GroundTruthTable | None, room_types: tuple[str, ...]) -> RoomClassifier:
+    if config.room_classifier == "minilm":
+        return MiniLMRoomClassifier(room_types)
+    if table is None:
+        raise ConfigError("--room-classifier oracle needs the episode's ground truth (the embedded house or "
+                          "ground_truth.json); use --room-classifier minilm")
+    type_of_room = {room.index: room.room_type for room in table.rooms}
+    return OracleRoomClassifier({o.instance_id: type_of_room[o.room_index] for o in table.objects}, room_types)
+
+
+def _as_room_classifier_fn(classifier: RoomClassifier) -> RoomClassifierFn:
+    def classify(query: RoomQuery) -> RoomPrediction:
+        return classifier.classify(query.object_labels, query.rgb, view_index=query.frame_index,
+                                   view_instance_ids=query.instance_ids)
+
+    return classify
+
+
+def resolved_config(config: BuildConfig, episode: RecordedEpisode, has_ground_truth: bool) -> BuildConfig:
+    """``config`` with the automatic choices made for ``episode``: the room classifier and the voxel size."""
+    room_classifier = config.room_classifier
+    if room_classifier == "auto":
+        room_classifier = "oracle" if has_ground_truth else "minilm"
+    voxel = config.voxel_size_m if config.voxel_size_m is not None else default_voxel_size_m(episode.intrinsics.width)
+    return replace(config, room_classifier=room_classifier, voxel_size_m=voxel)
+
+
+def build_scene_graph(
+    episode: RecordedEpisode, config: BuildConfig = BuildConfig(), progress: bool = True
+) -> tuple[GraphBuilder, BuildConfig]:
+    """Build the scene graph of ``episode`` (module docstring).
+
+    Args:
+        episode: the recorded episode.
+        config: the build settings.
+        progress: show a progress bar over the frames (stderr).
+
+    Returns:
+        The builder (its :attr:`~GraphBuilder.graph` is the result) and the resolved config.
+
+    Raises:
+        ConfigError: the detector, room classifier or embedder cannot work on this episode, or
+            is not configured (the message says what to do).
+        BackendUnavailable: a backend is not installed.
+        FormatError: broken episode files.
+    """
+    house = episode_house(episode)
+    table = episode_label_table(episode, house)
+    detector = _detector(config, episode, table)
+    config = resolved_config(config, episode, table is not None)
+    options: dict[str, Any] = {} if config.embedder_weights is None else {"pretrained": config.embedder_weights}
+    embedder = make_embedder(config.embedder, **options)
+    builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
+                                        view_selector=config.view_layer)
+    classifier = _room_classifier(config, table, builder_config.rooms.room_types)
+    builder = GraphBuilder(builder_config, room_classifier=_as_room_classifier_fn(classifier),
+                           embed_crops=embedder.embed_crops)
+    occupancy = None
+    if house is None and len(episode):
+        camera_xy = np.array([frame.world_T_cam.translation[:2] for frame in episode.frames])
+        occupancy_config = OccupancyConfig(floor_z_m=config.floor_z_m)
+        occupancy = OccupancyGrid.covering(camera_xy, occupancy_config.max_range_m, occupancy_config)
+    house_space = None if house is None else house_free_space(house)
+    with tqdm(total=len(episode), desc="build", unit="frame", disable=not progress) as bar:
+        for start in range(0, len(episode), config.steps_of):
+            observations = [episode.frame(p) for p in range(start, min(start + config.steps_of, len(episode)))]
+            detections: list[list[Detection]] = [detector.detect(o) for o in observations]
+            free_space = house_space if start == 0 else None
+            if occupancy is not None:
+                free_space = _integrated_free_space(occupancy, observations)
+            builder.update(observations, detections, free_space=free_space)
+            summary = builder.graph.summary()
+            bar.set_postfix(objects=summary.objects, views=summary.views, rooms=summary.rooms)
+            bar.update(len(observations))
+    return builder, config
+
+
+def _integrated_free_space(grid: OccupancyGrid, observations: list[Observation]) -> FreeSpaceMap:
+    for observation in observations:
+        grid.integrate(observation, agent_xy=observation.world_T_cam.translation[:2])
+    return FreeSpaceMap(grid.state == CellState.FREE, grid.origin_xy, grid.config.cell_size_m)
+
+
+def _summary_line(graph: SceneGraph) -> str:
+    summary = graph.summary()
+    types = Counter(room.room_type or "untyped" for room in graph.rooms.values())
+    listed = ", ".join(t if n == 1 else f"{t} x{n}" for t, n in sorted(types.items()))
+    rooms = f"rooms: {summary.rooms}" + (f" ({listed})" if listed else "")
+    return (f"{rooms}, views: {summary.views} kept of {summary.frames_seen} frames seen, "
+            f"objects: {summary.objects}")
+
+
+# ----------------------------------------------------------------------------------- commands
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``obsgraph build`` and ``obsgraph show``."""
+    build = subparsers.add_parser("build", help="build the scene graph of a recorded episode")
+    build.add_argument("episode", type=Path, metavar="EPISODE_DIR", help="recorded episode folder")
+    build.add_argument("--out", type=Path, required=True, metavar="GRAPH_DIR", help="output graph folder")
+    build.add_argument("--format", choices=["auto", *(name for name, _ in SUPPORTED_LAYOUTS)], default="auto",
+                       help="episode layout (default: recognised from the folder)")
+    build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default 1)")
+    build.add_argument("--max-frames", type=int, default=None, help="use at most this many frames (after --stride)")
+    build.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
+                       help="oracle: ground-truth instance ids (default); yolo-world: a learned detector")
+    build.add_argument("--detector-weights", default=None, metavar="FILE", help="weights of a learned detector")
+    build.add_argument("--embedder", choices=["histogram", "clip"], default="histogram",
+                       help="crop embedder (default histogram; clip needs --embedder-weights)")
+    build.add_argument("--embedder-weights", default=None, metavar="FILE",
+                       help="local open_clip weights: a checkpoint file or local-dir:FOLDER")
+    build.add_argument("--room-classifier", choices=["auto", "oracle", "minilm"], default="auto",
+                       help="default: oracle when the episode has a ground truth, else minilm")
+    build.add_argument("--view-layer", choices=["obsgraph", "3dmem"], default="obsgraph",
+                       help="obsgraph: co-visibility view layer (default); 3dmem: 3D-Mem snapshots")
+    build.add_argument("--voxel-size-m", type=float, default=None,
+                       help="object voxel edge (default 0.025 m for frames up to 640 px wide, else 0.01 m)")
+    build.add_argument("--steps-of", type=int, default=3, metavar="N",
+                       help="frames per builder update (default 3: an embedded tour step's views)")
+    build.add_argument("--floor-z-m", type=float, default=0.0,
+                       help="world z of the floor for the occupancy map of episodes without a house (default 0)")
+    build.add_argument("--overwrite", action="store_true", help="replace an existing graph folder")
+    build.add_argument("--no-progress", action="store_true", help="no progress bar")
+    build.set_defaults(handler=_cmd_build)
+
+    show = subparsers.add_parser("show", help="write the HTML page and pictures of a built scene graph")
+    show.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
+    show.add_argument("--out", type=Path, default=None, help=f"report folder (default GRAPH_DIR/{REPORT_DIR})")
+    show.set_defaults(handler=_cmd_show)
+
+
+def _check_output(out: Path, overwrite: bool) -> None:
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise FormatError(f"{out} exists and is not a folder")
+    if any(out.iterdir()):
+        if not overwrite:
+            raise FormatError(f"{out} already holds files; pass --overwrite to replace it")
+        if not (out / GRAPH_FILE).is_file():
+            raise FormatError(f"{out} is not an obsgraph graph folder (no {GRAPH_FILE}); refusing to replace it")
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    _check_output(args.out, args.overwrite)
+    config = BuildConfig(
+        detector=args.detector, detector_weights=args.detector_weights, embedder=args.embedder,
+        embedder_weights=args.embedder_weights, room_classifier=args.room_classifier, view_layer=args.view_layer,
+        voxel_size_m=args.voxel_size_m, steps_of=args.steps_of, floor_z_m=args.floor_z_m,
+    )
+    episode = open_episode(args.episode, args.format, stride=args.stride, max_frames=args.max_frames)
+    print(f"episode {episode.name} ({episode.source_format}): {len(episode)} frames, "
+          f"{episode.intrinsics.width}x{episode.intrinsics.height}")
+    builder, resolved = build_scene_graph(episode, config, progress=not args.no_progress)
+    builder.save(args.out)
+    graph = builder.graph
+    (args.out / PLAIN_EXPORT_FILE).write_text(json.dumps(graph.to_plain_json(), indent=1))
+    house = episode_house(episode)
+    if house is not None:
+        house.save(args.out / HOUSE_FILE)
+    build_document = {
+        "format": "obsgraph-build", "version": 1, "created_by": f"obsgraph {__version__}",
+        "episode": str(args.episode.resolve()), "episode_format": episode.source_format,
+        "stride": args.stride, "max_frames": args.max_frames, "frames": len(episode),
+        "free_space": "house walls" if house is not None else "occupancy from depth",
+        "build": config_to_dict(resolved),
+    }
+    (args.out / BUILD_FILE).write_text(json.dumps(build_document, indent=1))
+    print(_summary_line(graph))
+    print(f"saved to {args.out} ({GRAPH_FILE}, {PLAIN_EXPORT_FILE}, {BUILD_FILE}"
+          f"{', ' + HOUSE_FILE if house is not None else ''}); see it with: obsgraph show {args.out}")
+    return 0
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    graph = SceneGraph.load(args.graph)
+    house_file = args.graph / HOUSE_FILE
+    house = House.load(house_file) if house_file.is_file() else None
+    out = args.out if args.out is not None else args.graph / REPORT_DIR
+    report = write_graph_report(graph, out, house=house, title=f"ObsGraph scene graph: {args.graph.name}")
+    print(report.index_html)
+    return 0
+

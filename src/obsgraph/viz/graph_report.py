@@ -1,0 +1,491 @@
+"""Pictures and a self-contained HTML page of a :class:`~obsgraph.graph.scene_graph.SceneGraph`.
+
+:func:`write_graph_report` writes three files to a folder:
+
+- ``top_down.png`` (:func:`draw_graph_top_down`): the map seen from above, world +x to the right
+  and +y up. With the embedded house the graph was built in, it is the house plan of
+  :func:`~obsgraph.viz.house_map.draw_house_top_down` with the selected views' camera poses as
+  arrows; without one, the graph's room regions filled by room-type colour
+  (:data:`~obsgraph.viz.house_map.ROOM_TYPE_COLOURS`), the objects' footprints with their ids and
+  labels, and the camera arrows. Either way the graph's room regions are outlined and named
+  ``R3 kitchen`` at their centroids, each arrow is labelled with its view id (``V12``) and, on the
+  house plan, the fused objects' centres are dots.
+- ``hierarchy.png`` (:func:`draw_graph_hierarchy`): rooms -> views -> objects as a contact
+  sheet: per room a title, then per view its thumbnail and the crops of the objects it sees with
+  their ids and labels (at most :attr:`GraphReportConfig.max_views_per_room_png` views per room,
+  the ones representing the most objects; the page has them all).
+- ``index.html`` (:func:`graph_report_html`): the same map and hierarchy as a page that needs no
+  other file and no script: images are embedded as base64 ``data:`` URIs, the style sheet is
+  inline, rooms are ``<details>`` elements. Views assigned to no room and objects that no
+  selected view shows get sections of their own.
+
+Thumbnails and crops are JPEG in the page (small), the map is PNG (sharp lines). A view whose
+frame image was not kept by the frame store is drawn as a grey placeholder.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+from scipy import ndimage
+
+from obsgraph.core.errors import ConfigError
+from obsgraph.core.geometry import Pose
+from obsgraph.core.ids import NodeId
+from obsgraph.envs.embedded.house import House
+from obsgraph.graph.scene_graph import ObjectNode, RoomNode, SceneGraph, ViewNode
+from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
+
+__all__ = [
+    "GraphReport",
+    "GraphReportConfig",
+    "draw_graph_hierarchy",
+    "draw_graph_top_down",
+    "graph_report_html",
+    "write_graph_report",
+]
+
+RGB255 = tuple[int, int, int]
+
+#: File names of a report folder.
+INDEX_FILE = "index.html"
+TOP_DOWN_FILE = "top_down.png"
+HIERARCHY_FILE = "hierarchy.png"
+
+_UNTYPED_ROOM: RGB255 = (232, 232, 232)
+_REGION_EDGE: RGB255 = (150, 60, 150)
+_ROOM_TEXT: RGB255 = (120, 20, 120)
+_VIEW: RGB255 = (220, 30, 30)
+_OBJECT: RGB255 = (40, 40, 40)
+_TEXT: RGB255 = (20, 20, 20)
+_PLACEHOLDER: RGB255 = (200, 200, 200)
+_WHITE: RGB255 = (255, 255, 255)
+#: Blank metres around the graph's extent on a map drawn without a house.
+_MAP_PADDING_M = 0.5
+#: Display width of thumbnails in the page (CSS pixels).
+_THUMB_CSS_PX = 240
+
+
+@dataclass(frozen=True, slots=True)
+class GraphReportConfig:
+    """How the report draws.
+
+    Attributes:
+        pixels_per_m: map scale, pixels per metre.
+        margin_px: blank border around the map.
+        label_size_px: font size of the map's labels (room names are 1.4x larger).
+        arrow_length_m: length of a camera arrow on the map (at least 12 pixels); the house
+            plan draws its arrows 0.5 m long, where the view ids are written as well.
+        thumbnail_width_px: width of a view thumbnail (the height keeps the aspect ratio).
+        crop_size_px: crops are scaled to fit a square of this side.
+        crops_per_row: object crops per row of a view in ``hierarchy.png``.
+        max_views_per_room_png: views drawn per room in ``hierarchy.png`` (0: all).
+        jpeg_quality: JPEG quality of the thumbnails and crops embedded in the page, in [1, 95].
+    """
+
+    pixels_per_m: float = 80.0
+    margin_px: int = 40
+    label_size_px: int = 10
+    arrow_length_m: float = 0.5
+    thumbnail_width_px: int = 192
+    crop_size_px: int = 96
+    crops_per_row: int = 8
+    max_views_per_room_png: int = 4
+    jpeg_quality: int = 85
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.pixels_per_m) and self.pixels_per_m > 0.0):
+            raise ConfigError(f"GraphReportConfig.pixels_per_m must be positive, got {self.pixels_per_m}")
+        if not (math.isfinite(self.arrow_length_m) and self.arrow_length_m > 0.0):
+            raise ConfigError(f"GraphReportConfig.arrow_length_m must be positive, got {self.arrow_length_m}")
+        for name in ("label_size_px", "thumbnail_width_px", "crop_size_px", "crops_per_row"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"GraphReportConfig.{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("margin_px", "max_views_per_room_png"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"GraphReportConfig.{name} must be non-negative, got {getattr(self, name)}")
+        if not 1 <= self.jpeg_quality <= 95:
+            raise ConfigError(f"GraphReportConfig.jpeg_quality must be in [1, 95], got {self.jpeg_quality}")
+
+
+@dataclass(frozen=True, slots=True)
+class GraphReport:
+    """The files :func:`write_graph_report` wrote.
+
+    Attributes:
+        index_html: the self-contained page.
+        top_down_png: the map.
+        hierarchy_png: the rooms -> views -> objects contact sheet.
+    """
+
+    index_html: Path
+    top_down_png: Path
+    hierarchy_png: Path
+
+
+# ----------------------------------------------------------------------------------------- map
+
+
+@dataclass(frozen=True, slots=True)
+class _Canvas:
+    """World ``(x, y)`` metres -> image pixels for a map of the world box ``bounds_xy``."""
+
+    bounds_xy: tuple[float, float, float, float]
+    pixels_per_m: float
+    margin_px: int
+
+    @property
+    def size(self) -> tuple[int, int]:
+        x0, y0, x1, y1 = self.bounds_xy
+        return (math.ceil((x1 - x0) * self.pixels_per_m) + 2 * self.margin_px,
+                math.ceil((y1 - y0) * self.pixels_per_m) + 2 * self.margin_px)
+
+    def px(self, x: float, y: float) -> tuple[float, float]:
+        x0, _, _, y1 = self.bounds_xy
+        return self.margin_px + (x - x0) * self.pixels_per_m, self.margin_px + (y1 - y) * self.pixels_per_m
+
+
+def _room_colour(room: RoomNode) -> RGB255:
+    return _UNTYPED_ROOM if room.room_type is None else ROOM_TYPE_COLOURS.get(room.room_type, _UNTYPED_ROOM)
+
+
+def _graph_bounds(graph: SceneGraph) -> tuple[float, float, float, float]:
+    """The world box holding the room regions, every object box and every camera, padded."""
+    lows: list[tuple[float, ...]] = []
+    highs: list[tuple[float, ...]] = []
+    if graph.room_segmentation is not None:
+        for region in graph.room_segmentation.regions:
+            lows.append(region.bbox_min_xy)
+            highs.append(region.bbox_max_xy)
+    for obj in graph.objects.values():
+        lows.append(tuple(obj.bbox_min[:2]))
+        highs.append(tuple(obj.bbox_max[:2]))
+    for view in graph.views.values():
+        lows.append(tuple(view.camera_position[:2]))
+        highs.append(tuple(view.camera_position[:2]))
+    if not lows:
+        return (-1.0, -1.0, 1.0, 1.0)
+    low = np.min(np.asarray(lows, np.float64), axis=0) - _MAP_PADDING_M
+    high = np.max(np.asarray(highs, np.float64), axis=0) + _MAP_PADDING_M
+    return (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
+
+
+def _segmentation_layer(graph: SceneGraph, canvas: _Canvas, fill: bool, edge_alpha: int) -> Image.Image | None:
+    """An RGBA picture of the room regions on the canvas: filled by room-type colour (``fill``)
+    and outlined by 2-pixel lines of opacity ``edge_alpha``; None without a segmentation."""
+    segmentation = graph.room_segmentation
+    if segmentation is None:
+        return None
+    rows, cols = segmentation.shape
+    cell_px = segmentation.cell_size_m * canvas.pixels_per_m
+    size = (max(1, round(cols * cell_px)), max(1, round(rows * cell_px)))
+    labels = np.asarray(Image.fromarray(np.ascontiguousarray(segmentation.labels[::-1], np.int32)).resize(
+        size, Image.Resampling.NEAREST)).astype(np.int64)
+    colours = np.zeros((int(labels.max()) + 1, 4), np.uint8)
+    if fill:
+        for room in graph.rooms.values():
+            colours[room.region_label] = (*_room_colour(room), 255)
+    pixels = colours[labels]
+    edges = (ndimage.maximum_filter(labels, size=2) != ndimage.minimum_filter(labels, size=2)) & (labels > 0)
+    pixels[edges] = (*_REGION_EDGE, edge_alpha)
+    layer = Image.new("RGBA", canvas.size, (0, 0, 0, 0))
+    left, top = canvas.px(segmentation.origin_xy[0], segmentation.origin_xy[1] + rows * segmentation.cell_size_m)
+    layer.paste(Image.fromarray(pixels), (round(left), round(top)))
+    return layer
+
+
+def _draw_view_arrow(draw: ImageDraw.ImageDraw, canvas: _Canvas, pose: Pose, length_m: float) -> None:
+    """An arrow from the camera centre along the optical axis projected on the floor."""
+    x, y = float(pose.translation[0]), float(pose.translation[1])
+    yaw = pose.yaw
+    tip = (x + length_m * math.cos(yaw), y + length_m * math.sin(yaw))
+    start_px, tip_px = canvas.px(x, y), canvas.px(*tip)
+    draw.line([start_px, tip_px], fill=_VIEW, width=2)
+    for turn in (2.6, -2.6):
+        wing = (tip[0] + 0.35 * length_m * math.cos(yaw + turn), tip[1] + 0.35 * length_m * math.sin(yaw + turn))
+        draw.line([tip_px, canvas.px(*wing)], fill=_VIEW, width=2)
+    draw.ellipse([start_px[0] - 3, start_px[1] - 3, start_px[0] + 3, start_px[1] + 3], fill=_VIEW)
+
+
+def _view_label_xy(canvas: _Canvas, pose: Pose, length_m: float) -> tuple[float, float]:
+    """Where a view's id is written: just beyond the tip of its arrow."""
+    x, y = float(pose.translation[0]), float(pose.translation[1])
+    reach = 1.35 * length_m
+    return canvas.px(x + reach * math.cos(pose.yaw), y + reach * math.sin(pose.yaw))
+
+
+def draw_graph_top_down(
+    graph: SceneGraph, house: House | None = None, config: GraphReportConfig = GraphReportConfig()
+) -> Image.Image:
+    """The top-down map of ``graph`` (module docstring), as an RGB image.
+
+    Args:
+        graph: the scene graph.
+        house: the embedded house the graph was built in, if any: its plan is the background.
+        config: scale and sizes.
+
+    Returns:
+        With a house, an image the size of ``draw_house_top_down(house, config.pixels_per_m,
+        margin_px=config.margin_px)``; without one, ``ceil(extent · pixels_per_m) + 2 ·
+        margin_px`` pixels a side, where the extent covers the room regions, the objects'
+        boxes and the cameras, padded by 0.5 m.
+    """
+    views = list(graph.views.values())
+    length_m = max(config.arrow_length_m, 12.0 / config.pixels_per_m)
+    if house is not None:
+        canvas = _Canvas(house.bounds_xy, config.pixels_per_m, config.margin_px)
+        image = draw_house_top_down(house, config.pixels_per_m, camera_poses=[v.world_T_cam for v in views],
+                                    margin_px=config.margin_px, label_size_px=config.label_size_px)
+    else:
+        canvas = _Canvas(_graph_bounds(graph), config.pixels_per_m, config.margin_px)
+        image = Image.new("RGB", canvas.size, _WHITE)
+    regions = _segmentation_layer(graph, canvas, fill=house is None, edge_alpha=255 if house is None else 160)
+    if regions is not None:
+        image = Image.alpha_composite(image.convert("RGBA"), regions).convert("RGB")
+    draw = ImageDraw.Draw(image)
+    font = ImageFont.load_default(size=config.label_size_px)
+    if house is None:
+        for obj in graph.objects.values():
+            left, top = canvas.px(obj.bbox_min[0], obj.bbox_max[1])
+            right, bottom = canvas.px(obj.bbox_max[0], obj.bbox_min[1])
+            draw.rectangle([left, top, max(left, right), max(top, bottom)], outline=_OBJECT, width=1)
+        for view in views:
+            _draw_view_arrow(draw, canvas, view.world_T_cam, length_m)
+        for obj in graph.objects.values():
+            draw.text(canvas.px(*obj.center[:2]), f"{obj.id} {obj.label}", fill=_TEXT, font=font, anchor="mm",
+                      stroke_width=1, stroke_fill=_WHITE)
+    else:
+        for obj in graph.objects.values():
+            cx, cy = canvas.px(*obj.center[:2])
+            draw.ellipse([cx - 2, cy - 2, cx + 2, cy + 2], fill=_OBJECT)
+    for view in views:
+        draw.text(_view_label_xy(canvas, view.world_T_cam, length_m), str(view.id), fill=_VIEW, font=font,
+                  anchor="mm", stroke_width=1, stroke_fill=_WHITE)
+    room_font = ImageFont.load_default(size=round(1.4 * config.label_size_px))
+    offset_px = 1.5 * config.label_size_px if house is not None else 0.0
+    for room in graph.rooms.values():
+        cx, cy = canvas.px(*room.centroid_xy)
+        draw.text((cx, cy + offset_px), f"{room.id} {room.name}", fill=_ROOM_TEXT, font=room_font, anchor="mm",
+                  stroke_width=2, stroke_fill=_WHITE)
+    return image
+
+
+# ------------------------------------------------------------------------------- hierarchy
+
+
+def _thumbnail(view: ViewNode, config: GraphReportConfig) -> Image.Image:
+    """The view's image at ``thumbnail_width_px`` wide, or a grey placeholder of 4:3."""
+    width = config.thumbnail_width_px
+    if view.image is None:
+        return Image.new("RGB", (width, max(1, width * 3 // 4)), _PLACEHOLDER)
+    rgb = np.ascontiguousarray(view.image.rgb)
+    height = max(1, round(rgb.shape[0] * width / rgb.shape[1]))
+    return Image.fromarray(rgb).resize((width, height), Image.Resampling.BILINEAR)
+
+
+def _crop_picture(obj: ObjectNode, config: GraphReportConfig) -> Image.Image:
+    """The object's best crop scaled to fit a ``crop_size_px`` square."""
+    pixels = np.ascontiguousarray(obj.best_crop.pixels)
+    height, width = pixels.shape[:2]
+    scale = config.crop_size_px / max(height, width)
+    size = (max(1, round(width * scale)), max(1, round(height * scale)))
+    return Image.fromarray(pixels).resize(size, Image.Resampling.BILINEAR)
+
+
+def _views_for_png(views: Sequence[ViewNode], limit: int) -> list[ViewNode]:
+    """The views to draw: those representing the most objects first, at most ``limit`` (0: all)."""
+    ranked = sorted(views, key=lambda v: (-len(v.represented_object_ids), v.id))
+    return ranked if limit == 0 else ranked[:limit]
+
+
+def _hierarchy_groups(graph: SceneGraph) -> list[tuple[str, tuple[ViewNode, ...]]]:
+    """``(title, views)`` per room in id order, then the views assigned to no room."""
+    groups = [
+        (
+            (f"{room.id} {room.name} ({room.room_type or 'untyped'}, {room.area_m2:.1f} m2, "
+             f"{len(room.object_ids)} objects, {len(room.view_ids)} views)"),
+            graph.views_of_room(room.id),
+        )
+        for room in graph.rooms.values()
+    ]
+    unassigned = tuple(v for v in graph.views.values() if not v.room_ids)
+    if unassigned:
+        groups.append((f"views in no room ({len(unassigned)})", unassigned))
+    return groups
+
+
+def draw_graph_hierarchy(graph: SceneGraph, config: GraphReportConfig = GraphReportConfig()) -> Image.Image:
+    """The rooms -> views -> objects contact sheet of ``graph`` (module docstring), as an RGB image."""
+    font = ImageFont.load_default(size=config.label_size_px + 2)
+    small = ImageFont.load_default(size=config.label_size_px)
+    pad, line = 8, config.label_size_px + 6
+    crop_cell = config.crop_size_px + pad
+    width = 2 * pad + config.thumbnail_width_px + pad + config.crops_per_row * crop_cell
+    placements: list[tuple[int, Callable[[Image.Image, ImageDraw.ImageDraw, int], None]]] = []
+
+    def title(text: str) -> None:
+        placements.append((line + pad, lambda image, draw, y: draw.text((pad, y + pad // 2), text, fill=_ROOM_TEXT, font=font)))
+
+    def view_row(view: ViewNode) -> None:
+        thumb = _thumbnail(view, config)
+        objects = graph.objects_of_view(view.id)
+        crop_rows = max(1, math.ceil(len(objects) / config.crops_per_row))
+        height = max(thumb.height + line, crop_rows * (crop_cell + line)) + pad
+
+        def paint(image: Image.Image, draw: ImageDraw.ImageDraw, y: int) -> None:
+            image.paste(thumb, (pad, y))
+            draw.text((pad, y + thumb.height + 2), f"{view.id}  sees {len(objects)}", fill=_VIEW, font=small)
+            left = 2 * pad + config.thumbnail_width_px
+            for k, obj in enumerate(objects):
+                row, col = divmod(k, config.crops_per_row)
+                x, top = left + col * crop_cell, y + row * (crop_cell + line)
+                image.paste(_crop_picture(obj, config), (x, top))
+                draw.text((x, top + config.crop_size_px + 2), f"{obj.id} {obj.label}"[:18], fill=_TEXT, font=small)
+
+        placements.append((height, paint))
+
+    for text, views in _hierarchy_groups(graph):
+        title(text)
+        shown = _views_for_png(views, config.max_views_per_room_png)
+        for view in sorted(shown, key=lambda v: v.id):
+            view_row(view)
+        if len(shown) < len(views):
+            title(f"  … {len(views) - len(shown)} more views of this room in index.html")
+    if not placements:
+        title("the graph has no rooms and no views")
+    image = Image.new("RGB", (width, sum(h for h, _ in placements) + pad), _WHITE)
+    draw = ImageDraw.Draw(image)
+    y = pad
+    for height, paint in placements:
+        paint(image, draw, y)
+        y += height
+    return image
+
+
+# ------------------------------------------------------------------------------------- page
+
+
+def _data_uri(image: Image.Image, image_format: str, jpeg_quality: int = 85) -> str:
+    buffer = io.BytesIO()
+    if image_format == "JPEG":
+        image.convert("RGB").save(buffer, format="JPEG", quality=jpeg_quality)
+        mime = "image/jpeg"
+    else:
+        image.save(buffer, format="PNG")
+        mime = "image/png"
+    return f"data:{mime};base64,{base64.b64encode(buffer.getvalue()).decode('ascii')}"
+
+
+_STYLE = """
+body { font-family: system-ui, sans-serif; margin: 1.5em; color: #141414; }
+h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.5em; }
+summary { font-weight: 600; cursor: pointer; padding: 0.3em 0; color: #781478; }
+.map { max-width: 100%; border: 1px solid #ccc; }
+.views { display: flex; flex-wrap: wrap; gap: 0.8em; margin: 0.5em 0 1em 1em; }
+.view { border: 1px solid #ddd; border-radius: 4px; padding: 0.4em; max-width: 34em; }
+.view h3 { font-size: 0.95em; margin: 0.2em 0; color: #dc1e1e; }
+.crops { display: flex; flex-wrap: wrap; gap: 0.3em; }
+figure { margin: 0; width: 6.5em; text-align: center; font-size: 0.75em; overflow-wrap: anywhere; }
+figure img { display: block; margin: 0 auto; max-width: 6.5em; }
+.represented figcaption { font-weight: 700; }
+.muted { color: #666; font-size: 0.85em; }
+"""
+
+
+def _object_figure(obj: ObjectNode, crop_uri: str, represented: bool) -> str:
+    label = html.escape(f"{obj.id} {obj.label}")
+    kind = ' class="represented"' if represented else ""
+    return f'<figure{kind}><img src="{crop_uri}" alt="{label}"><figcaption>{label}</figcaption></figure>'
+
+
+def _view_card(graph: SceneGraph, view: ViewNode, thumbnail_uri: str, crop_uris: Mapping[NodeId, str]) -> str:
+    represented = set(view.represented_object_ids)
+    objects = graph.objects_of_view(view.id)
+    labels = ", ".join(html.escape(f"{o.id} {o.label}") for o in objects) or "no objects"
+    rooms = " ".join(str(r) for r in view.room_ids) or "no room"
+    position = ", ".join(f"{v:.2f}" for v in view.camera_position)
+    figures = "".join(_object_figure(o, crop_uris[o.id], o.id in represented) for o in objects)
+    return (
+        f'<div class="view" id="{view.id}"><h3>{view.id}</h3>'
+        f'<img src="{thumbnail_uri}" alt="{view.id}" width="{_THUMB_CSS_PX}">'
+        f'<p class="muted">frame {view.frame_index}, t = {view.time_s:.1f} s, camera ({position}) m, '
+        f"heading {math.degrees(view.world_T_cam.yaw):.0f}°, rooms: {rooms}<br>sees: {labels}</p>"
+        f'<div class="crops">{figures}</div></div>'
+    )
+
+
+def _room_section(graph: SceneGraph, room: RoomNode, cards: Mapping[NodeId, str]) -> str:
+    scores = sorted(room.type_scores.items(), key=lambda item: -item[1])[:3]
+    evidence = ", ".join(f"{html.escape(t)} {s:.2f}" for t, s in scores if s > 0) or "none"
+    objects = ", ".join(html.escape(f"{o} {graph.objects[o].label}") for o in room.object_ids) or "none"
+    views = "".join(cards[v] for v in room.view_ids)
+    return (
+        f'<details open id="{room.id}"><summary>{room.id} {html.escape(room.name)} — '
+        f"{html.escape(room.room_type or 'untyped')}, {room.area_m2:.1f} m², {len(room.object_ids)} objects, "
+        f"{len(room.view_ids)} views</summary>"
+        f'<p class="muted">type evidence: {evidence}<br>objects: {objects}</p>'
+        f'<div class="views">{views}</div></details>'
+    )
+
+
+def graph_report_html(
+    graph: SceneGraph,
+    top_down: Image.Image,
+    title: str = "ObsGraph scene graph",
+    config: GraphReportConfig = GraphReportConfig(),
+) -> str:
+    """The self-contained page of ``graph`` (module docstring) with ``top_down`` as its map."""
+    crop_uris = {o.id: _data_uri(_crop_picture(o, config), "JPEG", config.jpeg_quality) for o in graph.objects.values()}
+    cards = {
+        v.id: _view_card(graph, v, _data_uri(_thumbnail(v, config), "JPEG", config.jpeg_quality), crop_uris)
+        for v in graph.views.values()
+    }
+    summary = graph.summary()
+    sections = [_room_section(graph, room, cards) for room in graph.rooms.values()]
+    unassigned = [cards[v.id] for v in graph.views.values() if not v.room_ids]
+    if unassigned:
+        sections.append(f'<details open><summary>views in no room ({len(unassigned)})</summary>'
+                        f'<div class="views">{"".join(unassigned)}</div></details>')
+    unshown = [o for o in graph.objects.values() if not graph.views_of_object(o.id)]
+    if unshown:
+        figures = "".join(_object_figure(o, crop_uris[o.id], False) for o in unshown)
+        sections.append(f'<details open><summary>objects no selected view shows ({len(unshown)})</summary>'
+                        f'<div class="crops">{figures}</div></details>')
+    return (
+        "<!DOCTYPE html>\n"
+        f'<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"<style>{_STYLE}</style></head><body>"
+        f"<h1>{html.escape(title)}</h1>"
+        f"<p>{summary.rooms} rooms, {summary.views} views kept of {summary.frames_seen} frames seen, "
+        f"{summary.objects} objects. Bold object captions: objects the view represents in the view layer.</p>"
+        f'<h2>Top-down map</h2><img class="map" src="{_data_uri(top_down, "PNG")}" alt="top-down map">'
+        f"<h2>Rooms → views → objects</h2>{''.join(sections)}"
+        "</body></html>\n"
+    )
+
+
+def write_graph_report(
+    graph: SceneGraph,
+    out_dir: str | Path,
+    house: House | None = None,
+    title: str = "ObsGraph scene graph",
+    config: GraphReportConfig = GraphReportConfig(),
+) -> GraphReport:
+    """Write ``index.html``, ``top_down.png`` and ``hierarchy.png`` of ``graph`` to ``out_dir``
+    (created; existing report files are replaced)."""
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    report = GraphReport(folder / INDEX_FILE, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE)
+    top_down = draw_graph_top_down(graph, house, config)
+    top_down.save(report.top_down_png)
+    draw_graph_hierarchy(graph, config).save(report.hierarchy_png)
+    report.index_html.write_text(graph_report_html(graph, top_down, title, config), encoding="utf-8")
+    return report

@@ -1,0 +1,95 @@
+"""Result files (atomic, resumable, strict), the resolved config, and the summary tables."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from obsgraph.bench.results import (
+    QueryRecord,
+    QuestionResult,
+    ResultStore,
+    format_markdown,
+    format_table,
+    summarise,
+    write_summary,
+)
+from obsgraph.core.errors import ConfigError, FormatError
+
+
+def result(qid: str, score: float, category: str = "object recognition", method: str = "obsgraph",
+           images: int = 2, scene: str = "1000", tokens: int = 0) -> QuestionResult:
+    return QuestionResult(
+        question_id=qid, method=method, scene=scene, question="Is there a sofa?", category=category, kind="presence",
+        answer="yes", reference="yes", extra_answers=(), score=score, correct=score == 100.0, judge="exact",
+        answer_reason="seen in V3", rooms=("R1",), classes=("sofa",), views=("V3",) * 1, objects=("O2",),
+        retrieved_objects=("O2",), images_given=images,
+        queries=(QueryRecord("select_rooms", "offline", None, None, 0), QueryRecord("answer", "offline", None, None, 2)),
+        llm_calls=0, llm_images=0, input_tokens=tokens, output_tokens=0, latency_s=0.01,
+    )
+
+
+def test_a_result_round_trips_through_its_file(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    original = result("1000-000", 100.0)
+    assert not store.has("obsgraph", "1000-000")
+    path = store.write(original)
+    assert path == tmp_path / "obsgraph" / "1000-000.json"
+    assert store.has("obsgraph", "1000-000") and store.get("obsgraph", "1000-000") == original
+    assert [p.name for p in path.parent.iterdir()] == ["1000-000.json"]  # no temporary file left
+    assert store.methods() == ("obsgraph",) and store.results("obsgraph") == (original,)
+
+
+def test_broken_result_files_and_names_are_format_errors(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    (tmp_path / "obsgraph").mkdir()
+    (tmp_path / "obsgraph" / "1000-000.json").write_text('{"question_id": "1000-000"}')
+    with pytest.raises(FormatError, match="1000-000.json"):
+        store.get("obsgraph", "1000-000")
+    with pytest.raises(FormatError, match="cannot name a result file"):
+        store.path_of("../escape", "1")
+    with pytest.raises(FormatError, match="score"):
+        result("1000-000", 120.0)
+    with pytest.raises(FormatError, match="no result"):
+        store.get("blind", "1000-000")
+
+
+def test_the_config_is_written_and_a_different_run_refused(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    store.write_config({"suite": "embedded", "seed": 1000, "methods": ["obsgraph"]})
+    store.write_config({"suite": "embedded", "seed": 1000, "methods": ["blind", "obsgraph"]})
+    assert json.loads((tmp_path / "config.json").read_text())["methods"] == ["obsgraph", "blind"]
+    with pytest.raises(ConfigError, match="seed differ"):
+        store.write_config({"suite": "embedded", "seed": 2000, "methods": ["obsgraph"]})
+
+
+def test_summary_scores_categories_and_costs_by_hand() -> None:
+    ours = [result("1", 100.0, images=2, tokens=30), result("2", 0.0, images=4, tokens=0),
+            result("3", 100.0, "spatial understanding", images=0, scene="1001", tokens=60)]
+    blind = [replace(r, method="blind", score=0.0, correct=False, images_given=0) for r in ours]
+    summaries = summarise({"obsgraph": ours, "blind": blind, "R1": []})
+    assert [s.method for s in summaries] == ["obsgraph", "blind"]  # methods without results are left out
+    s = summaries[0]
+    assert s.score == pytest.approx(200 / 3) and s.n_questions == 3 and s.n_scenes == 2
+    assert s.find_category("object recognition").score == pytest.approx(50.0)
+    assert s.find_category("spatial understanding").n == 1 and s.find_category("world knowledge") is None
+    assert s.frames_per_question == pytest.approx(2.0) and s.queries_per_question == pytest.approx(2.0)
+    assert s.tokens_per_question == pytest.approx(30.0)
+    assert 0.0 <= s.ci_low <= s.score <= s.ci_high <= 100.0
+    assert summaries[1].score == 0.0 and (summaries[1].ci_low, summaries[1].ci_high) == (0.0, 0.0)
+
+
+def test_the_table_is_aligned_and_the_files_are_written(tmp_path: Path) -> None:
+    summaries = summarise({"obsgraph": [result("1", 100.0)], "multiframe": [result("1", 0.0, method="multiframe")]})
+    table = format_table(summaries).splitlines()
+    assert table[0].split()[:4] == ["method", "n", "score", "95%"]
+    assert len({len(line) for line in table[:4]}) == 1  # header, rule and rows line up
+    assert table[2].split()[:3] == ["obsgraph", "1", "100.0"] and table[3].split()[2] == "0.0"
+    assert table[-1].startswith("categories: object.rec = object recognition")
+    json_path, md_path = write_summary(ResultStore(tmp_path), summaries)
+    assert json.loads(json_path.read_text())["methods"][0]["score"] == 100.0
+    assert md_path.read_text() == format_markdown(summaries) and "| obsgraph | 1 | 100.0 |" in md_path.read_text()
+    assert format_table(()) == "no results"

@@ -1,0 +1,53 @@
+"""Tests of ``obsgraph demo`` (cli/demo.py) and the episode report it writes (viz/episode_report.py)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from PIL import Image
+
+from obsgraph.agent.trace import EpisodeTrace
+from obsgraph.cli.demo import HashedWordEmbedder, pick_question
+from obsgraph.cli.main import main
+
+
+def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "demo"
+    status = main(["demo", "--max-steps", "5", "--out", str(out), "--renderer", "numpy", "--text-embedder", "words",
+                   "--rooms", "4", "--width", "96", "--height", "72"])
+    printed = capsys.readouterr().out
+    assert status == 0
+    assert "step 0: " in printed and "answer: " in printed and "path length" in printed
+    page = (out / "report.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and "data:image/png;base64," in page and "Top-down map" in page
+    trace = EpisodeTrace.from_json((out / "trace.json").read_text())
+    assert 1 <= len(trace.steps) <= 6 and trace.answer is not None
+    assert sum(line.startswith("step ") for line in printed.splitlines()) == len(trace.steps)
+    assert (out / "graph" / "graph.json").is_file() and json.loads((out / "house.json").read_text())["seed"] == 0
+    picture = np.asarray(Image.open(out / "episode_map.png").convert("RGB"))
+    assert (np.all(picture == (220, 30, 30), axis=-1)).sum() > 0  # the trajectory is drawn
+
+
+def test_demo_rejects_a_question_out_of_range(tmp_path, capsys):
+    status = main(["demo", "--question-index", "999", "--out", str(tmp_path), "--renderer", "numpy",
+                   "--text-embedder", "words", "--width", "64", "--height", "48"])
+    assert status == 2
+    assert "out of range" in capsys.readouterr().err
+
+
+def test_hashed_word_embedder_is_deterministic():
+    embedder = HashedWordEmbedder(16)
+    a, b = embedder(["the red lamp", "the red lamp"]), embedder(["a sofa"])
+    assert np.array_equal(a[0], a[1]) and a.shape == (2, 17)
+    assert a[0, :16].sum() == 3 and b[0, :16].sum() == 2
+
+
+def test_pick_question_prefers_hidden_colour_questions():
+    from obsgraph.envs.embedded.house import HouseConfig, generate_house
+    from obsgraph.envs.embedded.questions import generate_questions
+
+    house = generate_house(0, HouseConfig(n_rooms=4))
+    questions = generate_questions(house, seed=0)
+    picked = pick_question(questions, ())
+    assert picked.kind == "colour" and picked == next(q for q in questions if q.kind == "colour")

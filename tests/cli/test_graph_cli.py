@@ -1,0 +1,183 @@
+"""``obsgraph build`` and ``obsgraph show`` on a small embedded tour, and their refusals.
+
+The tour: a 4-room house (one living room, kitchen, bathroom and bedroom) walked by a 64x48 rig
+with the numpy renderer and two look-around views per room, recorded once for the module.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from obsgraph.cli.graph import (
+    BUILD_FILE,
+    HOUSE_FILE,
+    NO_INSTANCE_IDS_MESSAGE,
+    PLAIN_EXPORT_FILE,
+    default_voxel_size_m,
+    house_free_space,
+)
+from obsgraph.cli.main import main
+from obsgraph.core import Intrinsics, Observation, Pose
+from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
+from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
+from obsgraph.envs.embedded.render import RenderConfig
+from obsgraph.envs.embedded.tour import TourConfig, record_tour
+from obsgraph.envs.recorded import EpisodeWriter, open_episode
+from obsgraph.graph.rooms import segment_rooms
+from obsgraph.graph.scene_graph import SceneGraph
+
+SUMMARY = re.compile(r"^rooms: (\d+) \((.*)\), views: (\d+) kept of (\d+) frames seen, objects: (\d+)$", re.MULTILINE)
+
+
+@pytest.fixture(scope="module")
+def house() -> House:
+    return generate_house(2, HouseConfig(n_rooms=4))
+
+
+@pytest.fixture(scope="module")
+def tour(house: House, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("tour") / "tour"
+    config = EmbeddedEnvConfig(rig=RigConfig(width=64, height=48), render=RenderConfig(backend="numpy"))
+    with EmbeddedEnv(house, config) as env:
+        record_tour(env, out, TourConfig(look_around_views=2, progress=False))
+    return out
+
+
+def test_build_prints_the_summary_and_saves_everything(tour: Path, house: House, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "graph"
+    assert main(["build", str(tour), "--out", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    match = SUMMARY.search(printed)
+    assert match is not None, printed
+    graph = SceneGraph.load(out)
+    summary = graph.summary()
+    assert [int(match.group(k)) for k in (1, 3, 4, 5)] == [summary.rooms, summary.views, summary.frames_seen, summary.objects]
+    assert summary.frames_seen == len(open_episode(tour)) and 0 < summary.views < summary.frames_seen
+    assert sorted(match.group(2).split(", ")) == sorted(r.room_type for r in house.rooms)
+    assert f"saved to {out}" in printed
+    # the rooms are the house's: walls-only segmentation, oracle room types
+    assert sorted(r.name for r in graph.rooms.values()) == sorted(r.name for r in house.rooms)
+    export = json.loads((out / PLAIN_EXPORT_FILE).read_text())
+    assert export["format"] == "obsgraph-export" and export["summary"]["objects"] == summary.objects
+    assert House.load(out / HOUSE_FILE) == house
+    build = json.loads((out / BUILD_FILE).read_text())
+    assert build["build"]["voxel_size_m"] == 0.025 and build["build"]["room_classifier"] == "oracle"
+    assert build["free_space"] == "house walls" and build["frames"] == summary.frames_seen
+    saved_config = json.loads((out / "graph.json").read_text())["config"]
+    assert saved_config["objects"]["voxel_size_m"] == 0.025 and saved_config["view_selector"] == "obsgraph"
+
+    assert main(["show", str(out)]) == 0
+    index = Path(capsys.readouterr().out.strip())
+    assert index == out / "report" / "index.html"
+    page = index.read_text(encoding="utf-8")
+    for room in house.rooms:
+        assert room.name in page
+    for node in (*graph.views, *graph.objects):
+        assert f"{node}" in page
+    for name in ("top_down.png", "hierarchy.png"):
+        with Image.open(index.parent / name) as picture:
+            assert picture.width > 100 and picture.height > 100
+
+
+def test_build_refuses_an_existing_folder_unless_overwrite(tour: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "graph"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    args = ["build", str(tour), "--out", str(out), "--max-frames", "6", "--no-progress"]
+    assert main(args) == 2
+    assert "pass --overwrite" in capsys.readouterr().err
+    assert main([*args, "--overwrite"]) == 2  # not a graph folder: never deleted
+    assert (out / "notes.txt").read_text() == "mine"
+    graph_dir = tmp_path / "built"
+    assert main(["build", str(tour), "--out", str(graph_dir), "--max-frames", "6", "--no-progress"]) == 0
+    assert main(["build", str(tour), "--out", str(graph_dir), "--max-frames", "9", "--no-progress", "--overwrite"]) == 0
+    assert SceneGraph.load(graph_dir).n_frames_seen == 9
+
+
+def test_build_with_3dmem_snapshots_and_stride(tour: Path, tmp_path: Path) -> None:
+    out = tmp_path / "graph"
+    args = ["build", str(tour), "--out", str(out), "--view-layer", "3dmem", "--stride", "2", "--max-frames", "12",
+            "--steps-of", "4", "--voxel-size-m", "0.05", "--no-progress"]
+    assert main(args) == 0
+    graph = SceneGraph.load(out)
+    assert graph.frame_indices == tuple(open_episode(tour, stride=2, max_frames=12).frame_indices)
+    config = json.loads((out / "graph.json").read_text())["config"]
+    assert config["view_selector"] == "3dmem" and config["objects"]["voxel_size_m"] == 0.05
+
+
+def _copy_episode(tour: Path, out: Path, frames: int, with_ids: bool, ground_truth: bool) -> Path:
+    source = open_episode(tour, max_frames=frames)
+    with EpisodeWriter(out, source.intrinsics, ground_truth=source.ground_truth if ground_truth else None) as writer:
+        for observation in source:
+            writer.add(observation if with_ids else Observation(
+                observation.rgb, observation.depth, observation.world_T_cam, observation.intrinsics,
+                observation.time_s, observation.frame_index))
+    return out
+
+
+def test_build_without_a_house_segments_the_occupancy_map(tour: Path, tmp_path: Path, capsys) -> None:
+    episode = _copy_episode(tour, tmp_path / "episode", 15, with_ids=True, ground_truth=True)
+    out = tmp_path / "graph"
+    assert main(["build", str(episode), "--out", str(out), "--no-progress"]) == 0
+    assert SUMMARY.search(capsys.readouterr().out) is not None
+    graph = SceneGraph.load(out)
+    assert graph.n_frames_seen == 15 and graph.objects and graph.room_segmentation is not None
+    assert graph.room_segmentation.cell_size_m == 0.1  # the occupancy grid's cell
+    build = json.loads((out / BUILD_FILE).read_text())
+    assert build["free_space"] == "occupancy from depth" and not (out / HOUSE_FILE).exists()
+    assert main(["show", str(out), "--out", str(tmp_path / "report")]) == 0
+    assert (tmp_path / "report" / "index.html").is_file()
+
+
+def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys) -> None:
+    k = Intrinsics.from_hfov(16, 12, 90.0)
+    with EpisodeWriter(tmp_path / "episode", k) as writer:
+        for i in range(3):
+            writer.add(Observation(np.zeros((12, 16, 3), np.uint8), np.full((12, 16), 2.0, np.float32),
+                                   Pose.from_translation([0.1 * i, 0.0, 1.2]), k, frame_index=i))
+    out = tmp_path / "graph"
+    assert main(["build", str(tmp_path / "episode"), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"obsgraph: error: {NO_INSTANCE_IDS_MESSAGE}"
+    assert "Traceback" not in err and not out.exists()
+    assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world"]) == 2
+    err = capsys.readouterr().err
+    assert "no YOLO-World backend" in err and "Traceback" not in err and not out.exists()
+
+
+def test_instance_ids_without_labels_and_misconfigurations(tour: Path, tmp_path: Path, capsys) -> None:
+    episode = _copy_episode(tour, tmp_path / "episode", 3, with_ids=True, ground_truth=False)
+    assert main(["build", str(episode), "--out", str(tmp_path / "g")]) == 2
+    assert "no label table" in capsys.readouterr().err
+    assert main(["build", str(tour), "--out", str(tmp_path / "g"), "--detector-weights", "w.pt"]) == 2
+    assert "--detector-weights is for a learned detector" in capsys.readouterr().err
+    assert main(["build", str(tour), "--out", str(tmp_path / "g"), "--embedder", "clip"]) == 2
+    assert "needs local weights" in capsys.readouterr().err
+    assert main(["show", str(tmp_path / "nothing")]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def test_default_voxel_size_and_walls_only_free_space(house: House) -> None:
+    assert default_voxel_size_m(64) == default_voxel_size_m(640) == 0.025
+    assert default_voxel_size_m(641) == default_voxel_size_m(1280) == 0.01
+    free = house_free_space(house)
+    x0, y0, x1, y1 = house.bounds_xy
+    assert free.free_mask.shape == (math.ceil((y1 - y0) / 0.05 - 1e-6), math.ceil((x1 - x0) / 0.05 - 1e-6)) and free.origin_xy == (x0, y0)
+    rows, cols = np.nonzero(free.free_mask)
+    centres = np.stack([x0 + (cols + 0.5) * 0.05, y0 + (rows + 0.5) * 0.05], axis=-1)
+    inside = np.zeros(len(centres), bool)
+    for room in house.rooms:
+        inside |= room.contains(centres)
+    assert inside.mean() > 0.97  # free floor lies in the rooms (doorway cells lie on wall lines)
+    segmentation = segment_rooms(free.free_mask, free.cell_size_m, free.origin_xy)
+    assert len(segmentation.regions) == len(house.rooms)  # split at the doorways: one region per room
+    for room in house.rooms:  # each room's centre lies in a region of its own
+        assert segmentation.label_at(np.asarray(room.centre_xy)).item() > 0
+    assert len({segmentation.label_at(np.asarray(r.centre_xy)).item() for r in house.rooms}) == len(house.rooms)
