@@ -239,9 +239,15 @@ def test_refinement_without_a_reported_view_takes_the_best_matching_one() -> Non
 def test_without_a_limitation_room_exploration_is_preferred_then_frontiers() -> None:
     reasoner = _offline(VisualAnswer(None, 0.0, "no stove in the evidence"))
     options = (*FRONTIERS, ROOM, *REFINE)
-    # the task's room is known (named): explore it before frontiers that look as promising
+    # the task's room is known (named and retrieved): explore it before frontiers that look as promising
     named = eqa("Is the stove in the kitchen on?")
-    assert reasoner.choose_exploration(named, options, evidence=EVIDENCE).option_id == "E1"
+    in_kitchen = Evidence(views=EVIDENCE.views, objects=EVIDENCE.objects,
+                          rooms=(RoomCandidate("R1", "kitchen", ("stove",)),))
+    assert reasoner.choose_exploration(named, options, evidence=in_kitchen).option_id == "E1"
+    # the named room is not in memory yet: only a frontier can find it
+    assert reasoner.choose_exploration(named, options, evidence=EVIDENCE).option_id.startswith("F")
+    elsewhere = Evidence(views=EVIDENCE.views, rooms=(RoomCandidate("R2", "office", ("desk",)),))
+    assert reasoner.choose_exploration(named, options, evidence=elsewhere).option_id.startswith("F")
     # nothing points anywhere: the room bonus decides
     assert reasoner.choose_exploration(eqa("Where's my piano?"), options, evidence=EVIDENCE).option_id == "E1"
     assert _offline(room_exploration_bonus=0.0).choose_exploration(eqa("Where's my piano?"), options).option_id == "F1"

@@ -116,7 +116,7 @@ class DemoConfig:
     seed: int = 0
     n_rooms: int = 5
     question_index: int | None = None
-    max_steps: int = 20
+    max_steps: int = 50
     method: Literal["obsgraph", "3dmem", "E1", "E2"] = "obsgraph"
     width: int = 240
     height: int = 180
@@ -250,7 +250,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--rooms", type=int, default=5, help="rooms of the house (default 5)")
     demo.add_argument("--question-index", type=int, default=None,
                       help="which generated question (default: one whose target is not visible from the start)")
-    demo.add_argument("--max-steps", type=int, default=DemoConfig().max_steps, help="move budget (default 20)")
+    demo.add_argument("--max-steps", type=int, default=DemoConfig().max_steps, help="move budget (default 50, as 3D-Mem)")
     demo.add_argument("--method", choices=list(METHODS), default="obsgraph", help="agent method (default obsgraph)")
     demo.add_argument("--width", type=int, default=DemoConfig().width, help="rig image width (default 240)")
     demo.add_argument("--height", type=int, default=DemoConfig().height, help="rig image height (default 180)")

@@ -43,8 +43,10 @@ synonym groups (``couch`` → ``sofa``). Every ranking is stable: ties keep the 
   reported view, else the best-scoring refinement option) with the matching strategy (closer,
   different angle, wider). Otherwise score frontiers and room explorations by their description
   and labels; room explorations get ``room_exploration_bonus`` (the room is known, the thing not
-  found in it) and the frontier continuing the previous choice gets ``frontier_switch_margin`` (a
-  new frontier wins only when clearly better).
+  found in it) unless the task names another room type, and the frontier continuing the previous
+  choice gets ``frontier_switch_margin`` (a new frontier wins only when clearly better). When the
+  task names a room type that no retrieved room has, only frontiers are considered: the named room
+  is still to be found.
 - ``judge``: answers are normalised (lower case, no punctuation or articles, number words as
   digits, synonyms, filler words and words echoed from the question dropped); equal → 5, a
   yes/no mismatch → 1, token F1 ≥ ``partial_match_f1`` → 3, else 1; the best over the reference
@@ -61,6 +63,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.reasoning.reasoner import (
     Answer,
@@ -492,6 +495,11 @@ class OfflineReasoner:
             [max([d, *(label_scores[label] for label in o.labels)]) for d, o in zip(description_scores, options)]
         )
 
+    def _named_room_types(self, task: Task) -> frozenset[str]:
+        """The room types the task names ("the lamp in the bedroom" names the bedroom)."""
+        tokens = self._tokens(task.text)
+        return frozenset(t for t in DEFAULT_ROOM_TYPES if _has_phrase(tokens, self._tokens(t)))
+
     def _region(self, task: Task, option: ExplorationOption) -> str:
         """The refined view's task-relevant region: its best-scoring label, else the task text."""
         if not option.labels:
@@ -510,6 +518,10 @@ class OfflineReasoner:
         """Refine when the visual answerer reports a limitation, else the best frontier or room
         exploration (``context`` is not used offline); see the module doc."""
         check_exploration_options(options)
+        named_types = self._named_room_types(task)
+        if named_types and evidence is not None and not any(r.room_type in named_types for r in evidence.rooms):
+            # The task names a room that memory does not hold yet: only a frontier can find it.
+            options = [o for o in options if o.kind == "frontier"] or list(options)
         visual = self._see(task, evidence) if evidence is not None else None
         refinements = [o for o in options if o.kind == "view_refinement"]
         if visual is not None and visual.limitation != "none" and refinements:
@@ -525,7 +537,9 @@ class OfflineReasoner:
         scores = self._option_scores(task, movable)
         previous = normalise_id(previous_option_id) if previous_option_id else None
         for i, option in enumerate(movable):
-            if option.kind == "room_exploration":
+            if option.kind == "room_exploration" and (
+                not named_types or any(_has_phrase(self._tokens(option.description), self._tokens(t)) for t in named_types)
+            ):
                 scores[i] += self.config.room_exploration_bonus
             elif option.kind == "frontier" and option.option_id == previous:
                 scores[i] += self.config.frontier_switch_margin
