@@ -6,9 +6,10 @@ Usage: ``python benchmarks/graph_update.py [--quick] [--json] [--renderer auto|m
 For each house (``generate_house(seed, config)``; ``--quick`` keeps the smallest, on a short walk)
 the rig (320x240, the default hfov) walks through every room in the tour's greedy room order
 (:func:`obsgraph.envs.embedded.tour.plan_room_order`, one ``MoveTo`` per step, three views per
-step, seven at the start); in the largest house the walk stops at the step that reaches
-``--max-frames`` frames (default 600, about 4 of 5 minutes of the run; 0 walks all of it). Each step's
-frames get oracle detections and colour-histogram crop embeddings, and then:
+step, seven at the start): 154, 211 and 889 frames for seed 0, about 4 minutes in all on a free
+core, most of it rendering the largest house; ``--max-frames N`` stops that walk at the step
+that reaches N frames. Each step's frames get oracle detections and colour-histogram crop
+embeddings, and then:
 
 - **fusion**: :meth:`ObjectLayer.update` per frame (voxel 0.025 m, the embedded setting);
 - **incremental**: :meth:`IncrementalViewLayer.update` on the grown visibility matrix, with the
@@ -225,8 +226,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
     parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto")
     parser.add_argument("--seed", type=int, default=0, help="house seed (default 0)")
-    parser.add_argument("--max-frames", type=int, default=600,
-                        help="frames walked in the largest house (default 600; 0: the whole walk, ~890 frames)")
+    parser.add_argument("--max-frames", type=int, default=0,
+                        help="stop the walk of the largest house after about N frames (default 0: the whole walk)")
     parser.add_argument("--full-every", type=int, default=5, help="time the full rebuild every K-th step (default 5)")
     args = parser.parse_args(argv)
     if args.max_frames < 0 or args.full_every < 1:

@@ -335,16 +335,31 @@ class Agent:
             FormatError: ``task`` is not a :class:`Task`, or the bounds are malformed.
             ConfigError: a negative budget, or the builder already holds frames.
         """
-        if not isinstance(task, Task):
-            raise FormatError(f"task must be a Task, got {type(task).__name__}")
-        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0):
-            raise ConfigError(f"max_steps must be a non-negative integer, got {max_steps!r}")
+        _check_task(task, max_steps)
         if self._builder.graph.n_frames_seen:
             raise ConfigError("the graph builder already holds frames: give each episode a fresh builder")
-        self._task = task
         self._grid = OccupancyGrid(bounds_xy, self.config.occupancy)
         self._tracker = FrontierTracker(self.config.frontiers)
         self._frames = {}
+        self._start_task(task, max_steps)
+
+    def next_task(self, task: Task, max_steps: int | None = None) -> None:
+        """Start the next task of a multi-task episode (GOAT) with the memory kept: the scene
+        graph, the occupancy grid, the frontiers and the frames seen stay; the step count, the
+        trace, the current target, the answer and the walked length start afresh (give
+        :meth:`step` a ``path_length_m`` counted from this call). The agent need not have
+        stopped.
+
+        Raises:
+            FormatError: called before :meth:`reset`, or ``task`` is not a :class:`Task`.
+            ConfigError: a negative budget.
+        """
+        self._get_task()
+        _check_task(task, max_steps)
+        self._start_task(task, max_steps)
+
+    def _start_task(self, task: Task, max_steps: int | None) -> None:
+        self._task = task
         self._steps = []
         self._step = 0
         self._max_steps = self.config.max_steps if max_steps is None else max_steps
@@ -749,6 +764,13 @@ class Agent:
 
 
 # --------------------------------------------------------------------------------- helpers
+
+
+def _check_task(task: object, max_steps: object) -> None:
+    if not isinstance(task, Task):
+        raise FormatError(f"task must be a Task, got {type(task).__name__}")
+    if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0):
+        raise ConfigError(f"max_steps must be a non-negative integer, got {max_steps!r}")
 
 
 def _retrieval_summary(retrieval: Retrieval | SnapshotRetrieval) -> RetrievalSummary:
