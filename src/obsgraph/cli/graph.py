@@ -106,8 +106,8 @@ _WALL_MAX_BOTTOM_Z_M = 1.5
 
 #: What ``build`` says about an episode without instance ids and the oracle detector.
 NO_INSTANCE_IDS_MESSAGE = (
-    "this episode has no instance ids; the oracle detector needs them; run with --detector yolo-world "
-    "--detector-weights FILE (pip install 'obsgraph[perception]')"
+    "this episode has no instance ids, which the oracle detector needs; real RGB-D needs a learned "
+    "open-vocabulary detector, and this version ships none yet (--detector yolo-world is reserved for it)"
 )
 
 
