@@ -471,7 +471,12 @@ class Agent:
             queries.extend(t for t in (choice.trace,) if t is not None)
             chosen_id, reason, refinement = choice.option_id, choice.reason, choice.refinement
 
-        chosen = self._resolve(option_set, offered, chosen_id, refinement, reason, notes)
+        try:
+            chosen = self._resolve(option_set, offered, chosen_id, refinement, reason, notes)
+        except NavigationError as exc:
+            notes.append(f"no offered option can be reached ({exc}): answering now")
+            return self._answer_and_stop("no_options", task, evidence, observations, agent_xy, agent_yaw, summary,
+                                         termination, option_set.activated_kinds, records, queries, notes, before)
         return self._move(chosen, observations, agent_xy, agent_yaw, summary, termination,
                           option_set.activated_kinds, records, queries, notes, before)
 

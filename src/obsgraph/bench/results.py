@@ -31,6 +31,7 @@ from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 
 __all__ = [
+    "atomic_write_text",
     "CONFIG_FILE",
     "SUMMARY_JSON",
     "SUMMARY_MD",
@@ -157,7 +158,7 @@ class QuestionResult:
             raise FormatError(f"malformed question result: {exc}") from exc
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
+def atomic_write_text(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -200,7 +201,7 @@ class ResultStore:
     def write(self, result: QuestionResult) -> Path:
         """Write ``result`` atomically; returns its path."""
         path = self.path_of(result.method, result.question_id)
-        _atomic_write_text(path, json.dumps(result.to_json_dict(), indent=1))
+        atomic_write_text(path, json.dumps(result.to_json_dict(), indent=1))
         return path
 
     def get(self, method: str, question_id: str) -> QuestionResult:
@@ -247,7 +248,7 @@ class ResultStore:
             document["methods"] = methods
             if "method_configs" in previous or "method_configs" in document:
                 document["method_configs"] = {**previous.get("method_configs", {}), **document.get("method_configs", {})}
-        _atomic_write_text(path, json.dumps(document, indent=1))
+        atomic_write_text(path, json.dumps(document, indent=1))
         return path
 
 
@@ -409,6 +410,6 @@ def format_markdown(summaries: Sequence[MethodSummary]) -> str:
 def write_summary(store: ResultStore, summaries: Sequence[MethodSummary]) -> tuple[Path, Path]:
     """Write ``summary.json`` and ``summary.md`` into the run folder; returns both paths."""
     json_path, md_path = store.root / SUMMARY_JSON, store.root / SUMMARY_MD
-    _atomic_write_text(json_path, json.dumps({"methods": [config_to_dict(s) for s in summaries]}, indent=1))
-    _atomic_write_text(md_path, format_markdown(summaries))
+    atomic_write_text(json_path, json.dumps({"methods": [config_to_dict(s) for s in summaries]}, indent=1))
+    atomic_write_text(md_path, format_markdown(summaries))
     return json_path, md_path

@@ -1,4 +1,5 @@
-"""``obsgraph bench em-eqa``: the EM-EQA benchmark (:mod:`obsgraph.bench.em_eqa`) from the command line.
+"""``obsgraph bench em-eqa|a-eqa|goat``: the EM-EQA benchmark (:mod:`obsgraph.bench.em_eqa`) and the
+active A-EQA and GOAT benchmarks (:mod:`obsgraph.bench.active`) from the command line.
 
 The composition root of the benchmark: it builds the reasoner (``--reasoner offline``: the
 :class:`~obsgraph.reasoning.offline.OfflineReasoner` on MiniLM text embeddings with the embedded
@@ -7,6 +8,11 @@ on an OpenAI-compatible server, key from ``OPENAI_API_KEY``) and the scene-graph
 (:func:`obsgraph.cli.graph.build_scene_graph` with oracle perception), runs every method into
 ``--out``, prints the summary table and writes ``summary.json`` / ``summary.md`` there. A re-run
 with the same ``--out`` skips the questions already answered.
+
+``a-eqa`` and ``goat`` (``--suite embedded``) run the agent methods (``obsgraph``, ``3dmem``,
+``E1``, ``E2``; ``--method all``) in generated houses with oracle perception; their offline
+reasoner's text similarity is MiniLM, or with ``--text-embedder words`` the model-free
+:class:`~obsgraph.cli.demo.HashedWordEmbedder`.
 """
 
 from __future__ import annotations
@@ -14,6 +20,19 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from obsgraph.agent.loop import METHODS
+from obsgraph.bench.active import (
+    AEQAConfig,
+    AEQARunner,
+    ActiveSuiteConfig,
+    GOATConfig,
+    GOATRunner,
+    format_aeqa_table,
+    format_goat_table,
+    summarise_aeqa,
+    summarise_goat,
+    write_active_summary,
+)
 from obsgraph.bench.em_eqa import (
     EMBEDDED_SUITE,
     OPENEQA_SUITE,
@@ -24,7 +43,10 @@ from obsgraph.bench.em_eqa import (
     ReasonerFactory,
 )
 from obsgraph.bench.methods import MemoryKind, parse_methods
+from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.results import format_table, summarise, write_summary
+from obsgraph.cli.demo import HashedWordEmbedder
+from obsgraph.core.errors import ConfigError
 from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
@@ -32,7 +54,7 @@ from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
 
-__all__ = ["add_reasoner_options", "make_graph_factory", "make_reasoner_factory", "register"]
+__all__ = ["add_reasoner_options", "make_graph_factory", "make_reasoner_factory", "parse_agent_methods", "register"]
 
 
 def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
@@ -45,7 +67,8 @@ def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
 
 
 def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
-    """The reasoner factory of ``args``, its LLM ledger (None offline) and a description."""
+    """The reasoner factory of ``args``, its LLM ledger (None offline) and a description; offline
+    text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``."""
     if args.reasoner == "openai":
         from obsgraph.reasoning.openai_client import OpenAICompatibleClient, OpenAIConfig
 
@@ -53,12 +76,15 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
         client = OpenAICompatibleClient(OpenAIConfig(model=args.model, base_url=args.base_url), ledger=ledger)
         reasoner = LLMReasoner(client)
         return (lambda _answerer: reasoner), ledger, f"openai:{args.model}"
-    from obsgraph.perception.text import MiniLMTextEmbedder
+    if getattr(args, "text_embedder", "minilm") == "words":
+        embed_texts = HashedWordEmbedder()
+    else:
+        from obsgraph.perception.text import MiniLMTextEmbedder
 
-    embedder = MiniLMTextEmbedder()
+        embed_texts = MiniLMTextEmbedder().embed_texts
 
     def offline(answerer: VisualAnswerer) -> Reasoner:
-        return OfflineReasoner(embedder.embed_texts, visual_answerer=answerer)
+        return OfflineReasoner(embed_texts, visual_answerer=answerer)
 
     return offline, None, "offline"
 
@@ -72,8 +98,54 @@ def make_graph_factory(progress: bool = False) -> GraphFactory:
     return build
 
 
+def parse_agent_methods(text: str) -> tuple[str, ...]:
+    """Agent methods from a comma-separated list or ``"all"`` (:data:`~obsgraph.agent.loop.METHODS`
+    order), without repeats, in the order given.
+
+    Raises:
+        ConfigError: an unknown name, or an empty list.
+    """
+    names = [n for n in (part.strip() for part in text.split(",")) if n]
+    if not names:
+        raise ConfigError("no method given; pass --method NAME[,NAME...] or --method all")
+    if any(n.lower() == "all" for n in names):
+        return tuple(METHODS)
+    by_lower = {m.lower(): m for m in METHODS}
+    unknown = [n for n in names if n.lower() not in by_lower]
+    if unknown:
+        raise ConfigError(f"unknown method(s) {unknown}; choose from {', '.join(METHODS)} or all")
+    return tuple(dict.fromkeys(by_lower[n.lower()] for n in names))
+
+
+def _add_active_options(parser: argparse.ArgumentParser) -> None:
+    defaults = ActiveSuiteConfig()
+    parser.add_argument("--suite", choices=["embedded"], default="embedded", help="the generated houses")
+    parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
+                        help="agent methods: obsgraph, 3dmem, E1, E2, or all (default)")
+    parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
+    parser.add_argument("--houses", type=int, default=defaults.houses, help="number of houses")
+    parser.add_argument("--seed", type=int, default=defaults.seed, help="first house seed")
+    parser.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
+    parser.add_argument("--object-density", type=float, default=defaults.object_density)
+    parser.add_argument("--width", type=int, default=defaults.rig_width, help="rig image width")
+    parser.add_argument("--height", type=int, default=defaults.rig_height, help="rig image height")
+    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer)
+    parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
+                        help="move budget per episode (GOAT: per subtask; default 50)")
+    parser.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
+                        help="the offline reasoner's text similarity (words needs no model)")
+    add_reasoner_options(parser)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
+    return ActiveSuiteConfig(houses=args.houses, seed=args.seed, n_rooms=args.rooms,
+                             object_density=args.object_density, rig_width=args.width, rig_height=args.height,
+                             renderer=args.renderer, max_steps=args.max_steps)
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``bench`` with its ``em-eqa`` sub-command."""
+    """Add ``bench`` with its ``em-eqa``, ``a-eqa`` and ``goat`` sub-commands."""
     bench = subparsers.add_parser("bench", help="run a benchmark")
     tasks = bench.add_subparsers(dest="bench_task", metavar="TASK")
     bench.set_defaults(handler=lambda _args: bench.print_help() or 1)
@@ -101,6 +173,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_reasoner_options(em)
     em.add_argument("--no-progress", action="store_true", help="no progress bar")
     em.set_defaults(handler=_cmd_em_eqa)
+    aeqa = tasks.add_parser("a-eqa", help="active EQA: explore a house to answer a question")
+    _add_active_options(aeqa)
+    aeqa_defaults = AEQAConfig()
+    aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house)
+    aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed)
+    aeqa.add_argument("--start-seed", type=int, default=aeqa_defaults.start_seed)
+    aeqa.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
+                      help="auto: LLM-Match with an LLM, else exact answers")
+    aeqa.set_defaults(handler=_cmd_a_eqa)
+    goat = tasks.add_parser("goat", help="GOAT: find a sequence of goals (category, description, image)")
+    _add_active_options(goat)
+    goat_defaults = GOATConfig()
+    goat.add_argument("--subtasks", type=int, default=goat_defaults.subtasks_per_episode,
+                      help="subtasks per episode (default 3)")
+    goat.add_argument("--goal-seed", type=int, default=goat_defaults.goal_seed)
+    goat.add_argument("--success-distance", type=float, default=goat_defaults.success_distance_m,
+                      help="success threshold in metres (default 1.0, as 3D-Mem)")
+    goat.set_defaults(handler=_cmd_goat)
 
 
 def _cmd_em_eqa(args: argparse.Namespace) -> int:
@@ -124,4 +214,40 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
     print(f"EM-EQA ({scope}; reasoner {description}; judge {runner.judge}); {answered} answered now, "
           f"results in {args.out}")
     print(format_table(summaries))
+    return 0
+
+
+def _cmd_a_eqa(args: argparse.Namespace) -> int:
+    make_reasoner, ledger, description = make_reasoner_factory(args)
+    config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
+                        questions_per_house=args.questions_per_house, question_seed=args.question_seed,
+                        start_seed=args.start_seed, judge=args.judge, reasoner=description,
+                        progress=not args.no_progress)
+    runner = AEQARunner(config, args.out, make_reasoner, ledger=ledger)
+    ran = runner.run()
+    summaries = summarise_aeqa(runner.results(), seed=config.suite.seed)
+    table = format_aeqa_table(summaries)
+    write_active_summary(args.out, summaries, table)
+    suite = config.suite
+    print(f"A-EQA (houses {suite.seed}..{suite.seed + suite.houses - 1}; reasoner {description}; judge "
+          f"{runner.judge}); {ran} episodes run now, results in {args.out}")
+    print(table)
+    return 0
+
+
+def _cmd_goat(args: argparse.Namespace) -> int:
+    make_reasoner, ledger, description = make_reasoner_factory(args)
+    config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
+                        subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
+                        success_distance_m=args.success_distance, reasoner=description,
+                        progress=not args.no_progress)
+    runner = GOATRunner(config, args.out, make_reasoner, ledger=ledger)
+    ran = runner.run()
+    summaries = summarise_goat(runner.results(), GOATMetricsConfig(config.success_distance_m))
+    table = format_goat_table(summaries)
+    write_active_summary(args.out, summaries, table)
+    suite = config.suite
+    print(f"GOAT (houses {suite.seed}..{suite.seed + suite.houses - 1}; reasoner {description}; success within "
+          f"{config.success_distance_m:g} m); {ran} subtasks run now, results in {args.out}")
+    print(table)
     return 0

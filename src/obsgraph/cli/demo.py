@@ -29,8 +29,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.agent.loop import METHODS, Agent, AgentConfig, builder_config_for, make_retriever
+from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import StepTrace
+from obsgraph.bench.active import make_embedded_agent
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
 from obsgraph.core.config import config_from_dict
@@ -40,9 +41,7 @@ from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.envs.embedded.questions import EmbeddedQuestion, exact_match, generate_questions
 from obsgraph.envs.embedded.render import RenderConfig
-from obsgraph.graph.builder import GraphBuilder
 from obsgraph.graph.io import GRAPH_FILE
-from obsgraph.perception.embedders import ColorHistogramEmbedder
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.reasoner import Task
 from obsgraph.viz.episode_report import EpisodeOutcome, write_episode_report
@@ -63,9 +62,6 @@ EXPLORATION_KINDS_FIRST: tuple[str, ...] = ("colour", "state")
 #: Pixels of an instance in a start view above which it counts as visible from the start (the
 #: visual oracle's presence threshold at 360 px).
 _VISIBLE_PX = 150
-
-#: Voxel edge of the object layer for the demo's small frames (as ``obsgraph build``'s default).
-_VOXEL_SIZE_M = 0.025
 
 
 class HashedWordEmbedder:
@@ -209,15 +205,7 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
         echo(f"question ({question.kind}): {question.text}")
         perception = embedded_perception(house, questions)
         reasoner = OfflineReasoner(_text_embedder(config.text_embedder), perception.visual_answerer)
-        agent_config = AgentConfig(method=config.method, max_steps=config.max_steps)
-        builder_config = builder_config_for(config.method)
-        builder = GraphBuilder(
-            config_from_dict(type(builder_config), {"view_selector": builder_config.view_selector,
-                                                    "objects": {"voxel_size_m": _VOXEL_SIZE_M}}),
-            room_classifier=perception.room_classifier, embed_crops=ColorHistogramEmbedder().embed_crops,
-        )
-        agent = Agent(agent_config, reasoner, perception.detector, builder, make_retriever(agent_config, reasoner),
-                      perception.segmenter, render_view=env.render_pose)
+        agent = make_embedded_agent(env, config.method, config.max_steps, reasoner, perception)
         result = run_episode(env, agent, Task("eqa", question.text), max_steps=config.max_steps)
     finally:
         env.close()
