@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from obsgraph.agent.loop import METHODS
+from obsgraph.bench.episode import continue_episode
 from obsgraph.bench.active import (
     MIN_GOAL_IMAGE_FRACTION,
     AEQAConfig,
@@ -22,7 +23,6 @@ from obsgraph.bench.active import (
     GoalOracleAnswerer,
     aeqa_episodes,
     aeqa_questions,
-    drive,
     format_aeqa_table,
     format_goat_table,
     goal_view_points,
@@ -156,12 +156,12 @@ def test_next_task_keeps_the_memory_and_restarts_the_task(house) -> None:  # noq
         with pytest.raises(FormatError):
             agent.next_task(Task("goat_object", "lamp"))
         agent.reset(Task("goat_object", "sofa"), tuple(float(v) for v in house.bounds_xy), 2)
-        first = drive(env, agent, env.reset(), 2)
+        first = continue_episode(env, agent, env.reset(), 2)
         frames_seen = agent.graph.n_frames_seen
         assert first.steps == 3 and first.trace.stopped_by == "budget" and frames_seen > 0
         agent.next_task(Task("goat_object", "lamp"), 1)
         assert agent.steps == () and not agent.is_done and agent.graph.n_frames_seen == frames_seen
-        second = drive(env, agent, (), 1)
+        second = continue_episode(env, agent, (), 1)
         assert second.trace.task_text == "lamp" and second.steps == 2
         assert second.path_length_m == pytest.approx(env.path_length_m - first.path_length_m)
         with pytest.raises(ConfigError):

@@ -73,6 +73,7 @@ from obsgraph.agent.trace import EpisodeTrace
 from obsgraph.bench.datasets import GOATKind
 from obsgraph.bench.em_eqa import ReasonerFactory
 from obsgraph.bench.embedded_oracle import EmbeddedPerception, OracleVisualAnswerer, embedded_perception
+from obsgraph.bench.episode import EpisodeResult, continue_episode
 from obsgraph.bench.metrics import (
     AEQAOutcome,
     GOATMetricsConfig,
@@ -84,9 +85,8 @@ from obsgraph.bench.metrics import (
     goat_success,
 )
 from obsgraph.bench.results import ResultStore, atomic_write_text
-from obsgraph.core.actions import Stop
 from obsgraph.core.config import config_from_dict, config_to_dict
-from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
+from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, base_pose
 from obsgraph.core.observation import Observation
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
@@ -115,10 +115,8 @@ __all__ = [
     "GOATSubtaskResult",
     "GOATSubtaskSpec",
     "GoalOracleAnswerer",
-    "SubtaskRun",
     "aeqa_episodes",
     "aeqa_questions",
-    "drive",
     "format_aeqa_table",
     "format_goat_table",
     "goal_view_points",
@@ -364,54 +362,6 @@ def make_embedded_agent(
 
 
 @dataclass(frozen=True, slots=True)
-class SubtaskRun:
-    """What :func:`drive` returns.
-
-    Attributes:
-        trace: the agent's trace of the task.
-        steps: agent steps taken.
-        path_length_m: metres walked during the task.
-        move_failures: moves the environment refused.
-        agent_error: the :class:`NavigationError` the agent itself raised (it found no option to
-            walk to), which ended the task; None normally.
-    """
-
-    trace: EpisodeTrace
-    steps: int
-    path_length_m: float
-    move_failures: int
-    agent_error: str | None = None
-
-
-def drive(env: EmbeddedEnv, agent: Agent, observations: Sequence[Observation], budget: int) -> SubtaskRun:
-    """Step ``agent`` (already reset or given its next task) in ``env`` from ``observations``
-    until it stops, as :func:`~obsgraph.bench.episode.run_episode` does but without resetting
-    either, so a GOAT episode goes on where its previous subtask ended. The Stop is not sent to
-    ``env`` (the episode may continue); at most ``budget + 2`` steps. A
-    :class:`NavigationError` of the agent's own step ends the task with no answer (recorded in
-    :attr:`SubtaskRun.agent_error`) instead of the benchmark."""
-    start_m = env.path_length_m
-    frames = tuple(observations)
-    failures = steps = 0
-    while steps < budget + 2:
-        try:
-            decision = agent.step(frames, env.agent_pose, path_length_m=env.path_length_m - start_m)
-        except NavigationError as exc:
-            return SubtaskRun(agent.trace(), steps, env.path_length_m - start_m, failures,
-                              f"{type(exc).__name__}: {exc}")
-        steps += 1
-        if isinstance(decision.action, Stop):
-            break
-        try:
-            frames = env.step(decision.action).observations
-        except NavigationError as exc:
-            failures += 1
-            agent.report_failed_move(f"{type(exc).__name__}: {exc}")
-            frames = ()
-    return SubtaskRun(agent.trace(), steps, env.path_length_m - start_m, failures)
-
-
-@dataclass(frozen=True, slots=True)
 class _Cost:
     """Reasoner queries, images and ledger calls of a trace."""
 
@@ -653,7 +603,7 @@ class AEQARunner:
         agent = make_embedded_agent(run.env, method, budget, run.reasoner, run.perception, self._ledger)
         question = spec.question
         agent.reset(Task("eqa", question.text), _bounds(run.house), budget)
-        outcome = drive(run.env, agent, run.env.reset(spec.start_pose), budget)
+        outcome = continue_episode(run.env, agent, run.env.reset(spec.start_pose), budget)
         answer = outcome.trace.answer
         if self.judge == "exact":
             correct: bool | None = exact_match(answer or None, question)
@@ -669,7 +619,7 @@ class AEQARunner:
             judge=self.judge, raw_score=raw, correct=correct,
             reference_path_length_m=spec.reference_path_length_m, agent_path_length_m=outcome.path_length_m,
             start_xy=spec.start_xy, steps=outcome.steps, stopped_by=outcome.trace.stopped_by,
-            move_failures=outcome.move_failures, agent_error=outcome.agent_error, n_queries=cost.n_queries,
+            move_failures=len(outcome.move_failures), agent_error=outcome.agent_error, n_queries=cost.n_queries,
             n_image_queries=cost.n_image_queries,
             n_images=cost.n_images, llm_calls=cost.llm_calls, latency_s=time.perf_counter() - started,
         )
@@ -939,11 +889,11 @@ class GOATRunner:
                 agent.next_task(spec.task, budget)
                 frames = ()
             start_xy = run.env.position_xy
-            outcome = drive(run.env, agent, frames, budget)
+            outcome = continue_episode(run.env, agent, frames, budget)
             yield self._result(run, agent, spec, method, start_xy, outcome, time.perf_counter() - started)
 
     def _result(self, run: _HouseRun, agent: Agent, spec: GOATSubtaskSpec, method: Method,
-                start_xy: NDArray[np.float64], outcome: SubtaskRun, latency_s: float) -> GOATSubtaskResult:
+                start_xy: NDArray[np.float64], outcome: EpisodeResult, latency_s: float) -> GOATSubtaskResult:
         nav = run.env.nav
         final_xy = run.env.position_xy
         final_m, _ = nearest_goal_distance_m(nav, final_xy, spec.view_points_xy)
@@ -960,7 +910,7 @@ class GOATRunner:
             answer=answer, found_instance_id=found, final_xy=(float(final_xy[0]), float(final_xy[1])),
             final_distance_m=final_m, shortest_path_length_m=shortest_m, agent_path_length_m=outcome.path_length_m,
             success=goat_success(metrics, self._metrics), spl=goat_spl(metrics, self._metrics), steps=outcome.steps,
-            stopped_by=outcome.trace.stopped_by, move_failures=outcome.move_failures,
+            stopped_by=outcome.trace.stopped_by, move_failures=len(outcome.move_failures),
             agent_error=outcome.agent_error, n_queries=cost.n_queries,
             n_image_queries=cost.n_image_queries, n_images=cost.n_images, llm_calls=cost.llm_calls,
             latency_s=latency_s,

@@ -13,16 +13,18 @@ the agent's last answer, so that a run never hangs and never crashes on navigati
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from obsgraph.agent.loop import Agent
 from obsgraph.agent.trace import EpisodeTrace, StopReason
 from obsgraph.core.actions import MoveTo, Stop
 from obsgraph.core.errors import ConfigError, NavigationError
+from obsgraph.core.observation import Observation
 from obsgraph.envs.base import Environment
 from obsgraph.reasoning.reasoner import Task
 
-__all__ = ["EpisodeResult", "MoveFailure", "run_episode"]
+__all__ = ["EpisodeResult", "MoveFailure", "continue_episode", "run_episode"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,6 +53,8 @@ class EpisodeResult:
         trace: the agent's episode trace.
         stopped_by: why the episode ended (the trace's reason).
         move_failures: the moves the environment refused, in order.
+        agent_error: the :class:`~obsgraph.core.NavigationError` the agent itself raised, which
+            ended the task with no answer; None normally.
     """
 
     answer: str | None
@@ -59,6 +63,7 @@ class EpisodeResult:
     trace: EpisodeTrace
     stopped_by: StopReason | None
     move_failures: tuple[MoveFailure, ...] = ()
+    agent_error: str | None = None
 
 
 def run_episode(
@@ -88,24 +93,43 @@ def run_episode(
         bounds_xy = tuple(float(v) for v in house.bounds_xy)  # type: ignore[assignment]
     agent.reset(task, bounds_xy, max_steps)  # type: ignore[arg-type]
     budget = agent.config.max_steps if max_steps is None else max_steps
-    observations = env.reset()
+    return continue_episode(env, agent, env.reset(), budget, send_stop=True)
+
+
+def continue_episode(
+    env: Environment, agent: Agent, observations: Sequence[Observation], budget: int, *, send_stop: bool = False
+) -> EpisodeResult:
+    """Step ``agent`` (already reset, or given its next task) in ``env`` from ``observations``
+    until it stops, without resetting either: a GOAT episode goes on where its previous subtask
+    ended. At most ``budget + 2`` agent steps. The :class:`Stop` reaches ``env`` only with
+    ``send_stop`` (the episode may continue with another task). Path lengths count from the call.
+    """
+    start_m = env.path_length_m
+    frames = tuple(observations)
     failures: list[MoveFailure] = []
     steps = 0
+    agent_error = None
     while steps < budget + 2:
-        decision = agent.step(observations, env.agent_pose, path_length_m=env.path_length_m)
+        try:
+            decision = agent.step(frames, env.agent_pose, path_length_m=env.path_length_m - start_m)
+        except NavigationError as exc:
+            agent_error = f"{type(exc).__name__}: {exc}"
+            break
         steps += 1
         action = decision.action
         if isinstance(action, Stop):
-            env.step(action)
+            if send_stop:
+                env.step(action)
             break
         try:
-            observations = env.step(action).observations
+            frames = env.step(action).observations
         except NavigationError as exc:
             failures.append(_failure(decision.step_trace.step, action, exc))
             agent.report_failed_move(f"{type(exc).__name__}: {exc}")
-            observations = ()
+            frames = ()
     trace = agent.trace()
-    return EpisodeResult(trace.answer, steps, env.path_length_m, trace, trace.stopped_by, tuple(failures))
+    return EpisodeResult(trace.answer, steps, env.path_length_m - start_m, trace, trace.stopped_by, tuple(failures),
+                         agent_error)
 
 
 def _failure(step: int, action: MoveTo, error: NavigationError) -> MoveFailure:
