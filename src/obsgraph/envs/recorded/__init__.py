@@ -9,7 +9,7 @@ format                 recognised by                                            
 =====================  =========================================================  ==============================
 ``obsgraph-episode``   ``episode.json``                                           :mod:`.ours` (also the writer)
 ``tum-rgbd``           ``rgb.txt``, ``depth.txt`` and ``groundtruth.txt``         :mod:`.tum`
-``7scenes``            ``frame-XXXXXX.pose.txt`` in the folder or in ``frames/``  :mod:`.sevenscenes`
+``7scenes``            ``frame-NNNNNN.pose.txt`` in the folder or in ``frames/``  :mod:`.sevenscenes`
 ``openeqa``            ``<stem>-rgb.png`` with a ``<stem>.txt`` pose              :mod:`.openeqa` (HM3D, ScanNet)
 =====================  =========================================================  ==============================
 
@@ -69,7 +69,7 @@ EpisodeFormat = Literal["obsgraph-episode", "tum-rgbd", "7scenes", "openeqa"]
 SUPPORTED_LAYOUTS: tuple[tuple[str, str], ...] = (
     ("obsgraph-episode", f"{EPISODE_FILE} (written by EpisodeWriter)"),
     ("tum-rgbd", "rgb.txt, depth.txt and groundtruth.txt"),
-    ("7scenes", "frame-XXXXXX.pose.txt / .depth.png / .color.jpg, in the folder or in frames/"),
+    ("7scenes", "frame-NNNNNN.pose.txt / .depth.png / .color.jpg, in the folder or in frames/"),
     ("openeqa", "<stem>-rgb.png, <stem>-depth.png and <stem>.txt (OpenEQA ScanNet or HM3D episode history)"),
 )
 

@@ -1,4 +1,4 @@
-"""Microsoft 7-Scenes sequences (``frame-XXXXXX.color.{jpg,png}`` / ``.depth.png`` / ``.pose.txt``).
+"""Microsoft 7-Scenes sequences (``frame-NNNNNN.color.{jpg,png}`` / ``.depth.png`` / ``.pose.txt``).
 
 Layout: the frame files lie in the sequence folder itself (``seq-01/`` of the original dataset)
 or in its ``frames/`` subfolder (``../shared/data/real/7scenes-redkitchen``);
@@ -144,7 +144,7 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
     root = Path(path)
     folder = frames_folder(root)
     if folder is None:
-        raise FormatError(f"{root}: not a 7-Scenes sequence (no frame-XXXXXX.pose.txt here or in frames/)")
+        raise FormatError(f"{root}: not a 7-Scenes sequence (no frame-NNNNNN.pose.txt here or in frames/)")
     lookup = (folder, root)
     world_T_source = np.eye(4)
     if cfg.align_gravity:
