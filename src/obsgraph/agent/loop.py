@@ -40,8 +40,8 @@ Both are noted in the step's trace.
 evidence. With no option left (nothing to explore) it stops the same way.
 
 **Search tasks (GOAT; hook, tested with EQA here).** ``check_termination`` returns the goal's
-object id. The agent stops when it is within ``goal_reach_distance_m`` of the camera position
-of the nearest view that shows that object; otherwise it walks there (choice kind ``"goal"``).
+object id. The agent walks to the navigable point nearest that object's box (choice kind
+``"goal"``) and stops once it is within ``goal_reach_distance_m`` of the box.
 
 **3D-Mem** (``method="3dmem"``): the builder should use the snapshot memory
 (:func:`builder_config_for`), the retriever is 3D-Mem's prefilter, the options are frontiers
@@ -136,7 +136,7 @@ class AgentConfig:
         occupancy: the occupancy grid.
         frontiers: frontier extraction and tracking.
         options: the option set (room pictures, refinement presets).
-        goal_reach_distance_m: a search stops within this distance of a view of its goal.
+        goal_reach_distance_m: a search stops within this distance of its goal's top-down box.
         target_reached_m: a target counts as reached within this distance of the agent.
         min_progress_m: a step that moves the agent less than this towards its target made no
             progress.
@@ -651,23 +651,36 @@ class Agent:
     def _goal_target(
         self, graph: SceneGraph, object_text: str, agent_xy: NDArray[np.float64], reason: str
     ) -> ChoiceRecord | None:
-        """For a found search goal: None when the agent is close enough to stop, else where to walk."""
+        """For a found search goal: None when the agent is close enough to stop, else where to walk.
+
+        The goal is approached, not just seen: the target is the navigable cell of the agent's
+        island nearest the object's top-down box, facing the object, and the agent stops once its
+        distance to that box is at most ``goal_reach_distance_m`` (or, when no navigable cell is
+        that close, once it stands on the nearest one)."""
         try:
-            views = graph.views_of_object(reasoning.normalise_id(object_text))
+            obj = graph.get_object(reasoning.normalise_id(object_text))
         except (NodeNotFound, FormatError):
             return None
-        if not views:
+        lo = np.asarray(obj.bbox_min[:2], dtype=np.float64)
+        hi = np.asarray(obj.bbox_max[:2], dtype=np.float64)
+
+        def box_distance(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.hypot(*np.maximum(np.maximum(lo - xy, xy - hi), 0.0).T)
+
+        if float(box_distance(agent_xy[None])[0]) <= self.config.goal_reach_distance_m:
             return None
-        cameras = np.array([v.camera_position[:2] for v in views])
-        distances = np.hypot(*(cameras - agent_xy).T)
-        nearest = int(np.argmin(distances))
-        if distances[nearest] <= self.config.goal_reach_distance_m:
+        cells = np.argwhere(self.occupancy.navigable_island(agent_xy))
+        if len(cells) == 0:
             return None
-        view = views[nearest]
-        x, y = (float(c) for c in cameras[nearest])
+        points = self.occupancy.cell_to_world(cells)
+        nearest = int(np.argmin(box_distance(points)))
+        x, y = (float(c) for c in points[nearest])
+        if math.hypot(x - agent_xy[0], y - agent_xy[1]) <= self.config.target_reached_m:
+            return None
+        centre = (lo + hi) / 2.0
         self._current = None
-        return ChoiceRecord(object_text, "goal", reason, (x, y), heading_of(view.world_T_cam),
-                            f"the camera position of {view.id}, the nearest view of {object_text}")
+        return ChoiceRecord(object_text, "goal", reason, (x, y), math.atan2(centre[1] - y, centre[0] - x),
+                            f"the navigable point nearest {object_text} ({obj.label})")
 
     # ----------------------------------------------------------------------------- endings
 
