@@ -407,44 +407,40 @@ class Agent:
         self._check_progress(agent_xy, notes)
         self._account_path(agent_xy, path_length_m)
         before = self._accounting.summary() if self._accounting is not None else None
-        queries: list[QueryTrace] = []
-
         observations = tuple(observations)
+        state = _StepState(observations, agent_xy, agent_yaw, notes, before)
+        queries = state.queries
         self._observe(observations, agent_xy)
         graph = self._builder.graph
         retrieval = self._retriever.retrieve(task, graph)
         queries.extend(e for e in retrieval.trace if isinstance(e, QueryTrace))
         evidence = retrieval.evidence(graph, self._include_crops)
-        summary = _retrieval_summary(retrieval)
+        state.summary = _retrieval_summary(retrieval)
 
-        termination = None
         if self.config.method != "3dmem" and not retrieval.is_empty:
             decision = self._reasoner.check_termination(task, evidence)
             queries.extend(t for t in (decision.trace,) if t is not None)
-            termination = TerminationRecord(decision.stop, decision.answer, decision.confidence, decision.reason)
+            state.termination = TerminationRecord(decision.stop, decision.answer, decision.confidence,
+                                                  decision.reason)
             if decision.stop and decision.answer:
                 if not task.is_search:
-                    return self._finish(Stop(decision.answer), "termination", observations, agent_xy, agent_yaw,
-                                        summary, termination, (), (), None, queries, notes, before)
+                    return self._finish(Stop(decision.answer), "termination", state)
                 goal = self._goal_target(graph, decision.answer, agent_xy, decision.reason)
                 if goal is None:
-                    return self._finish(Stop(decision.answer), "goal_reached", observations, agent_xy, agent_yaw,
-                                        summary, termination, (), (), None, queries, notes, before)
-                return self._move(goal, observations, agent_xy, agent_yaw, summary, termination, (), (), queries,
-                                  notes, before)
+                    return self._finish(Stop(decision.answer), "goal_reached", state)
+                return self._move(goal, state)
 
         if self._step >= self._max_steps:
-            return self._answer_and_stop("budget", task, evidence, observations, agent_xy, agent_yaw, summary,
-                                         termination, (), (), queries, notes, before)
+            return self._answer_and_stop("budget", task, evidence, state)
 
         option_set = self._option_set(retrieval, graph, agent_xy, agent_yaw, notes)
         usable = tuple(o for o in option_set.options if o.option_id not in self._spent)
         offered = tuple(o for o in usable if o.option_id not in self._excluded) or usable
         self._excluded = set()
-        records = tuple(_option_record(o) for o in offered)
+        state.activated = tuple(option_set.activated_kinds)
+        state.options = tuple(_option_record(o) for o in offered)
         if not offered:
-            return self._answer_and_stop("no_options", task, evidence, observations, agent_xy, agent_yaw, summary,
-                                         termination, option_set.activated_kinds, records, queries, notes, before)
+            return self._answer_and_stop("no_options", task, evidence, state)
 
         if self.config.method == "3dmem" and isinstance(self._reasoner, ThreeDMemReasoner):
             snapshot = self._reasoner.choose_snapshot(
@@ -455,9 +451,7 @@ class Agent:
             if snapshot.kind == "snapshot":
                 answer = snapshot.object_id if task.is_search else snapshot.answer
                 if answer:
-                    return self._finish(Stop(answer), "snapshot", observations, agent_xy, agent_yaw, summary,
-                                        termination, option_set.activated_kinds, records, None, queries, notes,
-                                        before)
+                    return self._finish(Stop(answer), "snapshot", state)
                 notes.append(f"snapshot {snapshot.option_id} was chosen without an answer: exploring on")
                 chosen_id, reason, refinement = offered[0].option_id, "no frontier was chosen", None
             else:
@@ -475,10 +469,8 @@ class Agent:
             chosen = self._resolve(option_set, offered, chosen_id, refinement, reason, notes)
         except NavigationError as exc:
             notes.append(f"no offered option can be reached ({exc}): answering now")
-            return self._answer_and_stop("no_options", task, evidence, observations, agent_xy, agent_yaw, summary,
-                                         termination, option_set.activated_kinds, records, queries, notes, before)
-        return self._move(chosen, observations, agent_xy, agent_yaw, summary, termination,
-                          option_set.activated_kinds, records, queries, notes, before)
+            return self._answer_and_stop("no_options", task, evidence, state)
+        return self._move(chosen, state)
 
     # ----------------------------------------------------------------------------- steps
 
@@ -684,67 +676,20 @@ class Agent:
 
     # ----------------------------------------------------------------------------- endings
 
-    def _answer_and_stop(
-        self,
-        why: StopReason,
-        task: Task,
-        evidence: Evidence,
-        observations: tuple[Observation, ...],
-        agent_xy: NDArray[np.float64],
-        agent_yaw: float,
-        summary: RetrievalSummary,
-        termination: TerminationRecord | None,
-        activated: tuple[str, ...],
-        options: tuple[OptionRecord, ...],
-        queries: list[QueryTrace],
-        notes: list[str],
-        before: object,
-    ) -> AgentDecision:
+    def _answer_and_stop(self, why: StopReason, task: Task, evidence: Evidence, state: _StepState) -> AgentDecision:
         answer = self._reasoner.answer(task, evidence)
-        queries.extend(t for t in (answer.trace,) if t is not None)
-        return self._finish(Stop(answer.text), why, observations, agent_xy, agent_yaw, summary, termination,
-                            activated, options, None, queries, notes, before)
+        state.queries.extend(t for t in (answer.trace,) if t is not None)
+        return self._finish(Stop(answer.text), why, state)
 
-    def _finish(
-        self,
-        action: Stop,
-        why: StopReason,
-        observations: tuple[Observation, ...],
-        agent_xy: NDArray[np.float64],
-        agent_yaw: float,
-        summary: RetrievalSummary,
-        termination: TerminationRecord | None,
-        activated: tuple[str, ...],
-        options: tuple[OptionRecord, ...],
-        choice: ChoiceRecord | None,
-        queries: list[QueryTrace],
-        notes: list[str],
-        before: object,
-    ) -> AgentDecision:
+    def _finish(self, action: Stop, why: StopReason, state: _StepState) -> AgentDecision:
         self._answer = action.answer
         self._stopped_by = why
-        record = ActionRecord("stop", answer=action.answer)
-        return self._record(action, record, why, observations, agent_xy, agent_yaw, summary, termination, activated,
-                            options, choice, queries, notes, before)
+        return self._record(action, ActionRecord("stop", answer=action.answer), why, state, None)
 
-    def _move(
-        self,
-        choice: ChoiceRecord,
-        observations: tuple[Observation, ...],
-        agent_xy: NDArray[np.float64],
-        agent_yaw: float,
-        summary: RetrievalSummary,
-        termination: TerminationRecord | None,
-        activated: tuple[str, ...],
-        options: tuple[OptionRecord, ...],
-        queries: list[QueryTrace],
-        notes: list[str],
-        before: object,
-    ) -> AgentDecision:
+    def _move(self, choice: ChoiceRecord, state: _StepState) -> AgentDecision:
         action = MoveTo(choice.target_xy[0], choice.target_xy[1], choice.target_yaw)
         record = ActionRecord("move_to", action.x, action.y, action.yaw)
-        decision = self._record(action, record, None, observations, agent_xy, agent_yaw, summary, termination,
-                                activated, options, choice, queries, notes, before)
+        decision = self._record(action, record, None, state, choice)
         self._step += 1
         return decision
 
@@ -753,32 +698,40 @@ class Agent:
         action: MoveTo | Stop,
         record: ActionRecord,
         why: StopReason | None,
-        observations: tuple[Observation, ...],
-        agent_xy: NDArray[np.float64],
-        agent_yaw: float,
-        summary: RetrievalSummary,
-        termination: TerminationRecord | None,
-        activated: tuple[str, ...],
-        options: tuple[OptionRecord, ...],
+        state: _StepState,
         choice: ChoiceRecord | None,
-        queries: list[QueryTrace],
-        notes: list[str],
-        before: object,
     ) -> AgentDecision:
         ledger = LedgerDelta()
-        if self._accounting is not None and before is not None:
-            ledger = ledger_delta(before, self._accounting.summary())  # type: ignore[arg-type]
+        if self._accounting is not None and state.before is not None:
+            ledger = ledger_delta(state.before, self._accounting.summary())  # type: ignore[arg-type]
         graph_summary = self._builder.graph.summary()
         trace = StepTrace(
-            step=self._step, agent_xy=(float(agent_xy[0]), float(agent_xy[1])), agent_yaw=float(agent_yaw),
-            frame_indices=tuple(o.frame_index for o in observations), graph_rooms=graph_summary.rooms,
-            graph_views=graph_summary.views, graph_objects=graph_summary.objects, retrieval=summary,
-            termination=termination, activated_kinds=tuple(activated), options=options, choice=choice,
-            action=record, queries=tuple(QueryRecord.from_query_trace(q) for q in queries), ledger=ledger,
-            path_length_m=self._walked_m, notes=tuple(notes), stop_reason=why,
+            step=self._step, agent_xy=(float(state.agent_xy[0]), float(state.agent_xy[1])),
+            agent_yaw=float(state.agent_yaw), frame_indices=tuple(o.frame_index for o in state.observations),
+            graph_rooms=graph_summary.rooms, graph_views=graph_summary.views, graph_objects=graph_summary.objects,
+            retrieval=state.summary, termination=state.termination, activated_kinds=state.activated,
+            options=state.options, choice=choice, action=record,
+            queries=tuple(QueryRecord.from_query_trace(q) for q in state.queries), ledger=ledger,
+            path_length_m=self._walked_m, notes=tuple(state.notes), stop_reason=why,
         )
         self._steps.append(trace)
         return AgentDecision(action, trace)
+
+
+@dataclass(slots=True)
+class _StepState:
+    """What one :meth:`Agent.step` has gathered so far, for the step's trace record."""
+
+    observations: tuple[Observation, ...]
+    agent_xy: NDArray[np.float64]
+    agent_yaw: float
+    notes: list[str]
+    before: object
+    queries: list[QueryTrace] = field(default_factory=list)
+    summary: RetrievalSummary | None = None
+    termination: TerminationRecord | None = None
+    activated: tuple[str, ...] = ()
+    options: tuple[OptionRecord, ...] = ()
 
 
 # --------------------------------------------------------------------------------- helpers
