@@ -22,7 +22,7 @@ from obsgraph.graph.builder import GraphBuilder, GraphBuilderConfig
 from obsgraph.perception.embedders import ColorHistogramEmbedder
 from obsgraph.reasoning.llm import Accounting, CallRecord
 from obsgraph.reasoning.offline import OfflineReasoner
-from obsgraph.reasoning.reasoner import Task
+from obsgraph.reasoning.reasoner import SnapshotChoice, Task, TerminationDecision
 from obsgraph.retrieval.baselines import ThreeDMemRetriever
 from obsgraph.retrieval.hierarchical import HierarchicalRetriever
 
@@ -64,12 +64,14 @@ def world():
     return house, questions
 
 
-def make_agent(world, method, ledger=None, render=None):
+def make_agent(world, method, ledger=None, render=None, wrap=None):
     house, questions = world
     perception = embedded_perception(house, questions)
     reasoner = OfflineReasoner(bag_of_words, perception.visual_answerer)
     if ledger is not None:
         reasoner = LedgerReasoner(reasoner, ledger)
+    if wrap is not None:
+        reasoner = wrap(reasoner)
     config = method_preset(method, max_steps=STEPS)
     builder_config = config_from_dict(GraphBuilderConfig, {"view_selector": builder_config_for(method).view_selector,
                                                            "objects": {"voxel_size_m": 0.05}})
@@ -215,3 +217,57 @@ def test_configuration_is_strict(world):
         Agent(AgentConfig(method="3dmem"), reasoner, perception.detector, GraphBuilder(),
               make_retriever(AgentConfig(), reasoner))
     assert math.isclose(AgentConfig().goal_reach_distance_m, 1.0)
+
+
+class GoalReasoner:
+    """The offline reasoner, except that it has found the search goal: the object of the first
+    graph it sees that lies farthest from the start (termination for ObsGraph, the snapshot
+    choice for 3D-Mem)."""
+
+    def __init__(self, inner):
+        self._inner = inner
+        self.agent = None
+        self.goal = None
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+    def _goal(self):
+        if self.goal is None:
+            graph = self.agent.graph
+            self.goal = max(graph.objects.values(), key=lambda o: float(np.hypot(*o.center[:2]))).id
+        return str(self.goal)
+
+    def check_termination(self, task, evidence):
+        return TerminationDecision(True, self._goal(), 1.0, "found it")
+
+    def choose_snapshot(self, task, snapshots, frontiers, current_view=None, objects=()):
+        return SnapshotChoice(snapshots[0].view_id, "snapshot", object_id=self._goal(), reason="found it")
+
+
+@pytest.mark.parametrize("method", ["obsgraph", "3dmem"])
+def test_a_found_search_goal_is_walked_to_before_stopping(world, method):
+    house, questions = world
+    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72), render=RenderConfig(backend="numpy")))
+    wrapped = []
+    agent = make_agent(world, method, wrap=lambda inner: wrapped.append(GoalReasoner(inner)) or wrapped[0])
+    reasoner = wrapped[0]
+    reasoner.agent = agent
+    agent.reset(Task("goat_object", "anything"), house.bounds_xy, max_steps=30)
+    observations = env.reset()
+    decision = agent.step(observations, env.agent_pose)
+    goal = agent.graph.get_object(reasoner.goal)
+    start_gap = float(np.hypot(*np.maximum(np.maximum(goal.bbox_min[:2] - env.agent_pose.translation[:2],
+                                                      env.agent_pose.translation[:2] - goal.bbox_max[:2]), 0.0)))
+    assert start_gap > agent.config.goal_reach_distance_m  # the goal is not at hand: walk first
+    for _ in range(30):
+        if isinstance(decision.action, Stop):
+            break
+        assert decision.step_trace.choice.kind == "goal"
+        observations = env.step(decision.action).observations
+        decision = agent.step(observations, env.agent_pose)
+    assert isinstance(decision.action, Stop) and decision.action.answer == str(goal.id)
+    assert agent.trace().stopped_by == "goal_reached"
+    xy = env.agent_pose.translation[:2]
+    gap = np.hypot(*np.maximum(np.maximum(goal.bbox_min[:2] - xy, xy - goal.bbox_max[:2]), 0.0))
+    assert gap <= agent.config.goal_reach_distance_m + 0.15  # within reach (one grid cell of slack)

@@ -56,7 +56,8 @@ def _frame(index: int) -> FrameRecord:
     return FrameRecord(index, float(index), Pose.identity(), Intrinsics.from_hfov(SIZE[1], SIZE[0], 90.0), image)
 
 
-def _object(index: int, label: str, frames: Sequence[int], room: int | None, room_types: Sequence[str]) -> ObjectNode:
+def _object(index: int, label: str, frames: Sequence[int], room: int | None, room_types: Sequence[str],
+            points: np.ndarray | None = None) -> ObjectNode:
     pixels = np.full((3, 2, 3), (200 + index) % 256, np.uint8)
     crop = ObjectCrop(frames[0], (0, 0, 2, 3), (0, 0, 2, 3), 6, 0.9, True, pixels)
     return ObjectNode(
@@ -67,7 +68,7 @@ def _object(index: int, label: str, frames: Sequence[int], room: int | None, roo
         confidence=0.9,
         bbox_min=np.zeros(3),
         bbox_max=np.ones(3),
-        points=np.zeros((1, 3), np.float32),
+        points=np.zeros((1, 3), np.float32) if points is None else points.astype(np.float32),
         embedding=None,
         n_detections=len(frames),
         frame_indices=tuple(sorted(frames)),
@@ -199,21 +200,31 @@ def test_objects_outside_the_selected_rooms_are_not_candidates(house: SceneGraph
     fake = FakeReasoner(rooms=["R1"], classes=["fridge", "table"], objects=["O5"])
     result = HierarchicalRetriever(fake).retrieve(TASK, house)
 
-    # V3 sees both the fridge and a table, V2 only a table: one view covers both classes.
-    assert result.views == _ids("V3")
-    assert result.cover_steps == (CoverStep(view_id(3), ("fridge", "table"), 2),)
+    # V3 sees the kitchen's fridge through the door, but the kitchen was not selected: its fridge
+    # covers nothing, and V2 and V3 both cover the living room's table -> the lower id wins.
+    assert result.views == _ids("V2")
+    assert result.cover_steps == (CoverStep(view_id(2), ("table",), (room_id(1),), 0.0),)
     # The fridge O1 belongs to the kitchen, which was not selected.
     assert [o.object_id for o in fake.candidates("select_objects")] == ["O5"]
 
 
-def test_no_object_query_when_the_relevant_objects_lie_in_other_rooms(house: SceneGraph) -> None:
+def test_no_views_or_object_query_when_the_relevant_objects_lie_in_other_rooms(house: SceneGraph) -> None:
     fake = FakeReasoner(rooms=["R1"], classes=["fridge"], objects=["O1"])
     result = HierarchicalRetriever(fake).retrieve(TASK, house)
-    assert result.views == _ids("V3")  # V3 sees the kitchen's fridge through the door
-    assert fake.queries == ["select_rooms", "select_classes"] and result.objects == ()
-    assert result.notes == (
-        "the selected views see no relevant object in the selected rooms: the object query was not asked",
+    # V3 (living room) sees the kitchen's fridge through the door; the kitchen was not selected.
+    assert result.views == () and result.objects == () and result.cover_steps == ()
+    assert fake.queries == ["select_rooms", "select_classes"]
+
+
+def test_the_cover_wants_the_classes_of_every_selected_room(house: SceneGraph) -> None:
+    fake = FakeReasoner(rooms=["R1", "R2"], classes=["table"], objects=[])
+    result = HierarchicalRetriever(fake).retrieve(TASK, house)
+    # The living room's table (O5: V2, V3) and the bedroom's (O8: V4) are covered separately.
+    assert result.cover_steps == (
+        CoverStep(view_id(2), ("table",), (room_id(1),), 0.0),
+        CoverStep(view_id(4), ("table",), (room_id(2),), 0.0),
     )
+    assert [o.object_id for o in fake.candidates("select_objects")] == ["O5", "O8"]
 
 
 def test_selections_are_bounded_by_k_and_filtered(house: SceneGraph) -> None:
@@ -240,11 +251,11 @@ def test_trace_holds_replies_cover_steps_and_notes_in_order(house: SceneGraph) -
     result = HierarchicalRetriever(fake).retrieve(TASK, house)
 
     kinds = [type(entry).__name__ for entry in result.trace]
-    assert kinds == ["QueryTrace", "QueryTrace", "CoverStep", "CoverStep", "QueryTrace", "RetrievalNote"]
+    assert kinds == ["QueryTrace", "QueryTrace", "CoverStep", "QueryTrace", "RetrievalNote"]
     assert [t.query for t in result.query_traces] == ["select_rooms", "select_classes", "select_objects"]
-    # V2 (sofa) and V3 (fridge) cover one class each and see one relevant object each: lower id first.
-    assert result.cover_steps == (CoverStep(view_id(2), ("sofa",), 1), CoverStep(view_id(3), ("fridge",), 1))
-    assert result.views == _ids("V2", "V3")
+    # V2 covers the living room's sofa; the fridge V3 sees belongs to the kitchen, not selected.
+    assert result.cover_steps == (CoverStep(view_id(2), ("sofa",), (room_id(1),), 0.0),)
+    assert result.views == _ids("V2")
     assert result.notes == ("retriever: dropped 1 unknown object ids: ['O7']",)
 
 
@@ -266,18 +277,42 @@ def _cover_graph(view_labels: dict[int, Sequence[str]]) -> SceneGraph:
 def test_cover_picks_the_single_view_covering_all_classes() -> None:
     graph = _cover_graph({0: ["a", "b"], 1: ["b"], 2: ["c"], 3: ["a", "b", "c"]})
     steps = greedy_class_cover(graph, list(graph.views), ["a", "b", "c"], k=5)
-    assert steps == (CoverStep(view_id(3), ("a", "b", "c"), 3),)
+    assert steps == (CoverStep(view_id(3), ("a", "b", "c"), (None, None, None), 0.0),)
 
     fake = FakeReasoner(classes=["a", "b", "c"])
     result = HierarchicalRetriever(fake, RetrievalConfig(use_rooms=False)).retrieve(TASK, graph)
     assert result.views == _ids("V3")
 
 
-def test_cover_ties_prefer_more_relevant_objects_then_lower_ids() -> None:
+def test_cover_ties_prefer_lower_ids_when_nothing_is_shown_larger() -> None:
     graph = _cover_graph({0: ["a"], 1: ["a", "a"], 2: ["b", "z"], 3: ["b", "z"]})
     steps = greedy_class_cover(graph, list(graph.views), ["b", "a"], k=5)
-    # Every view covers one class: V1 sees two relevant objects; then V2 beats V3 by id.
-    assert steps == (CoverStep(view_id(1), ("a",), 2), CoverStep(view_id(2), ("b",), 1))
+    # Every view covers one class and shows nothing (the objects sit at the cameras): lower ids win.
+    assert steps == (CoverStep(view_id(0), ("a",), (None,), 0.0), CoverStep(view_id(2), ("b",), (None,), 0.0))
+
+
+def _square(centre: Sequence[float], half_side: float) -> np.ndarray:
+    """The 4 corners of a square facing the identity camera (OpenCV axes: z forward)."""
+    x, y, z = centre
+    return np.array([[x + dx, y + dy, z] for dx in (-half_side, half_side) for dy in (-half_side, half_side)])
+
+
+def test_cover_ties_go_to_the_view_showing_the_objects_largest() -> None:
+    # Two views of one chair, one 2 m further back than the other (so it shows the chair a third
+    # as wide and high). Both cover the class; the near one wins whether its id is lower or higher.
+    chair = _square((0.0, 0.0, 1.0), 0.25)
+    for near, far in ((0, 1), (1, 0)):
+        frames = {near: _frame(near), far: _frame(far)}
+        poses = {near: Pose.identity(), far: Pose.from_translation([0.0, 0.0, -2.0])}
+        obj = _object(0, "chair", [0, 1], None, (), points=chair)
+        views = [ViewNode(view_id(f), f, float(f), poses[f], frames[f].intrinsics, (object_id(0),), (object_id(0),),
+                          (), frames[f].image) for f in (0, 1)]
+        graph = SceneGraph([], views, [obj], [frames[0], frames[1]], ())
+        steps = greedy_class_cover(graph, list(graph.views), ["chair"], k=5)
+        assert [s.view_id for s in steps] == [view_id(near)]
+        # 90° horizontal field of view, 8 px wide: the 0.5 m square at 1 m spans 2 px of 8, at 3 m 2/3 px.
+        width, height = SIZE[1], SIZE[0]
+        assert steps[0].image_fraction == pytest.approx((2.0 * 2.0) / (width * height))
 
 
 def test_cover_stops_at_k_and_ignores_classes_no_view_sees() -> None:

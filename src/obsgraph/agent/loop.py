@@ -47,7 +47,9 @@ object id. The agent walks to the navigable point nearest that object's box (cho
 (:func:`builder_config_for`), the retriever is 3D-Mem's prefilter, the options are frontiers
 only, and when the reasoner implements
 :class:`~obsgraph.reasoning.reasoner.ThreeDMemReasoner` its single ``choose_snapshot`` query
-decides both: an answering snapshot ends the episode, a frontier is walked to. **E1** never
+decides both: an answering snapshot ends a question, a frontier is walked to; for a search, the
+chosen snapshot's goal object is approached like ObsGraph's (3D-Mem navigates to the object it
+chose before it stops). **E1** never
 activates room exploration; **E2** never activates view refinement.
 """
 
@@ -450,6 +452,11 @@ class Agent:
             queries.extend(t for t in (snapshot.trace,) if t is not None)
             if snapshot.kind == "snapshot":
                 answer = snapshot.object_id if task.is_search else snapshot.answer
+                if answer and task.is_search:
+                    goal = self._goal_target(graph, answer, agent_xy, snapshot.reason)
+                    if goal is None:
+                        return self._finish(Stop(answer), "goal_reached", state)
+                    return self._move(goal, state)
                 if answer:
                     return self._finish(Stop(answer), "snapshot", state)
                 notes.append(f"snapshot {snapshot.option_id} was chosen without an answer: exploring on")

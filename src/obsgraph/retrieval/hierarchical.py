@@ -16,9 +16,13 @@ restricted to the nodes connected to the previous layer's selection:
    views see, sorted alphabetically (labels that differ only in case or spacing count once); the
    reasoner picks the task-relevant ones (``select_classes``, ≤ :attr:`RetrievalConfig.k_classes`).
    (b) :func:`greedy_class_cover` picks the fewest candidate views covering those classes: each
-   step takes the view that sees the most still-uncovered relevant classes (ties: more objects of
-   relevant classes seen, then the lower view id), until every relevant class is covered, no view
-   adds one, or :attr:`RetrievalConfig.k_views` views are chosen. Each pick is a
+   step takes the view that sees the most still-uncovered relevant classes (ties: the view that
+   shows the newly covered objects largest, then the lower view id), until every relevant class is
+   covered, no view adds one, or :attr:`RetrievalConfig.k_views` views are chosen. When the
+   candidate views came from selected rooms, a class is covered *per selected room*: the cover
+   wants the relevant classes of each selected room (an object's room is its room assignment), so
+   "the bathtub in bathroom 2" gets a view of each bathroom's bathtub instead of one of either,
+   and the room that the question means is among the evidence. Each pick is a
    :class:`CoverStep` of the trace.
 3. **Objects.** The candidates are the objects of the relevant classes that the selected views
    see, ascending; when the candidate views came from selected rooms, objects assigned to a room
@@ -49,7 +53,8 @@ import numpy as np
 
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import Layer, NodeId
-from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.core.geometry import project
+from obsgraph.graph.scene_graph import ObjectNode, SceneGraph, ViewNode
 from obsgraph.reasoning.reasoner import (
     ClassCandidates,
     Evidence,
@@ -75,6 +80,7 @@ __all__ = [
     "TraceEntry",
     "greedy_class_cover",
     "object_evidence",
+    "projected_image_fraction",
     "room_candidate",
     "view_evidence",
 ]
@@ -127,14 +133,23 @@ class CoverStep:
 
     Attributes:
         view_id: the view picked.
-        covered_classes: the relevant classes it newly covered, in the relevant classes' order.
-        n_relevant_objects: how many objects of relevant classes the view sees (the first
-            tie-break).
+        covered_classes: the relevant classes it newly covered, in the relevant classes' order
+            (a class can be covered again by a later step in another room).
+        covered_room_ids: per entry of ``covered_classes``, the selected room it was covered in,
+            or None (the cover was not split by rooms, or the object has no room yet).
+        image_fraction: the share of the image that the newly covered objects take (each
+            covered class's largest object, by its projected box; summed): the tie-break.
     """
 
     view_id: NodeId
     covered_classes: tuple[str, ...]
-    n_relevant_objects: int
+    covered_room_ids: tuple[NodeId | None, ...]
+    image_fraction: float
+
+    def __post_init__(self) -> None:
+        if len(self.covered_room_ids) != len(self.covered_classes):
+            raise FormatError(f"CoverStep {self.view_id}: {len(self.covered_classes)} classes but "
+                              f"{len(self.covered_room_ids)} rooms")
 
 
 @dataclass(frozen=True, slots=True)
@@ -278,52 +293,94 @@ def object_evidence(graph: SceneGraph, obj: NodeId | str, include_crop: bool = T
 # --- the class cover -----------------------------------------------------------------------------
 
 
+def projected_image_fraction(view: ViewNode, obj: ObjectNode, max_points: int = 256) -> float:
+    """The share of ``view``'s image that ``obj``'s projected points span (the pixel box of the
+    points in front of the camera and inside the image, over the image area; occlusion is not
+    modelled), in ``[0, 1]``: how large the view shows the object. At most ``max_points`` evenly
+    strided points are projected."""
+    points = obj.points
+    if len(points) == 0:
+        return 0.0
+    stride = max(1, len(points) // max_points)
+    camera = view.intrinsics
+    uv, in_front = project(view.world_T_cam.inverse().transform(points[::stride]), camera)
+    inside = in_front & (uv[:, 0] >= 0) & (uv[:, 0] <= camera.width) & (uv[:, 1] >= 0) & (uv[:, 1] <= camera.height)
+    if not inside.any():
+        return 0.0
+    span = uv[inside].max(axis=0) - uv[inside].min(axis=0)
+    return float(span[0] * span[1] / (camera.width * camera.height))
+
+
 def greedy_class_cover(
-    graph: SceneGraph, view_ids: Sequence[NodeId | str], classes: Sequence[str], k: int
+    graph: SceneGraph,
+    view_ids: Sequence[NodeId | str],
+    classes: Sequence[str],
+    k: int,
+    rooms: Sequence[NodeId | str] | None = None,
 ) -> tuple[CoverStep, ...]:
     """The fewest of ``view_ids`` (greedily) whose objects cover ``classes`` (DESIGN §5, step 2).
 
-    Each step picks the view seeing the most still-uncovered classes; ties go to the view seeing
-    more objects of the relevant classes, then to the lower view id. It stops when every class is
-    covered, when no view covers another one, or after ``k`` views. Labels are compared in
-    :func:`~obsgraph.reasoning.reasoner.normalise_label` form.
+    Without ``rooms`` the things to cover are the classes; with ``rooms`` (the selected rooms)
+    they are the pairs (room, class) of the objects the views see: a class is wanted in every
+    selected room that has it, objects assigned to other rooms cover nothing, and objects without
+    a room cover their class once for all of them. Each step picks the view covering the most
+    still-uncovered things; ties go to the view showing those things largest (the summed
+    :func:`projected_image_fraction` of each one's largest object), then to the lower view id.
+    It stops when everything is covered, when no view covers more, or after ``k`` views. Labels
+    are compared in :func:`~obsgraph.reasoning.reasoner.normalise_label` form.
 
     >>> greedy_class_cover(SceneGraph(), [], ["sofa"], k=5)
     ()
 
     Raises:
         ConfigError: ``k`` is not a positive integer.
-        NodeNotFound: a view id is not in ``graph``.
+        NodeNotFound: a view or room id is not in ``graph``.
     """
     check_selection_size(k)
     relevant: dict[str, str] = {}
     for label in classes:
         relevant.setdefault(normalise_label(label), label)
-    views = sorted({graph.get_view(v).id for v in view_ids})
-    if not views or not relevant:
+    allowed_rooms = None if rooms is None else {graph.get_room(r).id for r in rooms}
+    views = [graph.get_view(v) for v in sorted({graph.get_view(v).id for v in view_ids})]
+    class_order = {key: j for j, key in enumerate(relevant)}
+    sizes: dict[tuple[int, tuple[int, NodeId | None]], float] = {}
+    for row, view in enumerate(views):
+        for obj in graph.objects_of_view(view.id):
+            key = normalise_label(obj.label)
+            if key not in class_order:
+                continue
+            if allowed_rooms is not None and obj.room_id is not None and obj.room_id not in allowed_rooms:
+                continue
+            thing = (class_order[key], obj.room_id if allowed_rooms is not None else None)
+            size = projected_image_fraction(view, obj)
+            sizes[(row, thing)] = max(sizes.get((row, thing), 0.0), size)
+    if not sizes:
         return ()
-    column = {key: j for j, key in enumerate(relevant)}
-    hits = [
-        (row, column[key])
-        for row, view in enumerate(views)
-        for obj in graph.objects_of_view(view)
-        if (key := normalise_label(obj.label)) in column
-    ]
-    rows, cols = np.array(hits, dtype=np.int64).reshape(-1, 2).T
-    covers = np.zeros((len(views), len(relevant)), dtype=bool)
-    covers[rows, cols] = True
-    n_relevant = np.bincount(rows, minlength=len(views))
-    uncovered = np.ones(len(relevant), dtype=bool)
+    things = sorted({thing for _, thing in sizes}, key=lambda t: (t[0], -1 if t[1] is None else t[1].index))
+    column = {thing: j for j, thing in enumerate(things)}
+    covers = np.zeros((len(views), len(things)), dtype=bool)
+    size = np.zeros((len(views), len(things)))
+    for (row, thing), value in sizes.items():
+        covers[row, column[thing]] = True
+        size[row, column[thing]] = value
+    uncovered = np.ones(len(things), dtype=bool)
     spellings = list(relevant.values())
     steps: list[CoverStep] = []
     while len(steps) < k and uncovered.any():
-        gain = (covers & uncovered).sum(axis=1)
-        best = int(np.lexsort((np.arange(len(views)), -n_relevant, -gain))[0])
+        new_things = covers & uncovered
+        gain = new_things.sum(axis=1)
+        shown = np.where(new_things, size, 0.0).sum(axis=1)
+        best = int(np.lexsort((np.arange(len(views)), -shown, -gain))[0])
         if gain[best] == 0:
             break
-        new = covers[best] & uncovered
-        uncovered &= ~new
-        steps.append(CoverStep(views[best], tuple(spellings[j] for j in np.flatnonzero(new)), int(n_relevant[best])))
+        picked = np.flatnonzero(new_things[best])
+        uncovered[picked] = False
+        steps.append(CoverStep(
+            views[best].id,
+            tuple(spellings[things[j][0]] for j in picked),
+            tuple(things[j][1] for j in picked),
+            float(shown[best]),
+        ))
     return tuple(steps)
 
 
@@ -361,7 +418,8 @@ class HierarchicalRetriever:
         trace: list[TraceEntry] = []
         rooms, candidate_views, from_rooms, room_calls = self._rooms(task, graph, trace)
         classes, class_calls = self._classes(task, graph, candidate_views, trace)
-        steps = greedy_class_cover(graph, candidate_views, classes, self._config.k_views)
+        steps = greedy_class_cover(graph, candidate_views, classes, self._config.k_views,
+                                   rooms if from_rooms else None)
         trace.extend(steps)
         views = tuple(step.view_id for step in steps)
         objects, object_calls = self._objects(task, graph, views, classes, rooms if from_rooms else None, trace)
