@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from obsgraph.agent.loop import METHODS
+from obsgraph.agent.trace import EpisodeTrace
 from obsgraph.bench.episode import continue_episode
 from obsgraph.bench.active import (
     MIN_GOAL_IMAGE_FRACTION,
@@ -189,6 +190,10 @@ def test_aeqa_writes_one_scored_record_per_method(aeqa_run: AEQARunner) -> None:
         assert result.raw_score == (5 if result.correct else 1)
         assert result.reference_path_length_m > 0 and result.steps >= 1 and result.n_queries >= 1
         assert (aeqa_run.store.results.root / method / f"{result.question_id}.json").is_file()
+        trace_path = aeqa_run.store.results.root / method / "traces" / f"{result.question_id}.json"
+        trace = EpisodeTrace.from_json(trace_path.read_text())
+        assert trace.method == method and len(trace.steps) == result.steps
+        assert trace.answer == result.answer and trace.stopped_by == result.stopped_by
     summaries = summarise_aeqa(results)
     for summary in summaries:
         (result,) = results[summary.method]
@@ -232,6 +237,9 @@ def test_goat_scores_every_subtask_of_every_method(goat_run: GOATRunner) -> None
             expected = (1.0 if longest == 0 else s.shortest_path_length_m / longest) if s.success else 0.0
             assert s.spl == pytest.approx(expected)
             assert s.found_instance_id is None or s.answer is not None
+            trace = EpisodeTrace.from_json(
+                (goat_run.store.results.root / method / "traces" / f"{s.subtask_id}.json").read_text())
+            assert trace.task_text == s.goal_text and trace.answer == s.answer
     summaries = summarise_goat(results)
     for summary in summaries:
         assert summary.success_pct == pytest.approx(100 * np.mean([s.success for s in results[summary.method]]))

@@ -46,7 +46,9 @@ Offline, the reasoner's eyes for searches are :class:`GoalOracleAnswerer`: it kn
 goal instances by the task text and names the graph object whose crop shows one.
 
 **Results** (:class:`AEQAResult`, :class:`GOATSubtaskResult`): one JSON file per question or
-subtask and method in ``<run>/<method>/`` (atomic writes), the resolved config in
+subtask and method in ``<run>/<method>/`` (atomic writes), the agent's
+:class:`~obsgraph.agent.trace.EpisodeTrace` of it (per step: the options, the choice and why, the
+queries, images and tokens, the path) in ``<run>/<method>/traces/``, the resolved config in
 ``<run>/config.json``. A re-run skips what is stored; a GOAT episode is stored subtask by subtask
 but, since memory carries over, an episode missing any subtask is run again from its start.
 Summaries (:func:`summarise_aeqa`, :func:`summarise_goat`) report, besides the scores, steps, path
@@ -516,6 +518,12 @@ class _Store:
         atomic_write_text(path, json.dumps(config_to_dict(record), indent=1))
         return path
 
+    def write_trace(self, method: str, item_id: str, trace: EpisodeTrace) -> Path:
+        """Write an episode's trace beside its record, as ``<method>/traces/<item_id>.json``."""
+        path = self.results.path_of(method, item_id).parent / "traces" / f"{item_id}.json"
+        atomic_write_text(path, trace.to_json())
+        return path
+
     def read_all(self, method: str, cls: type) -> tuple[Any, ...]:
         folder = self.results.root / method
         if not folder.is_dir():
@@ -604,6 +612,7 @@ class AEQARunner:
         question = spec.question
         agent.reset(Task("eqa", question.text), _bounds(run.house), budget)
         outcome = continue_episode(run.env, agent, run.env.reset(spec.start_pose), budget)
+        self.store.write_trace(method, question.question_id, outcome.trace)
         answer = outcome.trace.answer
         if self.judge == "exact":
             correct: bool | None = exact_match(answer or None, question)
@@ -902,6 +911,7 @@ class GOATRunner:
         answer = outcome.trace.answer
         found = _instance_of(agent, answer)
         seed = run.house.seed
+        self.store.write_trace(method, _subtask_id(seed, spec.index), outcome.trace)
         metrics = SubtaskOutcome(str(seed), seed, spec.index, spec.kind, final_m, shortest_m, outcome.path_length_m)
         cost = _Cost.of(outcome.trace)
         return GOATSubtaskResult(
