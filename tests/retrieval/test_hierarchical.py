@@ -37,6 +37,7 @@ from obsgraph.retrieval.hierarchical import (
     RetrievalConfig,
     RetrievalNote,
     greedy_class_cover,
+    visibility_score,
 )
 
 ROOM_TYPES = ("kitchen", "living room", "bedroom")
@@ -291,28 +292,44 @@ def test_cover_ties_prefer_lower_ids_when_nothing_is_shown_larger() -> None:
     assert steps == (CoverStep(view_id(0), ("a",), (None,), 0.0), CoverStep(view_id(2), ("b",), (None,), 0.0))
 
 
-def _square(centre: Sequence[float], half_side: float) -> np.ndarray:
-    """The 4 corners of a square facing the identity camera (OpenCV axes: z forward)."""
+def _square(centre: Sequence[float], half_side: float, n: int = 11) -> np.ndarray:
+    """An ``n`` × ``n`` grid of points on a square facing the identity camera (OpenCV: z forward)."""
     x, y, z = centre
-    return np.array([[x + dx, y + dy, z] for dx in (-half_side, half_side) for dy in (-half_side, half_side)])
+    steps = np.linspace(-half_side, half_side, n)
+    return np.array([[x + dx, y + dy, z] for dx in steps for dy in steps])
 
 
-def test_cover_ties_go_to_the_view_showing_the_objects_largest() -> None:
+def _one_object_graph(points: np.ndarray, poses: dict[int, Pose]) -> SceneGraph:
+    frames = {f: _frame(f) for f in poses}
+    obj = _object(0, "chair", sorted(poses), None, (), points=points)
+    views = [ViewNode(view_id(f), f, float(f), pose, frames[f].intrinsics, (object_id(0),), (object_id(0),), (),
+                      frames[f].image) for f, pose in sorted(poses.items())]
+    return SceneGraph([], views, [obj], [frames[f] for f in sorted(poses)], ())
+
+
+def test_visibility_score_is_the_box_share_times_the_squared_share_inside() -> None:
+    # 90° field of view, 8 × 6 px: fx = 4, cx = 4, cy = 3. A 0.5 m square 1 m ahead spans 2 × 2 px.
+    graph = _one_object_graph(_square((0.0, 0.0, 1.0), 0.25), {0: Pose.identity()})
+    view, obj = graph.get_view("V0"), graph.get_object("O0")
+    assert visibility_score(view, obj) == pytest.approx(4.0 / 48.0)
+    # Moved 1 m right, x spans [0.75, 1.25]: u = 4 + 4x is inside (<= 8) for 6 of the 11 columns,
+    # which span u in [7, 8]: a 1 × 2 px box, weighted by (6/11)².
+    graph = _one_object_graph(_square((1.0, 0.0, 1.0), 0.25), {0: Pose.identity()})
+    assert visibility_score(graph.get_view("V0"), graph.get_object("O0")) == pytest.approx(2.0 / 48.0 * (6 / 11) ** 2)
+    # Behind the camera: not shown.
+    graph = _one_object_graph(_square((0.0, 0.0, -1.0), 0.25), {0: Pose.identity()})
+    assert visibility_score(graph.get_view("V0"), graph.get_object("O0")) == 0.0
+
+
+def test_cover_ties_go_to_the_view_showing_the_objects_best() -> None:
     # Two views of one chair, one 2 m further back than the other (so it shows the chair a third
     # as wide and high). Both cover the class; the near one wins whether its id is lower or higher.
     chair = _square((0.0, 0.0, 1.0), 0.25)
     for near, far in ((0, 1), (1, 0)):
-        frames = {near: _frame(near), far: _frame(far)}
-        poses = {near: Pose.identity(), far: Pose.from_translation([0.0, 0.0, -2.0])}
-        obj = _object(0, "chair", [0, 1], None, (), points=chair)
-        views = [ViewNode(view_id(f), f, float(f), poses[f], frames[f].intrinsics, (object_id(0),), (object_id(0),),
-                          (), frames[f].image) for f in (0, 1)]
-        graph = SceneGraph([], views, [obj], [frames[0], frames[1]], ())
+        graph = _one_object_graph(chair, {near: Pose.identity(), far: Pose.from_translation([0.0, 0.0, -2.0])})
         steps = greedy_class_cover(graph, list(graph.views), ["chair"], k=5)
         assert [s.view_id for s in steps] == [view_id(near)]
-        # 90° horizontal field of view, 8 px wide: the 0.5 m square at 1 m spans 2 px of 8, at 3 m 2/3 px.
-        width, height = SIZE[1], SIZE[0]
-        assert steps[0].image_fraction == pytest.approx((2.0 * 2.0) / (width * height))
+        assert steps[0].visibility == pytest.approx(4.0 / 48.0)
 
 
 def test_cover_stops_at_k_and_ignores_classes_no_view_sees() -> None:

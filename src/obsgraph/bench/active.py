@@ -157,7 +157,10 @@ class ActiveSuiteConfig:
         seed: the first house seed.
         n_rooms: rooms per house (None: the generator's seeded draw).
         object_density: the generator's object density.
-        rig_width: rig image width (pixels).
+        rig_width: rig image width (pixels). The default, 320 × 240, keeps a step (render 3
+            views, update the graph, retrieve, decide) near a second on a CPU; views are then
+            given at their own size, so object crops add focus but not pixels (the EM-EQA suite,
+            which builds one graph per house, uses 640 × 480 for that).
         rig_height: rig image height (pixels).
         renderer: ``"auto"``, ``"mujoco"`` or ``"numpy"``.
         max_steps: the agent's move budget per episode (per subtask for GOAT).
@@ -167,8 +170,8 @@ class ActiveSuiteConfig:
     seed: int = 1000
     n_rooms: int | None = None
     object_density: float = 1.0
-    rig_width: int = 160
-    rig_height: int = 120
+    rig_width: int = 320
+    rig_height: int = 240
     renderer: Literal["auto", "mujoco", "numpy"] = "auto"
     max_steps: int = 50
 

@@ -115,7 +115,10 @@ class EmbeddedSuiteConfig:
         seed: the first house seed (report seeds disjoint from development seeds).
         questions_per_house: questions generated per house (fewer when a house offers fewer).
         question_seed: seed of the question generator.
-        rig_width: tour image width (pixels); 3D-Mem's rig geometry is kept.
+        rig_width: tour image width (pixels); 3D-Mem's rig geometry is kept. The default, 640
+            × 480, is larger than the 360 px the visual oracle shrinks a view to (the resolution
+            an answering model gets), so an object crop, cut from the full frame, shows more
+            pixels than the view it came from — what object crops are for (DESIGN §8).
         rig_height: tour image height (pixels).
         renderer: ``"auto"``, ``"mujoco"`` or ``"numpy"``.
         look_around_views: views taken turning in place at each room's centre.
@@ -127,8 +130,8 @@ class EmbeddedSuiteConfig:
     seed: int = 1000
     questions_per_house: int = 10
     question_seed: int = 0
-    rig_width: int = 160
-    rig_height: int = 120
+    rig_width: int = 640
+    rig_height: int = 480
     renderer: Literal["auto", "mujoco", "numpy"] = "auto"
     look_around_views: int = 6
     n_rooms: int | None = None

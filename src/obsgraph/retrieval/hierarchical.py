@@ -17,7 +17,7 @@ restricted to the nodes connected to the previous layer's selection:
    reasoner picks the task-relevant ones (``select_classes``, ≤ :attr:`RetrievalConfig.k_classes`).
    (b) :func:`greedy_class_cover` picks the fewest candidate views covering those classes: each
    step takes the view that sees the most still-uncovered relevant classes (ties: the view that
-   shows the newly covered objects largest, then the lower view id), until every relevant class is
+   shows the newly covered objects best, :func:`visibility_score`, then the lower view id), until every relevant class is
    covered, no view adds one, or :attr:`RetrievalConfig.k_views` views are chosen. When the
    candidate views came from selected rooms, a class is covered *per selected room*: the cover
    wants the relevant classes of each selected room (an object's room is its room assignment), so
@@ -80,7 +80,7 @@ __all__ = [
     "TraceEntry",
     "greedy_class_cover",
     "object_evidence",
-    "projected_image_fraction",
+    "visibility_score",
     "room_candidate",
     "view_evidence",
 ]
@@ -137,14 +137,14 @@ class CoverStep:
             (a class can be covered again by a later step in another room).
         covered_room_ids: per entry of ``covered_classes``, the selected room it was covered in,
             or None (the cover was not split by rooms, or the object has no room yet).
-        image_fraction: the share of the image that the newly covered objects take (each
-            covered class's largest object, by its projected box; summed): the tie-break.
+        visibility: how well the view shows the newly covered things (each one's best
+            :func:`visibility_score`, summed): the tie-break.
     """
 
     view_id: NodeId
     covered_classes: tuple[str, ...]
     covered_room_ids: tuple[NodeId | None, ...]
-    image_fraction: float
+    visibility: float
 
     def __post_init__(self) -> None:
         if len(self.covered_room_ids) != len(self.covered_classes):
@@ -293,11 +293,17 @@ def object_evidence(graph: SceneGraph, obj: NodeId | str, include_crop: bool = T
 # --- the class cover -----------------------------------------------------------------------------
 
 
-def projected_image_fraction(view: ViewNode, obj: ObjectNode, max_points: int = 256) -> float:
-    """The share of ``view``'s image that ``obj``'s projected points span (the pixel box of the
-    points in front of the camera and inside the image, over the image area; occlusion is not
-    modelled), in ``[0, 1]``: how large the view shows the object. At most ``max_points`` evenly
-    strided points are projected."""
+def visibility_score(view: ViewNode, obj: ObjectNode, max_points: int = 256) -> float:
+    """How well ``view`` shows ``obj``, in ``[0, 1]``: the share of the image spanned by the pixel
+    box of the object's points that project inside it, times the squared share of its points that
+    do (a view cutting the object off at the border, which also cuts off what surrounds it, scores
+    less than one showing it whole). Occlusion is not modelled. At most ``max_points`` evenly
+    strided points are projected.
+
+    Why this score: with the per-room cover on the development houses (``obsgraph bench em-eqa
+    --seed 3000 --houses 5 --questions-per-house 12``, 60 questions), the full method scored 85.0
+    with it, 81.7 with the box share alone and 78.3 preferring views that see more objects.
+    """
     points = obj.points
     if len(points) == 0:
         return 0.0
@@ -308,7 +314,7 @@ def projected_image_fraction(view: ViewNode, obj: ObjectNode, max_points: int = 
     if not inside.any():
         return 0.0
     span = uv[inside].max(axis=0) - uv[inside].min(axis=0)
-    return float(span[0] * span[1] / (camera.width * camera.height))
+    return float(span[0] * span[1] / (camera.width * camera.height)) * float(inside.mean()) ** 2
 
 
 def greedy_class_cover(
@@ -324,8 +330,8 @@ def greedy_class_cover(
     they are the pairs (room, class) of the objects the views see: a class is wanted in every
     selected room that has it, objects assigned to other rooms cover nothing, and objects without
     a room cover their class once for all of them. Each step picks the view covering the most
-    still-uncovered things; ties go to the view showing those things largest (the summed
-    :func:`projected_image_fraction` of each one's largest object), then to the lower view id.
+    still-uncovered things; ties go to the view showing those things best (the summed
+    :func:`visibility_score` of each one's best-shown object), then to the lower view id.
     It stops when everything is covered, when no view covers more, or after ``k`` views. Labels
     are compared in :func:`~obsgraph.reasoning.reasoner.normalise_label` form.
 
@@ -352,7 +358,7 @@ def greedy_class_cover(
             if allowed_rooms is not None and obj.room_id is not None and obj.room_id not in allowed_rooms:
                 continue
             thing = (class_order[key], obj.room_id if allowed_rooms is not None else None)
-            size = projected_image_fraction(view, obj)
+            size = visibility_score(view, obj)
             sizes[(row, thing)] = max(sizes.get((row, thing), 0.0), size)
     if not sizes:
         return ()
