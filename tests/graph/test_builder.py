@@ -22,7 +22,6 @@ from obsgraph.core import (
     FormatError,
     Intrinsics,
     Observation,
-    camera_pose_from_yaw_pitch,
     config_from_dict,
     config_to_dict,
 )
@@ -41,22 +40,11 @@ from obsgraph.graph.rooms import RoomLayerConfig, RoomSegmentationConfig, ViewRo
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig, SnapshotMemory
 from obsgraph.graph.views import IncrementalViewLayer
+from patch_scene import Patch, cast
 
 INTRINSICS = Intrinsics.from_hfov(160, 120, 90.0)
 ROOM_TYPES = ("kitchen", "bedroom")
 E = np.eye(8) + 0.05
-
-
-@dataclass(frozen=True)
-class Patch:
-    """A rectangle on the plane ``x = x_m`` (world metres) with its label, instance id and embedding."""
-
-    x_m: float
-    y_m: tuple[float, float]
-    z_m: tuple[float, float]
-    label: str
-    instance_id: int
-    embedding: tuple[float, ...]
 
 
 STOVE = Patch(2.5, (0.3, 0.9), (0.3, 0.9), "stove", 1, tuple(E[0]))
@@ -89,22 +77,8 @@ def unit(values: tuple[float, ...]) -> np.ndarray:
 def render(frame_index: int, with_embeddings: bool = True, twist: float = 0.0) -> tuple[Observation, list[Detection]]:
     """The frame's observation (rgb = patch colour, instance ids) and its detections (not the wall);
     ``twist`` mixes a shared direction into every embedding (``twist = 1``: cosine 0.74 to the untwisted)."""
-    position, yaw = CAMERAS[frame_index]
-    pose = camera_pose_from_yaw_pitch(position, yaw)
+    pose, depth, visible = cast(SCENE, *CAMERAS[frame_index], INTRINSICS)
     k = INTRINSICS
-    u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
-    v = (np.arange(k.height) + 0.5 - k.cy) / k.fy
-    rays = np.stack(np.broadcast_arrays(u[None, :], v[:, None], 1.0), axis=-1) @ pose.rotation.T
-    origin = pose.translation
-    depth = np.full(rays.shape[:2], np.inf)
-    visible = np.full(rays.shape[:2], -1)
-    for index, patch in enumerate(SCENE):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (patch.x_m - origin[0]) / rays[..., 0]
-        y, z = origin[1] + s * rays[..., 1], origin[2] + s * rays[..., 2]
-        hit = (s > 0) & (s < depth) & (y >= patch.y_m[0]) & (y <= patch.y_m[1]) & (z >= patch.z_m[0]) & (z <= patch.z_m[1])
-        depth[hit], visible[hit] = s[hit], index
-    depth[~np.isfinite(depth)] = 0.0
     rgb = np.zeros((*depth.shape, 3), np.uint8)
     ids = np.zeros(depth.shape, np.int32)
     detections = []
@@ -121,7 +95,7 @@ def render(frame_index: int, with_embeddings: bool = True, twist: float = 0.0) -
                 patch.label, 0.9, instance_id=patch.instance_id,
                 embedding=unit(np.asarray(patch.embedding) + twist * E[6]) if with_embeddings else None,
             ))
-    observation = Observation(rgb, depth.astype(np.float32), pose, k, time_s=0.5 * frame_index,
+    observation = Observation(rgb, depth, pose, k, time_s=0.5 * frame_index,
                               frame_index=frame_index, instance_ids=ids)
     return observation, detections
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from obsgraph import __version__
-from obsgraph.core import Detection, FormatError, Intrinsics, Observation, camera_pose_from_yaw_pitch
+from obsgraph.core import Detection, FormatError, Intrinsics, Observation
 from obsgraph.core.ids import view_id
 from obsgraph.graph import io as graph_io
 from obsgraph.graph.builder import FreeSpaceMap, FrameStoreConfig, GraphBuilder, GraphBuilderConfig, RoomQuery
@@ -25,21 +25,11 @@ from obsgraph.graph.rooms import RoomLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig
 from obsgraph.graph.views import SelectedView, ViewSelection, ViewSelectorState, visibility_matrix
+from patch_scene import Patch, cast
 
 INTRINSICS = Intrinsics.from_hfov(120, 90, 90.0)
 ROOM_TYPES = ("kitchen", "bedroom")
 E = np.eye(7) + 0.05
-
-
-@dataclass(frozen=True)
-class Patch:
-    """A rectangle on the plane ``x = x_m`` (world metres) with its label and instance id."""
-
-    x_m: float
-    y_m: tuple[float, float]
-    z_m: tuple[float, float]
-    label: str
-    instance_id: int
 
 
 SCENE = (
@@ -61,22 +51,8 @@ BATCHES = ((0, 1), (2, 3), (4, 5))
 
 def render(frame_index: int, id_offset: int = 0) -> tuple[Observation, list[Detection]]:
     """An observation with instance ids (offset by ``id_offset``) and one detection per visible object."""
-    position, yaw = CAMERAS[frame_index]
-    pose = camera_pose_from_yaw_pitch(position, yaw)
+    pose, depth, visible = cast(SCENE, *CAMERAS[frame_index], INTRINSICS)
     k = INTRINSICS
-    u = (np.arange(k.width) + 0.5 - k.cx) / k.fx
-    v = (np.arange(k.height) + 0.5 - k.cy) / k.fy
-    rays = np.stack(np.broadcast_arrays(u[None, :], v[:, None], 1.0), axis=-1) @ pose.rotation.T
-    origin = pose.translation
-    depth = np.full(rays.shape[:2], np.inf)
-    visible = np.full(rays.shape[:2], -1)
-    for index, patch in enumerate(SCENE):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (patch.x_m - origin[0]) / rays[..., 0]
-        y, z = origin[1] + s * rays[..., 1], origin[2] + s * rays[..., 2]
-        hit = (s > 0) & (s < depth) & (y >= patch.y_m[0]) & (y <= patch.y_m[1]) & (z >= patch.z_m[0]) & (z <= patch.z_m[1])
-        depth[hit], visible[hit] = s[hit], index
-    depth[~np.isfinite(depth)] = 0.0
     rng = np.random.default_rng(frame_index)
     rgb = rng.integers(0, 256, (*depth.shape, 3), dtype=np.uint8)  # noise: PNG must keep every bit
     ids = np.zeros(depth.shape, np.int32)
@@ -93,7 +69,7 @@ def render(frame_index: int, id_offset: int = 0) -> tuple[Observation, list[Dete
                 frame_index, mask, (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1),
                 patch.label, 0.8 + 0.02 * index, instance_id=patch.instance_id, embedding=embedding,
             ))
-    observation = Observation(rgb, depth.astype(np.float32), pose, k, time_s=0.25 * frame_index,
+    observation = Observation(rgb, depth, pose, k, time_s=0.25 * frame_index,
                               frame_index=frame_index, instance_ids=ids)
     return observation, detections
 
