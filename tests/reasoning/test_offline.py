@@ -53,9 +53,14 @@ class FixedAnswerer:
     reply: VisualAnswer
     seen: list[Evidence] = field(default_factory=list)
 
+    goal_words: str | None = None
+
     def answer(self, task: Task, evidence: Evidence) -> VisualAnswer:
         self.seen.append(evidence)
         return self.reply
+
+    def describe_goal(self, task: Task) -> str | None:
+        return self.goal_words if task.goal_image is not None else None
 
 
 def _offline(answer: VisualAnswer | None = None, **config: object) -> OfflineReasoner:
@@ -408,3 +413,25 @@ def test_minilm_rankings(minilm_embed_texts: TextEmbedder) -> None:
     assert reasoner.select_classes(eqa("Where can I wash my hands?"), CLASSES).classes[0] in {"sink", "toilet"}
     # no word in common: similarity alone picks the kitchen for cooking
     assert reasoner.select_rooms(eqa("Where would I cook dinner?"), HOUSE).room_ids[0] == "R2"
+
+
+def test_a_search_selects_the_crop_its_eyes_recognise_first() -> None:
+    # The eyes say O7 (the coffee table) shows the goal of "the thing by the sofa": it comes first,
+    # though its class is not the one named; the sofas follow by text.
+    reasoner = _offline(VisualAnswer("O7", 1.0, "the crop of O7 shows the goal"))
+    selection = reasoner.select_objects(Task("goat_description", "the thing by the sofa"), CROPS)
+    assert selection.object_ids[0] == "O7" and set(selection.object_ids[1:]) == {"O2", "O3"}
+    assert reasoner._visual_answerer.seen[-1].objects == CROPS  # it looked at every candidate crop
+    # An answer that names no candidate changes nothing.
+    reasoner = _offline(VisualAnswer("O99", 1.0, "elsewhere"))
+    assert set(reasoner.select_objects(Task("goat_description", "the thing by the sofa"), CROPS).object_ids) == {"O2", "O3"}
+
+
+def test_an_image_goal_is_matched_by_what_its_picture_shows() -> None:
+    goal = Task("goat_image", "the object at the centre of goal image 1", goal_image=_image(9))
+    blind = _offline(VisualAnswer(None, 0.0, "cannot tell"))
+    assert "fridge" not in blind.select_classes(goal, CLASSES).classes
+    answerer = FixedAnswerer(VisualAnswer(None, 0.0, "cannot tell"), goal_words="fridge")
+    seeing = OfflineReasoner(BagOfWords(), answerer)
+    assert seeing.select_classes(goal, CLASSES).classes == ("fridge",)
+    assert seeing.select_objects(goal, CROPS).object_ids == ("O4",)

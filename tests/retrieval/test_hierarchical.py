@@ -204,7 +204,7 @@ def test_objects_outside_the_selected_rooms_are_not_candidates(house: SceneGraph
     # V3 sees the kitchen's fridge through the door, but the kitchen was not selected: its fridge
     # covers nothing, and V2 and V3 both cover the living room's table -> the lower id wins.
     assert result.views == _ids("V2")
-    assert result.cover_steps == (CoverStep(view_id(2), ("table",), (room_id(1),), 0.0),)
+    assert result.cover_steps == (CoverStep(view_id(2), ("table",), (room_id(1),), 0.0, _ids("O5")),)
     # The fridge O1 belongs to the kitchen, which was not selected.
     assert [o.object_id for o in fake.candidates("select_objects")] == ["O5"]
 
@@ -222,8 +222,8 @@ def test_the_cover_wants_the_classes_of_every_selected_room(house: SceneGraph) -
     result = HierarchicalRetriever(fake).retrieve(TASK, house)
     # The living room's table (O5: V2, V3) and the bedroom's (O8: V4) are covered separately.
     assert result.cover_steps == (
-        CoverStep(view_id(2), ("table",), (room_id(1),), 0.0),
-        CoverStep(view_id(4), ("table",), (room_id(2),), 0.0),
+        CoverStep(view_id(2), ("table",), (room_id(1),), 0.0, _ids("O5")),
+        CoverStep(view_id(4), ("table",), (room_id(2),), 0.0, _ids("O8")),
     )
     assert [o.object_id for o in fake.candidates("select_objects")] == ["O5", "O8"]
 
@@ -255,7 +255,7 @@ def test_trace_holds_replies_cover_steps_and_notes_in_order(house: SceneGraph) -
     assert kinds == ["QueryTrace", "QueryTrace", "CoverStep", "QueryTrace", "RetrievalNote"]
     assert [t.query for t in result.query_traces] == ["select_rooms", "select_classes", "select_objects"]
     # V2 covers the living room's sofa; the fridge V3 sees belongs to the kitchen, not selected.
-    assert result.cover_steps == (CoverStep(view_id(2), ("sofa",), (room_id(1),), 0.0),)
+    assert result.cover_steps == (CoverStep(view_id(2), ("sofa",), (room_id(1),), 0.0, _ids("O3")),)
     assert result.views == _ids("V2")
     assert result.notes == ("retriever: dropped 1 unknown object ids: ['O7']",)
 
@@ -278,10 +278,17 @@ def _cover_graph(view_labels: dict[int, Sequence[str]]) -> SceneGraph:
 def test_cover_picks_the_single_view_covering_all_classes() -> None:
     graph = _cover_graph({0: ["a", "b"], 1: ["b"], 2: ["c"], 3: ["a", "b", "c"]})
     steps = greedy_class_cover(graph, list(graph.views), ["a", "b", "c"], k=5)
-    assert steps == (CoverStep(view_id(3), ("a", "b", "c"), (None, None, None), 0.0),)
+    # V3 covers the classes; then the instances V3 does not show: V0's a and b (two), V1's b.
+    assert steps == (
+        CoverStep(view_id(3), ("a", "b", "c"), (None, None, None), 0.0, _ids("O4", "O5", "O6")),
+        CoverStep(view_id(0), (), (), 0.0, _ids("O0", "O1")),
+        CoverStep(view_id(1), (), (), 0.0, _ids("O2")),
+        CoverStep(view_id(2), (), (), 0.0, _ids("O3")),
+    )
+    assert greedy_class_cover(graph, list(graph.views), ["a", "b", "c"], k=1) == steps[:1]
 
     fake = FakeReasoner(classes=["a", "b", "c"])
-    result = HierarchicalRetriever(fake, RetrievalConfig(use_rooms=False)).retrieve(TASK, graph)
+    result = HierarchicalRetriever(fake, RetrievalConfig(use_rooms=False, k_views=1)).retrieve(TASK, graph)
     assert result.views == _ids("V3")
 
 
@@ -289,7 +296,11 @@ def test_cover_ties_prefer_lower_ids_when_nothing_is_shown_larger() -> None:
     graph = _cover_graph({0: ["a"], 1: ["a", "a"], 2: ["b", "z"], 3: ["b", "z"]})
     steps = greedy_class_cover(graph, list(graph.views), ["b", "a"], k=5)
     # Every view covers one class and shows nothing (the objects sit at the cameras): lower ids win.
-    assert steps == (CoverStep(view_id(0), ("a",), (None,), 0.0), CoverStep(view_id(2), ("b",), (None,), 0.0))
+    classes_phase = tuple(s for s in steps if s.covered_classes)
+    assert classes_phase == (CoverStep(view_id(0), ("a",), (None,), 0.0, _ids("O0")),
+                             CoverStep(view_id(2), ("b",), (None,), 0.0, _ids("O3")))
+    # Then the other instances: V1's two a's before V3's one b.
+    assert [s.view_id for s in steps[2:]] == [view_id(1), view_id(3)]
 
 
 def _square(centre: Sequence[float], half_side: float, n: int = 11) -> np.ndarray:
@@ -352,16 +363,21 @@ def test_cover_stops_at_k_and_ignores_classes_no_view_sees() -> None:
 )
 def test_cover_properties(view_labels: list[list[str]], classes: list[str], k: int) -> None:
     graph = _cover_graph(dict(enumerate(view_labels)))
-    steps = greedy_class_cover(graph, list(graph.views), classes, k)
+    all_steps = greedy_class_cover(graph, list(graph.views), classes, k)
+    steps = tuple(s for s in all_steps if s.covered_classes)
+    assert all_steps[: len(steps)] == steps  # the classes first, then the instances
     reachable = set(classes) & {label for labels in view_labels for label in labels}
     covered = [c for s in steps for c in s.covered_classes]
-    assert len(steps) <= k
+    assert len(all_steps) <= k
     assert len(covered) == len(set(covered)) and set(covered) <= reachable
-    assert all(s.covered_classes for s in steps)
     gains = [len(s.covered_classes) for s in steps]
     assert gains == sorted(gains, reverse=True)  # greedy gains never grow
     if len(steps) < k:
         assert set(covered) == reachable
+    # Every relevant instance (each label of each view is its own object) is shown once, unless k ran out.
+    shown = [o for s in all_steps for o in s.new_object_ids]
+    relevant = sum(label in classes for labels in view_labels for label in labels)
+    assert len(shown) == len(set(shown)) and (len(shown) == relevant or len(all_steps) == k)
     uncovered = set(reachable)
     for step in steps:  # each pick newly covers at least as many classes as any other view would
         assert set(step.covered_classes) == set(view_labels[step.view_id.index]) & uncovered
@@ -381,11 +397,11 @@ def test_r1_view_layer_only_skips_the_room_query(house: SceneGraph) -> None:
     assert fake.candidates("select_classes") == ClassCandidates(
         ("bed", "cup", "fridge", "lamp", "sofa", "stove", "table", "tv")
     )
-    # Both tables: V2 and V4 each see one (V3 too); one view covers the class -> the lowest id wins.
-    assert result.views == _ids("V2")
-    assert [o.object_id for o in fake.candidates("select_objects")] == ["O5"]
-    assert result.objects == _ids("O5")
-    assert result.notes == ("retriever: dropped 1 unknown object ids: ['O8']",)
+    # Two tables: O5 (seen by V2 and V3) and O8 (V4). One view covers the class -> the lowest id
+    # wins; the remaining budget shows the other table.
+    assert result.views == _ids("V2", "V4")
+    assert [o.object_id for o in fake.candidates("select_objects")] == ["O5", "O8"]
+    assert result.objects == _ids("O5", "O8") and result.notes == ()
 
 
 def test_r3_no_crops_skips_the_object_query_and_drops_crops(house: SceneGraph) -> None:

@@ -735,16 +735,26 @@ def _subtask(index: int, kind: GOATKind, target: GroundTruthObject, objects: Seq
 class GoalOracleAnswerer:
     """The offline reasoner's eyes for GOAT: for a search task it names the first evidence
     object whose crop shows one of the task's goal instances (at least 25 % of the crop and
-    12 pixels), with confidence 1; other tasks go to ``fallback`` (or cannot be told).
+    12 pixels), with confidence 1; other tasks go to ``fallback`` (or cannot be told). Asked
+    what an image goal shows, it gives the category of the instance at the goal image's centre
+    (the goal; the oracle reads the category of an instance visible in an image it is given).
 
     Args:
         goals: the goal instance ids by task text.
         fallback: the answerer of question tasks, or None.
+        goal_words: for image goals, the category of the object the goal image centres on, by
+            task text.
     """
 
-    def __init__(self, goals: Mapping[str, Sequence[int]], fallback: OracleVisualAnswerer | None = None) -> None:
+    def __init__(self, goals: Mapping[str, Sequence[int]], fallback: OracleVisualAnswerer | None = None,
+                 goal_words: Mapping[str, str] | None = None) -> None:
         self._goals = {text: frozenset(ids) for text, ids in goals.items()}
         self._fallback = fallback
+        self._goal_words = dict(goal_words or {})
+
+    def describe_goal(self, task: Task) -> str | None:
+        """The category the goal image of ``task`` centres on, or None (no goal image, unknown)."""
+        return self._goal_words.get(task.text) if task.goal_image is not None else None
 
     def __repr__(self) -> str:
         return f"GoalOracleAnswerer({len(self._goals)} goals)"
@@ -874,8 +884,11 @@ class GOATRunner:
                         continue
                     bar.set_postfix(house=seed)
                     perception = embedded_perception(house, ())
+                    category = {o.instance_id: o.category for o in house.ground_truth().objects}
                     reasoner = self._make_reasoner(GoalOracleAnswerer(
-                        {s.text: s.goal_instance_ids for s in episode.subtasks}))
+                        {s.text: s.goal_instance_ids for s in episode.subtasks},
+                        goal_words={s.text: category[s.goal_instance_ids[0]] for s in episode.subtasks
+                                    if s.kind == "image"}))
                     run = _HouseRun(house, env, perception, reasoner)
                     for method in pending:
                         for result in self._episode(run, episode, method):

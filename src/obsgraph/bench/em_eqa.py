@@ -250,6 +250,10 @@ class NoVisualAnswerer:
         """Cannot tell, whatever the evidence."""
         return VisualAnswer(None, 0.0, "cannot tell: no visual answerer for this data (use an LLM reasoner)")
 
+    def describe_goal(self, task: Task) -> str | None:
+        """Cannot tell."""
+        return None
+
 
 # --- one question, one method --------------------------------------------------------------------
 

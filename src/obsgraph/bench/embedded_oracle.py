@@ -74,6 +74,10 @@ class OracleVisualAnswerer:
             raise ConfigError(f"the oracle visual answerer was not given the question {task.text!r}")
         return question
 
+    def describe_goal(self, task: Task) -> str | None:
+        """None: this answerer reads questions, which have no goal image."""
+        return None
+
     def answer(self, task: Task, evidence: Evidence) -> VisualAnswer:
         """What the oracle reads from ``evidence``'s images about ``task`` (module docstring)."""
         if task.is_search:

@@ -35,7 +35,12 @@ synonym groups (``couch`` → ``sofa``). Every ranking is stable: ties keep the 
   **colour**, a **material**, **text or fine detail**, or a **count** (``count_phrases``). Then
   the objects whose class is the question's target class are selected (the classes with the most
   words named in the task; without any, those with cosine ≥ ``min_target_similarity`` within
-  ``selection_margin`` of the best), ranked by cosine(task, label and caption).
+  ``selection_margin`` of the best), ranked by cosine(task, label and caption). For a search,
+  the candidate the visual answerer recognises as the goal (it looks at their crops, as a VLM
+  given the goal would) comes first, whatever its class.
+- An image goal is matched by its text plus what the visual answerer says the goal image shows
+  (:meth:`~obsgraph.reasoning.reasoner.VisualAnswerer.describe_goal`), as a VLM would read the
+  picture, in every text match above.
 - ``check_termination``: stop iff the visual answerer gives an answer with confidence ≥
   ``stop_confidence``. ``answer``: the visual answer, or ``unknown_answer``.
 - ``choose_exploration``: when the visual answerer, given the evidence, reports a limitation
@@ -273,6 +278,7 @@ class OfflineReasoner:
         self._visual_answerer = visual_answerer
         self._room_classifier = room_classifier
         self._vectors: dict[str, NDArray[np.float64]] = {}
+        self._goal_words: dict[str, str | None] = {}
         self._synonyms = [
             (tuple(self._words(group[0])), [tuple(self._words(alias)) for alias in group[1:]])
             for group in self.config.synonyms
@@ -338,11 +344,22 @@ class OfflineReasoner:
         words = [w for w in self._tokens(text) if w not in _MATCH_STOPWORDS]
         return sum(w in task_tokens for w in words) / len(words) if words else 0.0
 
+    def _text_of(self, task: Task) -> str:
+        """The task's text, with what its goal image shows when the visual answerer can say
+        (``"the object at the centre of goal image 3 (a sofa)"``), for every text match."""
+        if task.goal_image is None or self._visual_answerer is None:
+            return task.text
+        if task.text not in self._goal_words:
+            self._goal_words[task.text] = self._visual_answerer.describe_goal(task)
+        description = self._goal_words[task.text]
+        return task.text if not description else f"{task.text} ({description})"
+
     def _scores(self, task: Task, texts: Sequence[str]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(scores, match shares)`` of ``texts`` for ``task`` (see the module doc)."""
-        task_tokens = frozenset(self._tokens(task.text))
+        text = self._text_of(task)
+        task_tokens = frozenset(self._tokens(text))
         shares = np.array([self._match_share(task_tokens, t) for t in texts], dtype=np.float64)
-        return self._cosines(task.text, texts) + self.config.word_match_boost * shares, shares
+        return self._cosines(text, texts) + self.config.word_match_boost * shares, shares
 
     def _rank(self, scores: NDArray[np.float64], keep: NDArray[np.bool_], k: int) -> list[int]:
         """Indices of the kept entries by decreasing score (stable), at most ``k``."""
@@ -410,10 +427,10 @@ class OfflineReasoner:
         classes = list(dict.fromkeys(c for r in rooms for c in r.object_classes))
         class_scores, class_shares = self._scores(task, classes)
         by_class = {c: (s, m) for c, s, m in zip(classes, class_scores, class_shares)}
-        type_cosines = self._cosines(task.text, [r.room_type for r in rooms])
+        type_cosines = self._cosines(self._text_of(task), [r.room_type for r in rooms])
         # "the office chair" names a class, not the office: class phrases are removed first
         task_tokens = _without_phrases(
-            self._tokens(task.text), [self._tokens(c) for c in classes if len(self._tokens(c)) > 1]
+            self._tokens(self._text_of(task)), [self._tokens(c) for c in classes if len(self._tokens(c)) > 1]
         )
         named = np.array([_has_phrase(task_tokens, self._tokens(r.room_type)) for r in rooms])
         best_class = np.array([max((by_class[c][0] for c in r.object_classes), default=0.0) for r in rooms])
@@ -465,8 +482,12 @@ class OfflineReasoner:
         target_labels = {labels[i] for i in np.flatnonzero(targets)}
         matching = [o for o in objects if o.label in target_labels]
         texts = [f"{o.label}. {o.caption}" if o.caption.strip() else o.label for o in matching]
-        chosen = self._rank(self._cosines(task.text, texts), np.ones(len(matching), dtype=bool), k)
+        chosen = self._rank(self._cosines(self._text_of(task), texts), np.ones(len(matching), dtype=bool), k)
         ids = tuple(matching[i].object_id for i in chosen)
+        if task.is_search and self._visual_answerer is not None:
+            seen = self._visual_answerer.answer(task, Evidence(objects=tuple(objects))).answer
+            if seen is not None and normalise_id(seen) in {o.object_id for o in objects}:
+                ids = (normalise_id(seen), *(i for i in ids if i != normalise_id(seen)))[:k]
         text = f"focus: {list(reasons)}; target classes: {sorted(target_labels)}; selected {list(ids)}"
         return ObjectSelection(ids, f"a close look matters ({', '.join(reasons)})", self._trace("select_objects", text))
 
@@ -497,7 +518,7 @@ class OfflineReasoner:
 
     def _named_room_types(self, task: Task) -> frozenset[str]:
         """The room types the task names ("the lamp in the bedroom" names the bedroom)."""
-        tokens = self._tokens(task.text)
+        tokens = self._tokens(self._text_of(task))
         return frozenset(t for t in DEFAULT_ROOM_TYPES if _has_phrase(tokens, self._tokens(t)))
 
     def _region(self, task: Task, option: ExplorationOption) -> str:

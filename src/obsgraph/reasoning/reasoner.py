@@ -659,6 +659,11 @@ class VisualAnswerer(Protocol):
         """What the images of ``evidence`` show about ``task``; ``answer=None`` when it cannot tell."""
         ...
 
+    def describe_goal(self, task: Task) -> str | None:
+        """What ``task``'s goal image shows, in a few words (its object's class), or None when
+        the task has no goal image or the answerer cannot tell."""
+        ...
+
 
 # --- protocols -----------------------------------------------------------------------------------
 

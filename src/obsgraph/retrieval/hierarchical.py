@@ -50,6 +50,7 @@ from dataclasses import dataclass
 from typing import TypeAlias
 
 import numpy as np
+from numpy.typing import NDArray
 
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import Layer, NodeId
@@ -137,14 +138,18 @@ class CoverStep:
             (a class can be covered again by a later step in another room).
         covered_room_ids: per entry of ``covered_classes``, the selected room it was covered in,
             or None (the cover was not split by rooms, or the object has no room yet).
-        visibility: how well the view shows the newly covered things (each one's best
-            :func:`visibility_score`, summed): the tie-break.
+        visibility: how well the view shows what it newly covers (the classes: each one's
+            best-shown object; the instances: each one), by :func:`visibility_score`, summed:
+            the tie-break.
+        new_object_ids: the relevant objects that no earlier pick showed, ascending (for a
+            pick of the second phase, the instances it was picked for).
     """
 
     view_id: NodeId
     covered_classes: tuple[str, ...]
     covered_room_ids: tuple[NodeId | None, ...]
     visibility: float
+    new_object_ids: tuple[NodeId, ...] = ()
 
     def __post_init__(self) -> None:
         if len(self.covered_room_ids) != len(self.covered_classes):
@@ -324,16 +329,20 @@ def greedy_class_cover(
     k: int,
     rooms: Sequence[NodeId | str] | None = None,
 ) -> tuple[CoverStep, ...]:
-    """The fewest of ``view_ids`` (greedily) whose objects cover ``classes`` (DESIGN §5, step 2).
+    """The fewest of ``view_ids`` (greedily) whose objects cover ``classes`` (DESIGN §5, step 2),
+    then, within the budget of ``k`` views, views of the relevant instances still unseen.
 
-    Without ``rooms`` the things to cover are the classes; with ``rooms`` (the selected rooms)
-    they are the pairs (room, class) of the objects the views see: a class is wanted in every
-    selected room that has it, objects assigned to other rooms cover nothing, and objects without
-    a room cover their class once for all of them. Each step picks the view covering the most
+    The relevant objects are those of ``classes`` that the views see, less, with ``rooms`` (the
+    selected rooms), those assigned to other rooms. *Classes first:* without ``rooms`` the things
+    to cover are the classes; with ``rooms`` they are the pairs (room, class) of the relevant
+    objects: a class is wanted in every selected room that has it, and objects without a room
+    cover their class once for all of them. Each step picks the view covering the most
     still-uncovered things; ties go to the view showing those things best (the summed
-    :func:`visibility_score` of each one's best-shown object), then to the lower view id.
-    It stops when everything is covered, when no view covers more, or after ``k`` views. Labels
-    are compared in :func:`~obsgraph.reasoning.reasoner.normalise_label` form.
+    :func:`visibility_score` of each one's best-shown object), then to the lower view id; this
+    phase ends when everything is covered or no view covers more. *Then instances:* while fewer
+    than ``k`` views are picked, the view showing the most relevant objects that no picked view
+    shows is added (same ties), until every relevant object is shown. Labels are compared in
+    :func:`~obsgraph.reasoning.reasoner.normalise_label` form.
 
     >>> greedy_class_cover(SceneGraph(), [], ["sofa"], k=5)
     ()
@@ -349,7 +358,9 @@ def greedy_class_cover(
     allowed_rooms = None if rooms is None else {graph.get_room(r).id for r in rooms}
     views = [graph.get_view(v) for v in sorted({graph.get_view(v).id for v in view_ids})]
     class_order = {key: j for j, key in enumerate(relevant)}
-    sizes: dict[tuple[int, tuple[int, NodeId | None]], float] = {}
+    # The relevant objects (class relevant, room allowed) each view sees, and how well.
+    shows: dict[tuple[int, NodeId], float] = {}
+    thing_of: dict[NodeId, tuple[int, NodeId | None]] = {}
     for row, view in enumerate(views):
         for obj in graph.objects_of_view(view.id):
             key = normalise_label(obj.label)
@@ -357,36 +368,59 @@ def greedy_class_cover(
                 continue
             if allowed_rooms is not None and obj.room_id is not None and obj.room_id not in allowed_rooms:
                 continue
-            thing = (class_order[key], obj.room_id if allowed_rooms is not None else None)
-            size = visibility_score(view, obj)
-            sizes[(row, thing)] = max(sizes.get((row, thing), 0.0), size)
-    if not sizes:
+            thing_of[obj.id] = (class_order[key], obj.room_id if allowed_rooms is not None else None)
+            shows[(row, obj.id)] = visibility_score(view, obj)
+    if not shows:
         return ()
-    things = sorted({thing for _, thing in sizes}, key=lambda t: (t[0], -1 if t[1] is None else t[1].index))
-    column = {thing: j for j, thing in enumerate(things)}
+    objects = sorted(thing_of)
+    things = sorted(set(thing_of.values()), key=lambda t: (t[0], -1 if t[1] is None else t[1].index))
+    object_column = {o: j for j, o in enumerate(objects)}
+    thing_column = {t: j for j, t in enumerate(things)}
+    sees = np.zeros((len(views), len(objects)), dtype=bool)
+    score = np.zeros((len(views), len(objects)))
+    for (row, obj_id), value in shows.items():
+        sees[row, object_column[obj_id]] = True
+        score[row, object_column[obj_id]] = value
+    thing_index = np.array([thing_column[thing_of[o]] for o in objects])
     covers = np.zeros((len(views), len(things)), dtype=bool)
-    size = np.zeros((len(views), len(things)))
-    for (row, thing), value in sizes.items():
-        covers[row, column[thing]] = True
-        size[row, column[thing]] = value
+    best_shown = np.zeros((len(views), len(things)))
+    rows, cols = np.nonzero(sees)
+    covers[rows, thing_index[cols]] = True
+    np.maximum.at(best_shown, (rows, thing_index[cols]), score[rows, cols])
     uncovered = np.ones(len(things), dtype=bool)
+    unseen = np.ones(len(objects), dtype=bool)
     spellings = list(relevant.values())
     steps: list[CoverStep] = []
-    while len(steps) < k and uncovered.any():
-        new_things = covers & uncovered
-        gain = new_things.sum(axis=1)
-        shown = np.where(new_things, size, 0.0).sum(axis=1)
+
+    def pick(gain: NDArray[np.int64], shown: NDArray[np.float64]) -> int | None:
         best = int(np.lexsort((np.arange(len(views)), -shown, -gain))[0])
-        if gain[best] == 0:
+        return None if gain[best] == 0 else best
+
+    while len(steps) < k and uncovered.any():  # the classes (per selected room)
+        new_things = covers & uncovered
+        shown = np.where(new_things, best_shown, 0.0).sum(axis=1)
+        best = pick(new_things.sum(axis=1), shown)
+        if best is None:
             break
-        picked = np.flatnonzero(new_things[best])
-        uncovered[picked] = False
+        covered = np.flatnonzero(new_things[best])
+        uncovered[covered] = False
         steps.append(CoverStep(
             views[best].id,
-            tuple(spellings[things[j][0]] for j in picked),
-            tuple(things[j][1] for j in picked),
+            tuple(spellings[things[j][0]] for j in covered),
+            tuple(things[j][1] for j in covered),
             float(shown[best]),
+            tuple(objects[j] for j in np.flatnonzero(sees[best] & unseen)),
         ))
+        unseen &= ~sees[best]
+    while len(steps) < k and unseen.any():  # then the instances no picked view shows yet
+        new_objects = sees & unseen
+        shown = np.where(new_objects, score, 0.0).sum(axis=1)
+        best = pick(new_objects.sum(axis=1), shown)
+        if best is None:
+            break
+        steps.append(CoverStep(views[best].id, (), (), float(shown[best]),
+                               tuple(objects[j] for j in np.flatnonzero(new_objects[best]))))
+        unseen &= ~sees[best]
     return tuple(steps)
 
 
