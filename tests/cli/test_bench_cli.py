@@ -11,7 +11,7 @@ from PIL import Image
 from sklearn.feature_extraction.text import HashingVectorizer
 
 import obsgraph.cli.bench as bench_cli
-from obsgraph.bench.em_eqa import NO_DETECTOR_MESSAGE
+from obsgraph.cli.graph import NO_INSTANCE_IDS_MESSAGE
 from obsgraph.cli.main import main
 from obsgraph.core import camera_pose_from_yaw_pitch
 from obsgraph.reasoning.offline import OfflineReasoner
@@ -54,13 +54,16 @@ def _openeqa_root(root: Path) -> Path:
     return root
 
 
-def test_openeqa_loads_questions_and_episodes_then_asks_for_a_detector(
+def test_openeqa_loads_questions_and_episodes_then_asks_for_a_learned_detector(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], offline_hashing: None
 ) -> None:
     root = _openeqa_root(tmp_path / "data")
     code = main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "obsgraph",
                  "--out", str(tmp_path / "run"), "--no-progress"])
-    assert code == 2 and NO_DETECTOR_MESSAGE in capsys.readouterr().err
+    assert code == 2 and NO_INSTANCE_IDS_MESSAGE in capsys.readouterr().err
+    code = main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "obsgraph",
+                 "--detector", "yolo-world", "--out", str(tmp_path / "run"), "--no-progress"])
+    assert code == 2 and "yolov8s-worldv2.pt" in capsys.readouterr().err  # the learned detector needs its weights
     (root / "frames" / "scannet-v0" / "002-scannet-scene0709_00" / "000000-rgb.png").unlink()
     (root / "open-eqa-v0.json").unlink()
     assert main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "blind",

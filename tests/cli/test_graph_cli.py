@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +22,12 @@ from obsgraph.cli.graph import (
     NO_INSTANCE_IDS_MESSAGE,
     PLAIN_EXPORT_FILE,
     default_voxel_size_m,
+    detector_vocabulary,
     house_free_space,
 )
 from obsgraph.cli.main import main
-from obsgraph.core import Intrinsics, Observation, Pose
+from obsgraph.core import ConfigError, Intrinsics, Observation, Pose
+from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.envs.embedded.render import RenderConfig
@@ -136,7 +139,7 @@ def test_build_without_a_house_segments_the_occupancy_map(tour: Path, tmp_path: 
     assert (tmp_path / "report" / "index.html").is_file()
 
 
-def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys) -> None:
+def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys, monkeypatch) -> None:
     k = Intrinsics.from_hfov(16, 12, 90.0)
     with EpisodeWriter(tmp_path / "episode", k) as writer:
         for i in range(3):
@@ -149,7 +152,26 @@ def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys) -
     assert "Traceback" not in err and not out.exists()
     assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world"]) == 2
     err = capsys.readouterr().err
-    assert "no YOLO-World backend" in err and "Traceback" not in err and not out.exists()
+    assert "yolov8s-worldv2.pt" in err and "Traceback" not in err and not out.exists()
+    weights = tmp_path / "yolov8s-worldv2.pt"
+    weights.write_bytes(b"weights")
+    monkeypatch.setitem(sys.modules, "ultralytics", None)  # as if not installed
+    assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world",
+                 "--detector-weights", str(weights)]) == 2
+    err = capsys.readouterr().err
+    assert "obsgraph[perception]" in err and "Traceback" not in err and not out.exists()
+
+
+def test_detector_vocabulary_reads_one_class_per_line(tmp_path: Path) -> None:
+    assert "table lamp" in detector_vocabulary(None) and len(detector_vocabulary(None)) == len(CATEGORIES)
+    classes = tmp_path / "classes.txt"
+    classes.write_text("Chair\n\n  office   chair \nchair\nSofa\n", encoding="utf-8")
+    assert detector_vocabulary(str(classes)) == ("chair", "office chair", "sofa")
+    classes.write_text("\n  \n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="lists no class"):
+        detector_vocabulary(str(classes))
+    with pytest.raises(ConfigError, match="cannot read"):
+        detector_vocabulary(str(tmp_path / "missing.txt"))
 
 
 def test_instance_ids_without_labels_and_misconfigurations(tour: Path, tmp_path: Path, capsys) -> None:
@@ -157,7 +179,7 @@ def test_instance_ids_without_labels_and_misconfigurations(tour: Path, tmp_path:
     assert main(["build", str(episode), "--out", str(tmp_path / "g")]) == 2
     assert "no label table" in capsys.readouterr().err
     assert main(["build", str(tour), "--out", str(tmp_path / "g"), "--detector-weights", "w.pt"]) == 2
-    assert "--detector-weights is for a learned detector" in capsys.readouterr().err
+    assert "are for the learned detector" in capsys.readouterr().err
     assert main(["build", str(tour), "--out", str(tmp_path / "g"), "--embedder", "clip"]) == 2
     assert "needs local weights" in capsys.readouterr().err
     assert main(["show", str(tmp_path / "nothing")]) == 2

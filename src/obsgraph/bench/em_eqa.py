@@ -10,9 +10,9 @@
   by the injected :data:`GraphFactory` and cached (``<run>/houses/<seed>/graph-<memory>``); a
   house whose questions are all answered is not opened again.
 - ``openeqa``: OpenEQA's questions (``<root>/open-eqa-v0.json``) over its episode histories
-  (``<root>/frames/<episode_history>``). Its frames carry no instance ids, so a graph needs a
-  learned detector; the runner checks this before any work and stops with a
-  :class:`~obsgraph.core.errors.ConfigError` saying so.
+  (``<root>/frames/<episode_history>``). Its frames carry no instance ids, so the graph factory
+  needs a learned detector (``obsgraph bench em-eqa --detector yolo-world``); the oracle's
+  factory stops with a :class:`~obsgraph.core.errors.ConfigError` saying so at the first graph.
 
 **Methods** (:mod:`obsgraph.bench.methods`) differ only in memory and retrieval (DESIGN §8):
 ``hierarchical`` → :class:`~obsgraph.retrieval.hierarchical.HierarchicalRetriever` and
@@ -82,7 +82,6 @@ __all__ = [
     "EmbeddedSuiteConfig",
     "GraphFactory",
     "MethodOutcome",
-    "NO_DETECTOR_MESSAGE",
     "NoVisualAnswerer",
     "ReasonerFactory",
     "answer_with_method",
@@ -98,12 +97,6 @@ GraphFactory = Callable[[RecordedEpisode, MemoryKind], SceneGraph]
 #: Builds the reasoner of one scene from its visual answerer (an LLM reasoner may ignore it).
 ReasonerFactory = Callable[[VisualAnswerer], Reasoner]
 
-#: What the openeqa suite says when a method needs a scene graph of frames without instance ids.
-NO_DETECTOR_MESSAGE = (
-    "OpenEQA episode histories have no instance ids, so building a scene graph needs a learned detector, "
-    "which this version does not have (pip install 'obsgraph[perception]' will provide one); run the methods "
-    "that need no graph instead: --method multiframe,blind"
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -454,14 +447,11 @@ class EMEQARunner:
             by_episode.setdefault(q.episode_history, []).append(
                 EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
                               extra_answers=q.extra_answers))
-        needs_graph = any(m.memory is not None for m in self.config.methods)
         for history, items in by_episode.items():
             folder = root / "frames" / history
             if not folder.is_dir():
                 raise FormatError(f"episode history {history} is missing: no folder {folder}")
             episode = open_episode(folder)
-            if needs_graph and not episode.has_instance_ids:
-                raise ConfigError(NO_DETECTOR_MESSAGE)
             yield _Scene(history, tuple(items), lambda episode=episode: episode, None, lambda memory: None)
 
     # -- one scene --

@@ -5,7 +5,8 @@ The composition root of the benchmark: it builds the reasoner (``--reasoner offl
 :class:`~obsgraph.reasoning.offline.OfflineReasoner` on MiniLM text embeddings with the embedded
 visual oracle as its eyes; ``--reasoner openai``: an :class:`~obsgraph.reasoning.reasoner.LLMReasoner`
 on an OpenAI-compatible server, key from ``OPENAI_API_KEY``) and the scene-graph factory
-(:func:`obsgraph.cli.graph.build_scene_graph` with oracle perception), runs every method into
+(:func:`obsgraph.cli.graph.build_scene_graph` with oracle perception, or ``--detector yolo-world
+--detector-weights FILE`` for OpenEQA's frames, which have no instance ids), runs every method into
 ``--out``, prints the summary table and writes ``summary.json`` / ``summary.md`` there. A re-run
 with the same ``--out`` skips the questions already answered.
 
@@ -18,6 +19,7 @@ reasoner's text similarity is MiniLM, or with ``--text-embedder words`` the mode
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 from obsgraph.agent.loop import METHODS
@@ -89,10 +91,12 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
     return offline, None, "offline"
 
 
-def make_graph_factory(progress: bool = False) -> GraphFactory:
-    """Scene graphs built with oracle perception (:func:`~obsgraph.cli.graph.build_scene_graph`)."""
+def make_graph_factory(progress: bool = False, perception: BuildConfig = BuildConfig()) -> GraphFactory:
+    """Scene graphs built by :func:`~obsgraph.cli.graph.build_scene_graph` with ``perception``'s
+    detector, embedder and room classifier (default: the oracle, for embedded tours; a learned
+    detector for episodes without instance ids), the memory kind as its view layer."""
     def build(episode: RecordedEpisode, memory: MemoryKind) -> SceneGraph:
-        builder, _ = build_scene_graph(episode, BuildConfig(view_layer=memory), progress=progress)
+        builder, _ = build_scene_graph(episode, replace(perception, view_layer=memory), progress=progress)
         return builder.graph
 
     return build
@@ -168,6 +172,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
                     help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
     em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
+    em.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
+                    help="graph methods' detector: oracle (instance ids, embedded; default) or yolo-world (openeqa)")
+    em.add_argument("--detector-weights", default=None, metavar="FILE",
+                    help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
+    em.add_argument("--detector-classes", default=None, metavar="FILE",
+                    help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
+    em.add_argument("--sam-weights", default=None, metavar="FILE",
+                    help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
     em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
                     help="auto: LLM-Match with an LLM, else exact answers (embedded)")
     add_reasoner_options(em)
@@ -205,7 +217,9 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
         openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
         max_questions=args.max_questions, judge=args.judge, reasoner=description, progress=not args.no_progress,
     )
-    runner = EMEQARunner(config, args.out, make_reasoner, make_graph_factory(), ledger=ledger)
+    perception = BuildConfig(detector=args.detector, detector_weights=args.detector_weights,
+                             detector_classes=args.detector_classes, sam_weights=args.sam_weights)
+    runner = EMEQARunner(config, args.out, make_reasoner, make_graph_factory(perception=perception), ledger=ledger)
     answered = runner.run()
     summaries = summarise(runner.results(), seed=suite.seed)
     write_summary(runner.store, summaries)

@@ -7,9 +7,13 @@ graph (:func:`build_scene_graph`). It opens the episode (any layout
 - the **detector**: the oracle (:class:`~obsgraph.perception.oracle.OracleDetector`) reads the
   frames' instance ids and needs a label table: the embedded house stored in the episode's
   metadata (``metadata["house"]``, written by ``obsgraph sim record``), else the house
-  ground-truth table of ``ground_truth.json``. Episodes without instance ids (real data) need a
-  learned detector, which :mod:`obsgraph.perception` does not have yet: the command says so and
-  exits with status 2;
+  ground-truth table of ``ground_truth.json``. Episodes without instance ids (real data) need the
+  learned open-vocabulary detector, ``--detector yolo-world``
+  (:class:`~obsgraph.perception.yolo.YoloWorldDetector`, ``pip install 'obsgraph[perception]'``)
+  with local weights (``--detector-weights yolov8s-worldv2.pt``, optionally ``--sam-weights
+  sam2.1_b.pt`` for SAM masks) over a vocabulary: ``--detector-classes FILE`` (one class per
+  line, e.g. ScanNet200's), by default the embedded catalog's categories; with the oracle
+  detector such an episode is refused (status 2) with that advice;
 - the **crop embedder**: colour histograms, or open_clip from local weights;
 - the **room classifier**: the oracle (the ground truth's room of each instance) or MiniLM on
   the object labels; by default the oracle when the episode has a ground truth, else MiniLM;
@@ -45,9 +49,9 @@ from tqdm import tqdm
 
 from obsgraph import __version__
 from obsgraph.core.config import config_to_dict
-from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
+from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
-from obsgraph.envs.embedded.catalog import BackgroundKind
+from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode
@@ -62,6 +66,7 @@ from obsgraph.graph.builder import (
 from obsgraph.graph.io import GRAPH_FILE
 from obsgraph.graph.objects import ObjectLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
+from obsgraph.perception.base import Detector
 from obsgraph.perception.embedders import make_embedder
 from obsgraph.perception.oracle import OracleDetector
 from obsgraph.perception.rooms import (
@@ -70,6 +75,7 @@ from obsgraph.perception.rooms import (
     RoomClassifier,
     RoomPrediction,
 )
+from obsgraph.perception.yolo import YoloWorldDetector, YoloWorldDetectorConfig
 from obsgraph.viz.graph_report import write_graph_report
 
 __all__ = [
@@ -82,6 +88,7 @@ __all__ = [
     "BuildConfig",
     "build_scene_graph",
     "default_voxel_size_m",
+    "detector_vocabulary",
     "episode_house",
     "episode_label_table",
     "house_free_space",
@@ -106,8 +113,9 @@ _WALL_MAX_BOTTOM_Z_M = 1.5
 
 #: What ``build`` says about an episode without instance ids and the oracle detector.
 NO_INSTANCE_IDS_MESSAGE = (
-    "this episode has no instance ids, which the oracle detector needs; real RGB-D needs a learned "
-    "open-vocabulary detector, and this version ships none yet (--detector yolo-world is reserved for it)"
+    "this episode has no instance ids, which the oracle detector needs; for real RGB-D use the learned "
+    "open-vocabulary detector: --detector yolo-world --detector-weights yolov8s-worldv2.pt "
+    "[--sam-weights sam2.1_b.pt] [--detector-classes FILE] (pip install 'obsgraph[perception]')"
 )
 
 
@@ -117,7 +125,11 @@ class BuildConfig:
 
     Attributes:
         detector: ``"oracle"`` (instance ids and a label table) or ``"yolo-world"``.
-        detector_weights: weights file of a learned detector.
+        detector_weights: weights file of the learned detector (YOLO-World).
+        detector_classes: a text file with the learned detector's vocabulary, one class per line;
+            None: the embedded catalog's categories.
+        sam_weights: SAM-family weights for the learned detector's masks (None: depth-band box
+            masks, :func:`~obsgraph.perception.yolo.depth_band_mask`).
         embedder: crop embedder, ``"histogram"`` or ``"clip"``.
         embedder_weights: local open_clip weights (``"clip"`` only).
         room_classifier: ``"oracle"``, ``"minilm"``, or ``"auto"`` (oracle when the episode has a
@@ -130,6 +142,8 @@ class BuildConfig:
 
     detector: Literal["oracle", "yolo-world"] = "oracle"
     detector_weights: str | None = None
+    detector_classes: str | None = None
+    sam_weights: str | None = None
     embedder: Literal["histogram", "clip"] = "histogram"
     embedder_weights: str | None = None
     room_classifier: Literal["auto", "oracle", "minilm"] = "auto"
@@ -145,8 +159,9 @@ class BuildConfig:
             raise ConfigError(f"embedder must be 'histogram' or 'clip', got {self.embedder!r}")
         if self.room_classifier not in ("auto", "oracle", "minilm"):
             raise ConfigError(f"room_classifier must be 'auto', 'oracle' or 'minilm', got {self.room_classifier!r}")
-        if self.detector == "oracle" and self.detector_weights is not None:
-            raise ConfigError("--detector-weights is for a learned detector (--detector yolo-world), not the oracle")
+        if self.detector == "oracle" and (self.detector_weights, self.detector_classes, self.sam_weights) != (None,) * 3:
+            raise ConfigError("--detector-weights, --detector-classes and --sam-weights are for the learned detector "
+                              "(--detector yolo-world), not the oracle")
         if self.embedder == "histogram" and self.embedder_weights is not None:
             raise ConfigError("--embedder-weights is for --embedder clip; the histogram embedder has no weights")
         if self.voxel_size_m is not None and not (math.isfinite(self.voxel_size_m) and self.voxel_size_m > 0.0):
@@ -210,14 +225,30 @@ def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> Fr
     return FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m)
 
 
-def _detector(config: BuildConfig, episode: RecordedEpisode, table: GroundTruthTable | None) -> OracleDetector:
+def detector_vocabulary(path: str | None) -> tuple[str, ...]:
+    """The learned detector's classes: the lines of ``path`` (lower case, spaces collapsed, blank
+    lines and repeats dropped), or, without a file, the embedded catalog's categories.
+
+    Raises:
+        ConfigError: the file cannot be read or lists no class.
+    """
+    if path is None:
+        return tuple(sorted(c.name for c in CATEGORIES))
+    try:
+        lines = Path(path).expanduser().read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read --detector-classes {path}: {exc}") from exc
+    names = tuple(dict.fromkeys(" ".join(line.split()).lower() for line in lines if line.strip()))
+    if not names:
+        raise ConfigError(f"--detector-classes {path} lists no class names")
+    return names
+
+
+def _detector(config: BuildConfig, episode: RecordedEpisode, table: GroundTruthTable | None) -> Detector:
     if config.detector == "yolo-world":
-        raise BackendUnavailable(
-            "the YOLO-World detector", "perception",
-            install="obsgraph.perception has no YOLO-World backend yet, so frames without instance ids cannot be "
-                    "detected in this version (the backend will need pip install 'obsgraph[perception]' and "
-                    "--detector-weights FILE)",
-        )
+        return YoloWorldDetector(YoloWorldDetectorConfig(
+            weights_path=config.detector_weights, classes=detector_vocabulary(config.detector_classes),
+            sam_weights_path=config.sam_weights))
     if not episode.has_instance_ids:
         raise ConfigError(NO_INSTANCE_IDS_MESSAGE)
     if table is None:
@@ -336,7 +367,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--max-frames", type=int, default=None, help="use at most this many frames (after --stride)")
     build.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
                        help="oracle: ground-truth instance ids (default); yolo-world: a learned detector")
-    build.add_argument("--detector-weights", default=None, metavar="FILE", help="weights of a learned detector")
+    build.add_argument("--detector-weights", default=None, metavar="FILE",
+                       help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
+    build.add_argument("--detector-classes", default=None, metavar="FILE",
+                       help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
+    build.add_argument("--sam-weights", default=None, metavar="FILE",
+                       help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
     build.add_argument("--embedder", choices=["histogram", "clip"], default="histogram",
                        help="crop embedder (default histogram; clip needs --embedder-weights)")
     build.add_argument("--embedder-weights", default=None, metavar="FILE",
@@ -376,7 +412,8 @@ def _check_output(out: Path, overwrite: bool) -> None:
 def _cmd_build(args: argparse.Namespace) -> int:
     _check_output(args.out, args.overwrite)
     config = BuildConfig(
-        detector=args.detector, detector_weights=args.detector_weights, embedder=args.embedder,
+        detector=args.detector, detector_weights=args.detector_weights, detector_classes=args.detector_classes,
+        sam_weights=args.sam_weights, embedder=args.embedder,
         embedder_weights=args.embedder_weights, room_classifier=args.room_classifier, view_layer=args.view_layer,
         voxel_size_m=args.voxel_size_m, steps_of=args.steps_of, floor_z_m=args.floor_z_m,
     )

@@ -39,7 +39,6 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -47,29 +46,17 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
+from obsgraph.core.weights import SAM_WEIGHTS_HINT, WEIGHTS_LOAD_ERRORS, YOLO_WORLD_WEIGHTS_HINT, get_weights_file
 
 __all__ = [
-    "DETECTOR_WEIGHTS_HINT",
     "OracleSegmenter",
     "OracleSegmenterConfig",
-    "SAM_WEIGHTS_HINT",
     "SamSegmenter",
     "SamSegmenterConfig",
     "SegmentationResult",
     "Segmenter",
     "description_words",
 ]
-
-#: What to download for :attr:`SamSegmenterConfig.sam_weights_path`.
-SAM_WEIGHTS_HINT = (
-    "download SAM weights for ultralytics, e.g. sam2.1_b.pt from "
-    "https://github.com/ultralytics/assets/releases, and pass its path"
-)
-#: What to download for :attr:`SamSegmenterConfig.detector_weights_path`.
-DETECTOR_WEIGHTS_HINT = (
-    "download YOLO-World weights for ultralytics, e.g. yolov8s-worldv2.pt from "
-    "https://github.com/ultralytics/assets/releases, and pass its path"
-)
 
 _WORD = re.compile(r"[a-z0-9]+")
 
@@ -286,10 +273,10 @@ class SamSegmenter:
 
     def __init__(self, config: SamSegmenterConfig | None = None) -> None:
         self._config = SamSegmenterConfig() if config is None else config
-        sam_path = _weights_file(self._config.sam_weights_path, "sam_weights_path", SAM_WEIGHTS_HINT)
-        detector_path = _weights_file(
-            self._config.detector_weights_path, "detector_weights_path", DETECTOR_WEIGHTS_HINT
-        )
+        sam_path = get_weights_file(self._config.sam_weights_path, "SamSegmenterConfig.sam_weights_path",
+                                    SAM_WEIGHTS_HINT)
+        detector_path = get_weights_file(self._config.detector_weights_path,
+                                         "SamSegmenterConfig.detector_weights_path", YOLO_WORLD_WEIGHTS_HINT)
         try:
             from ultralytics import SAM, YOLOWorld
         except ImportError as exc:
@@ -297,7 +284,7 @@ class SamSegmenter:
         try:
             self._sam: Any = SAM(str(sam_path))
             self._detector: Any = YOLOWorld(str(detector_path))
-        except (RuntimeError, OSError, ValueError, KeyError, TypeError, NotImplementedError) as exc:
+        except WEIGHTS_LOAD_ERRORS as exc:
             raise ConfigError(f"ultralytics could not load {sam_path} and {detector_path}: {exc}") from exc
         self._prompt: str | None = None
 
@@ -335,15 +322,6 @@ class SamSegmenter:
             resized = Image.fromarray(mask).resize((image.shape[1], image.shape[0]), Image.Resampling.NEAREST)
             mask = np.asarray(resized, dtype=bool)
         return SegmentationResult(mask=mask, score=float(np.clip(confidences[best], 0.0, 1.0)), label=prompt)
-
-
-def _weights_file(path: str | None, name: str, hint: str) -> Path:
-    if path is None:
-        raise ConfigError(f"SamSegmenterConfig.{name} is not set: {hint}")
-    weights = Path(path).expanduser()
-    if not weights.is_file():
-        raise ConfigError(f"SamSegmenterConfig.{name}: no weights file at {weights} ({hint})")
-    return weights
 
 
 def _check_rgb(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
