@@ -144,6 +144,19 @@ def test_the_goal_oracle_names_the_object_whose_crop_shows_a_goal() -> None:
     assert (found.answer, found.confidence) == ("O2", 1.0)
     missed = oracle.answer(Task("goat_object", "sofa"), Evidence(objects=evidence.objects[:1]))
     assert missed.answer is None and missed.confidence == 0.0
+    # A small goal (id 7, 12 px) on a wall (id 50) in a 10 x 10 crop: 12 % of the crop, but all of
+    # its object pixels once the wall is known as background; another object (id 9, 40 px) beside
+    # it makes it 12 / 52 < 25 % of the object pixels again.
+    big_crop = np.zeros((10, 10, 3), np.uint8)
+    on_wall = np.full((10, 10), 50, np.int32)
+    on_wall[3:6, 2:6] = 7
+    on_wall[0, 0] = 0
+    wall = Evidence(objects=(ObjectCandidate("O3", "sofa", crop=big_crop, crop_instance_ids=on_wall),))
+    assert oracle.answer(Task("goat_object", "sofa"), wall).answer is None
+    knows_walls = GoalOracleAnswerer({"sofa": (7, 8)}, background=[50])
+    assert knows_walls.answer(Task("goat_object", "sofa"), wall).answer == "O3"
+    on_wall[6:10, :] = 9
+    assert knows_walls.answer(Task("goat_object", "sofa"), wall).answer is None
     with pytest.raises(ConfigError):
         oracle.answer(Task("goat_object", "lamp"), evidence)
     assert oracle.answer(Task("eqa", "What colour is the sofa?"), evidence).answer is None

@@ -136,7 +136,9 @@ OBJECT_VOXEL_SIZE_M = 0.025
 MIN_GOAL_IMAGE_FRACTION = 0.05
 #: Goal-view candidates tried per image goal.
 _GOAL_VIEW_TRIES = 8
-#: A crop shows a goal when the goal covers at least this share of it (and this many pixels).
+#: A crop shows a goal when the goal covers at least this share of its object pixels (those not
+#: of walls, floors and other background; a best crop is padded, so around a small object the
+#: wall behind it can fill most of the crop) and this many pixels.
 _CROP_GOAL_FRACTION = 0.25
 _CROP_GOAL_PIXELS = 12
 
@@ -734,8 +736,8 @@ def _subtask(index: int, kind: GOATKind, target: GroundTruthObject, objects: Seq
 
 class GoalOracleAnswerer:
     """The offline reasoner's eyes for GOAT: for a search task it names the first evidence
-    object whose crop shows one of the task's goal instances (at least 25 % of the crop and
-    12 pixels), with confidence 1; other tasks go to ``fallback`` (or cannot be told). Asked
+    object whose crop shows one of the task's goal instances (at least 25 % of the crop's object
+    pixels, those not of ``background`` instances, and 12 pixels), with confidence 1; other tasks go to ``fallback`` (or cannot be told). Asked
     what an image goal shows, it gives the category of the instance at the goal image's centre
     (the goal; the oracle reads the category of an instance visible in an image it is given).
 
@@ -744,10 +746,12 @@ class GoalOracleAnswerer:
         fallback: the answerer of question tasks, or None.
         goal_words: for image goals, the category of the object the goal image centres on, by
             task text.
+        background: the instance ids of walls, floors, ceilings and other non-objects.
     """
 
     def __init__(self, goals: Mapping[str, Sequence[int]], fallback: OracleVisualAnswerer | None = None,
-                 goal_words: Mapping[str, str] | None = None) -> None:
+                 goal_words: Mapping[str, str] | None = None, background: Sequence[int] = ()) -> None:
+        self._background = np.array(sorted(set(background)), dtype=np.int64)
         self._goals = {text: frozenset(ids) for text, ids in goals.items()}
         self._fallback = fallback
         self._goal_words = dict(goal_words or {})
@@ -772,8 +776,10 @@ class GoalOracleAnswerer:
         for obj in evidence.objects:
             if obj.crop_instance_ids is None:
                 continue
-            shown = int(np.isin(obj.crop_instance_ids, wanted).sum())
-            if shown >= _CROP_GOAL_PIXELS and shown >= _CROP_GOAL_FRACTION * obj.crop_instance_ids.size:
+            ids = obj.crop_instance_ids
+            shown = int(np.isin(ids, wanted).sum())
+            objects = int(np.count_nonzero(~np.isin(ids, self._background) & (ids != 0)))
+            if shown >= _CROP_GOAL_PIXELS and shown >= _CROP_GOAL_FRACTION * objects:
                 view = next((v.view_id for v in evidence.views if obj.object_id in v.object_ids), None)
                 return VisualAnswer(obj.object_id, 1.0, f"the crop of {obj.object_id} shows the goal", view_id=view)
         return VisualAnswer(None, 0.0, "no crop in the evidence shows the goal")
@@ -884,11 +890,13 @@ class GOATRunner:
                         continue
                     bar.set_postfix(house=seed)
                     perception = embedded_perception(house, ())
-                    category = {o.instance_id: o.category for o in house.ground_truth().objects}
+                    table = house.ground_truth()
+                    category = {o.instance_id: o.category for o in table.objects}
                     reasoner = self._make_reasoner(GoalOracleAnswerer(
                         {s.text: s.goal_instance_ids for s in episode.subtasks},
                         goal_words={s.text: category[s.goal_instance_ids[0]] for s in episode.subtasks
-                                    if s.kind == "image"}))
+                                    if s.kind == "image"},
+                        background=[b.instance_id for b in table.background]))
                     run = _HouseRun(house, env, perception, reasoner)
                     for method in pending:
                         for result in self._episode(run, episode, method):
