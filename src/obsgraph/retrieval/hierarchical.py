@@ -22,8 +22,12 @@ restricted to the nodes connected to the previous layer's selection:
    candidate views came from selected rooms, a class is covered *per selected room*: the cover
    wants the relevant classes of each selected room (an object's room is its room assignment), so
    "the bathtub in bathroom 2" gets a view of each bathroom's bathtub instead of one of either,
-   and the room that the question means is among the evidence. Each pick is a
-   :class:`CoverStep` of the trace.
+   and the room that the question means is among the evidence. Then, while fewer than ``k``
+   views are picked, views of relevant *instances* that no picked view shows are added (the
+   third of three nightstands, the one black picture among several), since the object query
+   only sees objects of the picked views. Each pick is a :class:`CoverStep` of the trace.
+   (DESIGN §5 asks only for the fewest views covering the classes; the room split and the
+   instance phase are this module's additions, measured on EM-EQA's development houses.)
 3. **Objects.** The candidates are the objects of the relevant classes that the selected views
    see, ascending; when the candidate views came from selected rooms, objects assigned to a room
    outside that selection are left out (unassigned objects stay). Each is given with its best
