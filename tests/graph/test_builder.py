@@ -22,6 +22,7 @@ from obsgraph.core import (
     FormatError,
     Intrinsics,
     Observation,
+    camera_pose_from_yaw_pitch,
     config_from_dict,
     config_to_dict,
 )
@@ -77,7 +78,8 @@ def unit(values: tuple[float, ...]) -> np.ndarray:
 def render(frame_index: int, with_embeddings: bool = True, twist: float = 0.0) -> tuple[Observation, list[Detection]]:
     """The frame's observation (rgb = patch colour, instance ids) and its detections (not the wall);
     ``twist`` mixes a shared direction into every embedding (``twist = 1``: cosine 0.74 to the untwisted)."""
-    pose, depth, visible = cast(SCENE, *CAMERAS[frame_index], INTRINSICS)
+    pose = camera_pose_from_yaw_pitch(*CAMERAS[frame_index])
+    depth, visible = cast(SCENE, pose, INTRINSICS)
     k = INTRINSICS
     rgb = np.zeros((*depth.shape, 3), np.uint8)
     ids = np.zeros(depth.shape, np.int32)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from obsgraph import __version__
-from obsgraph.core import Detection, FormatError, Intrinsics, Observation
+from obsgraph.core import Detection, FormatError, Intrinsics, Observation, camera_pose_from_yaw_pitch
 from obsgraph.core.ids import view_id
 from obsgraph.graph import io as graph_io
 from obsgraph.graph.builder import FreeSpaceMap, FrameStoreConfig, GraphBuilder, GraphBuilderConfig, RoomQuery
@@ -51,7 +51,8 @@ BATCHES = ((0, 1), (2, 3), (4, 5))
 
 def render(frame_index: int, id_offset: int = 0) -> tuple[Observation, list[Detection]]:
     """An observation with instance ids (offset by ``id_offset``) and one detection per visible object."""
-    pose, depth, visible = cast(SCENE, *CAMERAS[frame_index], INTRINSICS)
+    pose = camera_pose_from_yaw_pitch(*CAMERAS[frame_index])
+    depth, visible = cast(SCENE, pose, INTRINSICS)
     k = INTRINSICS
     rng = np.random.default_rng(frame_index)
     rgb = rng.integers(0, 256, (*depth.shape, 3), dtype=np.uint8)  # noise: PNG must keep every bit

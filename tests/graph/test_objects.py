@@ -36,6 +36,7 @@ from obsgraph.graph.objects import (
     dbscan_labels,
     voxel_downsample,
 )
+from patch_scene import cast
 
 INTRINSICS = Intrinsics.from_hfov(320, 240, 90.0)  # fx = fy = 160, principal point (160, 120)
 
@@ -63,25 +64,7 @@ def render(
     patches: list[Patch], world_T_cam: Pose, intrinsics: Intrinsics = INTRINSICS
 ) -> tuple[np.ndarray, np.ndarray]:
     """Depth (0 where nothing is hit) and the index of the visible patch per pixel (-1: none)."""
-    u = (np.arange(intrinsics.width) + 0.5 - intrinsics.cx) / intrinsics.fx
-    v = (np.arange(intrinsics.height) + 0.5 - intrinsics.cy) / intrinsics.fy
-    rays_cam = np.stack(np.broadcast_arrays(u[None, :], v[:, None], 1.0), axis=-1)
-    rays_world = rays_cam @ world_T_cam.rotation.T  # camera z = 1, so the ray parameter is the z-depth
-    origin = world_T_cam.translation
-    depth = np.full(rays_cam.shape[:2], np.inf)
-    visible = np.full(rays_cam.shape[:2], -1)
-    for k, patch in enumerate(patches):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            s = (patch.x_m - origin[0]) / rays_world[..., 0]
-        hit_y = origin[1] + s * rays_world[..., 1]
-        hit_z = origin[2] + s * rays_world[..., 2]
-        in_y = (hit_y >= patch.y_m[0]) & (hit_y <= patch.y_m[1])
-        hit = (s > 0) & in_y & (hit_z >= patch.z_m[0]) & (hit_z <= patch.z_m[1])
-        closer = hit & (s < depth)
-        depth[closer] = s[closer]
-        visible[closer] = k
-    depth[~np.isfinite(depth)] = 0.0
-    return depth.astype(np.float32), visible
+    return cast(patches, world_T_cam, intrinsics)
 
 
 def frame(

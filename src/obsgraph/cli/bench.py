@@ -49,7 +49,7 @@ from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.results import format_table, summarise, write_summary
 from obsgraph.cli.demo import HashedWordEmbedder
 from obsgraph.core.errors import ConfigError
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
+from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
@@ -172,14 +172,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
                     help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
     em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
-    em.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
-                    help="graph methods' detector: oracle (instance ids, embedded; default) or yolo-world (openeqa)")
-    em.add_argument("--detector-weights", default=None, metavar="FILE",
-                    help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
-    em.add_argument("--detector-classes", default=None, metavar="FILE",
-                    help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
-    em.add_argument("--sam-weights", default=None, metavar="FILE",
-                    help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
+    add_detector_options(em)
     em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
                     help="auto: LLM-Match with an LLM, else exact answers (embedded)")
     add_reasoner_options(em)
@@ -217,8 +210,7 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
         openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
         max_questions=args.max_questions, judge=args.judge, reasoner=description, progress=not args.no_progress,
     )
-    perception = BuildConfig(detector=args.detector, detector_weights=args.detector_weights,
-                             detector_classes=args.detector_classes, sam_weights=args.sam_weights)
+    perception = BuildConfig(**detector_settings(args))
     runner = EMEQARunner(config, args.out, make_reasoner, make_graph_factory(perception=perception), ledger=ledger)
     answered = runner.run()
     summaries = summarise(runner.results(), seed=suite.seed)

@@ -86,8 +86,10 @@ __all__ = [
     "PLAIN_EXPORT_FILE",
     "REPORT_DIR",
     "BuildConfig",
+    "add_detector_options",
     "build_scene_graph",
     "default_voxel_size_m",
+    "detector_settings",
     "detector_vocabulary",
     "episode_house",
     "episode_label_table",
@@ -356,6 +358,26 @@ def _summary_line(graph: SceneGraph) -> str:
 # ----------------------------------------------------------------------------------- commands
 
 
+def add_detector_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--detector``, ``--detector-weights``, ``--detector-classes`` and ``--sam-weights``
+    (read back by :func:`detector_settings`)."""
+    parser.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
+                        help="oracle: ground-truth instance ids (default); yolo-world: the learned open-vocabulary "
+                             "detector, for frames without instance ids")
+    parser.add_argument("--detector-weights", default=None, metavar="FILE",
+                        help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
+    parser.add_argument("--detector-classes", default=None, metavar="FILE",
+                        help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
+    parser.add_argument("--sam-weights", default=None, metavar="FILE",
+                        help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
+
+
+def detector_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The :class:`BuildConfig` fields of :func:`add_detector_options`' options."""
+    return {"detector": args.detector, "detector_weights": args.detector_weights,
+            "detector_classes": args.detector_classes, "sam_weights": args.sam_weights}
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``obsgraph build`` and ``obsgraph show``."""
     build = subparsers.add_parser("build", help="build the scene graph of a recorded episode")
@@ -365,14 +387,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="episode layout (default: recognised from the folder)")
     build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default 1)")
     build.add_argument("--max-frames", type=int, default=None, help="use at most this many frames (after --stride)")
-    build.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
-                       help="oracle: ground-truth instance ids (default); yolo-world: a learned detector")
-    build.add_argument("--detector-weights", default=None, metavar="FILE",
-                       help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
-    build.add_argument("--detector-classes", default=None, metavar="FILE",
-                       help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
-    build.add_argument("--sam-weights", default=None, metavar="FILE",
-                       help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
+    add_detector_options(build)
     build.add_argument("--embedder", choices=["histogram", "clip"], default="histogram",
                        help="crop embedder (default histogram; clip needs --embedder-weights)")
     build.add_argument("--embedder-weights", default=None, metavar="FILE",
@@ -412,8 +427,7 @@ def _check_output(out: Path, overwrite: bool) -> None:
 def _cmd_build(args: argparse.Namespace) -> int:
     _check_output(args.out, args.overwrite)
     config = BuildConfig(
-        detector=args.detector, detector_weights=args.detector_weights, detector_classes=args.detector_classes,
-        sam_weights=args.sam_weights, embedder=args.embedder,
+        **detector_settings(args), embedder=args.embedder,
         embedder_weights=args.embedder_weights, room_classifier=args.room_classifier, view_layer=args.view_layer,
         voxel_size_m=args.voxel_size_m, steps_of=args.steps_of, floor_z_m=args.floor_z_m,
     )
