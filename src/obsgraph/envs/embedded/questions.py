@@ -563,16 +563,17 @@ class _Context:
     def room_type(self, room_index: int) -> str:
         return self.house.rooms[room_index].room_type
 
-    def naming(self, row: GroundTruthObject) -> tuple[int | None, tuple[NeedsTag, ...]] | None:
-        """How a question names ``row`` by category: ``(room named or None, needs)``, or None when
-        its category cannot name it unambiguously (module doc)."""
+    def naming(self, row: GroundTruthObject) -> tuple[int | None, str | None, tuple[NeedsTag, ...]] | None:
+        """How a question names ``row`` by category: ``(index of the room named, its name, needs)``
+        (both None when no room is named), or None when its category cannot name it unambiguously
+        (module doc)."""
         if len(self.named(row.category, row.room_index)) != 1:
             return None
         if len(self.named(row.category)) > 1:
-            return row.room_index, ("room_context",)
+            return row.room_index, self.room_name(row.room_index), ("room_context",)
         if self.rng.random() < self.config.optional_room_probability:
-            return row.room_index, ()
-        return None, ()
+            return row.room_index, self.room_name(row.room_index), ()
+        return None, None, ()
 
     def is_small(self, row: GroundTruthObject) -> bool:
         return _size_m(row) < self.config.small_object_size_m
@@ -616,8 +617,7 @@ def _colour(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(row)
         if naming is None:
             continue
-        room_index, needs = naming
-        room = ctx.room_name(room_index) if room_index is not None else None
+        room_index, room, needs = naming
         text = ctx.pick(templates).format(x=_qualified(_COLOUR_NOUNS.get(row.category, row.category), room))
         needs = needs + (("crop",) if ctx.is_small(row) else ())
         drafts.append(_Draft("colour", text, row.colour, QuestionSpec("colour", row.category, room),
@@ -643,8 +643,7 @@ def _state(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(row)
         if naming is None:
             continue
-        room_index, needs = naming
-        room = ctx.room_name(room_index) if room_index is not None else None
+        room_index, room, needs = naming
         suffix = f" {_in_room(room)}" if room is not None else ""
         text = ctx.pick(templates[spec.values[0]]).format(c=row.category, r=suffix)
         drafts.append(_Draft("state", text, row.state, QuestionSpec("state", row.category, room),
@@ -667,8 +666,7 @@ def _what_on(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(support)
         if naming is None:
             continue
-        room_index, needs = naming
-        room = ctx.room_name(room_index) if room_index is not None else None
+        room_index, room, needs = naming
         answer = items[0].category
         text = ctx.pick(templates).format(x=_qualified(support.category, room))
         needs = ("covisibility",) + needs + (("crop",) if all(ctx.is_small(o) for o in items) else ())
@@ -692,8 +690,7 @@ def _above(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(furniture)
         if naming is None:
             continue
-        room_index, needs = naming
-        room = ctx.room_name(room_index) if room_index is not None else None
+        room_index, room, needs = naming
         answer = items[0].category
         text = ctx.pick(templates).format(x=_qualified(furniture.category, room))
         drafts.append(_Draft("above", text, answer, QuestionSpec("above", None, room, furniture.category),
@@ -798,8 +795,7 @@ def _next_to(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(reference)
         if naming is None:
             continue
-        room_index, needs = naming
-        room = ctx.room_name(room_index) if room_index is not None else None
+        room_index, room, needs = naming
         text = ctx.pick(templates).format(x=_qualified(reference.category, room))
         drafts.append(_Draft("next_to", text, nearest.category, QuestionSpec("next_to", None, room, reference.category),
                              tuple(i for _, i in near) + (reference.instance_id,), nearest.instance_id, room_index,
@@ -818,8 +814,7 @@ def _on_which(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(row)
         if naming is None:
             continue
-        room_index, needs = naming
-        room = ctx.room_name(room_index) if room_index is not None else None
+        room_index, room, needs = naming
         text = ctx.pick(templates).format(x=_qualified(row.category, room))
         needs = ("covisibility",) + needs + (("crop",) if ctx.is_small(row) else ())
         drafts.append(_Draft("on_which", text, support.category, QuestionSpec("on_which", row.category, room),
