@@ -86,7 +86,7 @@ from obsgraph.bench.metrics import (
     goat_spl,
     goat_success,
 )
-from obsgraph.bench.results import ResultStore, atomic_write_text
+from obsgraph.bench.results import JudgeKind, ResultStore, aligned_table, atomic_write_text
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, base_pose
@@ -142,7 +142,6 @@ _GOAL_VIEW_TRIES = 8
 _CROP_GOAL_FRACTION = 0.25
 _CROP_GOAL_PIXELS = 12
 
-JudgeKind = Literal["auto", "exact", "llm-match"]
 _GOAT_TASK_KIND: dict[str, str] = {"object": "goat_object", "description": "goat_description", "image": "goat_image"}
 _GOAT_CYCLE: tuple[GOATKind, ...] = ("object", "description", "image")
 
@@ -1078,15 +1077,6 @@ def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
     return tuple(summaries)
 
 
-def _aligned(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-
-    def line(cells: Sequence[str]) -> str:
-        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
-
-    return "\n".join([line(header), "  ".join("-" * w for w in widths), *(line(r) for r in rows)])
-
-
 def format_aeqa_table(summaries: Sequence[AEQAMethodSummary]) -> str:
     """The A-EQA summaries as an aligned plain-text table (scores 0–100)."""
     if not summaries:
@@ -1097,7 +1087,7 @@ def format_aeqa_table(summaries: Sequence[AEQAMethodSummary]) -> str:
              f"{s.llm_spl:.1f}", str(s.answered), f"{s.steps_per_episode:.1f}", f"{s.path_length_m_per_episode:.1f}",
              f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"]
             for s in summaries]
-    return _aligned(header, rows)
+    return aligned_table(header, rows)
 
 
 def format_goat_table(summaries: Sequence[GOATMethodSummary]) -> str:
@@ -1114,7 +1104,7 @@ def format_goat_table(summaries: Sequence[GOATMethodSummary]) -> str:
         rows.append([s.method, str(s.n_subtasks), f"{s.success_pct:.1f}", f"{s.spl_pct:.1f}", *per_kind,
                      f"{s.steps_per_subtask:.1f}", f"{s.path_length_m_per_subtask:.1f}",
                      f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"])
-    return _aligned(header, rows)
+    return aligned_table(header, rows)
 
 
 def write_active_summary(root: str | Path, summaries: Sequence[AEQAMethodSummary] | Sequence[GOATMethodSummary],

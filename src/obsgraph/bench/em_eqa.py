@@ -47,7 +47,7 @@ from tqdm import tqdm
 from obsgraph.bench.datasets import load_openeqa_questions
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
 from obsgraph.bench.methods import MemoryKind, MethodConfig
-from obsgraph.bench.results import QueryRecord, QuestionResult, ResultStore
+from obsgraph.bench.results import JudgeKind, QueryRecord, QuestionResult, ResultStore
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
@@ -90,7 +90,6 @@ __all__ = [
 
 EMBEDDED_SUITE = "embedded"
 OPENEQA_SUITE = "openeqa"
-JudgeKind = Literal["auto", "exact", "llm-match"]
 
 #: Builds the scene graph of an episode with the given view layer (the composition root's job).
 GraphFactory = Callable[[RecordedEpisode, MemoryKind], SceneGraph]

@@ -22,7 +22,7 @@ import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -32,7 +32,9 @@ from obsgraph.core.errors import ConfigError, FormatError
 
 __all__ = [
     "atomic_write_text",
+    "aligned_table",
     "CONFIG_FILE",
+    "JudgeKind",
     "SUMMARY_JSON",
     "SUMMARY_MD",
     "CategoryScore",
@@ -45,6 +47,10 @@ __all__ = [
     "summarise",
     "write_summary",
 ]
+
+#: How answers are scored: ``"exact"`` answers (embedded questions), ``"llm-match"`` (the LLM
+#: judge), or ``"auto"`` (resolved by each runner from what it was given).
+JudgeKind = Literal["auto", "exact", "llm-match"]
 
 CONFIG_FILE = "config.json"
 SUMMARY_JSON = "summary.json"
@@ -388,13 +394,18 @@ def format_table(summaries: Sequence[MethodSummary]) -> str:
     if not summaries:
         return "no results"
     header, rows = _rows(summaries)
+    return "\n".join([aligned_table(header, rows), _legend(summaries)])
+
+
+def aligned_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A plain-text table: the first column left-aligned, the others right-aligned, a rule under
+    the header."""
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
 
-    def line(cells: list[str]) -> str:
+    def line(cells: Sequence[str]) -> str:
         return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
 
-    rule = "  ".join("-" * w for w in widths)
-    return "\n".join([line(header), rule, *(line(r) for r in rows), _legend(summaries)])
+    return "\n".join([line(header), "  ".join("-" * w for w in widths), *(line(r) for r in rows)])
 
 
 def format_markdown(summaries: Sequence[MethodSummary]) -> str:
