@@ -922,6 +922,7 @@ class GOATRunner:
                 frames = ()
             start_xy = run.env.position_xy
             outcome = continue_episode(run.env, agent, frames, budget)
+            self.store.write_trace(method, _subtask_id(run.house.seed, spec.index), outcome.trace)
             yield self._result(run, agent, spec, method, start_xy, outcome, time.perf_counter() - started)
 
     def _result(self, run: _HouseRun, agent: Agent, spec: GOATSubtaskSpec, method: Method,
@@ -934,7 +935,6 @@ class GOATRunner:
         answer = outcome.trace.answer
         found = _instance_of(agent, answer)
         seed = run.house.seed
-        self.store.write_trace(method, _subtask_id(seed, spec.index), outcome.trace)
         metrics = SubtaskOutcome(str(seed), seed, spec.index, spec.kind, final_m, shortest_m, outcome.path_length_m)
         cost = _Cost.of(outcome.trace)
         return GOATSubtaskResult(
