@@ -346,7 +346,7 @@ class OfflineReasoner:
 
     def _text_of(self, task: Task) -> str:
         """The task's text, with what its goal image shows when the visual answerer can say
-        (``"the object at the centre of goal image 3 (a sofa)"``), for every text match."""
+        (``"the object at the centre of goal image 3 (sofa)"``), for every text match."""
         if task.goal_image is None or self._visual_answerer is None:
             return task.text
         if task.text not in self._goal_words:
@@ -486,8 +486,9 @@ class OfflineReasoner:
         ids = tuple(matching[i].object_id for i in chosen)
         if task.is_search and self._visual_answerer is not None:
             seen = self._visual_answerer.answer(task, Evidence(objects=tuple(objects))).answer
-            if seen is not None and normalise_id(seen) in {o.object_id for o in objects}:
-                ids = (normalise_id(seen), *(i for i in ids if i != normalise_id(seen)))[:k]
+            goal = None if seen is None else normalise_id(seen)
+            if goal in {o.object_id for o in objects}:
+                ids = (goal, *(i for i in ids if i != goal))[:k]
         text = f"focus: {list(reasons)}; target classes: {sorted(target_labels)}; selected {list(ids)}"
         return ObjectSelection(ids, f"a close look matters ({', '.join(reasons)})", self._trace("select_objects", text))
 
