@@ -54,6 +54,7 @@ class FixedAnswerer:
     seen: list[Evidence] = field(default_factory=list)
 
     goal_words: str | None = None
+    image_labels: tuple[str, ...] = ()
 
     def answer(self, task: Task, evidence: Evidence) -> VisualAnswer:
         self.seen.append(evidence)
@@ -61,6 +62,9 @@ class FixedAnswerer:
 
     def describe_goal(self, task: Task) -> str | None:
         return self.goal_words if task.goal_image is not None else None
+
+    def describe_image(self, image: object, instance_ids: object) -> tuple[str, ...]:
+        return self.image_labels
 
 
 def _offline(answer: VisualAnswer | None = None, **config: object) -> OfflineReasoner:
@@ -241,38 +245,92 @@ def test_refinement_without_a_reported_view_takes_the_best_matching_one() -> Non
     assert choice.refinement == RefinementRequest("V8", "sofa", "closer")
 
 
-def test_without_a_limitation_room_exploration_is_preferred_then_frontiers() -> None:
-    reasoner = _offline(VisualAnswer(None, 0.0, "no stove in the evidence"))
-    options = (*FRONTIERS, ROOM, *REFINE)
-    # the task's room is known (named and retrieved): explore it before frontiers that look as promising
-    named = eqa("Is the stove in the kitchen on?")
-    in_kitchen = Evidence(views=EVIDENCE.views, objects=EVIDENCE.objects,
-                          rooms=(RoomCandidate("R1", "kitchen", ("stove",)),))
-    assert reasoner.choose_exploration(named, options, evidence=in_kitchen).option_id == "E1"
-    # the named room is not in memory yet: only a frontier can find it
-    assert reasoner.choose_exploration(named, options, evidence=EVIDENCE).option_id.startswith("F")
-    elsewhere = Evidence(views=EVIDENCE.views, rooms=(RoomCandidate("R2", "office", ("desk",)),))
-    assert reasoner.choose_exploration(named, options, evidence=elsewhere).option_id.startswith("F")
-    # nothing points anywhere: the room bonus decides
-    assert reasoner.choose_exploration(eqa("Where's my piano?"), options, evidence=EVIDENCE).option_id == "E1"
-    assert _offline(room_exploration_bonus=0.0).choose_exploration(eqa("Where's my piano?"), options).option_id == "F1"
-    # a frontier near the task's object beats an unrelated room; refinements need a limitation
+@dataclass
+class PictureEyes(FixedAnswerer):
+    """Eyes that name what a picture shows by its fill value (``PICTURES``)."""
+
+    def describe_image(self, image: object, instance_ids: object) -> tuple[str, ...]:
+        return PICTURE_LABELS[int(np.asarray(image)[0, 0, 0])]
+
+
+PICTURE_LABELS = {0: (), 1: ("stove",), 2: ("bench",), 3: ("chair",), 4: ("table",), 5: ("piano",)}
+
+
+def _picture(value: int) -> np.ndarray:
+    return np.full((8, 8, 3), value, dtype=np.uint8)
+
+
+def _frontier(name: str, shows: int) -> ExplorationOption:
+    return ExplorationOption(name, "frontier", f"frontier {name}, 2.0 m away, ahead", _picture(shows))
+
+
+def _seeing(**config: object) -> OfflineReasoner:
+    eyes = PictureEyes(VisualAnswer(None, 0.0, "nothing seen"))
+    return OfflineReasoner(BagOfWords(), eyes, config=OfflineReasonerConfig(**config))  # type: ignore[arg-type]
+
+
+def test_options_are_scored_by_what_they_carry_and_show_with_one_rule() -> None:
+    reasoner = _seeing()
     task = eqa("Is the stove on?")
-    assert reasoner.choose_exploration(task, options, evidence=EVIDENCE).option_id == "F2"
-    choice = reasoner.choose_exploration(task, (*FRONTIERS, *REFINE), evidence=EVIDENCE)
-    assert choice.option_id == "F2" and choice.refinement is None
+    kitchen = ExplorationOption("E1", "room_exploration", "unexplored part E1 of the kitchen", labels=("stove",))
+    hall = ExplorationOption("E2", "room_exploration", "unexplored part E2 of the hallway", labels=("bench",))
+    # a frontier whose picture shows the task's object beats a room that holds unrelated objects
+    assert reasoner.choose_exploration(task, (hall, _frontier("F1", 2), _frontier("F2", 1))).option_id == "F2"
+    # a room holding the object beats frontiers that show other things
+    assert reasoner.choose_exploration(task, (_frontier("F1", 2), kitchen)).option_id == "E1"
+    # no kind gets a bonus: a frontier and a room with the same signal tie, the first offered wins
+    same_room = ExplorationOption("E3", "room_exploration", "unexplored part E3 of the hallway", labels=("stove",))
+    assert reasoner.choose_exploration(task, (_frontier("F1", 1), same_room)).option_id == "F1"
+    assert reasoner.choose_exploration(task, (same_room, _frontier("F1", 1))).option_id == "E3"
+    # the eyes are the only source of a frontier's signal: blind eyes leave it at 0
+    blind = _offline(VisualAnswer(None, 0.0))
+    assert blind.choose_exploration(task, (_frontier("F1", 2), _frontier("F2", 1))).option_id == "F1"
+    # 3D-Mem's frontier choice follows the same rule
+    choice = reasoner.choose_snapshot(task, (), (_frontier("F1", 2), _frontier("F2", 1)))
+    assert choice.kind == "frontier" and choice.option_id == "F2"
 
 
-def test_previous_frontier_is_kept_unless_another_is_clearly_better() -> None:
+def test_a_room_the_task_does_not_name_is_not_a_candidate() -> None:
+    reasoner = _seeing()
+    task = eqa("Is the stove in the bedroom on?")
+    kitchen = ExplorationOption("E1", "room_exploration", "unexplored part E1 of the kitchen", labels=("stove",))
+    bedroom = ExplorationOption("E2", "room_exploration", "unexplored part E2 of the bedroom", labels=("bed",))
+    assert reasoner.choose_exploration(task, (kitchen, _frontier("F1", 0))).option_id == "F1"
+    assert reasoner.choose_exploration(task, (kitchen, bedroom)).option_id == "E2"
+    # a label that happens to contain a room word does not place an option in that room
+    sink = ExplorationOption("V3", "view_refinement", "retrieved view V3 showing: bathroom sink",
+                             labels=("bathroom sink",))
+    assert reasoner.choose_exploration(task, (sink,)).option_id == "V3"
+    # with nothing else left, the other room is explored rather than nothing
+    assert reasoner.choose_exploration(task, (kitchen,)).option_id == "E1"
+
+
+@pytest.mark.parametrize("query", ["choose_exploration", "choose_snapshot"])
+def test_previous_choice_is_kept_unless_another_is_clearly_better(query: str) -> None:
     task = eqa("Where is the piano?")
-    similar = (
-        ExplorationOption("F1", "frontier", "a dark corridor"),
-        ExplorationOption("F2", "frontier", "a dark corridor and a door"),
-    )
-    assert _offline(frontier_switch_margin=0.0).choose_exploration(task, similar).option_id == "F1"
-    assert _offline().choose_exploration(task, similar, previous_option_id="f2").option_id == "F2"
-    better = (ExplorationOption("F1", "frontier", "a piano"), ExplorationOption("F2", "frontier", "a corridor"))
-    assert _offline().choose_exploration(task, better, previous_option_id="F2").option_id == "F1"
+
+    def choose(reasoner: OfflineReasoner, options: tuple[ExplorationOption, ...], previous: str | None) -> str:
+        if query == "choose_exploration":
+            return reasoner.choose_exploration(task, options, previous_option_id=previous).option_id
+        return reasoner.choose_snapshot(task, (), options, previous_option_id=previous).option_id
+
+    similar = (_frontier("F1", 3), _frontier("F2", 4))
+    assert choose(_seeing(), similar, None) == "F1"
+    assert choose(_seeing(), similar, "f2") == "F2"
+    assert choose(_seeing(frontier_switch_margin=0.0), similar, "F2") == "F1"
+    better = (_frontier("F1", 5), _frontier("F2", 4))
+    assert choose(_seeing(), better, "F2") == "F1"
+
+
+def test_queries_count_the_images_the_real_call_carries() -> None:
+    reasoner = _seeing()
+    task = eqa("Is the stove on?")
+    frontiers = (_frontier("F1", 2), _frontier("F2", 1), ExplorationOption("F3", "frontier", "no picture yet"))
+    snapshot = reasoner.choose_snapshot(task, SNAPSHOTS, frontiers, current_view=_picture(0))
+    with_images = sum(s.image is not None for s in SNAPSHOTS)
+    assert snapshot.trace is not None and snapshot.trace.n_images == 1 + with_images + 2
+    choice = reasoner.choose_exploration(task, frontiers)
+    assert choice.trace is not None and choice.trace.n_images == 2
 
 
 def test_only_refinements_left() -> None:

@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
+from numpy.typing import NDArray
 from tqdm import tqdm
 
 from obsgraph.bench.datasets import load_openeqa_questions
@@ -74,8 +76,10 @@ from obsgraph.retrieval.baselines import ThreeDMemRetriever, uniform_frames
 from obsgraph.retrieval.hierarchical import HierarchicalRetriever
 
 __all__ = [
+    "DEVELOPMENT_SEED",
     "EMBEDDED_SUITE",
     "OPENEQA_SUITE",
+    "REPORTING_SEED",
     "EMEQAConfig",
     "EMEQAQuestion",
     "EMEQARunner",
@@ -96,6 +100,11 @@ GraphFactory = Callable[[RecordedEpisode, MemoryKind], SceneGraph]
 #: Builds the reasoner of one scene from its visual answerer (an LLM reasoner may ignore it).
 ReasonerFactory = Callable[[VisualAnswerer], Reasoner]
 
+#: The first house seed of every embedded suite's default run: development houses (3000, 3001,
+#: ...), the ones rules and settings are tuned on. Reported tables use :data:`REPORTING_SEED`.
+DEVELOPMENT_SEED = 3000
+#: The first house seed of the reported embedded tables (1000, 1001, ...), never tuned on.
+REPORTING_SEED = 1000
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,7 +128,7 @@ class EmbeddedSuiteConfig:
     """
 
     houses: int = 20
-    seed: int = 1000
+    seed: int = DEVELOPMENT_SEED
     questions_per_house: int = 10
     question_seed: int = 0
     rig_width: int = 640
@@ -163,6 +172,8 @@ class EMEQAConfig:
         max_questions: answer at most this many questions (openeqa; None: all).
         judge: the judge (module doc).
         reasoner: a description of the reasoner (``"offline"``, ``"openai:gpt-4o"``).
+        room_classifier: where the graph factory's room types come from (``"minilm"``: the
+            detected labels; ``"oracle"``: ground truth), recorded with the run.
         progress: show a progress bar.
     """
 
@@ -173,9 +184,12 @@ class EMEQAConfig:
     max_questions: int | None = None
     judge: JudgeKind = "auto"
     reasoner: str = "offline"
+    room_classifier: Literal["minilm", "oracle"] = "minilm"
     progress: bool = True
 
     def __post_init__(self) -> None:
+        if self.room_classifier not in ("minilm", "oracle"):
+            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
         if self.suite not in (EMBEDDED_SUITE, OPENEQA_SUITE):
             raise ConfigError(f"suite must be 'embedded' or 'openeqa', got {self.suite!r}")
         if not self.methods:
@@ -245,6 +259,10 @@ class NoVisualAnswerer:
     def describe_goal(self, task: Task) -> str | None:
         """Cannot tell."""
         return None
+
+    def describe_image(self, image: NDArray[np.uint8], instance_ids: NDArray[np.int32] | None) -> tuple[str, ...]:
+        """Cannot tell."""
+        return ()
 
 
 # --- one question, one method --------------------------------------------------------------------

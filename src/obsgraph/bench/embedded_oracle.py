@@ -5,9 +5,13 @@
 - the **detector**: :class:`~obsgraph.perception.oracle.OracleDetector` over the house's
   instance labels, with the catalog's confusion groups (used only when the detector's
   ``confusion_rate`` is positive);
-- the **room classifier** the graph builder calls for each new view:
-  :class:`~obsgraph.perception.rooms.OracleRoomClassifier` over the ground-truth room type of
-  every object, adapted to the builder's ``RoomQuery`` callable;
+- the **room classifier** the graph builder calls for each new view, adapted to the builder's
+  ``RoomQuery`` callable: by default (``room_classifier="minilm"``) rooms come from the pixels,
+  as a real system's would: :class:`~obsgraph.perception.rooms.MiniLMRoomClassifier` on the
+  labels the detector found in the view. ``"oracle"``
+  (:class:`~obsgraph.perception.rooms.OracleRoomClassifier`) reads each detected instance's
+  ground-truth room type, more than the pixels show (an object seen through a doorway still gets
+  its true room): kept for ablation, reported beside the default;
 - the **segmenter** of view refinement: :class:`~obsgraph.exploration.segmentation.OracleSegmenter`
   over the instance labels, with each object's colour as an attribute phrase;
 - the **visual answerer** of the offline reasoner: :class:`OracleVisualAnswerer`, the
@@ -29,6 +33,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
 
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.catalog import CATEGORIES
@@ -39,7 +47,12 @@ from obsgraph.exploration.segmentation import OracleSegmenter, OracleSegmenterCo
 from obsgraph.graph.builder import RoomClassifierFn, RoomQuery
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.oracle import OracleConfig, OracleDetector
-from obsgraph.perception.rooms import OracleRoomClassifier, OracleRoomClassifierConfig, RoomPrediction
+from obsgraph.perception.rooms import (
+    MiniLMRoomClassifier,
+    OracleRoomClassifier,
+    OracleRoomClassifierConfig,
+    RoomPrediction,
+)
 from obsgraph.reasoning.reasoner import Evidence, Task, VisualAnswer
 
 __all__ = ["EmbeddedPerception", "EmbeddedPerceptionConfig", "OracleVisualAnswerer", "embedded_perception"]
@@ -78,6 +91,13 @@ class OracleVisualAnswerer:
         """None: this answerer reads questions, which have no goal image."""
         return None
 
+    def describe_image(self, image: NDArray[np.uint8], instance_ids: NDArray[np.int32] | None) -> tuple[str, ...]:
+        """The categories the oracle recognises in ``image`` (:meth:`VisualOracle.objects_shown`),
+        largest first; empty for an image without instance ids (the oracle cannot see it)."""
+        if instance_ids is None:
+            return ()
+        return self._oracle.objects_shown(OracleImage(image, instance_ids, "view"))
+
     def answer(self, task: Task, evidence: Evidence) -> VisualAnswer:
         """What the oracle reads from ``evidence``'s images about ``task`` (module docstring)."""
         if task.is_search:
@@ -107,17 +127,24 @@ class EmbeddedPerceptionConfig:
 
     Attributes:
         detector: the oracle detector's filters and noise.
-        room_classifier: the oracle room classifier's noise.
+        room_classifier: ``"minilm"`` (rooms from the detected labels, the default) or
+            ``"oracle"`` (ground-truth room types).
+        oracle_rooms: the oracle room classifier's noise (``room_classifier="oracle"``).
         segmenter: the oracle segmenter's settings.
         visual_oracle: the visual oracle's pixel thresholds.
         room_types: the room types of the room layer (the builder's ``rooms.room_types``).
     """
 
     detector: OracleConfig = OracleConfig()
-    room_classifier: OracleRoomClassifierConfig = OracleRoomClassifierConfig()
+    room_classifier: Literal["minilm", "oracle"] = "minilm"
+    oracle_rooms: OracleRoomClassifierConfig = OracleRoomClassifierConfig()
     segmenter: OracleSegmenterConfig = OracleSegmenterConfig()
     visual_oracle: VisualOracleConfig = VisualOracleConfig()
     room_types: tuple[str, ...] = DEFAULT_ROOM_TYPES
+
+    def __post_init__(self) -> None:
+        if self.room_classifier not in ("minilm", "oracle"):
+            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -145,10 +172,14 @@ def embedded_perception(
     table = house.ground_truth()
     confusions = {c.name: c.similar for c in CATEGORIES if c.similar}
     detector = OracleDetector(house.instance_labels, config.detector, confusions=confusions)
-    type_of_room = {room.index: room.room_type for room in table.rooms}
-    classifier = OracleRoomClassifier(
-        {o.instance_id: type_of_room[o.room_index] for o in table.objects}, config.room_types, config.room_classifier
-    )
+    classifier: MiniLMRoomClassifier | OracleRoomClassifier
+    if config.room_classifier == "minilm":
+        classifier = MiniLMRoomClassifier(config.room_types)
+    else:
+        type_of_room = {room.index: room.room_type for room in table.rooms}
+        classifier = OracleRoomClassifier(
+            {o.instance_id: type_of_room[o.room_index] for o in table.objects}, config.room_types, config.oracle_rooms
+        )
 
     def classify(query: RoomQuery) -> RoomPrediction:
         return classifier.classify(query.object_labels, query.rgb, view_index=query.frame_index,

@@ -194,6 +194,8 @@ class Frontier:
         view_pose: ``world_T_cam`` to render the frontier's image from.
         image: ``(H, W, 3)`` uint8 rendered from ``view_pose``, or None until the caller
             attaches it. Read-only (a writeable array is copied).
+        image_instance_ids: ``(H, W)`` int32 instance ids of ``image`` when the renderer gives
+            them (the embedded simulator, for its visual oracle), else None.
         matched_previous_choice: whether this frontier is the one chosen at the previous step.
     """
 
@@ -202,6 +204,7 @@ class Frontier:
     first_seen_step: int
     view_pose: Pose
     image: NDArray[np.uint8] | None = None
+    image_instance_ids: NDArray[np.int32] | None = None
     matched_previous_choice: bool = False
 
     def __post_init__(self) -> None:
@@ -219,6 +222,14 @@ class Frontier:
                 image = image.copy()
                 image.setflags(write=False)
             object.__setattr__(self, "image", image)
+        if self.image_instance_ids is not None:
+            ids = np.asarray(self.image_instance_ids)
+            if self.image is None or ids.shape != self.image.shape[:2] or not np.issubdtype(ids.dtype, np.integer):
+                raise FormatError(f"image_instance_ids must be integer ids of the image's shape, got {ids.dtype} "
+                                  f"{ids.shape}")
+            ids = ids.astype(np.int32)
+            ids.setflags(write=False)
+            object.__setattr__(self, "image_instance_ids", ids)
 
     def __str__(self) -> str:
         return self.name
@@ -263,9 +274,10 @@ class Frontier:
         """Region area in square metres."""
         return self.region.area_m2
 
-    def with_image(self, image: NDArray[np.uint8]) -> Frontier:
-        """A copy with ``image`` (uint8 ``(H, W, 3)``, rendered from :attr:`view_pose`) attached."""
-        return dataclasses.replace(self, image=image)
+    def with_image(self, image: NDArray[np.uint8], instance_ids: NDArray[np.int32] | None = None) -> Frontier:
+        """A copy with ``image`` (uint8 ``(H, W, 3)``, rendered from :attr:`view_pose`) and its
+        instance ids (or None) attached."""
+        return dataclasses.replace(self, image=image, image_instance_ids=instance_ids)
 
 
 @dataclass(frozen=True, slots=True)
@@ -407,9 +419,9 @@ class FrontierTracker:
                 frontier_id, first_seen = match.frontier_id, previous[match.frontier_id].first_seen_step
             old = None if match is None else previous[match.frontier_id]
             if old is not None and old.has_image and match.iou > self._config.iou_keep_image:
-                view_pose, image = old.view_pose, old.image
+                view_pose, image, ids = old.view_pose, old.image, old.image_instance_ids
             else:
-                view_pose, image = self._view_pose(agent, region), None
+                view_pose, image, ids = self._view_pose(agent, region), None, None
             current.append(
                 Frontier(
                     id=frontier_id,
@@ -417,6 +429,7 @@ class FrontierTracker:
                     first_seen_step=first_seen,
                     view_pose=view_pose,
                     image=image,
+                    image_instance_ids=ids,
                     matched_previous_choice=frontier_id == self._choice_id,
                 )
             )
@@ -438,14 +451,17 @@ class FrontierTracker:
             raise NodeNotFound(f"no frontier F{frontier_id} at the latest step (current: {names})")
         return frontier
 
-    def attach_image(self, frontier_id: int, image: NDArray[np.uint8]) -> Frontier:
-        """Store the image rendered from the frontier's ``view_pose``; returns the updated record.
+    def attach_image(
+        self, frontier_id: int, image: NDArray[np.uint8], instance_ids: NDArray[np.int32] | None = None
+    ) -> Frontier:
+        """Store the image rendered from the frontier's ``view_pose`` (and its instance ids, when
+        the renderer gives them); returns the updated record.
 
         Raises:
             NodeNotFound: no current frontier has ``frontier_id``.
-            FormatError: ``image`` is not uint8 ``(H, W, 3)``.
+            FormatError: ``image`` is not uint8 ``(H, W, 3)``, or the ids do not fit it.
         """
-        updated = self.get_frontier(frontier_id).with_image(image)
+        updated = self.get_frontier(frontier_id).with_image(image, instance_ids)
         self._frontiers = tuple(updated if f.id == frontier_id else f for f in self._frontiers)
         return updated
 

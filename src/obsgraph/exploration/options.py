@@ -183,6 +183,8 @@ class ExplorationOption:
         target_yaw: the heading to take there (radians); None with ``target_xy``.
         source_ids: the ids it was built from (the frontier; the room and the views its
             clusters were drawn on; the view).
+        image_instance_ids: per image, its ``(H, W)`` instance ids when the frames carry them
+            (the embedded simulator, for its visual oracle) or None; empty: none known.
     """
 
     option_id: str
@@ -193,6 +195,7 @@ class ExplorationOption:
     target_xy: tuple[float, float] | None
     target_yaw: float | None
     source_ids: tuple[str, ...]
+    image_instance_ids: tuple[NDArray[np.int32] | None, ...] = ()
 
     def __post_init__(self) -> None:
         if self.kind not in EXPLORATION_KINDS:
@@ -213,6 +216,13 @@ class ExplorationOption:
             array.setflags(write=False)
             images.append(array)
         object.__setattr__(self, "images", tuple(images))
+        if self.image_instance_ids and len(self.image_instance_ids) != len(images):
+            raise FormatError(f"option {self.option_id}: {len(self.image_instance_ids)} instance-id buffers for "
+                              f"{len(images)} images")
+        for image, ids in zip(images, self.image_instance_ids):
+            if ids is not None and np.shape(ids) != image.shape[:2]:
+                raise FormatError(f"option {self.option_id}: instance ids of shape {np.shape(ids)} for an image of "
+                                  f"{image.shape[:2]}")
         _check_labels(self.labels, f"labels of option {self.option_id}")
         has_target = self.target_xy is not None
         if has_target != (self.target_yaw is not None) or has_target == (self.kind == "view_refinement"):
@@ -481,6 +491,7 @@ def _frontier_option(
         target_xy=target,
         target_yaw=float(frontier.target_yaw),
         source_ids=(frontier.name,),
+        image_instance_ids=(frontier.image_instance_ids,) if frontier.image is not None else (),
     )
 
 
@@ -531,6 +542,7 @@ def _room_options(
                 target_xy=target.target_xy,
                 target_yaw=target.target_yaw,
                 source_ids=(str(room.room_id), *marked),
+                image_instance_ids=(*(view.observation.instance_ids for view, _ in views), None),
             )
         )
     return options
@@ -547,6 +559,7 @@ def _refinement_option(view: ViewData) -> ExplorationOption:
         target_xy=None,
         target_yaw=None,
         source_ids=(str(view.view_id),),
+        image_instance_ids=(view.observation.instance_ids,),
     )
 
 

@@ -43,15 +43,28 @@ synonym groups (``couch`` → ``sofa``). Every ranking is stable: ties keep the 
   picture, in every text match above.
 - ``check_termination``: stop iff the visual answerer gives an answer with confidence ≥
   ``stop_confidence``. ``answer``: the visual answer, or ``unknown_answer``.
-- ``choose_exploration``: when the visual answerer, given the evidence, reports a limitation
-  (too few pixels, occluded, context missing) and a view-refinement option exists, refine (its
-  reported view, else the best-scoring refinement option) with the matching strategy (closer,
-  different angle, wider). Otherwise score frontiers and room explorations by their description
-  and labels; room explorations get ``room_exploration_bonus`` (the room is known, the thing not
-  found in it) unless the task names another room type, and the frontier continuing the previous
-  choice gets ``frontier_switch_margin`` (a new frontier wins only when clearly better). When the
-  task names a room type that no retrieved room has, only frontiers are considered: the named room
-  is still to be found.
+- ``choose_exploration`` and ``choose_snapshot`` (3D-Mem) score options by **one rule**, the same
+  for every kind and every method (the embedded suite's "same brain", DESIGN §8):
+
+  1. *What an option says and shows.* Its labels (a room's objects, a view's objects) and the
+     labels the visual answerer reads in its picture
+     (:meth:`~obsgraph.reasoning.reasoner.VisualAnswerer.describe_image`: what a VLM shown a
+     frontier's view would name). Its score is the best of those labels' scores, 0 without any.
+     Descriptions are not scored: beyond room names they carry distances and directions, no
+     task signal.
+  2. *Persistence.* The option chosen at the previous step gets ``frontier_switch_margin``: a
+     new option wins only when clearly better (no ping-pong between two frontiers).
+  3. *Named rooms.* When the task names room types ("the lamp in the bedroom"), options whose
+     description places them in another room type are not candidates (unless none is left).
+
+  ``choose_exploration`` first refines when the visual answerer, given the evidence, reports a
+  limitation (too few pixels, occluded, context missing) and a view-refinement option exists:
+  its reported view, else the best-scoring refinement, with the matching strategy (closer,
+  different angle, wider). ``choose_snapshot`` picks the snapshot the visual answerer answers
+  from with confidence ≥ ``stop_confidence``, else the best frontier. Each trace counts the
+  images the real call would carry (:func:`~obsgraph.reasoning.reasoner.exploration_images`,
+  :func:`~obsgraph.reasoning.reasoner.snapshot_images`,
+  :func:`~obsgraph.reasoning.reasoner.evidence_images`).
 - ``judge``: answers are normalised (lower case, no punctuation or articles, number words as
   digits, synonyms, filler words and words echoed from the question dropped); equal → 5, a
   yes/no mismatch → 1, token F1 ≥ ``partial_match_f1`` → 3, else 1; the best over the reference
@@ -94,7 +107,10 @@ from obsgraph.reasoning.reasoner import (
     VisualAnswerer,
     check_exploration_options,
     check_selection_size,
+    evidence_images,
+    exploration_images,
     normalise_id,
+    snapshot_images,
 )
 
 __all__ = ["RoomClassifierFn", "TextEmbedder", "OfflineReasoner", "OfflineReasonerConfig"]
@@ -176,8 +192,8 @@ class OfflineReasonerConfig:
         min_target_similarity: least cosine for a class to be an object query's target when
             the task names none.
         stop_confidence: least visual-answer confidence to stop, in ``[0, 1]``.
-        room_exploration_bonus: score added to room-exploration options.
-        frontier_switch_margin: score added to the frontier continuing the previous choice.
+        frontier_switch_margin: score added to the option continuing the previous choice (a
+            frontier keeps its id across steps), for every method.
         state_words: words that make a question about an object's state.
         state_particles: ``on``-like words that are states unless a determiner or ``of`` follows.
         colour_words: words that make a question about colour.
@@ -194,7 +210,6 @@ class OfflineReasonerConfig:
     selection_margin: float = 0.15
     min_target_similarity: float = 0.35
     stop_confidence: float = 0.5
-    room_exploration_bonus: float = 0.15
     frontier_switch_margin: float = 0.1
     state_words: tuple[str, ...] = (
         "open", "opened", "closed", "shut", "turned", "switched", "lit", "running", "plugged", "unplugged",
@@ -241,8 +256,7 @@ class OfflineReasonerConfig:
         for name in ("stop_confidence", "partial_match_f1"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"OfflineReasonerConfig.{name} must be in [0, 1], got {getattr(self, name)}")
-        for name in ("word_match_boost", "room_type_weight", "selection_margin", "room_exploration_bonus",
-                     "frontier_switch_margin"):
+        for name in ("word_match_boost", "room_type_weight", "selection_margin", "frontier_switch_margin"):
             if getattr(self, name) < 0.0:
                 raise ConfigError(f"OfflineReasonerConfig.{name} must be non-negative, got {getattr(self, name)}")
         if any(len(group) < 2 for group in self.synonyms):
@@ -403,9 +417,6 @@ class OfflineReasoner:
             raise ConfigError("this OfflineReasoner query needs a visual_answerer (none was given)")
         return self._visual_answerer.answer(task, evidence)
 
-    @staticmethod
-    def _n_images(evidence: Evidence) -> int:
-        return sum(v.image is not None for v in evidence.views) + sum(o.crop is not None for o in evidence.objects)
 
     # -- the queries --
 
@@ -497,7 +508,7 @@ class OfflineReasoner:
         visual = self._see(task, evidence)
         stop = visual.answer is not None and visual.confidence >= self.config.stop_confidence
         text = f"visual answer {visual.answer!r} (confidence {visual.confidence:.2f}, limitation {visual.limitation})"
-        trace = self._trace("check_termination", text, self._n_images(evidence))
+        trace = self._trace("check_termination", text, len(evidence_images(task, evidence)))
         return TerminationDecision(stop, visual.answer if stop else None, visual.confidence, visual.reason, trace)
 
     def answer(self, task: Task, evidence: Evidence) -> Answer:
@@ -505,17 +516,46 @@ class OfflineReasoner:
         visual = self._see(task, evidence)
         text = visual.answer if visual.answer is not None else self.config.unknown_answer
         trace = self._trace("answer", f"visual answer {visual.answer!r} (confidence {visual.confidence:.2f})",
-                            self._n_images(evidence))
+                            len(evidence_images(task, evidence)))
         return Answer(text, visual.reason, trace)
 
-    def _option_scores(self, task: Task, options: Sequence[ExplorationOption]) -> NDArray[np.float64]:
-        """Each option's score: the best of its description's and its labels' scores."""
-        description_scores, _ = self._scores(task, [o.description for o in options])
-        labels = list(dict.fromkeys(label for o in options for label in o.labels))
-        label_scores = dict(zip(labels, self._scores(task, labels)[0]))
-        return np.array(
-            [max([d, *(label_scores[label] for label in o.labels)]) for d, o in zip(description_scores, options)]
-        )
+    def _option_labels(self, option: ExplorationOption) -> tuple[str, ...]:
+        """What an option says and shows: the labels it carries (in the room, in the view), then
+        those the eyes read in its picture (a frontier's view), each once."""
+        seen: tuple[str, ...] = ()
+        if option.image is not None and self._visual_answerer is not None:
+            seen = tuple(self._visual_answerer.describe_image(option.image, option.instance_ids))
+        return tuple(dict.fromkeys((*option.labels, *seen)))
+
+    def _candidate_options(self, task: Task, options: Sequence[ExplorationOption]) -> list[ExplorationOption]:
+        """``options`` less those whose description places them in a room type other than the
+        ones the task names (all of them when that would leave none)."""
+        named = self._named_room_types(task)
+        if not named:
+            return list(options)
+        kept = []
+        for option in options:
+            words = _without_phrases(self._tokens(option.description), [self._tokens(l) for l in option.labels])
+            places = {t for t in DEFAULT_ROOM_TYPES if _has_phrase(words, self._tokens(t))}
+            if not places or places & named:
+                kept.append(option)
+        return kept or list(options)
+
+    def _option_scores(
+        self, task: Task, options: Sequence[ExplorationOption], previous_option_id: str | None
+    ) -> NDArray[np.float64]:
+        """Each option's score, by one rule for every kind and every method: the best score of
+        its labels (:meth:`_option_labels`; 0 without any), plus ``frontier_switch_margin`` for
+        the option chosen at the previous step."""
+        per_option = [self._option_labels(o) for o in options]
+        labels = list(dict.fromkeys(label for option_labels in per_option for label in option_labels))
+        label_scores = dict(zip(labels, self._scores(task, labels)[0])) if labels else {}
+        previous = normalise_id(previous_option_id) if previous_option_id else None
+        scores = np.array([max((label_scores[l] for l in option_labels), default=0.0) for option_labels in per_option])
+        for i, option in enumerate(options):
+            if option.option_id == previous:
+                scores[i] += self.config.frontier_switch_margin
+        return scores
 
     def _named_room_types(self, task: Task) -> frozenset[str]:
         """The room types the task names ("the lamp in the bedroom" names the bedroom)."""
@@ -540,38 +580,28 @@ class OfflineReasoner:
         """Refine when the visual answerer reports a limitation, else the best frontier or room
         exploration (``context`` is not used offline); see the module doc."""
         check_exploration_options(options)
-        named_types = self._named_room_types(task)
-        if named_types and evidence is not None and not any(r.room_type in named_types for r in evidence.rooms):
-            # The task names a room that memory does not hold yet: only a frontier can find it.
-            options = [o for o in options if o.kind == "frontier"] or list(options)
+        options = self._candidate_options(task, options)
         visual = self._see(task, evidence) if evidence is not None else None
         refinements = [o for o in options if o.kind == "view_refinement"]
         if visual is not None and visual.limitation != "none" and refinements:
             chosen = next((o for o in refinements if o.option_id == visual.view_id), None)
             if chosen is None:
-                chosen = refinements[int(np.argmax(self._option_scores(task, refinements)))]
+                chosen = refinements[int(np.argmax(self._option_scores(task, refinements, None)))]
             strategy = _STRATEGY_FOR_LIMITATION[visual.limitation]
             refinement = RefinementRequest(chosen.option_id, self._region(task, chosen), strategy)
             reason = f"the evidence is limited ({visual.limitation}): {visual.reason}"
-            trace = self._trace("choose_exploration", f"refine {chosen.option_id} {strategy}", self._n_images(evidence))
+            trace = self._trace("choose_exploration", f"refine {chosen.option_id} {strategy}",
+                                len(exploration_images(task, options)))
             return ExplorationChoice(chosen.option_id, reason, refinement, trace)
         movable = [o for o in options if o.kind != "view_refinement"] or refinements
-        scores = self._option_scores(task, movable)
-        previous = normalise_id(previous_option_id) if previous_option_id else None
-        for i, option in enumerate(movable):
-            if option.kind == "room_exploration" and (
-                not named_types or any(_has_phrase(self._tokens(option.description), self._tokens(t)) for t in named_types)
-            ):
-                scores[i] += self.config.room_exploration_bonus
-            elif option.kind == "frontier" and option.option_id == previous:
-                scores[i] += self.config.frontier_switch_margin
+        scores = self._option_scores(task, movable, previous_option_id)
         chosen = movable[int(np.argmax(scores))]
         refinement = None
         if chosen.kind == "view_refinement":
             refinement = RefinementRequest(chosen.option_id, self._region(task, chosen), "different_angle")
-        n_images = 0 if evidence is None else self._n_images(evidence)
         trace = self._trace("choose_exploration", self._describe([o.option_id for o in movable], scores,
-                                                                  [movable.index(chosen)]), n_images)
+                                                                  [movable.index(chosen)]),
+                            len(exploration_images(task, options)))
         return ExplorationChoice(chosen.option_id, f"best-scoring {chosen.kind} option", refinement, trace)
 
     def choose_snapshot(
@@ -581,15 +611,17 @@ class OfflineReasoner:
         frontiers: Sequence[ExplorationOption],
         current_view: NDArray[np.uint8] | None = None,
         objects: Sequence[ObjectCandidate] = (),
+        previous_option_id: str | None = None,
     ) -> SnapshotChoice:
         """3D-Mem's choice: the snapshot the visual answerer answers from (confidence ≥
-        ``stop_confidence``), else the best-scoring frontier (``current_view`` is not used
-        offline). Without frontiers, the best snapshot is chosen with whatever answer there is."""
+        ``stop_confidence``), else the best frontier by the rule of :meth:`choose_exploration`
+        (``current_view`` is not looked at offline). Without frontiers, the best snapshot is
+        chosen with whatever answer there is."""
         if any(f.kind != "frontier" for f in frontiers):
             raise ConfigError("choose_snapshot's frontiers must all be frontier options")
         if not snapshots and not frontiers:
             raise ConfigError("choose_snapshot needs at least one snapshot or frontier")
-        visual = None
+        n_images = len(snapshot_images(task, snapshots, frontiers, current_view, objects))
         if snapshots:
             evidence = Evidence(views=tuple(snapshots), objects=tuple(objects))
             visual = self._see(task, evidence)
@@ -597,7 +629,7 @@ class OfflineReasoner:
             if confident or not frontiers:
                 snapshot = self._answering_snapshot(task, snapshots, visual)
                 text = f"visual answer {visual.answer!r} (confidence {visual.confidence:.2f}) from {snapshot.view_id}"
-                trace = self._trace("choose_snapshot", text, self._n_images(evidence))
+                trace = self._trace("choose_snapshot", text, n_images)
                 if task.is_search:
                     object_id = normalise_id(visual.answer or "")
                     found = object_id if object_id in snapshot.object_ids else None
@@ -606,10 +638,10 @@ class OfflineReasoner:
                     )
                 answer = visual.answer if visual.answer is not None else self.config.unknown_answer
                 return SnapshotChoice(snapshot.view_id, "snapshot", answer=answer, reason=visual.reason, trace=trace)
-        scores = self._option_scores(task, frontiers)
+        scores = self._option_scores(task, frontiers, previous_option_id)
         chosen = frontiers[int(np.argmax(scores))]
         trace = self._trace("choose_snapshot", self._describe([f.option_id for f in frontiers], scores,
-                                                               [frontiers.index(chosen)]))
+                                                               [frontiers.index(chosen)]), n_images)
         return SnapshotChoice(chosen.option_id, "frontier", reason="no snapshot answers the task yet", trace=trace)
 
     def _answering_snapshot(self, task: Task, snapshots: Sequence[ViewEvidence], visual: VisualAnswer) -> ViewEvidence:

@@ -79,10 +79,13 @@ __all__ = [
     "VisualLimitation",
     "check_exploration_options",
     "check_selection_size",
+    "evidence_images",
+    "exploration_images",
     "filter_selection",
     "normalise_id",
     "normalise_label",
     "normalised_llm_match",
+    "snapshot_images",
 ]
 
 #: What a task asks: answer a question, or find an object given by category, description or image.
@@ -328,6 +331,8 @@ class ExplorationOption:
             the targets marked, the view to refine), or None.
         labels: object labels associated with it (seen near the frontier, in the room, in the
             view).
+        instance_ids: ``(H, W)`` int32 ground-truth instance ids of ``image`` (embedded data
+            only, for an oracle's eyes), or None.
     """
 
     option_id: str
@@ -335,6 +340,7 @@ class ExplorationOption:
     description: str
     image: NDArray[np.uint8] | None = None
     labels: tuple[str, ...] = ()
+    instance_ids: NDArray[np.int32] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in EXPLORATION_KINDS:
@@ -342,6 +348,7 @@ class ExplorationOption:
         _check_id(self.option_id, _OPTION_LETTER[self.kind], f"id of a {self.kind} option")
         _check_labels(self.labels, f"labels of option {self.option_id}")
         _check_optional_image(self.image, f"image of option {self.option_id}")
+        _check_instance_ids(self.instance_ids, self.image, f"image of option {self.option_id}")
 
 
 # --- replies -------------------------------------------------------------------------------------
@@ -664,6 +671,11 @@ class VisualAnswerer(Protocol):
         the task has no goal image or the answerer cannot tell."""
         ...
 
+    def describe_image(self, image: NDArray[np.uint8], instance_ids: NDArray[np.int32] | None) -> tuple[str, ...]:
+        """The labels of the objects a picture shows (an exploration option's: a frontier's view),
+        as a VLM shown it would name them, most prominent first; empty when it cannot tell."""
+        ...
+
 
 # --- protocols -----------------------------------------------------------------------------------
 
@@ -739,6 +751,7 @@ class ThreeDMemReasoner(Protocol):
         frontiers: Sequence[ExplorationOption],
         current_view: NDArray[np.uint8] | None = None,
         objects: Sequence[ObjectCandidate] = (),
+        previous_option_id: str | None = None,
     ) -> SnapshotChoice:
         """A snapshot that finishes ``task`` (with its answer or goal object) or a frontier.
 
@@ -748,8 +761,57 @@ class ThreeDMemReasoner(Protocol):
             frontiers: the frontier options (all of kind ``"frontier"``).
             current_view: the agent's current forward view, or None.
             objects: the crops of the snapshots' objects (shown for searches).
+            previous_option_id: the frontier chosen at the previous step, or None.
         """
         ...
+
+
+# --- what each query's call carries --------------------------------------------------------------
+
+
+def _goal_image_inputs(task: Task, attach_goal_image: bool) -> list[ImageInput]:
+    if task.goal_image is None or not attach_goal_image:
+        return []
+    return [ImageInput(task.goal_image, "Goal image")]
+
+
+def evidence_images(task: Task, evidence: Evidence, attach_goal_image: bool = True) -> list[ImageInput]:
+    """The images a ``check_termination`` or ``answer`` call carries: the goal image (when
+    attached), every retrieved view, every object crop."""
+    images = _goal_image_inputs(task, attach_goal_image)
+    images += [ImageInput(v.image, f"View {v.view_id}") for v in evidence.views if v.image is not None]
+    images += [ImageInput(o.crop, _object_caption(o)) for o in evidence.objects if o.crop is not None]
+    return images
+
+
+def exploration_images(
+    task: Task, options: Sequence[ExplorationOption], attach_goal_image: bool = True
+) -> list[ImageInput]:
+    """The images a ``choose_exploration`` call carries: the goal image, each option's picture."""
+    return _goal_image_inputs(task, attach_goal_image) + [
+        ImageInput(o.image, f"Option {o.option_id} ({o.kind})") for o in options if o.image is not None
+    ]
+
+
+def snapshot_images(
+    task: Task,
+    snapshots: Sequence[ViewEvidence],
+    frontiers: Sequence[ExplorationOption],
+    current_view: NDArray[np.uint8] | None,
+    objects: Sequence[ObjectCandidate],
+    attach_goal_image: bool = True,
+) -> list[ImageInput]:
+    """The images a 3D-Mem ``choose_snapshot`` call carries, in order (3D-Mem's prompt): the goal
+    image, the current forward view, the snapshots, for searches the crops of ``objects``, every
+    frontier's picture."""
+    images = _goal_image_inputs(task, attach_goal_image)
+    if current_view is not None:
+        images.append(ImageInput(current_view, "Current view"))
+    images += [ImageInput(s.image, f"Snapshot {s.view_id}") for s in snapshots if s.image is not None]
+    if task.is_search:
+        images += [ImageInput(o.crop, _object_caption(o)) for o in objects if o.crop is not None]
+    images += [ImageInput(f.image, f"Frontier {f.option_id}") for f in frontiers if f.image is not None]
+    return images
 
 
 # --- shared rules --------------------------------------------------------------------------------
@@ -1118,15 +1180,10 @@ class LLMReasoner:
         return {"task_kind": task.kind, "task_text": task.text.strip()}
 
     def _goal_images(self, task: Task) -> list[ImageInput]:
-        if task.goal_image is None or not self.config.attach_goal_image:
-            return []
-        return [ImageInput(task.goal_image, "Goal image")]
+        return _goal_image_inputs(task, self.config.attach_goal_image)
 
     def _evidence_images(self, task: Task, evidence: Evidence) -> list[ImageInput]:
-        images = self._goal_images(task)
-        images += [ImageInput(v.image, f"View {v.view_id}") for v in evidence.views if v.image is not None]
-        images += [ImageInput(o.crop, _object_caption(o)) for o in evidence.objects if o.crop is not None]
-        return images
+        return evidence_images(task, evidence, self.config.attach_goal_image)
 
     # -- the queries --
 
@@ -1286,9 +1343,7 @@ class LLMReasoner:
             "options": _bullets([f"{o.option_id} ({o.kind}): {o.description}" for o in options]),
             "previous_choice": previous if previous in by_id else "none",
         }
-        images = self._goal_images(task) + [
-            ImageInput(o.image, f"Option {o.option_id} ({o.kind})") for o in options if o.image is not None
-        ]
+        images = exploration_images(task, options, self.config.attach_goal_image)
         schema = _exploration_schema(options)
         reply, trace = self._ask("choose_exploration", "choose_exploration", values, images, schema)
         chosen = by_id[getattr(reply, "option_id")]
@@ -1335,11 +1390,12 @@ class LLMReasoner:
         frontiers: Sequence[ExplorationOption],
         current_view: NDArray[np.uint8] | None = None,
         objects: Sequence[ObjectCandidate] = (),
+        previous_option_id: str | None = None,
     ) -> SnapshotChoice:
         """Ask ``threedmem_choose``; see :meth:`ThreeDMemReasoner.choose_snapshot`.
 
-        Images in order: the goal image, the current view, the snapshots, for searches the crops
-        of ``objects``, the frontiers. The reply's ``choice`` must be an offered id (re-asked
+        Images as :func:`snapshot_images` lists them. ``previous_option_id`` is not sent: 3D-Mem's
+        prompt asks afresh at every step. The reply's ``choice`` must be an offered id (re-asked
         otherwise). A snapshot chosen for a question without an answer, or for a search without
         one of that snapshot's object ids, is recorded as a violation (the field stays None).
         """
@@ -1349,7 +1405,6 @@ class LLMReasoner:
         if not snapshots and not frontiers:
             raise ConfigError("choose_snapshot needs at least one snapshot or frontier")
         _check_unique([f.option_id for f in frontiers], "frontier ids")
-        crops = [o for o in objects if o.crop is not None] if task.is_search else []
         lines = []
         for snapshot in snapshots:
             line = f"{snapshot.view_id}: {', '.join(snapshot.object_labels) or 'no detected objects'}"
@@ -1357,12 +1412,7 @@ class LLMReasoner:
                 pairs = zip(snapshot.object_ids, snapshot.object_labels)
                 line += "; objects " + ", ".join(f"{i}: {label}" for i, label in pairs)
             lines.append(line)
-        images = self._goal_images(task)
-        if current_view is not None:
-            images.append(ImageInput(current_view, "Current view"))
-        images += [ImageInput(s.image, f"Snapshot {s.view_id}") for s in snapshots if s.image is not None]
-        images += [ImageInput(o.crop, _object_caption(o)) for o in crops]
-        images += [ImageInput(f.image, f"Frontier {f.option_id}") for f in frontiers if f.image is not None]
+        images = snapshot_images(task, snapshots, frontiers, current_view, objects, self.config.attach_goal_image)
         values = {
             **self._task_values(task),
             "snapshots": _bullets(lines),

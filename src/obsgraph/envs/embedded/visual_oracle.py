@@ -374,6 +374,15 @@ class VisualOracle:
         or object is visible."""
         return _Look(self._tables, [self.model_instance_ids(image)], [image.kind], self.config.presence_px).rooms[0]
 
+    def objects_shown(self, image: OracleImage) -> tuple[str, ...]:
+        """The categories of the objects ``image`` shows recognisably (at least ``presence_px``
+        pixels at model resolution), largest first, each once: what a VLM would name when asked
+        what a picture shows (e.g. a frontier's view)."""
+        look = _Look(self._tables, [self.model_instance_ids(image)], [image.kind], self.config.presence_px)
+        shown = sorted(((-count, i) for i, count in look.pixels[0].items()
+                        if look.is_object(i) and count >= self.config.presence_px))
+        return tuple(dict.fromkeys(look.row(i).category for _, i in shown))
+
     # -- answering --------------------------------------------------------------------------------
 
     def answer(self, question: QuestionSpec | EmbeddedQuestion, images: Sequence[OracleImage]) -> OracleAnswer:
