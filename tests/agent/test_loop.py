@@ -8,20 +8,21 @@ import zlib
 import numpy as np
 import pytest
 
-from obsgraph.agent.loop import Agent, AgentConfig, builder_config_for, make_retriever, method_preset
+from obsgraph.agent.loop import METHODS, Agent, AgentConfig, builder_config_for, make_retriever, method_preset
 from obsgraph.agent.trace import EpisodeTrace
+from obsgraph.bench.episode import run_episode
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.core.actions import MoveTo, Stop
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
-from obsgraph.envs.embedded.questions import generate_questions
+from obsgraph.envs.embedded.questions import exact_match, generate_questions
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.builder import GraphBuilder, GraphBuilderConfig
 from obsgraph.perception.embedders import ColorHistogramEmbedder
 from obsgraph.reasoning.llm import Accounting, CallRecord
-from obsgraph.reasoning.offline import OfflineReasoner
+from obsgraph.reasoning.offline import OfflineReasoner, OfflineReasonerConfig
 from obsgraph.reasoning.reasoner import SnapshotChoice, Task, TerminationDecision
 from obsgraph.retrieval.baselines import ThreeDMemRetriever
 from obsgraph.retrieval.hierarchical import HierarchicalRetriever
@@ -112,9 +113,11 @@ def obsgraph_run(world):
 
 def test_episode_ends_within_budget_with_moves_then_one_stop(obsgraph_run):
     agent, actions, walked, _ = obsgraph_run
-    assert isinstance(actions[-1], Stop) and actions[-1].answer
+    # the colour of the kitchen's bottle is not readable within 4 steps at 96 × 72: the budget
+    # ends the episode and the answer is the reasoner's "cannot tell"
+    assert isinstance(actions[-1], Stop) and actions[-1].answer == OfflineReasonerConfig().unknown_answer
     assert all(isinstance(a, MoveTo) for a in actions[:-1])
-    assert len(actions) <= STEPS + 1
+    assert len(actions) == STEPS + 1 and agent.trace().stopped_by == "budget"
     assert agent.is_done
     assert all(0.0 <= w <= 1.0 + 1e-6 for w in walked)  # the env walks at most 1 m per step
 
@@ -123,7 +126,7 @@ def test_trace_is_complete_and_consistent(obsgraph_run):
     agent, actions, walked, _ = obsgraph_run
     trace = agent.trace()
     assert [s.step for s in trace.steps] == list(range(len(actions)))
-    assert trace.answer == actions[-1].answer and trace.stopped_by in ("termination", "budget", "no_options")
+    assert trace.answer == actions[-1].answer
     assert trace.steps[0].frame_indices == tuple(range(7))  # 7 views at the first step
     assert all(len(s.frame_indices) == 3 for s in trace.steps[1:])  # 3 afterwards
     for step, action in zip(trace.steps, actions):
@@ -241,7 +244,7 @@ class GoalReasoner:
     def check_termination(self, task, evidence):
         return TerminationDecision(True, self._goal(), 1.0, "found it")
 
-    def choose_snapshot(self, task, snapshots, frontiers, current_view=None, objects=()):
+    def choose_snapshot(self, task, snapshots, frontiers, current_view=None, objects=(), previous_option_id=None):
         return SnapshotChoice(snapshots[0].view_id, "snapshot", object_id=self._goal(), reason="found it")
 
 
@@ -271,3 +274,93 @@ def test_a_found_search_goal_is_walked_to_before_stopping(world, method):
     xy = env.agent_pose.translation[:2]
     gap = np.hypot(*np.maximum(np.maximum(goal.bbox_min[:2] - xy, xy - goal.bbox_max[:2]), 0.0))
     assert gap <= agent.config.goal_reach_distance_m + 0.15  # within reach (one grid cell of slack)
+
+
+# --- methods answer, 3D-Mem walks to its snapshot, nobody ping-pongs ------------------------------
+
+
+@pytest.fixture(scope="module")
+def answerable_runs(world):
+    """Every method on a question answerable from the start (the living room's TV), 160 × 120."""
+    house, questions = world
+    question = next(q for q in questions if q.kind == "function_object" and q.answer == "tv")
+    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy")))
+    runs = {}
+    for method in METHODS:
+        agent = make_agent(world, method, render=env.render_pose)
+        runs[method] = (agent, run_episode(env, agent, Task("eqa", question.text), max_steps=12))
+    return question, runs
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_method_answers_a_question_it_can_see(answerable_runs, method):
+    question, runs = answerable_runs
+    _, result = runs[method]
+    assert exact_match(result.answer, question), (method, result.answer)
+    assert result.trace.stopped_by == ("snapshot" if method == "3dmem" else "termination")
+
+
+def test_3dmem_walks_to_the_snapshot_it_chose_before_it_stops(answerable_runs):
+    _, runs = answerable_runs
+    agent, result = runs["3dmem"]
+    steps = result.trace.steps
+    chosen = next(i for i, s in enumerate(steps) if s.choice is not None and s.choice.kind == "snapshot")
+    target = np.array(steps[chosen].choice.target_xy)
+    assert chosen < len(steps) - 1  # it walked: the stop came at a later step
+    assert float(np.hypot(*(np.array(steps[chosen].agent_xy) - target))) > agent.config.target_reached_m
+    assert float(np.hypot(*(np.array(steps[-1].agent_xy) - target))) <= agent.config.target_reached_m
+    assert all(not s.queries and s.retrieval is None for s in steps[chosen + 1:])  # no queries while walking
+    assert steps[-1].action.answer == "tv" and steps[-1].stop_reason == "snapshot"  # the answer given at the choice
+
+
+def test_3dmem_that_cannot_reach_its_snapshot_in_time_is_a_budget_out(world):
+    house, questions = world
+    question = next(q for q in questions if q.kind == "function_object" and q.answer == "tv")
+    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy")))
+    agent = make_agent(world, "3dmem", render=env.render_pose)
+    result = run_episode(env, agent, Task("eqa", question.text), max_steps=0)
+    assert result.trace.stopped_by == "budget" and result.answer == "tv"  # answered, but not where 3D-Mem counts it
+
+
+def _longest_alternation(choices):
+    """The longest run of frontier choices alternating between two ids (A B A B ...)."""
+    best = run = 1 if choices else 0
+    for i in range(2, len(choices)):
+        if choices[i] == choices[i - 2] != choices[i - 1]:
+            run = run + 1 if run >= 2 else 3
+        else:
+            run = 2 if choices[i] != choices[i - 1] else 1
+        best = max(best, run)
+    return best
+
+
+def test_longest_alternation_hand_examples():
+    assert _longest_alternation(["F0", "F2", "F0", "F2", "F0"]) == 5
+    assert _longest_alternation(["F0", "F0", "F2", "F2", "F4"]) == 2
+    assert _longest_alternation(["F1", "F2", "F3", "F2", "F3", "F5"]) == 4
+
+
+@pytest.mark.parametrize("method", ["obsgraph", "3dmem"])
+def test_no_frontier_ping_pong_where_it_used_to_happen(method):
+    """A-EQA house 1000, "Where is the fridge?": 3D-Mem used to alternate between F0 and F2 for 48
+    steps. With one persistence rule for every method no choice alternates for more than 3 steps."""
+    from obsgraph.bench.active import AEQAConfig, ActiveSuiteConfig, aeqa_episodes, aeqa_questions, make_embedded_agent
+    from obsgraph.cli.demo import HashedWordEmbedder
+    from obsgraph.envs.embedded.navigation import NavGrid
+
+    config = AEQAConfig(suite=ActiveSuiteConfig(houses=1, seed=1000, room_classifier="oracle"))
+    house = generate_house(1000, config.suite.house_config)
+    nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy, config.suite.env_config.navigation)
+    questions = aeqa_questions(house, config)
+    spec = next(s for s in aeqa_episodes(house, nav, questions, config) if s.question.text == "Where is the fridge?")
+    with EmbeddedEnv(house, config.suite.env_config) as env:
+        perception = embedded_perception(house, questions, config.suite.perception_config)
+        reasoner = OfflineReasoner(HashedWordEmbedder(), perception.visual_answerer)
+        agent = make_embedded_agent(env, method, 50, reasoner, perception)
+        agent.reset(Task("eqa", spec.question.text), house.bounds_xy, 50)
+        from obsgraph.bench.episode import continue_episode
+
+        result = continue_episode(env, agent, env.reset(spec.start_pose), 50)
+    frontiers = [s.choice.option_id for s in result.trace.steps if s.choice is not None and s.choice.kind == "frontier"]
+    assert frontiers and _longest_alternation(frontiers) <= 3, frontiers
+    assert result.trace.stopped_by != "budget" and exact_match(result.trace.answer, spec.question)

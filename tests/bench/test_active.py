@@ -17,10 +17,12 @@ from obsgraph.bench.episode import continue_episode
 from obsgraph.bench.active import (
     MIN_GOAL_IMAGE_FRACTION,
     AEQAConfig,
+    AEQAResult,
     AEQARunner,
     ActiveSuiteConfig,
     GOATConfig,
     GOATRunner,
+    GOATSubtaskResult,
     GoalOracleAnswerer,
     aeqa_episodes,
     aeqa_questions,
@@ -34,6 +36,7 @@ from obsgraph.bench.active import (
     summarise_goat,
 )
 from obsgraph.bench.embedded_oracle import embedded_perception
+from obsgraph.bench.metrics import GOATMetricsConfig, paired_comparison
 from obsgraph.cli.demo import HashedWordEmbedder
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
@@ -214,8 +217,12 @@ def test_aeqa_writes_one_scored_record_per_method(aeqa_run: AEQARunner) -> None:
         assert summary.llm_match == pytest.approx(25.0 * (result.raw_score - 1))
         assert summary.llm_spl == pytest.approx(summary.llm_match * weight)
         assert summary.queries_per_step == pytest.approx(result.n_queries / result.steps)
+    assert summaries[0].method == "obsgraph" and summaries[0].vs_reference is None
+    assert all(s.vs_reference is not None and s.vs_reference.n_pairs == 1 for s in summaries[1:])
+    assert all(s.budget_outs == sum(r.stopped_by == "budget" for r in results[s.method]) for s in summaries)
     table = format_aeqa_table(summaries)
     assert all(m in table for m in METHODS) and "LLM-SPL" in table and "img/VLM q" in table
+    assert "budget-outs" in table and "vs ObsGraph" in table
 
 
 def test_aeqa_resumes_and_refuses_other_settings(aeqa_run: AEQARunner) -> None:
@@ -258,8 +265,11 @@ def test_goat_scores_every_subtask_of_every_method(goat_run: GOATRunner) -> None
         assert summary.success_pct == pytest.approx(100 * np.mean([s.success for s in results[summary.method]]))
         assert summary.spl_pct == pytest.approx(100 * np.mean([s.spl for s in results[summary.method]]))
         assert [k for k, _ in summary.success_pct_by_kind] == ["object", "description", "image"]
+    assert summaries[0].vs_reference is None and all(s.vs_reference.n_pairs == 3 for s in summaries[1:])
+    assert all(s.budget_outs == sum(r.stopped_by == "budget" for r in results[s.method]) for s in summaries)
     table = format_goat_table(summaries)
     assert all(m in table for m in METHODS) and "image S/SPL" in table
+    assert "budget-outs" in table and "vs ObsGraph" in table
 
 
 def test_goat_reruns_an_incomplete_episode_from_its_start(goat_run: GOATRunner) -> None:
@@ -291,6 +301,78 @@ def test_configs_refuse_bad_methods_and_settings() -> None:
         ActiveSuiteConfig(max_steps=0)
 
 
+# --- summaries -------------------------------------------------------------------------------------
+
+
+def _aeqa_result(question_id: str, method: str, raw_score: int, stopped_by: str | None = "termination",
+                 steps: int = 4) -> AEQAResult:
+    return AEQAResult(
+        question_id=question_id, method=method, scene="0", question="What colour is the sofa?",
+        category="attribute recognition", kind="colour", answer="red" if raw_score == 5 else "blue",
+        scored_answer="red" if raw_score == 5 else "blue", reference="red", judge="exact", raw_score=raw_score,
+        correct=raw_score == 5, reference_path_length_m=2.0,
+        agent_path_length_m=3.0, start_xy=(1.0, 1.0), steps=steps, stopped_by=stopped_by, move_failures=0,
+        agent_error=None, n_queries=steps, n_image_queries=1, n_images=2, llm_calls=0, latency_s=0.1)
+
+
+def _goat_result(index: int, method: str, success: bool, stopped_by: str | None = "goal_reached") -> GOATSubtaskResult:
+    return GOATSubtaskResult(
+        subtask_id=f"0-s{index}", method=method, scene="0", episode_id=0, subtask_index=index,
+        kind=("object", "description", "image")[index % 3], goal_text="sofa", goal_instance_ids=(7,),
+        answer="O1" if success else None, found_instance_id=7 if success else None, final_xy=(1.0, 1.0),
+        final_distance_m=0.5 if success else 3.0, shortest_path_length_m=2.0, agent_path_length_m=4.0,
+        success=success, spl=0.5 if success else 0.0, steps=5, stopped_by=stopped_by, move_failures=0,
+        agent_error=None, n_queries=5, n_image_queries=1, n_images=2, llm_calls=0, latency_s=0.1)
+
+
+def test_aeqa_summary_compares_with_obsgraph_and_counts_budget_outs() -> None:
+    ours = [_aeqa_result("0-000", "obsgraph", 5), _aeqa_result("0-001", "obsgraph", 3, "budget"),
+            _aeqa_result("0-002", "obsgraph", 1)]
+    theirs = [_aeqa_result("0-000", "3dmem", 1, "budget"), _aeqa_result("0-001", "3dmem", 3, "budget"),
+              _aeqa_result("0-002", "3dmem", 2, None), _aeqa_result("0-009", "3dmem", 5)]
+    summaries = summarise_aeqa({"3dmem": theirs, "obsgraph": ours, "E1": []}, seed=3)
+    assert [s.method for s in summaries] == ["3dmem", "obsgraph"]
+    them, us = summaries
+    assert (them.budget_outs, us.budget_outs) == (2, 1)  # None (loop guard) and other stops are not budget-outs
+    assert us.vs_reference is None
+    # Points 25·(s − 1) on the shared questions: 0 vs 100, 50 vs 50, 25 vs 0 -> 1 win, 1 loss, 1 tie, mean −25.
+    vs = them.vs_reference
+    assert (vs.n_pairs, vs.wins, vs.losses, vs.ties) == (3, 1, 1, 1) and vs.mean_difference == pytest.approx(-25.0)
+    assert vs == paired_comparison({"0-000": 0.0, "0-001": 50.0, "0-002": 25.0},
+                                   {"0-000": 100.0, "0-001": 50.0, "0-002": 0.0}, seed=3)
+    assert summarise_aeqa({"3dmem": theirs})[0].vs_reference is None  # no reference results
+    lines = format_aeqa_table(summaries).splitlines()
+    header = lines[0]
+    assert "budget-outs" in header and "vs ObsGraph" in header
+    assert lines[2].startswith("3dmem") and f"1/1 -25.0 [{vs.ci_low:.1f}, {vs.ci_high:.1f}]" in lines[2]
+    assert lines[3][header.index("vs ObsGraph"):].split()[0] == "–"
+    budget_end = header.index("budget-outs") + len("budget-outs")  # right-aligned: the cell ends where the name does
+    assert [line[:budget_end].split()[-1] for line in lines[2:]] == ["2", "1"]
+
+
+def test_goat_summary_compares_success_with_obsgraph_and_counts_budget_outs() -> None:
+    ours = [_goat_result(0, "obsgraph", True), _goat_result(1, "obsgraph", True), _goat_result(2, "obsgraph", False)]
+    theirs = [_goat_result(0, "E2", False, "budget"), _goat_result(1, "E2", True), _goat_result(2, "E2", True),
+              _goat_result(3, "E2", False, "budget"), _goat_result(4, "E2", False, "budget")]
+    summaries = summarise_goat({"obsgraph": ours, "E2": theirs}, GOATMetricsConfig(1.0), seed=5)
+    us, them = summaries
+    assert (us.budget_outs, them.budget_outs) == (0, 3) and us.vs_reference is None
+    vs = them.vs_reference  # subtasks 0..2: lost 0, tied 1, won 2 -> mean (−100 + 0 + 100)/3 = 0
+    assert (vs.n_pairs, vs.wins, vs.losses, vs.ties) == (3, 1, 1, 1) and vs.mean_difference == pytest.approx(0.0)
+    assert vs == paired_comparison({"0-s0": 0, "0-s1": 100, "0-s2": 100}, {"0-s0": 100, "0-s1": 100, "0-s2": 0},
+                                   seed=5)
+    assert summarise_goat({"obsgraph": ours, "E2": theirs})[1].vs_reference == paired_comparison(
+        {"0-s0": 0, "0-s1": 100, "0-s2": 100}, {"0-s0": 100, "0-s1": 100, "0-s2": 0})  # seed 0 by default
+    assert summarise_goat({"E2": theirs})[0].vs_reference is None
+    lines = format_goat_table(summaries).splitlines()
+    header = lines[0]
+    assert "budget-outs" in header and "vs ObsGraph" in header
+    assert lines[2][header.index("vs ObsGraph"):].split()[0] == "–"
+    assert f"1/1 +0.0 [{vs.ci_low:.1f}, {vs.ci_high:.1f}]" in lines[3]
+    budget_end = header.index("budget-outs") + len("budget-outs")
+    assert [line[:budget_end].split()[-1] for line in lines[2:]] == ["0", "3"]
+
+
 # --- CLI -------------------------------------------------------------------------------------------
 
 
@@ -303,6 +385,8 @@ def test_cli_a_eqa_prints_the_table_and_writes_the_summary(tmp_path: Path, capsy
     assert "LLM-Match" in printed and "obsgraph" in printed and "3dmem" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert [m["method"] for m in summary["methods"]] == ["obsgraph", "3dmem"]
+    assert summary["methods"][0]["vs_reference"] is None and summary["methods"][1]["vs_reference"]["n_pairs"] == 1
+    assert all(isinstance(m["budget_outs"], int) for m in summary["methods"])
     assert main(["bench", "a-eqa", *TINY_CLI, "--method", "obsgraph,3dmem", "--questions-per-house", "1",
                  "--out", str(out)]) == 0
     assert "0 episodes run now" in capsys.readouterr().out

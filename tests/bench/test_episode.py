@@ -92,8 +92,14 @@ def test_oracle_visual_answerer_reads_the_evidence_images(world):
     assert reply.answer == direct.answer and reply.limitation == direct.limitation
     if direct.image_indices:
         assert reply.view_id == f"V{frames[direct.image_indices[0]].frame_index}"
-    crop = ObjectCandidate("O1", "thing", crop=frames[0].rgb[:10, :10], crop_instance_ids=frames[0].instance_ids[:10, :10])
-    assert answerer.answer(task, Evidence(objects=(crop,))).confidence <= 1.0
+    # a crop is shown to the oracle as a crop: the same answer as the oracle's on that crop
+    frame = frames[0]
+    crop = ObjectCandidate("O1", "thing", crop=frame.rgb[:40, :40], crop_instance_ids=frame.instance_ids[:40, :40])
+    direct_crop = VisualOracle.from_house(house).answer_arrays(
+        question, [(frame.rgb[:40, :40], frame.instance_ids[:40, :40], "crop")])
+    from_crop = answerer.answer(task, Evidence(objects=(crop,)))
+    assert (from_crop.answer, from_crop.limitation) == (direct_crop.answer, direct_crop.limitation)
+    assert from_crop.view_id is None  # a crop names no view
     with pytest.raises(ConfigError):
         answerer.answer(Task("eqa", "What is not a generated question?"), Evidence(views=views))
     assert answerer.answer(Task("goat_object", "bed"), Evidence(views=views)).answer is None

@@ -18,11 +18,13 @@ from obsgraph.bench.metrics import (
     aggregate_aeqa,
     aggregate_goat,
     aggregate_llm_match,
+    PairedComparison,
     bootstrap_ci,
     goat_spl,
     goat_success,
     llm_match_score,
     llm_spl_weight,
+    paired_comparison,
 )
 from obsgraph.core import ConfigError, FormatError, config_from_dict
 
@@ -217,6 +219,88 @@ def test_bootstrap_ci_errors() -> None:
         bootstrap_ci([1.0], n=0)
     with pytest.raises(ConfigError, match="alpha"):
         bootstrap_ci([1.0], alpha=1.0)
+
+
+# -- paired comparison ----------------------------------------------------------------------
+
+_METHOD = {"a": 100.0, "b": 50.0, "c": 0.0, "d": 75.0, "only-method": 100.0}
+_REFERENCE = {"d": 0.0, "c": 25.0, "b": 50.0, "a": 50.0, "only-reference": 0.0}
+
+
+def test_paired_comparison_by_hand() -> None:
+    c = paired_comparison(_METHOD, _REFERENCE, n=2000, seed=4)
+    # Shared a, b, c, d: differences +50, 0, −25, +75 -> 2 wins (a, d), 1 loss (c), 1 tie (b), mean 100/4.
+    assert (c.n_pairs, c.wins, c.losses, c.ties) == (4, 2, 1, 1)
+    assert c.mean_difference == pytest.approx(25.0)
+    assert c.ci_low < c.mean_difference < c.ci_high and -25.0 <= c.ci_low and c.ci_high <= 75.0
+    # The interval is the bootstrap of the pairs' differences in sorted id order, with the same draws.
+    assert (c.ci_low, c.ci_high) == bootstrap_ci([50.0, 0.0, -25.0, 75.0], n=2000, seed=4)
+    assert c.format_short() == f"2/1 +25.0 [{c.ci_low:.1f}, {c.ci_high:.1f}]"
+    # The reverse: wins and losses swap, the difference changes sign.
+    back = paired_comparison(_REFERENCE, _METHOD, n=2000, seed=4)
+    assert (back.wins, back.losses, back.ties) == (1, 2, 1) and back.mean_difference == pytest.approx(-25.0)
+
+
+def test_paired_comparison_pairs_only_shared_ids_in_a_fixed_order() -> None:
+    c = paired_comparison(_METHOD, _REFERENCE)
+    others = paired_comparison({**_METHOD, "only-method": 0.0, "x": 5.0}, {**_REFERENCE, "only-reference": 100.0})
+    assert others == c  # unshared ids change nothing
+    assert paired_comparison(dict(reversed(_METHOD.items())), _REFERENCE) == c  # the mappings' order neither
+    assert paired_comparison({"a": 100.0, "z": 0.0}, {"a": 0.0, "y": 100.0}).n_pairs == 1
+
+
+def test_paired_comparison_interval_is_the_point_when_differences_are_equal() -> None:
+    c = paired_comparison({"a": 30.0, "b": 80.0, "c": 100.0}, {"a": 20.0, "b": 70.0, "c": 90.0})
+    assert c == PairedComparison(3, 3, 0, 0, 10.0, 10.0, 10.0)
+    one = paired_comparison({"q": 0.0}, {"q": 100.0})
+    assert one == PairedComparison(1, 0, 1, 0, -100.0, -100.0, -100.0)
+    assert one.format_short() == "0/1 -100.0 [-100.0, -100.0]"
+    same = paired_comparison({"q": 50, "r": 0}, {"q": 50, "r": 0})
+    assert (same.ties, same.mean_difference, same.ci_low, same.ci_high) == (2, 0.0, 0.0, 0.0)
+
+
+def test_paired_comparison_is_seeded() -> None:
+    method = {str(i): float(i % 7) * 10 for i in range(40)}
+    reference = {str(i): float(i % 5) * 10 for i in range(40)}
+    assert paired_comparison(method, reference, seed=3) == paired_comparison(method, reference, seed=3)
+    assert paired_comparison(method, reference, seed=3) != paired_comparison(method, reference, seed=4)
+    narrow = paired_comparison(method, reference, seed=3, alpha=0.5)
+    wide = paired_comparison(method, reference, seed=3)
+    assert wide.ci_low <= narrow.ci_low <= narrow.mean_difference <= narrow.ci_high <= wide.ci_high
+
+
+@settings(max_examples=40, deadline=None)
+@given(pairs=st.dictionaries(st.text(min_size=1, max_size=4), st.tuples(st.integers(0, 4), st.integers(0, 4)),
+                             min_size=1, max_size=30),
+       seed=st.integers(0, 2**32 - 1))
+def test_paired_comparison_properties(pairs: dict[str, tuple[int, int]], seed: int) -> None:
+    method = {k: 25.0 * m for k, (m, _) in pairs.items()}
+    reference = {k: 25.0 * r for k, (_, r) in pairs.items()}
+    c = paired_comparison(method, reference, n=200, seed=seed)
+    differences = [method[k] - reference[k] for k in pairs]
+    assert c.n_pairs == len(pairs) == c.wins + c.losses + c.ties
+    assert c.wins == sum(d > 0 for d in differences) and c.losses == sum(d < 0 for d in differences)
+    assert c.mean_difference == pytest.approx(float(np.mean(differences)))
+    assert min(differences) - 1e-9 <= c.ci_low <= c.ci_high <= max(differences) + 1e-9
+
+
+def test_paired_comparison_errors() -> None:
+    with pytest.raises(ConfigError, match="no item id is scored under both"):
+        paired_comparison({"a": 1.0}, {"b": 1.0})
+    with pytest.raises(ConfigError, match="no item id"):
+        paired_comparison({}, {})
+    with pytest.raises(ConfigError, match="positive integer"):
+        paired_comparison({"a": 1.0}, {"a": 1.0}, n=0)
+    with pytest.raises(ConfigError, match="alpha"):
+        paired_comparison({"a": 1.0}, {"a": 1.0}, alpha=0.0)
+    with pytest.raises(ConfigError, match=r"method_scores\['a'\].*finite"):
+        paired_comparison({"a": math.nan}, {"a": 1.0})
+    with pytest.raises(ConfigError, match=r"reference_scores\['a'\].*real number"):
+        paired_comparison({"a": 1.0}, {"a": "high"})  # type: ignore[dict-item]
+    with pytest.raises(ConfigError, match="real number"):
+        paired_comparison({"a": True}, {"a": 1.0})
+    with pytest.raises(ConfigError, match="must map item ids"):
+        paired_comparison([1.0], {"a": 1.0})  # type: ignore[arg-type]
 
 
 # -- real data (skipped without ../shared/data) ---------------------------------------------------

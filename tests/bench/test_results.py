@@ -8,12 +8,14 @@ from pathlib import Path
 
 import pytest
 
+from obsgraph.bench.metrics import PairedComparison, paired_comparison
 from obsgraph.bench.results import (
     QueryRecord,
     QuestionResult,
     ResultStore,
     format_markdown,
     format_table,
+    format_vs_reference,
     summarise,
     write_summary,
 )
@@ -80,6 +82,32 @@ def test_summary_scores_categories_and_costs_by_hand() -> None:
     assert s.tokens_per_question == pytest.approx(30.0)
     assert 0.0 <= s.ci_low <= s.score <= s.ci_high <= 100.0
     assert summaries[1].score == 0.0 and (summaries[1].ci_low, summaries[1].ci_high) == (0.0, 0.0)
+    # blind scored 0 where obsgraph scored 100, 0, 100: no wins, 2 losses, 1 tie, mean −200/3.
+    assert s.vs_reference is None
+    vs = summaries[1].vs_reference
+    assert vs is not None and (vs.n_pairs, vs.wins, vs.losses, vs.ties) == (3, 0, 2, 1)
+    assert vs.mean_difference == pytest.approx(-200 / 3) and vs.ci_low <= vs.mean_difference <= vs.ci_high
+
+
+def test_the_comparison_with_obsgraph_pairs_the_questions_both_answered() -> None:
+    ours = [result("1", 100.0), result("2", 0.0), result("3", 100.0)]
+    other = [result("2", 100.0, method="E1"), result("3", 50.0, method="E1"), result("9", 0.0, method="E1")]
+    summaries = summarise({"E1": other, "obsgraph": ours}, n_bootstrap=500, seed=7)
+    assert [s.method for s in summaries] == ["E1", "obsgraph"]
+    assert summaries[0].vs_reference == paired_comparison({"2": 100.0, "3": 50.0}, {"2": 0.0, "3": 100.0}, 500, 7)
+    assert summaries[0].vs_reference.n_pairs == 2 and summaries[1].vs_reference is None
+    # No reference results (or none shared): nothing to compare with.
+    assert all(s.vs_reference is None for s in summarise({"E1": other, "blind": ours}))
+    assert all(s.vs_reference is None for s in summarise({"E1": other, "obsgraph": []}))
+    assert summarise({"E1": other[2:], "obsgraph": ours})[0].vs_reference is None
+    with pytest.raises(FormatError, match="appears twice"):
+        summarise({"obsgraph": [result("1", 100.0), result("1", 0.0)]})
+
+
+def test_the_vs_obsgraph_cell() -> None:
+    assert format_vs_reference(None) == "–"
+    assert format_vs_reference(PairedComparison(42, 12, 30, 0, -7.5, -12.14, -2.86)) == "12/30 -7.5 [-12.1, -2.9]"
+    assert format_vs_reference(PairedComparison(2, 1, 0, 1, 25.0, 0.0, 50.0)) == "1/0 +25.0 [0.0, 50.0]"
 
 
 def test_the_table_is_aligned_and_the_files_are_written(tmp_path: Path) -> None:
@@ -89,7 +117,13 @@ def test_the_table_is_aligned_and_the_files_are_written(tmp_path: Path) -> None:
     assert len({len(line) for line in table[:4]}) == 1  # header, rule and rows line up
     assert table[2].split()[:3] == ["obsgraph", "1", "100.0"] and table[3].split()[2] == "0.0"
     assert table[-1].startswith("categories: object.rec = object recognition")
+    vs_column = table[0].index("vs ObsGraph")
+    assert table[2][vs_column:].split()[0] == "–" and "0/1 -100.0 [-100.0, -100.0]" in table[3]
     json_path, md_path = write_summary(ResultStore(tmp_path), summaries)
-    assert json.loads(json_path.read_text())["methods"][0]["score"] == 100.0
+    written = json.loads(json_path.read_text())["methods"]
+    assert written[0]["score"] == 100.0 and written[0]["vs_reference"] is None
+    assert written[1]["vs_reference"] == {"n_pairs": 1, "wins": 0, "losses": 1, "ties": 0, "mean_difference": -100.0,
+                                          "ci_low": -100.0, "ci_high": -100.0}
+    assert "| vs ObsGraph |" in md_path.read_text() and "| 0/1 -100.0 [-100.0, -100.0] |" in md_path.read_text()
     assert md_path.read_text() == format_markdown(summaries) and "| obsgraph | 1 | 100.0 |" in md_path.read_text()
     assert format_table(()) == "no results"

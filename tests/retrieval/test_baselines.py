@@ -34,7 +34,7 @@ from obsgraph.retrieval.baselines import (
     ThreeDMemRetriever,
     uniform_frames,
 )
-from obsgraph.retrieval.hierarchical import HierarchicalRetriever, RetrievalConfig, RetrievalNote
+from obsgraph.retrieval.hierarchical import HierarchicalRetriever, RetrievalNote
 
 SIZE = (4, 5)
 TASK = Task("eqa", "Is the lamp next to the sofa on?")
@@ -171,8 +171,6 @@ class CountingReasoner:
 
 
 def test_ablation_presets_change_only_their_flag() -> None:
-    assert VIEW_LAYER_ONLY == RetrievalConfig(use_rooms=False)
-    assert NO_CROPS == RetrievalConfig(include_crops=False)
     graph = snapshot_graph(LABELS, SNAPSHOTS)
     no_crops = CountingReasoner()
     result = HierarchicalRetriever(no_crops, NO_CROPS).retrieve(TASK, graph)

@@ -47,9 +47,14 @@ object id. The agent walks to the navigable point nearest that object's box (cho
 (:func:`builder_config_for`), the retriever is 3D-Mem's prefilter, the options are frontiers
 only, and when the reasoner implements
 :class:`~obsgraph.reasoning.reasoner.ThreeDMemReasoner` its single ``choose_snapshot`` query
-decides both: an answering snapshot ends a question, a frontier is walked to; for a search, the
-chosen snapshot's goal object is approached like ObsGraph's (3D-Mem navigates to the object it
-chose before it stops). **E1** never
+decides both (given the previous frontier, so the offline reasoner's persistence rule applies
+to it as to ObsGraph's choices): a frontier is walked to; a snapshot chosen with an answer (a
+question) or a goal object (a search) is a commitment, as in 3D-Mem's own loop: the agent walks to
+the snapshot's observation point (questions) or to the object (searches) without further queries,
+and stops there with the answer given at the choice; when the budget ends first, it stops with
+that answer as a budget-out (3D-Mem counts an episode only when the snapshot is reached). Its
+evidence has object crops for searches only (3D-Mem's GOAT prompt shows each snapshot's objects,
+its A-EQA prompt none). **E1** never
 activates room exploration; **E2** never activates view refinement.
 """
 
@@ -142,6 +147,8 @@ class AgentConfig:
         target_reached_m: a target counts as reached within this distance of the agent.
         min_progress_m: a step that moves the agent less than this towards its target made no
             progress.
+        snapshot_observe_distance_m: 3D-Mem walks to a chosen snapshot's observation point this
+            far beyond its objects' extent (3D-Mem's A-EQA ``final_observe_distance``, 0.75 m).
     """
 
     method: Method = "obsgraph"
@@ -154,13 +161,14 @@ class AgentConfig:
     goal_reach_distance_m: float = 1.0
     target_reached_m: float = 0.5
     min_progress_m: float = 0.05
+    snapshot_observe_distance_m: float = 0.75
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ConfigError(f"AgentConfig.method must be one of {METHODS}, got {self.method!r}")
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 0:
             raise ConfigError(f"AgentConfig.max_steps must be a non-negative integer, got {self.max_steps!r}")
-        for name in ("goal_reach_distance_m", "target_reached_m", "min_progress_m"):
+        for name in ("goal_reach_distance_m", "target_reached_m", "min_progress_m", "snapshot_observe_distance_m"):
             distance = getattr(self, name)
             if isinstance(distance, bool) or not isinstance(distance, (int, float)) or not (
                 math.isfinite(distance) and distance > 0
@@ -224,6 +232,25 @@ class _CurrentTarget:
     target: NavigationTarget
 
 
+@dataclass(frozen=True, slots=True)
+class _Commitment:
+    """3D-Mem's chosen snapshot, walked to without further queries.
+
+    Attributes:
+        snapshot_id: the chosen snapshot.
+        answer: the answer given with the choice (a question) or the goal object (a search).
+        reason: the reasoner's reason.
+        target_xy: the snapshot's observation point (questions; searches walk to the object).
+        target_yaw: the heading there, towards the snapshot's objects.
+    """
+
+    snapshot_id: str
+    answer: str
+    reason: str
+    target_xy: tuple[float, float]
+    target_yaw: float
+
+
 class Agent:
     """The task-aware loop (module docstring); components are injected by the composition root.
 
@@ -277,6 +304,7 @@ class Agent:
         self._step = 0
         self._max_steps = config.max_steps
         self._current: _CurrentTarget | None = None
+        self._commitment: _Commitment | None = None
         self._excluded: set[str] = set()
         self._spent: set[str] = set()
         self._pending_notes: list[str] = []
@@ -366,6 +394,7 @@ class Agent:
         self._step = 0
         self._max_steps = self.config.max_steps if max_steps is None else max_steps
         self._current = None
+        self._commitment = None
         self._excluded = set()
         self._spent = set()
         self._pending_notes = []
@@ -414,9 +443,11 @@ class Agent:
         queries = state.queries
         self._observe(observations, agent_xy)
         graph = self._builder.graph
+        if self._commitment is not None:
+            return self._walk_to_snapshot(task, graph, agent_xy, state)
         retrieval = self._retriever.retrieve(task, graph)
         queries.extend(e for e in retrieval.trace if isinstance(e, QueryTrace))
-        evidence = retrieval.evidence(graph, self._include_crops)
+        evidence = retrieval.evidence(graph, self._include_crops(task))
         state.summary = _retrieval_summary(retrieval)
 
         if self.config.method != "3dmem" and not retrieval.is_empty:
@@ -448,17 +479,14 @@ class Agent:
             snapshot = self._reasoner.choose_snapshot(
                 task, evidence.views, [_reasoning_option(o) for o in offered],
                 current_view=observations[-1].rgb if observations else None, objects=evidence.objects,
+                previous_option_id=self._previous_option_id(offered),
             )
             queries.extend(t for t in (snapshot.trace,) if t is not None)
             if snapshot.kind == "snapshot":
                 answer = snapshot.object_id if task.is_search else snapshot.answer
-                if answer and task.is_search:
-                    goal = self._goal_target(graph, answer, agent_xy, snapshot.reason)
-                    if goal is None:
-                        return self._finish(Stop(answer), "goal_reached", state)
-                    return self._move(goal, state)
                 if answer:
-                    return self._finish(Stop(answer), "snapshot", state)
+                    self._commitment = self._commit(graph, snapshot.option_id, answer, snapshot.reason, task, agent_xy)
+                    return self._walk_to_snapshot(task, graph, agent_xy, state)
                 notes.append(f"snapshot {snapshot.option_id} was chosen without an answer: exploring on")
                 chosen_id, reason, refinement = offered[0].option_id, "no frontier was chosen", None
             else:
@@ -481,9 +509,12 @@ class Agent:
 
     # ----------------------------------------------------------------------------- steps
 
-    @property
-    def _include_crops(self) -> bool:
-        return self.config.method == "3dmem" or self.config.retrieval.include_crops
+    def _include_crops(self, task: Task) -> bool:
+        """Whether evidence carries object crops: ObsGraph's retrieval setting; 3D-Mem's prompt has
+        crops for searches only (its GOAT prompt shows each snapshot object; its A-EQA prompt none)."""
+        if self.config.method == "3dmem":
+            return task.is_search
+        return self.config.retrieval.include_crops
 
     def _get_task(self) -> Task:
         if self._task is None:
@@ -569,7 +600,8 @@ class Agent:
         if self._render_view is not None:
             for frontier in frontiers:
                 if not frontier.has_image:
-                    self._tracker.attach_image(frontier.id, self._render_view(frontier.view_pose).rgb)
+                    view = self._render_view(frontier.view_pose)
+                    self._tracker.attach_image(frontier.id, view.rgb, view.instance_ids)
         frontiers = list(self._tracker.frontiers)
         rooms: tuple[NodeId, ...] = ()
         agent_room = None
@@ -681,6 +713,57 @@ class Agent:
         return ChoiceRecord(object_text, "goal", reason, (x, y), math.atan2(centre[1] - y, centre[0] - x),
                             f"the navigable point nearest {object_text} ({obj.label})")
 
+    def _commit(self, graph: SceneGraph, snapshot_id: str, answer: str, reason: str, task: Task,
+                agent_xy: NDArray[np.float64]) -> _Commitment:
+        """3D-Mem's target for a chosen snapshot: for a question, its observation point (3D-Mem's
+        ``get_proper_observe_point`` / ``get_proper_snapshot_observation_point``): a navigable
+        cell of the agent's island ``snapshot_observe_distance_m`` beyond the cluster's extent from
+        the centre of the snapshot's objects, on the side the snapshot was taken from (the
+        nearest such cell to where it was taken); where it was taken when no cell fits. For a
+        search the object itself is approached (:meth:`_goal_target`)."""
+        view = graph.get_view(reasoning.normalise_id(snapshot_id))
+        camera_xy = np.asarray(view.world_T_cam.translation[:2], dtype=np.float64)
+        members = view.represented_object_ids or view.object_ids
+        if task.is_search or not members:
+            return _Commitment(snapshot_id, answer, reason, (float(camera_xy[0]), float(camera_xy[1])), 0.0)
+        centres = np.array([(np.asarray(graph.get_object(o).bbox_min[:2]) + np.asarray(graph.get_object(o).bbox_max[:2]))
+                            / 2.0 for o in members])
+        centre = centres.mean(axis=0)
+        distance = self.config.snapshot_observe_distance_m + float(np.max(np.hypot(*(centres - centre).T)))
+        target = camera_xy
+        cells = np.argwhere(self.occupancy.navigable_island(agent_xy))
+        if len(cells):
+            points = self.occupancy.cell_to_world(cells)
+            ring = np.abs(np.hypot(*(points - centre).T) - distance) <= self.occupancy.config.cell_size_m
+            if ring.any():
+                candidates = points[ring]
+                target = candidates[int(np.argmin(np.hypot(*(candidates - camera_xy).T)))]
+        yaw = math.atan2(centre[1] - target[1], centre[0] - target[0])
+        return _Commitment(snapshot_id, answer, reason, (float(target[0]), float(target[1])), yaw)
+
+    def _walk_to_snapshot(self, task: Task, graph: SceneGraph, agent_xy: NDArray[np.float64],
+                          state: _StepState) -> AgentDecision:
+        """A step towards 3D-Mem's committed snapshot (no queries): stop with its answer on
+        arrival, or at the budget (a budget-out: 3D-Mem counts only arrivals)."""
+        commitment = self._commitment
+        assert commitment is not None
+        if task.is_search:
+            goal = self._goal_target(graph, commitment.answer, agent_xy, commitment.reason)
+            if goal is None:
+                return self._finish(Stop(commitment.answer), "goal_reached", state)
+        else:
+            x, y = commitment.target_xy
+            if math.hypot(x - agent_xy[0], y - agent_xy[1]) <= self.config.target_reached_m:
+                return self._finish(Stop(commitment.answer), "snapshot", state)
+            goal = ChoiceRecord(commitment.snapshot_id, "snapshot", commitment.reason, commitment.target_xy,
+                                commitment.target_yaw, f"the observation point of {commitment.snapshot_id}",
+                                continued=bool(self._steps and self._steps[-1].choice is not None
+                                               and self._steps[-1].choice.kind == "snapshot"))
+        if self._step >= self._max_steps:
+            state.notes.append(f"the budget ended before {commitment.snapshot_id} was reached")
+            return self._finish(Stop(commitment.answer), "budget", state)
+        return self._move(goal, state)
+
     # ----------------------------------------------------------------------------- endings
 
     def _answer_and_stop(self, why: StopReason, task: Task, evidence: Evidence, state: _StepState) -> AgentDecision:
@@ -765,9 +848,12 @@ def _option_record(option: ExplorationOption) -> OptionRecord:
 
 
 def _reasoning_option(option: ExplorationOption) -> reasoning.ExplorationOption:
-    """The reasoning layer's record of an option: its first picture only."""
+    """The reasoning layer's record of an option: its first picture only (with its instance ids
+    when the frames carry them)."""
     image = np.array(option.images[0]) if option.images else None
-    return reasoning.ExplorationOption(option.option_id, option.kind, option.description, image, option.labels)
+    ids = option.image_instance_ids[0] if image is not None and option.image_instance_ids else None
+    return reasoning.ExplorationOption(option.option_id, option.kind, option.description, image, option.labels,
+                                       None if ids is None else np.asarray(ids, dtype=np.int32))
 
 
 def _context(graph: SceneGraph, agent_xy: ArrayLike, builder: GraphBuilder) -> str:

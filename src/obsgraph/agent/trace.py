@@ -235,7 +235,8 @@ class StepTrace:
         graph_rooms: rooms in the graph after the update.
         graph_views: views in the graph after the update.
         graph_objects: objects in the graph after the update.
-        retrieval: what retrieval returned.
+        retrieval: what retrieval returned, or None when it was not asked (3D-Mem walking to its
+            chosen snapshot).
         termination: the termination decision, or None when not asked (nothing retrieved, or
             3D-Mem, whose snapshot choice decides termination).
         activated_kinds: the option kinds whose activation rule held.
@@ -257,7 +258,7 @@ class StepTrace:
     graph_rooms: int
     graph_views: int
     graph_objects: int
-    retrieval: RetrievalSummary
+    retrieval: RetrievalSummary | None
     termination: TerminationRecord | None
     activated_kinds: tuple[str, ...]
     options: tuple[OptionRecord, ...]
@@ -361,7 +362,8 @@ def _step_from_dict(data: dict[str, Any]) -> StepTrace:
         graph_rooms=int(data["graph_rooms"]),
         graph_views=int(data["graph_views"]),
         graph_objects=int(data["graph_objects"]),
-        retrieval=RetrievalSummary(**{k: tuple(v) for k, v in data["retrieval"].items()}),
+        retrieval=None if data["retrieval"] is None else RetrievalSummary(
+            **{k: tuple(v) for k, v in data["retrieval"].items()}),
         termination=None if termination is None else TerminationRecord(**termination),
         activated_kinds=tuple(data["activated_kinds"]),
         options=tuple(OptionRecord(**{**o, "target_xy": _xy(o["target_xy"])}) for o in data["options"]),

@@ -21,8 +21,10 @@ composed by :func:`make_embedded_agent` (also used by ``obsgraph demo``).
   one navigation cell.
 - *Score*: ``judge="exact"`` gives LLM-Match mark 5 (exact answer) or 1, ``"llm-match"`` the
   reasoner's judge mark; ``"auto"`` is LLM-Match with an LLM ledger, else exact. LLM-Match and
-  LLM-SPL come from :func:`~obsgraph.bench.metrics.aggregate_aeqa`; an episode without an answer
-  has ``p = ∞`` and mark 1 (no blind fallback).
+  LLM-SPL come from :func:`~obsgraph.bench.metrics.aggregate_aeqa`. An episode that ends on its
+  budget is a *budget-out*, for every method: it is scored, as in 3D-Mem's protocol, with the
+  blind answer (the reasoner asked with no evidence; offline that is "unknown", so mark 1 until
+  the blind answer has priors) and ``p = ∞`` (SPL 0); summaries count budget-outs per method.
 
 **GOAT** (:class:`GOATRunner`). One episode per house of ``subtasks_per_episode`` subtasks, kinds
 cycling object → description → image, each on an object of another category, drawn with
@@ -73,12 +75,18 @@ from tqdm import tqdm
 from obsgraph.agent.loop import METHODS, Agent, AgentConfig, Method, builder_config_for, make_retriever
 from obsgraph.agent.trace import EpisodeTrace
 from obsgraph.bench.datasets import GOATKind
-from obsgraph.bench.em_eqa import ReasonerFactory
-from obsgraph.bench.embedded_oracle import EmbeddedPerception, OracleVisualAnswerer, embedded_perception
+from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, ReasonerFactory
+from obsgraph.bench.embedded_oracle import (
+    EmbeddedPerception,
+    EmbeddedPerceptionConfig,
+    OracleVisualAnswerer,
+    embedded_perception,
+)
 from obsgraph.bench.episode import EpisodeResult, continue_episode
 from obsgraph.bench.metrics import (
     AEQAOutcome,
     GOATMetricsConfig,
+    PairedComparison,
     SubtaskOutcome,
     aggregate_aeqa,
     aggregate_goat,
@@ -86,7 +94,14 @@ from obsgraph.bench.metrics import (
     goat_spl,
     goat_success,
 )
-from obsgraph.bench.results import JudgeKind, ResultStore, aligned_table, atomic_write_text
+from obsgraph.bench.results import (
+    JudgeKind,
+    ResultStore,
+    aligned_table,
+    atomic_write_text,
+    format_vs_reference,
+    paired_against_reference,
+)
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, base_pose
@@ -165,18 +180,24 @@ class ActiveSuiteConfig:
         rig_height: rig image height (pixels).
         renderer: ``"auto"``, ``"mujoco"`` or ``"numpy"``.
         max_steps: the agent's move budget per episode (per subtask for GOAT).
+        room_classifier: where the room layer's types come from: ``"minilm"`` (the detected
+            labels, as a real system's; the default) or ``"oracle"`` (ground truth, an ablation;
+            :mod:`~obsgraph.bench.embedded_oracle`).
     """
 
     houses: int = 10
-    seed: int = 1000
+    seed: int = DEVELOPMENT_SEED
     n_rooms: int | None = None
     object_density: float = 1.0
     rig_width: int = 320
     rig_height: int = 240
     renderer: Literal["auto", "mujoco", "numpy"] = "auto"
     max_steps: int = 50
+    room_classifier: Literal["minilm", "oracle"] = "minilm"
 
     def __post_init__(self) -> None:
+        if self.room_classifier not in ("minilm", "oracle"):
+            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
         if self.houses < 1 or self.seed < 0 or self.max_steps < 1:
             raise ConfigError(f"houses and max_steps must be >= 1 and seed >= 0, got {self.houses}, "
                               f"{self.max_steps}, {self.seed}")
@@ -200,6 +221,11 @@ class ActiveSuiteConfig:
     def house_seeds(self) -> tuple[int, ...]:
         """The house seeds, ascending."""
         return tuple(range(self.seed, self.seed + self.houses))
+
+    @property
+    def perception_config(self) -> EmbeddedPerceptionConfig:
+        """The oracle perception's settings (the room classifier)."""
+        return EmbeddedPerceptionConfig(room_classifier=self.room_classifier)
 
 
 def _check_methods(methods: Sequence[str]) -> None:
@@ -455,6 +481,9 @@ class AEQAResult:
         category: its OpenEQA category.
         kind: its template.
         answer: the agent's answer, or None when it gave none.
+        scored_answer: the answer that was scored: the agent's, or for a budget-out the blind
+            answer (the reasoner asked with no evidence, as 3D-Mem's protocol scores an episode
+            that ends on its budget).
         reference: the reference answer.
         judge: ``"exact"`` or ``"llm-match"``.
         raw_score: the LLM-Match mark, 1–5.
@@ -480,6 +509,7 @@ class AEQAResult:
     category: str
     kind: str
     answer: str | None
+    scored_answer: str | None
     reference: str
     judge: str
     raw_score: int
@@ -499,11 +529,16 @@ class AEQAResult:
 
     @property
     def answered(self) -> bool:
-        """Whether the agent gave an answer."""
-        return bool(self.answer and self.answer.strip())
+        """Whether the agent gave an answer before its budget ended."""
+        return bool(self.answer and self.answer.strip()) and not self.budget_out
+
+    @property
+    def budget_out(self) -> bool:
+        """Whether the episode ended on the step budget."""
+        return self.stopped_by == "budget"
 
     def outcome(self) -> AEQAOutcome:
-        """The metrics record (``p = ∞`` when unanswered)."""
+        """The metrics record (``p = ∞`` when unanswered or out of budget: SPL 0)."""
         return AEQAOutcome(self.question_id, self.category, self.raw_score, self.reference_path_length_m,
                            self.agent_path_length_m if self.answered else math.inf)
 
@@ -596,7 +631,7 @@ class AEQARunner:
                     continue
                 bar.set_postfix(house=seed)
                 with EmbeddedEnv(house, suite.env_config) as env:
-                    perception = embedded_perception(house, questions)
+                    perception = embedded_perception(house, questions, suite.perception_config)
                     reasoner = self._make_reasoner(perception.visual_answerer)
                     run = _HouseRun(house, env, perception, reasoner)
                     for spec, method in pending:
@@ -618,17 +653,21 @@ class AEQARunner:
         outcome = continue_episode(run.env, agent, run.env.reset(spec.start_pose), budget)
         self.store.write_trace(method, question.question_id, outcome.trace)
         answer = outcome.trace.answer
+        scored = answer
+        if outcome.trace.stopped_by == "budget":
+            scored = run.reasoner.answer(Task("eqa", question.text), Evidence()).text
         if self.judge == "exact":
-            correct: bool | None = exact_match(answer or None, question)
+            correct: bool | None = exact_match(scored or None, question)
             raw = 5 if correct else 1
         else:
             correct = None
-            raw = (run.reasoner.judge(question.text, question.answer, answer, question.extra_answers).score
-                   if answer and answer.strip() else 1)
+            raw = (run.reasoner.judge(question.text, question.answer, scored, question.extra_answers).score
+                   if scored and scored.strip() else 1)
         cost = _Cost.of(outcome.trace)
         return AEQAResult(
             question_id=question.question_id, method=method, scene=str(run.house.seed), question=question.text,
-            category=question.category, kind=question.kind, answer=answer, reference=question.answer,
+            category=question.category, kind=question.kind, answer=answer, scored_answer=scored,
+            reference=question.answer,
             judge=self.judge, raw_score=raw, correct=correct,
             reference_path_length_m=spec.reference_path_length_m, agent_path_length_m=outcome.path_length_m,
             start_xy=spec.start_xy, steps=outcome.steps, stopped_by=outcome.trace.stopped_by,
@@ -736,13 +775,14 @@ def _subtask(index: int, kind: GOATKind, target: GroundTruthObject, objects: Seq
 class GoalOracleAnswerer:
     """The offline reasoner's eyes for GOAT: for a search task it names the first evidence
     object whose crop shows one of the task's goal instances (at least 25 % of the crop's object
-    pixels, those not of ``background`` instances, and 12 pixels), with confidence 1; other tasks go to ``fallback`` (or cannot be told). Asked
+    pixels, those not of ``background`` instances, and 12 pixels), with confidence 1; other tasks, and
+    what a picture shows (:meth:`describe_image`), go to ``fallback`` (or cannot be told). Asked
     what an image goal shows, it gives the category of the instance at the goal image's centre
     (the goal; the oracle reads the category of an instance visible in an image it is given).
 
     Args:
         goals: the goal instance ids by task text.
-        fallback: the answerer of question tasks, or None.
+        fallback: the house's oracle answerer (question tasks, pictures), or None.
         goal_words: for image goals, the category of the object the goal image centres on, by
             task text.
         background: the instance ids of walls, floors, ceilings and other non-objects.
@@ -758,6 +798,10 @@ class GoalOracleAnswerer:
     def describe_goal(self, task: Task) -> str | None:
         """The category the goal image of ``task`` centres on, or None (no goal image, unknown)."""
         return self._goal_words.get(task.text) if task.goal_image is not None else None
+
+    def describe_image(self, image: NDArray[np.uint8], instance_ids: NDArray[np.int32] | None) -> tuple[str, ...]:
+        """What ``fallback`` recognises in ``image`` (empty without a fallback)."""
+        return () if self._fallback is None else self._fallback.describe_image(image, instance_ids)
 
     def __repr__(self) -> str:
         return f"GoalOracleAnswerer({len(self._goals)} goals)"
@@ -888,11 +932,11 @@ class GOATRunner:
                     if not pending or not episode.subtasks:
                         continue
                     bar.set_postfix(house=seed)
-                    perception = embedded_perception(house, ())
+                    perception = embedded_perception(house, (), suite.perception_config)
                     table = house.ground_truth()
                     category = {o.instance_id: o.category for o in table.objects}
                     reasoner = self._make_reasoner(GoalOracleAnswerer(
-                        {s.text: s.goal_instance_ids for s in episode.subtasks},
+                        {s.text: s.goal_instance_ids for s in episode.subtasks}, perception.visual_answerer,
                         goal_words={s.text: category[s.goal_instance_ids[0]] for s in episode.subtasks
                                     if s.kind == "image"},
                         background=[b.instance_id for b in table.background]))
@@ -963,6 +1007,9 @@ def _instance_of(agent: Agent, answer: str | None) -> int | None:
 
 # --- summaries -----------------------------------------------------------------------------------
 
+#: The stop reason of an episode or subtask that ran out of steps (counted by ``budget_outs``).
+_BUDGET_STOP = "budget"
+
 
 @dataclass(frozen=True, slots=True)
 class AEQAMethodSummary:
@@ -982,6 +1029,11 @@ class AEQAMethodSummary:
         images_per_vlm_query: images over the queries that carried any.
         queries_per_step: reasoner queries per agent step.
         llm_calls_per_step: ledger LLM calls per agent step (0 offline).
+        budget_outs: episodes that ended because the step budget ran out (``stopped_by == "budget"``).
+        vs_reference: the per-episode paired comparison of the LLM-Match points ``25·(s − 1)`` with
+            :data:`~obsgraph.bench.results.REFERENCE_METHOD` on the questions both ran
+            (:func:`~obsgraph.bench.metrics.paired_comparison`); None for the reference itself, or
+            when the reference has no results or none of the same questions.
     """
 
     method: str
@@ -997,6 +1049,8 @@ class AEQAMethodSummary:
     images_per_vlm_query: float
     queries_per_step: float
     llm_calls_per_step: float
+    budget_outs: int
+    vs_reference: PairedComparison | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -1016,6 +1070,11 @@ class GOATMethodSummary:
         images_per_vlm_query: images over the queries that carried any.
         queries_per_step: reasoner queries per agent step.
         llm_calls_per_step: ledger LLM calls per agent step.
+        budget_outs: subtasks that ended because the step budget ran out (``stopped_by == "budget"``).
+        vs_reference: the per-subtask paired comparison of success (100 or 0) with
+            :data:`~obsgraph.bench.results.REFERENCE_METHOD` on the subtasks both ran
+            (:func:`~obsgraph.bench.metrics.paired_comparison`); None for the reference itself, or
+            when the reference has no results or none of the same subtasks.
     """
 
     method: str
@@ -1030,6 +1089,12 @@ class GOATMethodSummary:
     images_per_vlm_query: float
     queries_per_step: float
     llm_calls_per_step: float
+    budget_outs: int
+    vs_reference: PairedComparison | None = None
+
+
+def _budget_outs(results: Sequence[AEQAResult] | Sequence[GOATSubtaskResult]) -> int:
+    return sum(r.stopped_by == _BUDGET_STOP for r in results)
 
 
 def _rates(results: Sequence[AEQAResult] | Sequence[GOATSubtaskResult]) -> tuple[float, float, float]:
@@ -1043,7 +1108,17 @@ def _rates(results: Sequence[AEQAResult] | Sequence[GOATSubtaskResult]) -> tuple
 def summarise_aeqa(
     results_by_method: Mapping[str, Sequence[AEQAResult]], seed: int = 0
 ) -> tuple[AEQAMethodSummary, ...]:
-    """One summary per method with results, in the mapping's order (``seed``: the bootstrap's)."""
+    """One summary per method with results, in the mapping's order.
+
+    ``seed`` seeds the bootstrap of the LLM-Match interval and of the paired comparison with
+    :data:`~obsgraph.bench.results.REFERENCE_METHOD` (``vs_reference``, paired on ``question_id``,
+    per-episode points ``25·(s − 1)``).
+
+    Raises:
+        FormatError: a question id twice among one method's results.
+    """
+    points = {method: {r.question_id: 25.0 * (r.raw_score - 1) for r in results}
+              for method, results in results_by_method.items()}
     summaries = []
     for method, results in results_by_method.items():
         if not results:
@@ -1055,13 +1130,24 @@ def summarise_aeqa(
         summaries.append(AEQAMethodSummary(
             method, len(results), len({r.scene for r in results}), metrics.llm_match, float(low), float(high),
             metrics.llm_spl, metrics.answered_count, float(np.mean([r.steps for r in results])),
-            float(np.mean([r.agent_path_length_m for r in results])), images, queries, calls))
+            float(np.mean([r.agent_path_length_m for r in results])), images, queries, calls,
+            budget_outs=_budget_outs(results), vs_reference=paired_against_reference(method, points, seed=seed)))
     return tuple(summaries)
 
 
 def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
-                   config: GOATMetricsConfig | None = None) -> tuple[GOATMethodSummary, ...]:
-    """One summary per method with results, in the mapping's order."""
+                   config: GOATMetricsConfig | None = None, *, seed: int = 0) -> tuple[GOATMethodSummary, ...]:
+    """One summary per method with results, in the mapping's order.
+
+    ``seed`` seeds the bootstrap of the paired comparison with
+    :data:`~obsgraph.bench.results.REFERENCE_METHOD` (``vs_reference``, paired on ``subtask_id``,
+    per-subtask success 100 or 0).
+
+    Raises:
+        FormatError: a subtask twice among one method's results.
+    """
+    success = {method: {r.subtask_id: 100.0 if r.success else 0.0 for r in results}
+               for method, results in results_by_method.items()}
     summaries = []
     for method, results in results_by_method.items():
         if not results:
@@ -1073,35 +1159,48 @@ def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
             tuple((k.name, k.success_rate_pct) for k in metrics.per_kind),
             tuple((k.name, k.spl_pct) for k in metrics.per_kind),
             float(np.mean([r.steps for r in results])), float(np.mean([r.agent_path_length_m for r in results])),
-            images, queries, calls))
+            images, queries, calls,
+            budget_outs=_budget_outs(results), vs_reference=paired_against_reference(method, success, seed=seed)))
     return tuple(summaries)
 
 
 def format_aeqa_table(summaries: Sequence[AEQAMethodSummary]) -> str:
-    """The A-EQA summaries as an aligned plain-text table (scores 0–100)."""
+    """The A-EQA summaries as an aligned plain-text table (scores 0–100).
+
+    ``vs ObsGraph`` is the LLM-Match comparison ``W/L +Δ [lo, hi]``
+    (:func:`~obsgraph.bench.results.format_vs_reference`), ``budget-outs`` the episodes that ran
+    out of steps.
+    """
     if not summaries:
         return "no results"
-    header = ["method", "n", "LLM-Match", "95% CI", "LLM-SPL", "answered", "steps", "path m", "img/VLM q",
-              "queries/step", "calls/step"]
+    header = ["method", "n", "LLM-Match", "95% CI", "vs ObsGraph", "LLM-SPL", "answered", "budget-outs", "steps",
+              "path m", "img/VLM q", "queries/step", "calls/step"]
     rows = [[s.method, str(s.n_questions), f"{s.llm_match:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
-             f"{s.llm_spl:.1f}", str(s.answered), f"{s.steps_per_episode:.1f}", f"{s.path_length_m_per_episode:.1f}",
-             f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"]
+             format_vs_reference(s.vs_reference), f"{s.llm_spl:.1f}", str(s.answered), str(s.budget_outs),
+             f"{s.steps_per_episode:.1f}", f"{s.path_length_m_per_episode:.1f}", f"{s.images_per_vlm_query:.1f}",
+             f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"]
             for s in summaries]
     return aligned_table(header, rows)
 
 
 def format_goat_table(summaries: Sequence[GOATMethodSummary]) -> str:
-    """The GOAT summaries as an aligned plain-text table (success / SPL in percent, per kind)."""
+    """The GOAT summaries as an aligned plain-text table (success / SPL in percent, per kind).
+
+    ``vs ObsGraph`` is the success comparison ``W/L +Δ [lo, hi]``
+    (:func:`~obsgraph.bench.results.format_vs_reference`), ``budget-outs`` the subtasks that ran
+    out of steps.
+    """
     if not summaries:
         return "no results"
     kinds = [k for k in _GOAT_CYCLE if any(k == name for s in summaries for name, _ in s.success_pct_by_kind)]
-    header = ["method", "n", "success", "SPL", *[f"{k} S/SPL" for k in kinds], "steps", "path m", "img/VLM q",
-              "queries/step", "calls/step"]
+    header = ["method", "n", "success", "SPL", "vs ObsGraph", *[f"{k} S/SPL" for k in kinds], "budget-outs", "steps",
+              "path m", "img/VLM q", "queries/step", "calls/step"]
     rows = []
     for s in summaries:
         success, spl = dict(s.success_pct_by_kind), dict(s.spl_pct_by_kind)
         per_kind = [f"{success[k]:.0f}/{spl[k]:.0f}" if k in success else "-" for k in kinds]
-        rows.append([s.method, str(s.n_subtasks), f"{s.success_pct:.1f}", f"{s.spl_pct:.1f}", *per_kind,
+        rows.append([s.method, str(s.n_subtasks), f"{s.success_pct:.1f}", f"{s.spl_pct:.1f}",
+                     format_vs_reference(s.vs_reference), *per_kind, str(s.budget_outs),
                      f"{s.steps_per_subtask:.1f}", f"{s.path_length_m_per_subtask:.1f}",
                      f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"])
     return aligned_table(header, rows)

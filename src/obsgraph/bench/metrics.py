@@ -19,13 +19,18 @@ GOAT-Bench success and SPL
     ``l = p = 0`` counts as 1. Reported as means over subtasks (percent), overall, per subtask
     kind and per episode.
 
+Paired comparison
+    Two methods scored on the same items (questions, subtasks) are compared item by item
+    (:func:`paired_comparison`): wins, losses and ties, the mean score difference and a paired
+    bootstrap interval of it (the pairs' differences resampled with replacement).
+
 Everything here is a pure function over records; distances come from the environment.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +58,8 @@ __all__ = [
     "goat_spl",
     "aggregate_goat",
     "bootstrap_ci",
+    "PairedComparison",
+    "paired_comparison",
 ]
 
 #: Resampled values drawn at once by :func:`bootstrap_ci` (bounds its memory to ~80 MB).
@@ -428,3 +435,99 @@ def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float =
     )
     low, high = np.quantile(means, [alpha / 2.0, 1.0 - alpha / 2.0])
     return float(low), float(high)
+
+
+# -- paired comparison ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class PairedComparison:
+    """A method against a reference on the items both were scored on.
+
+    Attributes:
+        n_pairs: items scored under both.
+        wins: items where the method scored higher than the reference.
+        losses: items where it scored lower.
+        ties: items where both scored the same.
+        mean_difference: mean over the pairs of method score − reference score (the score's unit,
+            e.g. LLM-Match points or success percent).
+        ci_low: lower end of the paired bootstrap ``1 − alpha`` interval of ``mean_difference``.
+        ci_high: upper end.
+    """
+
+    n_pairs: int
+    wins: int
+    losses: int
+    ties: int
+    mean_difference: float
+    ci_low: float
+    ci_high: float
+
+    def format_short(self) -> str:
+        """``"W/L +Δ [lo, hi]"`` with one decimal, e.g. ``"12/30 -7.5 [-12.1, -2.9]"``.
+
+        >>> PairedComparison(3, 2, 1, 0, 25.0, -8.3, 50.0).format_short()
+        '2/1 +25.0 [-8.3, 50.0]'
+        """
+        return f"{self.wins}/{self.losses} {self.mean_difference:+.1f} [{self.ci_low:.1f}, {self.ci_high:.1f}]"
+
+
+def _check_scores(scores: object, name: str) -> dict[str, float]:
+    if not isinstance(scores, Mapping):
+        raise ConfigError(f"{name} must map item ids to scores, got {type(scores).__name__}")
+    checked = {}
+    for item, value in scores.items():
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ConfigError(f"{name}[{item!r}]: a score is a real number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{name}[{item!r}]: a score must be finite, got {value!r}")
+        checked[item] = float(value)
+    return checked
+
+
+def paired_comparison(
+    method_scores: Mapping[str, float],
+    reference_scores: Mapping[str, float],
+    n: int = 1000,
+    seed: int = 0,
+    alpha: float = 0.05,
+) -> PairedComparison:
+    """Compare a method with a reference item by item (questions, subtasks) on the ids both have.
+
+    The scores map item ids to any per-item score (LLM-Match 0–100 per question, success 0 or 100
+    per GOAT subtask, ...). Ids present in only one mapping are left out. The differences
+    ``method − reference`` of the pairs, taken in sorted id order (so the result does not depend on
+    the mappings' order), give the win / loss / tie counts, their mean, and a paired percentile
+    bootstrap interval of the mean: ``n`` resamples of the differences with replacement drawn with
+    ``numpy.random.default_rng(seed)`` (:func:`bootstrap_ci`). Equal differences (one pair, say)
+    give the degenerate interval ``(d, d)``.
+
+    >>> c = paired_comparison({"a": 100.0, "b": 50.0, "c": 0.0, "x": 75.0}, {"a": 50.0, "b": 50.0, "c": 25.0})
+    >>> c.n_pairs, c.wins, c.losses, c.ties, round(c.mean_difference, 2)
+    (3, 1, 1, 1, 8.33)
+
+    Raises:
+        ConfigError: a mapping that is not one, a score that is not a finite real number, no id
+            shared by both, ``n < 1`` or ``alpha`` outside (0, 1).
+    """
+    method = _check_scores(method_scores, "method_scores")
+    reference = _check_scores(reference_scores, "reference_scores")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ConfigError(f"n must be a positive integer, got {n!r}")
+    if not 0.0 < alpha < 1.0:
+        raise ConfigError(f"alpha must be in (0, 1), got {alpha}")
+    shared = sorted(method.keys() & reference.keys(), key=str)
+    if not shared:
+        raise ConfigError(f"no item id is scored under both the method ({len(method)} ids) and the reference "
+                          f"({len(reference)} ids)")
+    differences = np.array([method[i] - reference[i] for i in shared], dtype=np.float64)
+    low, high = bootstrap_ci(differences, n=n, seed=seed, alpha=alpha)
+    return PairedComparison(
+        n_pairs=len(shared),
+        wins=int((differences > 0.0).sum()),
+        losses=int((differences < 0.0).sum()),
+        ties=int((differences == 0.0).sum()),
+        mean_difference=float(differences.mean()),
+        ci_low=low,
+        ci_high=high,
+    )

@@ -19,14 +19,14 @@ import json
 import os
 import re
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from obsgraph.bench.metrics import bootstrap_ci
+from obsgraph.bench.metrics import PairedComparison, bootstrap_ci, paired_comparison
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 
@@ -39,11 +39,14 @@ __all__ = [
     "SUMMARY_MD",
     "CategoryScore",
     "MethodSummary",
+    "REFERENCE_METHOD",
     "QueryRecord",
     "QuestionResult",
     "ResultStore",
     "format_markdown",
     "format_table",
+    "format_vs_reference",
+    "paired_against_reference",
     "summarise",
     "write_summary",
 ]
@@ -55,6 +58,8 @@ JudgeKind = Literal["auto", "exact", "llm-match"]
 CONFIG_FILE = "config.json"
 SUMMARY_JSON = "summary.json"
 SUMMARY_MD = "summary.md"
+#: The method every summary compares the others with (:class:`MethodSummary.vs_reference`).
+REFERENCE_METHOD = "obsgraph"
 #: Config keys that may differ between runs sharing a folder (the methods of a resumed run).
 _RESUMABLE_KEYS = frozenset({"methods", "method_configs", "progress"})
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -306,6 +311,10 @@ class MethodSummary:
         llm_calls_per_question: mean LLM calls from the ledger (0 offline).
         tokens_per_question: mean LLM tokens (input + output).
         latency_s_per_question: mean seconds of retrieval and answering.
+        vs_reference: the per-question paired comparison of ``score`` with
+            :data:`REFERENCE_METHOD` on the questions both answered
+            (:func:`~obsgraph.bench.metrics.paired_comparison`); None for the reference itself, or
+            when the reference has no results or none of the same questions.
     """
 
     method: str
@@ -320,6 +329,7 @@ class MethodSummary:
     llm_calls_per_question: float
     tokens_per_question: float
     latency_s_per_question: float
+    vs_reference: PairedComparison | None = None
 
     def find_category(self, category: str) -> CategoryScore | None:
         """The score of ``category``, or None when the method answered none of it."""
@@ -332,12 +342,21 @@ def summarise(
     """One :class:`MethodSummary` per method with results, in the mapping's order.
 
     The confidence interval is :func:`~obsgraph.bench.metrics.bootstrap_ci` of the per-question
-    scores (``n_bootstrap`` resamples, ``seed``).
+    scores (``n_bootstrap`` resamples, ``seed``); every method but :data:`REFERENCE_METHOD` is
+    compared with it question by question (``vs_reference``, same resamples and seed).
+
+    Raises:
+        FormatError: a question id twice among one method's results.
     """
+    scores_by_method = {
+        method: _scores_by_id(((r.question_id, r.score) for r in results), f"question id under {method}")
+        for method, results in results_by_method.items()
+    }
     summaries = []
     for method, results in results_by_method.items():
         if not results:
             continue
+        vs_reference = paired_against_reference(method, scores_by_method, n=n_bootstrap, seed=seed)
         scores = np.array([r.score for r in results], dtype=np.float64)
         low, high = bootstrap_ci(scores, n=n_bootstrap, seed=seed)
         categories = sorted({r.category for r in results})
@@ -359,8 +378,46 @@ def summarise(
             llm_calls_per_question=float(np.mean([r.llm_calls for r in results])),
             tokens_per_question=float(np.mean([r.total_tokens for r in results])),
             latency_s_per_question=float(np.mean([r.latency_s for r in results])),
+            vs_reference=vs_reference,
         ))
     return tuple(summaries)
+
+
+def _scores_by_id(pairs: Iterable[tuple[str, float]], what: str) -> dict[str, float]:
+    scores: dict[str, float] = {}
+    for item, score in pairs:
+        if item in scores:
+            raise FormatError(f"{what} {item!r} appears twice")
+        scores[item] = float(score)
+    return scores
+
+
+def paired_against_reference(
+    method: str, scores_by_method: Mapping[str, Mapping[str, float]], n: int = 1000, seed: int = 0
+) -> PairedComparison | None:
+    """``method``'s per-item scores compared with :data:`REFERENCE_METHOD`'s on the ids both have.
+
+    Args:
+        method: the method to compare.
+        scores_by_method: item id -> score per method (all the summary's methods).
+        n: bootstrap resamples of :func:`~obsgraph.bench.metrics.paired_comparison`.
+        seed: its seed.
+
+    Returns:
+        The comparison, or None when ``method`` is the reference, or either has no scored item in
+        common with the other (e.g. the reference was not run).
+    """
+    reference = scores_by_method.get(REFERENCE_METHOD, {})
+    scores = scores_by_method.get(method, {})
+    if method == REFERENCE_METHOD or not scores.keys() & reference.keys():
+        return None
+    return paired_comparison(scores, reference, n=n, seed=seed)
+
+
+def format_vs_reference(comparison: PairedComparison | None) -> str:
+    """A table cell of ``vs_reference``: ``"W/L +Δ [lo, hi]"`` (e.g. ``"12/30 -7.5 [-12.1, -2.9]"``), or
+    ``"–"`` for None (the reference itself, or nothing to compare)."""
+    return "–" if comparison is None else comparison.format_short()
 
 
 def _short_category(category: str) -> str:
@@ -370,11 +427,12 @@ def _short_category(category: str) -> str:
 
 def _rows(summaries: Sequence[MethodSummary]) -> tuple[list[str], list[list[str]]]:
     categories = sorted({c.category for s in summaries for c in s.categories})
-    header = ["method", "n", "score", "95% CI", *[_short_category(c) for c in categories],
+    header = ["method", "n", "score", "95% CI", "vs ObsGraph", *[_short_category(c) for c in categories],
               "frames/q", "queries/q", "calls/q", "tokens/q"]
     rows = []
     for s in summaries:
-        cells = [s.method, str(s.n_questions), f"{s.score:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]"]
+        cells = [s.method, str(s.n_questions), f"{s.score:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
+                 format_vs_reference(s.vs_reference)]
         for c in categories:
             found = s.find_category(c)
             cells.append("-" if found is None else f"{found.score:.1f}")
@@ -390,7 +448,10 @@ def _legend(summaries: Sequence[MethodSummary]) -> str:
 
 
 def format_table(summaries: Sequence[MethodSummary]) -> str:
-    """The summary as an aligned plain-text table (scores 0–100), with a category legend."""
+    """The summary as an aligned plain-text table (scores 0–100), with a category legend.
+
+    The ``vs ObsGraph`` column is :func:`format_vs_reference` of each method's ``vs_reference``.
+    """
     if not summaries:
         return "no results"
     header, rows = _rows(summaries)
@@ -409,7 +470,7 @@ def aligned_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 
 
 def format_markdown(summaries: Sequence[MethodSummary]) -> str:
-    """The summary as a Markdown table with a category legend."""
+    """The summary as a Markdown table (the columns of :func:`format_table`) with a category legend."""
     if not summaries:
         return "no results\n"
     header, rows = _rows(summaries)

@@ -38,6 +38,7 @@ from obsgraph.bench.active import (
 from obsgraph.bench.em_eqa import (
     EMBEDDED_SUITE,
     OPENEQA_SUITE,
+    REPORTING_SEED,
     EMEQAConfig,
     EMEQARunner,
     EmbeddedSuiteConfig,
@@ -128,7 +129,9 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
                         help="agent methods: obsgraph, 3dmem, E1, E2, or all (default)")
     parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     parser.add_argument("--houses", type=int, default=defaults.houses, help="number of houses")
-    parser.add_argument("--seed", type=int, default=defaults.seed, help="first house seed")
+    parser.add_argument("--seed", type=int, default=defaults.seed,
+                        help=f"first house seed (default {defaults.seed}: development houses; the README's tables use "
+                             f"{REPORTING_SEED})")
     parser.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
     parser.add_argument("--object-density", type=float, default=defaults.object_density)
     parser.add_argument("--width", type=int, default=defaults.rig_width, help="rig image width")
@@ -138,14 +141,21 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
                         help="move budget per episode (GOAT: per subtask; default 50)")
     parser.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
                         help="the offline reasoner's text similarity (words needs no model)")
+    _add_room_classifier_option(parser)
     add_reasoner_options(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--room-classifier", choices=["minilm", "oracle"], default="minilm",
+                        help="room types from the detected labels (minilm, default) or the ground truth (oracle, an "
+                             "ablation)")
 
 
 def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
     return ActiveSuiteConfig(houses=args.houses, seed=args.seed, n_rooms=args.rooms,
                              object_density=args.object_density, rig_width=args.width, rig_height=args.height,
-                             renderer=args.renderer, max_steps=args.max_steps)
+                             renderer=args.renderer, max_steps=args.max_steps, room_classifier=args.room_classifier)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -160,7 +170,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     defaults = EmbeddedSuiteConfig()
     em.add_argument("--houses", type=int, default=defaults.houses, help="embedded: number of houses")
-    em.add_argument("--seed", type=int, default=defaults.seed, help="embedded: first house seed")
+    em.add_argument("--seed", type=int, default=defaults.seed,
+                    help=f"embedded: first house seed (default {defaults.seed}: development houses; the README's tables "
+                         f"use {REPORTING_SEED})")
     em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house)
     em.add_argument("--question-seed", type=int, default=defaults.question_seed)
     em.add_argument("--width", type=int, default=defaults.rig_width, help="embedded: tour image width")
@@ -173,6 +185,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
     em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
     add_detector_options(em)
+    _add_room_classifier_option(em)
     em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
                     help="auto: LLM-Match with an LLM, else exact answers (embedded)")
     add_reasoner_options(em)
@@ -208,9 +221,10 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
     config = EMEQAConfig(
         suite=args.suite, methods=methods, embedded=suite,
         openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
-        max_questions=args.max_questions, judge=args.judge, reasoner=description, progress=not args.no_progress,
+        max_questions=args.max_questions, judge=args.judge, reasoner=description, room_classifier=args.room_classifier,
+        progress=not args.no_progress,
     )
-    perception = BuildConfig(**detector_settings(args))
+    perception = BuildConfig(**detector_settings(args), room_classifier=args.room_classifier)
     runner = EMEQARunner(config, args.out, make_reasoner, make_graph_factory(perception=perception), ledger=ledger)
     answered = runner.run()
     summaries = summarise(runner.results(), seed=suite.seed)
@@ -249,7 +263,7 @@ def _cmd_goat(args: argparse.Namespace) -> int:
                         progress=not args.no_progress)
     runner = GOATRunner(config, args.out, make_reasoner, ledger=ledger)
     ran = runner.run()
-    summaries = summarise_goat(runner.results(), GOATMetricsConfig(config.success_distance_m))
+    summaries = summarise_goat(runner.results(), GOATMetricsConfig(config.success_distance_m), seed=config.suite.seed)
     table = format_goat_table(summaries)
     write_active_summary(args.out, summaries, table)
     suite = config.suite

@@ -146,7 +146,8 @@ def _step_row(step: StepTrace) -> str:
         term = f"{'stop' if t.stop else 'continue'} ({t.confidence:.2f}): {_e(t.reason)}"
     queries = ", ".join(f"{_e(q.query)}[{q.n_images}]" for q in step.queries) or "—"
     ledger = f"{step.ledger.calls} calls, {step.ledger.input_tokens}+{step.ledger.output_tokens} tokens"
-    retrieved = " ".join(step.retrieval.rooms + step.retrieval.views + step.retrieval.objects) or "—"
+    found = step.retrieval
+    retrieved = "—" if found is None else " ".join(found.rooms + found.views + found.objects) or "—"
     notes = "<br>".join(_e(n) for n in step.notes)
     return (f"<tr><td>{step.step}</td><td>({step.agent_xy[0]:.2f}, {step.agent_xy[1]:.2f})<br>"
             f"{step.path_length_m:.1f} m</td><td>{_e(retrieved)}</td><td>{term}</td><td>{options}</td>"
@@ -154,8 +155,8 @@ def _step_row(step: StepTrace) -> str:
 
 
 def _final_evidence(graph: SceneGraph, step: StepTrace | None) -> str:
-    if step is None:
-        return "<p class='muted'>no steps</p>"
+    if step is None or step.retrieval is None:
+        return "<p class='muted'>no retrieval</p>"
     figures = []
     for view_text in step.retrieval.views:
         try:
@@ -215,7 +216,8 @@ def episode_report_html(
     rows = "".join(_step_row(step) for step in trace.steps)
     table = (f"<h2>Steps</h2><table><tr><th>step</th><th>where</th><th>retrieved</th><th>termination</th>"
              f"<th>options</th><th>choice</th><th>queries [images]</th><th>notes</th></tr>{rows}</table>")
-    final = f"<h2>Retrieved at the last step</h2>{_final_evidence(graph, trace.steps[-1] if trace.steps else None)}"
+    retrieving = [s for s in trace.steps if s.retrieval is not None]
+    final = f"<h2>Retrieved at the last retrieval</h2>{_final_evidence(graph, retrieving[-1] if retrieving else None)}"
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{_e(title)}</title><style>{_STYLE}</style>"
             f"</head><body><h1>{_e(title)}</h1>{header}{picture}{table}{final}<h2>Scene graph</h2>"
             f"{_graph_summary(graph)}</body></html>")
