@@ -23,8 +23,8 @@ from obsgraph.cli.graph import (
     PLAIN_EXPORT_FILE,
     default_voxel_size_m,
     detector_vocabulary,
-    house_free_space,
 )
+from obsgraph.bench.embedded_oracle import house_free_space
 from obsgraph.cli.main import main
 from obsgraph.core import ConfigError, Intrinsics, Observation, Pose
 from obsgraph.envs.embedded.catalog import CATEGORIES

@@ -90,6 +90,7 @@ __all__ = [
     "ReasonerFactory",
     "answer_with_method",
     "frame_evidence",
+    "tour_opener",
 ]
 
 EMBEDDED_SUITE = "embedded"
@@ -450,7 +451,7 @@ class EMEQARunner:
                                            config=QuestionConfig())
             folder = self.store.root / "houses" / str(seed)
             yield _Scene(str(seed), tuple(EMEQAQuestion.from_embedded(q) for q in generated),
-                         _tour_opener(house, folder / "tour", suite), house,
+                         tour_opener(house, folder / "tour", suite), house,
                          lambda memory, folder=folder: folder / f"graph-{memory}")
 
     def _openeqa_scenes(self) -> Iterator[_Scene]:
@@ -531,7 +532,9 @@ class EMEQARunner:
         return mark.normalised, None
 
 
-def _tour_opener(house: House, folder: Path, suite: EmbeddedSuiteConfig) -> Callable[[], RecordedEpisode]:
+def tour_opener(house: House, folder: Path, suite: EmbeddedSuiteConfig) -> Callable[[], RecordedEpisode]:
+    """A callable that opens ``house``'s scripted tour in ``folder`` (recorded there with
+    ``suite``'s rig the first time; one tour per house, shared by every method)."""
     def opened() -> RecordedEpisode:
         if not (folder / "episode.json").is_file():
             rig = RigConfig(width=suite.rig_width, height=suite.rig_height)

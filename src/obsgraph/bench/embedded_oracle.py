@@ -14,6 +14,8 @@
   its true room): kept for ablation, reported beside the default;
 - the **segmenter** of view refinement: :class:`~obsgraph.exploration.segmentation.OracleSegmenter`
   over the instance labels, with each object's colour as an attribute phrase;
+- the **free space** of the room segmentation when a graph is built from an embedded tour
+  (:func:`house_free_space`): the floor the walls leave free, read from the house;
 - the **visual answerer** of the offline reasoner: :class:`OracleVisualAnswerer`, the
   :class:`~obsgraph.envs.embedded.visual_oracle.VisualOracle` behind the reasoning layer's
   :class:`~obsgraph.reasoning.reasoner.VisualAnswerer` protocol.
@@ -39,12 +41,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.envs.embedded.catalog import CATEGORIES
+from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
+from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.house import House
 from obsgraph.envs.embedded.questions import EmbeddedQuestion
 from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
 from obsgraph.exploration.segmentation import OracleSegmenter, OracleSegmenterConfig
-from obsgraph.graph.builder import RoomClassifierFn, RoomQuery
+from obsgraph.graph.builder import FreeSpaceMap, RoomClassifierFn, RoomQuery
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.oracle import OracleConfig, OracleDetector
 from obsgraph.perception.rooms import (
@@ -55,7 +58,19 @@ from obsgraph.perception.rooms import (
 )
 from obsgraph.reasoning.reasoner import Evidence, Task, VisualAnswer
 
-__all__ = ["EmbeddedPerception", "EmbeddedPerceptionConfig", "OracleVisualAnswerer", "embedded_perception"]
+__all__ = [
+    "FREE_SPACE_CELL_M",
+    "EmbeddedPerception",
+    "EmbeddedPerceptionConfig",
+    "OracleVisualAnswerer",
+    "embedded_perception",
+    "house_free_space",
+]
+
+#: Cell of the walls-only free space of an embedded house (the navigation grid's default).
+FREE_SPACE_CELL_M = 0.05
+#: Box parts whose bottom is above this height do not block the floor (lintels, window frames).
+_WALL_MAX_BOTTOM_Z_M = 1.5
 
 
 class OracleVisualAnswerer:
@@ -189,3 +204,17 @@ def embedded_perception(
                                 config.segmenter)
     answerer = OracleVisualAnswerer(VisualOracle(table, config.visual_oracle), questions)
     return EmbeddedPerception(detector, classify, segmenter, answerer)
+
+
+def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> FreeSpaceMap:
+    """The floor of ``house`` that its walls and door frames leave free, on a ``cell_size_m`` grid
+    over :attr:`House.bounds_xy` (rows along y): the walls-only free space the room segmentation
+    wants (furniture narrows passages and would split rooms)."""
+    structure = (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME)
+    footprints = [
+        (p.min_corner[0], p.min_corner[1], p.max_corner[0], p.max_corner[1])
+        for b in house.background if b.kind in structure
+        for p in b.parts if p.min_corner[2] < _WALL_MAX_BOTTOM_Z_M
+    ]
+    grid = NavGrid.from_footprints(footprints, house.bounds_xy, NavGridConfig(cell_size_m=cell_size_m, agent_radius_m=0.0))
+    return FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m)

@@ -1,4 +1,4 @@
-"""``obsgraph bench em-eqa|a-eqa|goat``: the EM-EQA benchmark (:mod:`obsgraph.bench.em_eqa`) and the
+"""``obsgraph bench em-eqa|a-eqa|goat|graph``: the EM-EQA benchmark (:mod:`obsgraph.bench.em_eqa`) and the
 active A-EQA and GOAT benchmarks (:mod:`obsgraph.bench.active`) from the command line.
 
 The composition root of the benchmark: it builds the reasoner (``--reasoner offline``: the
@@ -14,6 +14,10 @@ with the same ``--out`` skips the questions already answered.
 ``E1``, ``E2``; ``--method all``) in generated houses with oracle perception; their offline
 reasoner's text similarity is MiniLM, or with ``--text-embedder words`` the model-free
 :class:`~obsgraph.cli.demo.HashedWordEmbedder`.
+
+``graph`` (``--suite embedded``) scores the scene graphs themselves against the generated houses'
+ground truth (:mod:`obsgraph.bench.graph_quality`): object precision, recall, duplicates, rooms
+matched by floor IoU, view-room assignment, for both memory kinds built by the same factory.
 """
 
 from __future__ import annotations
@@ -44,6 +48,12 @@ from obsgraph.bench.em_eqa import (
     EmbeddedSuiteConfig,
     GraphFactory,
     ReasonerFactory,
+)
+from obsgraph.bench.graph_quality import (
+    GraphQualityConfig,
+    GraphQualityRunner,
+    format_graph_quality_table,
+    summarise_graph_quality,
 )
 from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
@@ -159,7 +169,7 @@ def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add ``bench`` with its ``em-eqa``, ``a-eqa`` and ``goat`` sub-commands."""
+    """Add ``bench`` with its ``em-eqa``, ``a-eqa``, ``goat`` and ``graph`` sub-commands."""
     bench = subparsers.add_parser("bench", help="run a benchmark")
     tasks = bench.add_subparsers(dest="bench_task", metavar="TASK")
     bench.set_defaults(handler=lambda _args: bench.print_help() or 1)
@@ -209,6 +219,28 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     goat.add_argument("--success-distance", type=float, default=goat_defaults.success_distance_m,
                       help="success threshold in metres (default 1.0, as 3D-Mem)")
     goat.set_defaults(handler=_cmd_goat)
+    graph = tasks.add_parser("graph", help="graph quality: score the scene graphs against the house's ground truth")
+    graph_defaults = GraphQualityConfig()
+    graph.add_argument("--suite", choices=[EMBEDDED_SUITE], default=EMBEDDED_SUITE, help="the generated houses")
+    graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
+    graph.add_argument("--houses", type=int, default=graph_defaults.houses, help="number of houses")
+    graph.add_argument("--seed", type=int, default=graph_defaults.seed,
+                       help=f"first house seed (default {graph_defaults.seed}: development houses; reported tables "
+                            f"use {REPORTING_SEED})")
+    graph.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
+    graph.add_argument("--object-density", type=float, default=graph_defaults.object_density)
+    graph.add_argument("--width", type=int, default=graph_defaults.rig_width, help="tour image width")
+    graph.add_argument("--height", type=int, default=graph_defaults.rig_height, help="tour image height")
+    graph.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=graph_defaults.renderer)
+    graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views)
+    graph.add_argument("--min-pixels", type=int, default=graph_defaults.min_pixels,
+                       help=f"pixels in a tour frame for an object to count as seen (default "
+                            f"{graph_defaults.min_pixels})")
+    graph.add_argument("--room-iou", type=float, default=graph_defaults.room_iou,
+                       help=f"floor IoU for a graph room to match a real room (default {graph_defaults.room_iou})")
+    _add_room_classifier_option(graph)
+    graph.add_argument("--no-progress", action="store_true", help="no progress bar")
+    graph.set_defaults(handler=_cmd_graph)
 
 
 def _cmd_em_eqa(args: argparse.Namespace) -> int:
@@ -269,5 +301,23 @@ def _cmd_goat(args: argparse.Namespace) -> int:
     suite = config.suite
     print(f"GOAT (houses {suite.seed}..{suite.seed + suite.houses - 1}; reasoner {description}; success within "
           f"{config.success_distance_m:g} m); {ran} subtasks run now, results in {args.out}")
+    print(table)
+    return 0
+
+
+def _cmd_graph(args: argparse.Namespace) -> int:
+    config = GraphQualityConfig(houses=args.houses, seed=args.seed, rig_width=args.width, rig_height=args.height,
+                                renderer=args.renderer, look_around_views=args.look_around_views, n_rooms=args.rooms,
+                                object_density=args.object_density, min_pixels=args.min_pixels,
+                                room_iou=args.room_iou, room_classifier=args.room_classifier,
+                                progress=not args.no_progress)
+    factory = make_graph_factory(perception=BuildConfig(room_classifier=args.room_classifier))
+    runner = GraphQualityRunner(config, args.out, factory)
+    made = runner.run()
+    summaries = summarise_graph_quality(runner.results())
+    table = format_graph_quality_table(summaries)
+    write_active_summary(args.out, summaries, table)  # type: ignore[arg-type]
+    print(f"graph quality (houses {config.seed}..{config.seed + config.houses - 1}; room classifier "
+          f"{config.room_classifier}); {made} graphs scored now, results in {args.out}")
     print(table)
     return 0

@@ -51,9 +51,9 @@ from obsgraph import __version__
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
-from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
+from obsgraph.bench.embedded_oracle import FREE_SPACE_CELL_M, house_free_space
+from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.house import GroundTruthTable, House
-from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode
 from obsgraph.exploration.occupancy import CellState, OccupancyConfig, OccupancyGrid
 from obsgraph.graph.builder import (
@@ -80,7 +80,6 @@ from obsgraph.viz.graph_report import write_graph_report
 
 __all__ = [
     "BUILD_FILE",
-    "FREE_SPACE_CELL_M",
     "HOUSE_FILE",
     "NO_INSTANCE_IDS_MESSAGE",
     "PLAIN_EXPORT_FILE",
@@ -93,7 +92,6 @@ __all__ = [
     "detector_vocabulary",
     "episode_house",
     "episode_label_table",
-    "house_free_space",
     "register",
     "resolved_config",
 ]
@@ -104,14 +102,10 @@ BUILD_FILE = "build.json"
 HOUSE_FILE = "house.json"
 REPORT_DIR = "report"
 
-#: Cell of the walls-only free space of an embedded house (the navigation grid's default).
-FREE_SPACE_CELL_M = 0.05
 
 #: Frames up to this wide get the coarser voxel of :func:`default_voxel_size_m`.
 _COARSE_VOXEL_MAX_WIDTH_PX = 640
 _COARSE_VOXEL_SIZE_M = 0.025
-#: Box parts whose bottom is above this height do not block the floor (lintels, window frames).
-_WALL_MAX_BOTTOM_Z_M = 1.5
 
 #: What ``build`` says about an episode without instance ids and the oracle detector.
 NO_INSTANCE_IDS_MESSAGE = (
@@ -211,20 +205,6 @@ def episode_label_table(episode: RecordedEpisode, house: House | None) -> Ground
     if isinstance(document, dict) and document.get("format") == "obsgraph-house-ground-truth":
         return GroundTruthTable.from_json_dict(document)
     return None
-
-
-def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> FreeSpaceMap:
-    """The floor of ``house`` that its walls and door frames leave free, on a ``cell_size_m`` grid
-    over :attr:`House.bounds_xy` (rows along y): the walls-only free space the room segmentation
-    wants (furniture narrows passages and would split rooms)."""
-    structure = (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME)
-    footprints = [
-        (p.min_corner[0], p.min_corner[1], p.max_corner[0], p.max_corner[1])
-        for b in house.background if b.kind in structure
-        for p in b.parts if p.min_corner[2] < _WALL_MAX_BOTTOM_Z_M
-    ]
-    grid = NavGrid.from_footprints(footprints, house.bounds_xy, NavGridConfig(cell_size_m=cell_size_m, agent_radius_m=0.0))
-    return FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m)
 
 
 def detector_vocabulary(path: str | None) -> tuple[str, ...]:
