@@ -111,7 +111,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, tour_opener
-from obsgraph.bench.results import ResultStore, aligned_table, atomic_write_text
+from obsgraph.bench.results import ResultStore, aligned_table, atomic_write_text, read_json_record
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
@@ -854,7 +854,7 @@ class GraphQualityRunner:
             for seed in self.config.house_seeds:
                 path = self.record_path(memory, seed)
                 if path.is_file():
-                    records.append(_read_record(path))
+                    records.append(read_json_record(path, GraphQualityRecord.from_json_dict, "a graph-quality record"))
             out[memory] = tuple(records)
         return out
 
@@ -866,19 +866,6 @@ class GraphQualityRunner:
         build_s = time.perf_counter() - started
         graph.save(folder)
         return graph, build_s
-
-
-def _read_record(path: Path) -> GraphQualityRecord:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise FormatError(f"{path}: not JSON ({exc})") from exc
-    if not isinstance(data, dict):
-        raise FormatError(f"{path}: a graph-quality record is a JSON object")
-    try:
-        return GraphQualityRecord.from_json_dict(data)
-    except FormatError as exc:
-        raise FormatError(f"{path}: {exc}") from exc
 
 
 # --- summary -------------------------------------------------------------------------------------

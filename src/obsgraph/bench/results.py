@@ -19,10 +19,10 @@ import json
 import os
 import re
 import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 
 __all__ = [
+    "read_json_record",
     "atomic_write_text",
     "aligned_table",
     "CONFIG_FILE",
@@ -50,6 +51,9 @@ __all__ = [
     "summarise",
     "write_summary",
 ]
+
+#: The record type :func:`read_json_record` returns.
+T = TypeVar("T")
 
 #: How answers are scored: ``"exact"`` answers (embedded questions), ``"llm-match"`` (the LLM
 #: judge), or ``"auto"`` (resolved by each runner from what it was given).
@@ -263,17 +267,23 @@ class ResultStore:
         return path
 
 
-def _read_result(path: Path) -> QuestionResult:
+def read_json_record(path: Path, parse: Callable[[dict[str, Any]], T], what: str) -> T:
+    """The record ``parse`` makes of the JSON object in ``path``; :class:`FormatError` naming the
+    file when it is not JSON, not an object, or not a valid ``what``."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise FormatError(f"{path}: not JSON ({exc})") from exc
     if not isinstance(data, dict):
-        raise FormatError(f"{path}: a result file holds a JSON object")
+        raise FormatError(f"{path}: {what} is a JSON object")
     try:
-        return QuestionResult.from_json_dict(data)
+        return parse(data)
     except FormatError as exc:
         raise FormatError(f"{path}: {exc}") from exc
+
+
+def _read_result(path: Path) -> QuestionResult:
+    return read_json_record(path, QuestionResult.from_json_dict, "a result file")
 
 
 # --- summary -------------------------------------------------------------------------------------
