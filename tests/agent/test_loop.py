@@ -65,7 +65,7 @@ def world():
     return house, questions
 
 
-def make_agent(world, method, ledger=None, render=None, wrap=None):
+def make_agent(world, method, ledger=None, render=None, wrap=None, config=None):
     house, questions = world
     perception = embedded_perception(house, questions)
     reasoner = OfflineReasoner(bag_of_words, perception.visual_answerer)
@@ -73,7 +73,7 @@ def make_agent(world, method, ledger=None, render=None, wrap=None):
         reasoner = LedgerReasoner(reasoner, ledger)
     if wrap is not None:
         reasoner = wrap(reasoner)
-    config = method_preset(method, max_steps=STEPS)
+    config = method_preset(method, max_steps=STEPS) if config is None else config
     builder_config = config_from_dict(GraphBuilderConfig, {"view_selector": builder_config_for(method).view_selector,
                                                            "objects": {"voxel_size_m": 0.05}})
     builder = GraphBuilder(builder_config, room_classifier=perception.room_classifier,
@@ -364,3 +364,20 @@ def test_no_frontier_ping_pong_where_it_used_to_happen(method):
     frontiers = [s.choice.option_id for s in result.trace.steps if s.choice is not None and s.choice.kind == "frontier"]
     assert frontiers and _longest_alternation(frontiers) <= 3, frontiers
     assert result.trace.stopped_by != "budget" and exact_match(result.trace.answer, spec.question)
+
+
+def test_3dmem_without_frontiers_still_chooses_among_its_snapshots(world):
+    """A GOAT subtask in an explored house has no frontier left: 3D-Mem's loop still asks its
+    VLM to choose among the snapshots (it used to stop with "no options" instead)."""
+    from dataclasses import replace
+
+    from obsgraph.exploration.frontiers import FrontierConfig
+
+    house, questions = world
+    question = next(q for q in questions if q.kind == "function_object" and q.answer == "tv")
+    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy")))
+    no_frontiers = replace(method_preset("3dmem", STEPS), frontiers=FrontierConfig(min_frontier_cells=10**9))
+    agent = make_agent(world, "3dmem", render=env.render_pose, config=no_frontiers)
+    result = run_episode(env, agent, Task("eqa", question.text), max_steps=12)
+    assert all(not s.options for s in result.trace.steps)
+    assert result.trace.stopped_by == "snapshot" and exact_match(result.answer, question)

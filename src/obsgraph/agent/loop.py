@@ -37,7 +37,9 @@ environment refused (:meth:`Agent.report_failed_move`) excludes that option for 
 Both are noted in the step's trace.
 
 **Budget.** After ``max_steps`` moves the agent stops with ``reasoner.answer`` on the last
-evidence. With no option left (nothing to explore) it stops the same way.
+evidence. With no option left (nothing to explore) it stops the same way; 3D-Mem, with no
+frontier left, is still asked to choose among its snapshots (as its authors' loop asks the VLM
+with whatever the prompt holds), and stops only when it chooses none.
 
 **Search tasks (GOAT; hook, tested with EQA here).** ``check_termination`` returns the goal's
 object id. The agent walks to the navigable point nearest that object's box (choice kind
@@ -472,7 +474,8 @@ class Agent:
         self._excluded = set()
         state.activated = tuple(option_set.activated_kinds)
         state.options = tuple(_option_record(o) for o in offered)
-        if not offered:
+        snapshots_only = self.config.method == "3dmem" and bool(evidence.views)
+        if not offered and not snapshots_only:
             return self._answer_and_stop("no_options", task, evidence, state)
 
         if self.config.method == "3dmem" and isinstance(self._reasoner, ThreeDMemReasoner):
@@ -488,6 +491,8 @@ class Agent:
                     self._commitment = self._commit(graph, snapshot.option_id, answer, snapshot.reason, task, agent_xy)
                     return self._walk_to_snapshot(task, graph, agent_xy, state)
                 notes.append(f"snapshot {snapshot.option_id} was chosen without an answer: exploring on")
+                if not offered:
+                    return self._answer_and_stop("no_options", task, evidence, state)
                 chosen_id, reason, refinement = offered[0].option_id, "no frontier was chosen", None
             else:
                 chosen_id, reason, refinement = snapshot.option_id, snapshot.reason, None
