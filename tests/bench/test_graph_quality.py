@@ -192,3 +192,48 @@ def test_the_cli_resumes_the_run_and_writes_the_summary(run, capsys: pytest.Capt
     assert code == 0 and "0 graphs scored now" in printed and "obsgraph" in printed
     assert [m["memory"] for m in json.loads((out / "summary.json").read_text())["methods"]] == ["obsgraph", "3dmem"]
     assert (out / "summary.md").read_text().startswith("```")
+
+
+# --- faults the benchmark found, pinned ----------------------------------------------------------
+
+
+def test_one_object_seen_from_many_angles_is_one_node() -> None:
+    """House 5 (2 rooms) at 160 × 120: with colour histograms alone, one fridge, stove, TV and
+    armchair were each kept as 2–4 nodes (duplicates 0.36). With the detector's label as the
+    semantic part of the crop embedding (as CLIP crops of one object agree), those are one node
+    each."""
+    from obsgraph.bench.em_eqa import EmbeddedSuiteConfig, tour_opener
+    from obsgraph.bench.graph_quality import score_graph, tour_pixel_counts
+    from obsgraph.envs.embedded.house import HouseConfig, generate_house
+
+    house = generate_house(5, HouseConfig(n_rooms=2))
+    suite = EmbeddedSuiteConfig(houses=1, seed=5, rig_width=160, rig_height=120, look_around_views=4, n_rooms=2)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        episode = tour_opener(house, Path(folder) / "tour", suite)()
+        builder, _ = build_scene_graph(episode, BuildConfig(room_classifier="oracle"), progress=False)
+        pixels = tour_pixel_counts(episode, [o.instance_id for o in house.ground_truth().objects])
+    record = score_graph(builder.graph, house, pixels, "obsgraph")
+    split = {c.category for c in record.objects.duplicates_by_category}
+    assert not split & {"stove", "tv", "armchair"}, record.objects.duplicates_by_category
+    assert record.objects.duplicates <= 0.06 and record.objects.recall == 1.0
+
+
+def test_the_strip_outside_the_outer_walls_is_not_floor() -> None:
+    """House 3000: the bounds reach 8 cm past the outer walls; that strip was segmented as a room
+    of its own (room precision 0.9 on that house)."""
+    from obsgraph.bench.embedded_oracle import house_free_space
+    from obsgraph.envs.embedded.house import HouseConfig, generate_house
+    from obsgraph.graph.rooms import segment_rooms
+
+    house = generate_house(3000, HouseConfig())
+    free = house_free_space(house)
+    segmentation = segment_rooms(free.free_mask, free.cell_size_m, free.origin_xy)
+    rows, cols = np.nonzero(segmentation.labels)
+    xy = np.array(free.origin_xy) + (np.stack([cols, rows], axis=1) + 0.5) * free.cell_size_m
+    inside = np.zeros(len(xy), bool)
+    for room in house.rooms:
+        inside |= room.contains(xy)
+    assert inside.mean() > 0.999  # every segmented cell lies in a room of the house
+    assert len(segmentation.regions) <= len(house.rooms)

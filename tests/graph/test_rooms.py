@@ -298,19 +298,23 @@ def test_direct_room_predictions_assign_views_to_the_rooms_they_see() -> None:
     layer.set_object_centers({3: (7.0, 1.0)})  # in the right room, no likelihood
     layer.add_view_evidence(evidence(0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1}))
     layer.add_view_evidence(evidence(1, (6.0, 2.0), {"bedroom": 1.0}))
-    # camera in the kitchen, predicted "bedroom": the bedroom is seen through object 3
+    # camera in the kitchen, predicted "bedroom": the bedroom is seen through object 3, and the
+    # view stays a view of the kitchen, where it was taken (a view through a doorway)
     layer.add_view_evidence(evidence(2, (2.0, 2.0), {"kitchen": 0.3, "bedroom": 0.7}, objects=(3,)))
+    # camera in the kitchen, the bedroom seen only weakly (p = 0.3 < min_view_prob)
+    layer.add_view_evidence(evidence(3, (2.0, 2.0), {"kitchen": 0.7, "bedroom": 0.3}, objects=(3,)))
     assert [r.room_type for r in layer.rooms] == ["kitchen", "bedroom"]
     assert layer.rooms_of_view(0) == (0,)
-    assert layer.rooms_of_view(2) == (1,)
-    # with a lower threshold the kitchen (p = 0.3) counts too
+    assert layer.rooms_of_view(2) == (0, 1)
+    assert layer.rooms_of_view(3) == (0,)
+    # with a lower threshold the weakly seen bedroom counts too
     loose = layer_with_two_rooms(RoomLayerConfig(room_types=TYPES, min_view_prob=0.25))
     loose.set_object_centers({3: (7.0, 1.0)})
     for view, camera, probs, objects in ((0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1}, ()),
                                          (1, (6.0, 2.0), {"bedroom": 1.0}, ()),
-                                         (2, (2.0, 2.0), {"kitchen": 0.3, "bedroom": 0.7}, (3,))):
+                                         (3, (2.0, 2.0), {"kitchen": 0.7, "bedroom": 0.3}, (3,))):
         loose.add_view_evidence(evidence(view, camera, probs, objects=objects))
-    assert loose.rooms_of_view(2) == (0, 1)
+    assert loose.rooms_of_view(3) == (0, 1)
 
 
 def test_object_cues_assign_views_to_the_rooms_of_their_objects() -> None:
@@ -321,8 +325,8 @@ def test_object_cues_assign_views_to_the_rooms_of_their_objects() -> None:
     # an uninformative view standing in the kitchen that shows the bed
     layer.add_view_evidence(evidence(2, (2.0, 2.0), UNIFORM, {2: {"kitchen": 0.4, "bedroom": 0.6}}))
     assert layer.room_of_object(2) == 1
-    assert layer.rooms_of_view(2) == (1,)
-    assert layer.views_of_room(1) == (1, 2) and layer.views_of_room(0) == (0,)
+    assert layer.rooms_of_view(2) == (0, 1)  # the bed's room by the cue, the kitchen where it stands
+    assert layer.views_of_room(1) == (1, 2) and layer.views_of_room(0) == (0, 2)
     # object 4 lies in the kitchen but its posterior says bedroom: it stays unassigned
     layer.add_view_evidence(evidence(3, (2.0, 2.0), {"kitchen": 1.0}, {4: {"kitchen": 0.05, "bedroom": 0.95}}))
     assert layer.object_room_type(4) == "bedroom"

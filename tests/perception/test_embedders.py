@@ -31,13 +31,14 @@ def test_shape_dtype_and_unit_rows() -> None:
     embedder = ColorHistogramEmbedder()
     assert isinstance(embedder, Embedder) and not isinstance(embedder, ImageTextEmbedder)
     assert not embedder.has_text
-    assert embedder.dim == 5 * 8 * 4 * 4
+    assert embedder.dim == 64 + 5 * 8 * 4 * 4  # the label part, then the histograms
     rng = np.random.default_rng(0)
     crops = [rng.integers(0, 256, size, dtype=np.uint8) for size in [(1, 1, 3), (7, 13, 3), (64, 64, 3)]]
     vectors = embedder.embed_images(crops)
-    assert vectors.shape == (3, 640) and vectors.dtype == np.float32
+    assert vectors.shape == (3, 704) and vectors.dtype == np.float32
     np.testing.assert_allclose(np.linalg.norm(vectors, axis=1), 1.0, rtol=1e-6)
-    assert embedder.embed_images([]).shape == (0, 640)
+    assert not vectors[:, :64].any()  # plain images carry no label
+    assert embedder.embed_images([]).shape == (0, 704)
 
 
 def test_identical_crops_have_cosine_one_and_red_blue_zero() -> None:
@@ -84,11 +85,32 @@ def test_embed_crops_uses_the_box_crop_and_the_mask() -> None:
     detection = Detection(frame_index=0, mask=mask, box_xyxy=(12, 5, 20, 10), label="box", confidence=0.9)
     crop, crop_mask = crop_detection(frame, detection)
     assert crop.shape == (5, 8, 3) and crop_mask.sum() == 39
-    embedder = ColorHistogramEmbedder()
+    embedder = make_embedder("histogram", label_weight=0.0)
     vectors = embedder.embed_crops(frame, [detection, detection])
     np.testing.assert_array_equal(vectors, embedder.embed_images([crop, crop], [crop_mask, crop_mask]))
     assert vectors[0] @ embedder.embed_images([_solid(RED)])[0] == pytest.approx(1.0)
     assert embedder.embed_crops(frame, []).shape == (0, embedder.dim)
+
+
+def test_detection_crops_of_one_label_agree_as_clip_crops_of_one_kind_do() -> None:
+    """A door seen from two sides: colours that disagree, one label. The label part (weight w)
+    keeps the crops' cosine at w + (1 − w)·cos(histograms); other labels get only the histograms'."""
+    frame = _solid(BLUE, 20, 40)
+    frame[:, 20:] = RED
+    left, right = np.zeros((20, 40), bool), np.zeros((20, 40), bool)
+    left[:, :20], right[:, 20:] = True, True
+    door_a = Detection(frame_index=0, mask=left, box_xyxy=(0, 0, 20, 20), label="door", confidence=0.9)
+    door_b = Detection(frame_index=0, mask=right, box_xyxy=(20, 0, 40, 20), label="door", confidence=0.9)
+    sofa = Detection(frame_index=0, mask=left, box_xyxy=(0, 0, 20, 20), label="sofa", confidence=0.9)
+    embedder = ColorHistogramEmbedder()
+    a, b, c = embedder.embed_crops(frame, [door_a, door_b, sofa])
+    np.testing.assert_allclose([np.linalg.norm(a), np.linalg.norm(c)], 1.0, rtol=1e-6)
+    plain = make_embedder("histogram", label_weight=0.0).embed_crops(frame, [door_a, door_b])
+    assert plain[0] @ plain[1] == pytest.approx(0.0, abs=1e-6)  # colours alone: two objects
+    assert a @ b == pytest.approx(0.75)  # the same kind of thing
+    assert a @ c == pytest.approx(0.25)  # same pixels, another label: only the histograms agree
+    with pytest.raises(ConfigError):
+        make_embedder("histogram", label_weight=1.0)
 
 
 def test_crop_detection_padding_is_clipped_to_the_image() -> None:
@@ -110,7 +132,8 @@ def test_deterministic() -> None:
 
 
 def test_rgb_space_and_grid_change_the_dimension() -> None:
-    embedder = make_embedder("histogram", color_space="rgb", bins_per_channel=[4, 4, 4], grid_rows=3, grid_cols=1)
+    embedder = make_embedder("histogram", color_space="rgb", bins_per_channel=[4, 4, 4], grid_rows=3, grid_cols=1,
+                             label_weight=0.0)
     assert embedder.dim == 4 * 64
     vectors = embedder.embed_images([_solid(RED), _solid((250, 5, 5)), _solid(GREEN)])
     assert vectors[0] @ vectors[1] == pytest.approx(1.0)

@@ -209,7 +209,10 @@ def embedded_perception(
 def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> FreeSpaceMap:
     """The floor of ``house`` that its walls and door frames leave free, on a ``cell_size_m`` grid
     over :attr:`House.bounds_xy` (rows along y): the walls-only free space the room segmentation
-    wants (furniture narrows passages and would split rooms)."""
+    wants (furniture narrows passages and would split rooms). Cells whose centre lies outside the
+    walls' extent are not floor: the house's bounds reach past its outer walls (window frames
+    stand out of them), and that strip would otherwise become a room of its own, or join the
+    hallway through an open front door."""
     structure = (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME)
     footprints = [
         (p.min_corner[0], p.min_corner[1], p.max_corner[0], p.max_corner[1])
@@ -217,4 +220,12 @@ def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> Fr
         for p in b.parts if p.min_corner[2] < _WALL_MAX_BOTTOM_Z_M
     ]
     grid = NavGrid.from_footprints(footprints, house.bounds_xy, NavGridConfig(cell_size_m=cell_size_m, agent_radius_m=0.0))
-    return FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m)
+    free = np.array(grid.free_mask)
+    if footprints:
+        corners = np.array(footprints, dtype=np.float64)
+        rows, cols = np.indices(free.shape)
+        centres = grid.cell_to_world(np.stack([rows, cols], axis=-1))
+        inside = ((centres[..., 0] >= corners[:, 0].min()) & (centres[..., 0] <= corners[:, 2].max())
+                  & (centres[..., 1] >= corners[:, 1].min()) & (centres[..., 1] <= corners[:, 3].max()))
+        free &= inside
+    return FreeSpaceMap(free, grid.origin_xy, grid.cell_size_m)

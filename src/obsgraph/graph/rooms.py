@@ -52,9 +52,13 @@ within ``locate_radius_m`` (object centres usually lie on furniture, which is no
   When they disagree the object is left unassigned rather than sent to the nearest room of its
   type: the disagreement means noise in the classifier or the segmentation, and a far-away room
   of that type is more often wrong than right (the paper's conservative fusion).
-- *View → rooms* (the paper's two sources): (1) *direct*: the rooms the view can see — the room
-  of its camera and the rooms of the objects it shows — whose type has a view probability
-  ``>= min_view_prob``; (2) *object cues*: the rooms its objects are assigned to.
+- *View → rooms* (the paper's two sources, and a third): (1) *direct*: the rooms the view can
+  see — the room of its camera and the rooms of the objects it shows — whose type has a view
+  probability ``>= min_view_prob``; (2) *object cues*: the rooms its objects are assigned to;
+  (3) *where it was taken*: the room its camera stands in, always. Departure from the paper: a
+  view from a hallway looking through a doorway is mostly of the kitchen, so (1) and (2) give
+  only the kitchen, and the hallway lost the view although the view shows its floor and the
+  agent stood there (graph-quality benchmark: 0.77 of views were in their camera's room).
 
 **Re-segmentation** (:meth:`RoomLayer.set_segmentation`) keeps room indices stable: a new region
 takes the index of the previous room whose region overlaps it with IoU ``> match_iou``
@@ -1042,7 +1046,8 @@ class RoomLayer:
                 and view.type_probs[type_of_room[r]] >= config.min_view_prob
             }
             cues = {room_of_object[o] for o in view.object_indices if room_of_object.get(o) is not None}
-            rooms_of_view[v] = tuple(sorted(direct | cues))  # type: ignore[type-var]
+            stands = {room_at_camera[v]} - {None}
+            rooms_of_view[v] = tuple(sorted(direct | cues | stands))  # type: ignore[type-var]
         rooms = self._room_records(seg, scores, type_of_room, room_of_object, rooms_of_view)
         return _Derived(MappingProxyType(rooms), MappingProxyType(room_of_object), MappingProxyType(rooms_of_view))
 

@@ -1,16 +1,28 @@
 """The offline image embedder (colour histograms over a spatial grid) and :func:`make_embedder`.
 
 :class:`ColorHistogramEmbedder` needs no weights and no extra packages, so the whole loop runs in
-CI. It describes **colour layout, not semantics**: two different objects of the same colours look
-alike to it (a red chair and a red sofa), and one object under very different lighting or seen
-from a side of another colour looks different. Use it for view-to-view and crop-to-crop
-similarity inside one run; it has no text side (``has_text`` is False), so image–text retrieval
-must go through labels and captions instead. The learned alternative is
-:class:`~obsgraph.perception.clip.OpenClipEmbedder`.
+CI. Its histogram describes **colour layout, not semantics**: two different objects of the same
+colours look alike to it (a red chair and a red sofa), and one object under very different
+lighting or seen from a side of another colour looks different. It has no text side
+(``has_text`` is False), so image–text retrieval must go through labels and captions instead.
+The learned alternative is :class:`~obsgraph.perception.clip.OpenClipEmbedder`.
+
+**The semantic part** (``label_weight``). The object layer matches a detection to an object by
+``spatial overlap + visual similarity > 1.2`` and merges overlapping objects whose similarity
+exceeds 0.7 (3D-Mem's rules, made for CLIP, whose crops of one object agree across viewpoints
+mostly because they show the same kind of thing). Colour histograms of one door seen from two
+angles often agree at cosine 0.0–0.3, so the same object was kept as several nodes. With
+``label_weight`` ``w > 0`` the vector of a *detection crop* is ``[√w · e(label), √(1 − w) ·
+histogram]``, ``e`` a one-hot of the detector's label hashed into ``label_dims`` dimensions: two
+crops of one label score ``w + (1 − w) · cos(histograms)`` (≥ 0.75 by default), of different
+labels ``(1 − w) · cos(histograms)``, as CLIP separates kinds of things. Plain images
+(:meth:`ColorHistogramEmbedder.embed_images`, e.g. whole views) have no label: their label part
+is zero, so image-to-image similarity is the histograms' alone.
 """
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -43,6 +55,9 @@ class ColorHistogramConfig:
         grid_rows: rows of the spatial grid laid over each crop.
         grid_cols: columns of that grid.
         include_global: whether a whole-crop histogram is appended to the grid cells.
+        label_weight: share ``w`` of a detection crop's squared norm on its label (module doc);
+            0 gives the colour histogram alone.
+        label_dims: dimensions the labels are hashed into (with ``label_weight > 0``).
     """
 
     color_space: Literal["hsv", "rgb"] = "hsv"
@@ -50,8 +65,14 @@ class ColorHistogramConfig:
     grid_rows: int = 2
     grid_cols: int = 2
     include_global: bool = True
+    label_weight: float = 0.75
+    label_dims: int = 64
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.label_weight < 1.0:
+            raise ConfigError(f"ColorHistogramConfig.label_weight must be in [0, 1), got {self.label_weight}")
+        if self.label_dims < 1:
+            raise ConfigError(f"ColorHistogramConfig.label_dims must be at least 1, got {self.label_dims}")
         if self.color_space not in ("hsv", "rgb"):
             raise ConfigError(f"ColorHistogramConfig.color_space must be 'hsv' or 'rgb', got {self.color_space!r}")
         if len(self.bins_per_channel) != 3 or not all(1 <= b <= 256 for b in self.bins_per_channel):
@@ -71,6 +92,11 @@ class ColorHistogramConfig:
         """Joint colour bins of one histogram."""
         return int(np.prod(self.bins_per_channel))
 
+    @property
+    def label_part(self) -> int:
+        """Dimensions of the label part: ``label_dims``, or 0 when ``label_weight`` is 0."""
+        return self.label_dims if self.label_weight > 0 else 0
+
 
 class ColorHistogramEmbedder:
     """An :class:`~obsgraph.perception.base.Embedder` of joint colour histograms over a grid.
@@ -78,14 +104,14 @@ class ColorHistogramEmbedder:
     The vector of a crop is, for each cell of a ``grid_rows × grid_cols`` grid over the crop (row
     by row) and then for the whole crop, the fraction of its counted pixels in each joint colour
     bin; the concatenation is L2-normalised. With a mask, only mask pixels are counted (a cell
-    without any contributes zeros). Deterministic; ``dim = cell_count · bins_per_cell``
-    (640 by default).
+    without any contributes zeros). Deterministic; ``dim = label_part + cell_count ·
+    bins_per_cell`` (64 + 640 by default; the label part is filled by :meth:`embed_crops` only).
 
     >>> embedder = ColorHistogramEmbedder()
     >>> red = np.zeros((8, 8, 3), np.uint8); red[..., 0] = 255
     >>> vectors = embedder.embed_images([red, red])
     >>> vectors.shape, round(float(vectors[0] @ vectors[1]), 6)
-    ((2, 640), 1.0)
+    ((2, 704), 1.0)
     """
 
     def __init__(self, config: ColorHistogramConfig = ColorHistogramConfig()) -> None:
@@ -103,7 +129,11 @@ class ColorHistogramEmbedder:
 
     @property
     def dim(self) -> int:
-        """Length of every embedding: ``cell_count · bins_per_cell``."""
+        """Length of every embedding: the label part, then ``cell_count · bins_per_cell``."""
+        return self.config.label_part + self._histogram_dim
+
+    @property
+    def _histogram_dim(self) -> int:
         return self.config.cell_count * self.config.bins_per_cell
 
     @property
@@ -129,7 +159,12 @@ class ColorHistogramEmbedder:
             raise FormatError(f"got {len(masks)} masks for {len(checked)} crops")
         if not checked:
             return np.zeros((0, self.dim), dtype=np.float32)
-        weights = None if masks is None else self._checked_mask_weights(checked, masks)
+        histograms = self._histograms(checked, None if masks is None else self._checked_mask_weights(checked, masks))
+        labels = np.zeros((len(checked), self.config.label_part), dtype=np.float32)
+        return np.concatenate([labels, histograms], axis=1)
+
+    def _histograms(self, checked: list[NDArray[np.uint8]], weights: NDArray[np.float64] | None) -> NDArray[np.float32]:
+        """``(N, cell_count · bins_per_cell)`` unit rows of the crops' grid histograms."""
         config = self.config
         grid_cells = config.grid_rows * config.grid_cols
         # All crops' pixels in one row: one colour conversion and one bincount for the batch.
@@ -144,14 +179,24 @@ class ColorHistogramEmbedder:
             histograms = np.concatenate([histograms, histograms.sum(axis=1, keepdims=True)], axis=1)
         counts = histograms.sum(axis=2, keepdims=True)
         fractions = np.divide(histograms, counts, out=np.zeros_like(histograms), where=counts > 0)
-        fractions = fractions.reshape(len(checked), self.dim)
+        fractions = fractions.reshape(len(checked), self._histogram_dim)
         return (fractions / np.linalg.norm(fractions, axis=1, keepdims=True)).astype(np.float32)
 
     def embed_crops(self, image: NDArray[np.uint8], detections: Sequence[Detection]) -> NDArray[np.float32]:
         """Embed each detection's box crop of ``image`` (``(H, W, 3)`` uint8 RGB), counting only its
-        mask pixels; ``(len(detections), dim)`` float32 unit rows."""
+        mask pixels, with its label as the semantic part (module doc); ``(len(detections), dim)``
+        float32 unit rows."""
         pairs = [crop_detection(image, detection) for detection in detections]
-        return self.embed_images([crop for crop, _ in pairs], [mask for _, mask in pairs])
+        if not pairs:
+            return np.zeros((0, self.dim), dtype=np.float32)
+        crops = as_rgb_crops([crop for crop, _ in pairs])
+        histograms = self._histograms(crops, self._checked_mask_weights(crops, [mask for _, mask in pairs]))
+        weight = self.config.label_weight
+        labels = np.zeros((len(pairs), self.config.label_part), dtype=np.float32)
+        if weight > 0:
+            for row, detection in enumerate(detections):
+                labels[row, zlib.crc32(detection.label.encode("utf-8")) % self.config.label_dims] = np.sqrt(weight)
+        return np.concatenate([labels, np.float32(np.sqrt(1.0 - weight)) * histograms], axis=1)
 
     @staticmethod
     def _checked_mask_weights(
@@ -187,7 +232,7 @@ def make_embedder(name: str, **options: Any) -> Embedder:
     ``"clip"``: :class:`~obsgraph.perception.clip.OpenClipEmbedder` with
     :class:`~obsgraph.perception.clip.OpenClipConfig` options (e.g. ``pretrained=...``).
 
-    >>> make_embedder("histogram", grid_rows=1, grid_cols=1).dim
+    >>> make_embedder("histogram", grid_rows=1, grid_cols=1, label_weight=0.0).dim
     256
 
     Raises:
