@@ -731,8 +731,8 @@ class Agent:
         members = view.represented_object_ids or view.object_ids
         if task.is_search or not members:
             return _Commitment(snapshot_id, answer, reason, (float(camera_xy[0]), float(camera_xy[1])), 0.0)
-        centres = np.array([(np.asarray(graph.get_object(o).bbox_min[:2]) + np.asarray(graph.get_object(o).bbox_max[:2]))
-                            / 2.0 for o in members])
+        boxes = [graph.get_object(o) for o in members]
+        centres = np.array([(np.asarray(b.bbox_min[:2]) + np.asarray(b.bbox_max[:2])) / 2.0 for b in boxes])
         centre = centres.mean(axis=0)
         distance = self.config.snapshot_observe_distance_m + float(np.max(np.hypot(*(centres - centre).T)))
         target = camera_xy

@@ -132,21 +132,29 @@ def parse_agent_methods(text: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(by_lower[n.lower()] for n in names))
 
 
-def _add_active_options(parser: argparse.ArgumentParser) -> None:
-    defaults = ActiveSuiteConfig()
-    parser.add_argument("--suite", choices=["embedded"], default="embedded", help="the generated houses")
-    parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
-                        help="agent methods: obsgraph, 3dmem, E1, E2, or all (default)")
-    parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
+def _add_house_options(
+    parser: argparse.ArgumentParser, defaults: ActiveSuiteConfig | EmbeddedSuiteConfig | GraphQualityConfig, camera: str
+) -> None:
+    """The generated houses and the camera: ``--houses --seed --rooms --object-density --width
+    --height --renderer`` with ``defaults``' values (``camera`` names the images in the help)."""
     parser.add_argument("--houses", type=int, default=defaults.houses, help="number of houses")
     parser.add_argument("--seed", type=int, default=defaults.seed,
                         help=f"first house seed (default {defaults.seed}: development houses; the README's tables use "
                              f"{REPORTING_SEED})")
     parser.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
     parser.add_argument("--object-density", type=float, default=defaults.object_density)
-    parser.add_argument("--width", type=int, default=defaults.rig_width, help="rig image width")
-    parser.add_argument("--height", type=int, default=defaults.rig_height, help="rig image height")
+    parser.add_argument("--width", type=int, default=defaults.rig_width, help=f"{camera} image width")
+    parser.add_argument("--height", type=int, default=defaults.rig_height, help=f"{camera} image height")
     parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer)
+
+
+def _add_active_options(parser: argparse.ArgumentParser) -> None:
+    defaults = ActiveSuiteConfig()
+    parser.add_argument("--suite", choices=["embedded"], default="embedded", help="the generated houses")
+    parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
+                        help="agent methods: obsgraph, 3dmem, E1, E2, or all (default)")
+    parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
+    _add_house_options(parser, defaults, "rig")
     parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
                         help="move budget per episode (GOAT: per subtask; default 50)")
     parser.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
@@ -179,18 +187,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     help="methods: obsgraph, 3dmem, multiframe, blind, R1, R2, R3, or all")
     em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     defaults = EmbeddedSuiteConfig()
-    em.add_argument("--houses", type=int, default=defaults.houses, help="embedded: number of houses")
-    em.add_argument("--seed", type=int, default=defaults.seed,
-                    help=f"embedded: first house seed (default {defaults.seed}: development houses; the README's tables "
-                         f"use {REPORTING_SEED})")
+    _add_house_options(em, defaults, "embedded: tour")
     em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house)
     em.add_argument("--question-seed", type=int, default=defaults.question_seed)
-    em.add_argument("--width", type=int, default=defaults.rig_width, help="embedded: tour image width")
-    em.add_argument("--height", type=int, default=defaults.rig_height, help="embedded: tour image height")
-    em.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer)
     em.add_argument("--look-around-views", type=int, default=defaults.look_around_views)
-    em.add_argument("--rooms", type=int, default=None, help="embedded: rooms per house (default: seeded draw)")
-    em.add_argument("--object-density", type=float, default=defaults.object_density)
     em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
                     help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
     em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
@@ -223,15 +223,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     graph_defaults = GraphQualityConfig()
     graph.add_argument("--suite", choices=[EMBEDDED_SUITE], default=EMBEDDED_SUITE, help="the generated houses")
     graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
-    graph.add_argument("--houses", type=int, default=graph_defaults.houses, help="number of houses")
-    graph.add_argument("--seed", type=int, default=graph_defaults.seed,
-                       help=f"first house seed (default {graph_defaults.seed}: development houses; reported tables "
-                            f"use {REPORTING_SEED})")
-    graph.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
-    graph.add_argument("--object-density", type=float, default=graph_defaults.object_density)
-    graph.add_argument("--width", type=int, default=graph_defaults.rig_width, help="tour image width")
-    graph.add_argument("--height", type=int, default=graph_defaults.rig_height, help="tour image height")
-    graph.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=graph_defaults.renderer)
+    _add_house_options(graph, graph_defaults, "tour")
     graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views)
     graph.add_argument("--min-pixels", type=int, default=graph_defaults.min_pixels,
                        help=f"pixels in a tour frame for an object to count as seen (default "
