@@ -210,3 +210,28 @@ def test_empty_graph_and_bad_config() -> None:
         GraphReportConfig(pixels_per_m=0.0)
     with pytest.raises(ConfigError):
         GraphReportConfig(jpeg_quality=100)
+
+
+class _HouseRoom:
+    """A house room as :func:`house_room_of` reads it: a name and a rectangle."""
+
+    def __init__(self, name: str, x0: float, x1: float) -> None:
+        self.name, self._x = name, (x0, x1)
+
+    def contains(self, xy: np.ndarray) -> np.ndarray:
+        return (xy[..., 0] >= self._x[0]) & (xy[..., 0] <= self._x[1]) & (xy[..., 1] >= 0.0) & (xy[..., 1] <= 2.0)
+
+
+def test_the_page_names_each_room_as_the_house_does_and_says_where_they_disagree(graph: SceneGraph) -> None:
+    from types import SimpleNamespace
+
+    from obsgraph.viz.graph_report import house_room_of
+
+    # the graph's kitchen lies in the house's kitchen; its bedroom is the house's "bedroom 2"
+    house = SimpleNamespace(rooms=(_HouseRoom("kitchen", 0.0, 2.0), _HouseRoom("bedroom 2", 2.0, 4.0)))
+    assert house_room_of(graph, graph.get_room("R0"), house) == "kitchen"
+    assert house_room_of(graph, graph.get_room("R1"), house) == "bedroom 2"
+    page = graph_report_html(graph, draw_graph_top_down(graph), house=house)
+    assert "R0 kitchen (the house's kitchen too)" in page
+    assert 'R1 bedroom <span class="disagree">(the house calls it bedroom 2)</span>' in page
+    assert "the house" not in graph_report_html(graph, draw_graph_top_down(graph))

@@ -50,6 +50,7 @@ __all__ = [
     "draw_graph_hierarchy",
     "draw_graph_top_down",
     "graph_report_html",
+    "house_room_of",
     "write_graph_report",
 ]
 
@@ -388,6 +389,7 @@ _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 1.5em; color: #141414; }
 h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.5em; }
 summary { font-weight: 600; cursor: pointer; padding: 0.3em 0; color: #781478; }
+.disagree { color: #b03000; }
 .map { max-width: 100%; border: 1px solid #ccc; }
 .views { display: flex; flex-wrap: wrap; gap: 0.8em; margin: 0.5em 0 1em 1em; }
 .view { border: 1px solid #ddd; border-radius: 4px; padding: 0.4em; max-width: 34em; }
@@ -422,13 +424,37 @@ def _view_card(graph: SceneGraph, view: ViewNode, thumbnail_uri: str, crop_uris:
     )
 
 
-def _room_section(graph: SceneGraph, room: RoomNode, cards: Mapping[NodeId, str]) -> str:
+def house_room_of(graph: SceneGraph, room: RoomNode, house: House) -> str | None:
+    """The name of the house's room that holds most of ``room``'s floor region (the room of
+    each region cell's centre), or None when the graph has no segmentation or no cell lies in a
+    room of the house. The graph numbers same-type rooms in the order it found them, the house
+    in its own order: a page that shows both names lets a person follow either."""
+    segmentation = graph.room_segmentation
+    if segmentation is None:
+        return None
+    rows, cols = np.nonzero(segmentation.labels == room.region_label)
+    if len(rows) == 0:
+        return None
+    centres = segmentation.cell_centers_xy(rows, cols)
+    counts = [int(np.count_nonzero(spec.contains(centres))) for spec in house.rooms]
+    best = int(np.argmax(counts))
+    return house.rooms[best].name if counts[best] > 0 else None
+
+
+def _room_section(graph: SceneGraph, room: RoomNode, cards: Mapping[NodeId, str], house: House | None) -> str:
     scores = sorted(room.type_scores.items(), key=lambda item: -item[1])[:3]
     evidence = ", ".join(f"{html.escape(t)} {s:.2f}" for t, s in scores if s > 0) or "none"
     objects = ", ".join(html.escape(f"{o} {graph.objects[o].label}") for o in room.object_ids) or "none"
     views = "".join(cards[v] for v in room.view_ids)
+    truth = None if house is None else house_room_of(graph, room, house)
+    if truth is None:
+        named = ""
+    elif truth == room.name:
+        named = f" (the house's {html.escape(truth)} too)"
+    else:
+        named = f' <span class="disagree">(the house calls it {html.escape(truth)})</span>'
     return (
-        f'<details open id="{room.id}"><summary>{room.id} {html.escape(room.name)} — '
+        f'<details open id="{room.id}"><summary>{room.id} {html.escape(room.name)}{named} — '
         f"{html.escape(room.room_type or 'untyped')}, {room.area_m2:.1f} m², {len(room.object_ids)} objects, "
         f"{len(room.view_ids)} views</summary>"
         f'<p class="muted">type evidence: {evidence}<br>objects: {objects}</p>'
@@ -441,15 +467,18 @@ def graph_report_html(
     top_down: Image.Image,
     title: str = "ObsGraph scene graph",
     config: GraphReportConfig = GraphReportConfig(),
+    house: House | None = None,
 ) -> str:
-    """The self-contained page of ``graph`` (module docstring) with ``top_down`` as its map."""
+    """The self-contained page of ``graph`` (module docstring) with ``top_down`` as its map; with
+    the ``house`` it was built in, each room also shows the house's name for it
+    (:func:`house_room_of`), marked where the two disagree."""
     crop_uris = {o.id: _data_uri(_crop_picture(o, config), "JPEG", config.jpeg_quality) for o in graph.objects.values()}
     cards = {
         v.id: _view_card(graph, v, _data_uri(_thumbnail(v, config), "JPEG", config.jpeg_quality), crop_uris)
         for v in graph.views.values()
     }
     summary = graph.summary()
-    sections = [_room_section(graph, room, cards) for room in graph.rooms.values()]
+    sections = [_room_section(graph, room, cards, house) for room in graph.rooms.values()]
     unassigned = [cards[v.id] for v in graph.views.values() if not v.room_ids]
     if unassigned:
         sections.append(f'<details open><summary>views in no room ({len(unassigned)})</summary>'
@@ -487,5 +516,5 @@ def write_graph_report(
     top_down = draw_graph_top_down(graph, house, config)
     top_down.save(report.top_down_png)
     draw_graph_hierarchy(graph, config).save(report.hierarchy_png)
-    report.index_html.write_text(graph_report_html(graph, top_down, title, config), encoding="utf-8")
+    report.index_html.write_text(graph_report_html(graph, top_down, title, config, house), encoding="utf-8")
     return report
