@@ -127,3 +127,72 @@ def test_the_table_is_aligned_and_the_files_are_written(tmp_path: Path) -> None:
     assert "| vs ObsGraph |" in md_path.read_text() and "| 0/1 -100.0 [-100.0, -100.0] |" in md_path.read_text()
     assert md_path.read_text() == format_markdown(summaries) and "| obsgraph | 1 | 100.0 |" in md_path.read_text()
     assert format_table(()) == "no results"
+
+
+# --- one writer per run folder -------------------------------------------------------------------
+
+
+def test_a_run_folder_has_one_writer_at_a_time(tmp_path: Path) -> None:
+    import os
+
+    from obsgraph.bench.results import LOCK_FILE, ResultStore
+
+    store = ResultStore(tmp_path / "run")
+    with store.lock():
+        claim = json.loads((tmp_path / "run" / LOCK_FILE).read_text())
+        assert claim["pid"] == os.getpid()
+        with pytest.raises(ConfigError, match=f"in use by process {os.getpid()}"):
+            with ResultStore(tmp_path / "run").lock():
+                pass  # a second writer (here: the same live process) is refused
+    assert not (tmp_path / "run" / LOCK_FILE).exists()  # released
+    with store.lock():  # and can be claimed again
+        pass
+
+
+def test_the_claim_of_a_process_that_is_gone_is_taken_over(tmp_path: Path) -> None:
+    import socket
+    import subprocess
+    import sys
+
+    from obsgraph.bench.results import LOCK_FILE, ResultStore
+
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
+                          check=True)
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "config.json").write_text("{}")
+    (folder / LOCK_FILE).write_text(json.dumps({"pid": int(gone.stdout), "host": socket.gethostname(),
+                                                "started": "yesterday"}))
+    with pytest.warns(UserWarning, match="taking over"):
+        with ResultStore(folder).lock():
+            assert json.loads((folder / LOCK_FILE).read_text())["started"] != "yesterday"
+
+
+def test_a_folder_that_is_not_a_run_folder_is_refused(tmp_path: Path) -> None:
+    from obsgraph.bench.results import ResultStore
+
+    (tmp_path / "summary.md").write_text("the user's own notes")
+    with pytest.raises(ConfigError, match="not a run folder"):
+        with ResultStore(tmp_path).lock():
+            pass
+    assert (tmp_path / "summary.md").read_text() == "the user's own notes"
+    with ResultStore(tmp_path / "new").lock():  # a new folder is fine
+        pass
+
+
+def test_a_second_benchmark_on_the_same_folder_is_refused(tmp_path: Path) -> None:
+    """Two runs on one --out used to duplicate all work and delete each other's tour frames."""
+    import os
+    import socket
+
+    from obsgraph.bench.active import AEQAConfig, AEQARunner, ActiveSuiteConfig
+    from obsgraph.bench.results import LOCK_FILE
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / LOCK_FILE).write_text(json.dumps({"pid": os.getppid(), "host": socket.gethostname(),
+                                                "started": "now"}))
+    runner = AEQARunner(AEQAConfig(suite=ActiveSuiteConfig(houses=1), progress=False), folder, lambda eyes: None)
+    with pytest.raises(ConfigError, match="in use by process"):
+        runner.run()
+    assert not (folder / "config.json").exists()  # nothing was written

@@ -614,7 +614,12 @@ class AEQARunner:
         return "llm-match" if self._ledger is not None else "exact"
 
     def run(self) -> int:
-        """Run every episode not stored yet; returns how many ran now."""
+        """Run every episode not stored yet; returns how many ran now (the folder is claimed
+        while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`)."""
+        with self.store.results.lock():
+            return self._run()
+
+    def _run(self) -> int:
         self.store.results.write_config({**_resolved(self.config), "judge_resolved": self.judge})
         suite = self.config.suite
         done = 0
@@ -918,7 +923,12 @@ class GOATRunner:
         return f"GOATRunner({self.store.results.root}, methods={list(self.config.methods)})"
 
     def run(self) -> int:
-        """Run every episode with a subtask not stored yet; returns the subtasks run now."""
+        """Run every episode with a subtask not stored yet; returns the subtasks run now (the
+        folder is claimed while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`)."""
+        with self.store.results.lock():
+            return self._run()
+
+    def _run(self) -> int:
         self.store.results.write_config(_resolved(self.config))
         suite = self.config.suite
         done = 0

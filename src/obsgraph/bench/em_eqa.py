@@ -412,7 +412,16 @@ class EMEQARunner:
         return "llm-match" if self._ledger is not None or self.config.suite == OPENEQA_SUITE else "exact"
 
     def run(self) -> int:
-        """Answer every unanswered (question, method) pair; returns how many were answered now."""
+        """Answer every unanswered (question, method) pair; returns how many were answered now.
+
+        Raises:
+            ConfigError: another run holds the folder, or it is not a run folder
+                (:meth:`ResultStore.lock`), or it holds a run of other settings.
+        """
+        with self.store.lock():
+            return self._run()
+
+    def _run(self) -> int:
         self.store.write_config({**self.config.resolved_dict(), "judge_resolved": self.judge})
         scenes = list(self._scenes())
         todo = sum(not self.store.has(m.name, q.question_id) for s in scenes for q in s.questions

@@ -820,7 +820,12 @@ class GraphQualityRunner:
         return self.store.path_of(memory, str(house_seed))
 
     def run(self) -> int:
-        """Score every (house, memory) not stored yet; returns how many records were made now."""
+        """Score every (house, memory) not stored yet; returns how many records were made now
+        (the folder is claimed while it runs: :meth:`ResultStore.lock`)."""
+        with self.store.lock():
+            return self._run()
+
+    def _run(self) -> int:
         document = config_to_dict(self.config)
         document["methods"] = list(document.pop("memories"))
         self.store.write_config(document)

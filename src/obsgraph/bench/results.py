@@ -5,6 +5,12 @@ Run folder layout::
     <run>/config.json               the resolved configuration of the run
     <run>/<method>/<question_id>.json   one :class:`QuestionResult` per question and method
     <run>/summary.json, summary.md      the summary (:func:`summarise`, :func:`write_summary`)
+    <run>/.lock                     held while a run writes (:meth:`ResultStore.lock`)
+
+A run folder has one writer at a time: :meth:`ResultStore.lock` claims it exclusively (a second
+run on the same ``--out`` is refused with the holder's process id and start time; the claim of a
+process that died is taken over, with a warning), and it is only ever a run folder: a folder
+that holds files but no ``config.json`` is refused rather than written into.
 
 Result files are written atomically (a temporary file renamed into place), so an interrupted run
 leaves only complete files, and :meth:`ResultStore.has` lets a re-run skip finished questions.
@@ -18,7 +24,12 @@ from __future__ import annotations
 import json
 import os
 import re
+import socket
 import tempfile
+import time
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +46,7 @@ __all__ = [
     "atomic_write_text",
     "aligned_table",
     "CONFIG_FILE",
+    "LOCK_FILE",
     "JudgeKind",
     "SUMMARY_JSON",
     "SUMMARY_MD",
@@ -60,6 +72,8 @@ T = TypeVar("T")
 JudgeKind = Literal["auto", "exact", "llm-match"]
 
 CONFIG_FILE = "config.json"
+#: The file that claims a run folder for one writer (:meth:`ResultStore.lock`).
+LOCK_FILE = ".lock"
 SUMMARY_JSON = "summary.json"
 SUMMARY_MD = "summary.md"
 #: The method every summary compares the others with (:class:`MethodSummary.vs_reference`).
@@ -202,6 +216,44 @@ class ResultStore:
     def __repr__(self) -> str:
         return f"ResultStore({str(self.root)!r})"
 
+    @contextmanager
+    def lock(self) -> Iterator[None]:
+        """Claim the run folder for this process while the block runs (module doc).
+
+        Raises:
+            ConfigError: another live process holds the folder, or the folder holds files but is
+                not a run folder (no ``config.json``).
+        """
+        self.root.mkdir(parents=True, exist_ok=True)
+        others = [p.name for p in self.root.iterdir() if p.name != LOCK_FILE]
+        if others and not (self.root / CONFIG_FILE).is_file():
+            raise ConfigError(f"{self.root} holds files ({', '.join(sorted(others)[:3])}...) but is not a run folder "
+                              f"(no {CONFIG_FILE}); give --out a new or empty folder")
+        path = self.root / LOCK_FILE
+        for _ in range(2):
+            try:
+                descriptor = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = _lock_holder(path)
+                if holder is not None and _is_running(holder):
+                    raise ConfigError(
+                        f"{self.root} is in use by process {holder.get('pid')} on {holder.get('host')} since "
+                        f"{holder.get('started')}; wait for it to finish or use another --out folder"
+                    ) from None
+                warnings.warn(f"{self.root}: taking over the claim of a process that is gone ({holder})",
+                              stacklevel=3)
+                path.unlink(missing_ok=True)
+                continue
+            with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+                json.dump({"pid": os.getpid(), "host": socket.gethostname(),
+                           "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, handle)
+            try:
+                yield
+            finally:
+                path.unlink(missing_ok=True)
+            return
+        raise ConfigError(f"{self.root}: could not claim the run folder ({path} keeps reappearing)")
+
     def path_of(self, method: str, question_id: str) -> Path:
         """The result file of ``question_id`` under ``method``."""
         for name in (method, question_id):
@@ -265,6 +317,31 @@ class ResultStore:
                 document["method_configs"] = {**previous.get("method_configs", {}), **document.get("method_configs", {})}
         atomic_write_text(path, json.dumps(document, indent=1))
         return path
+
+
+def _lock_holder(path: Path) -> dict[str, Any] | None:
+    """The claim recorded in a lock file, or None when it cannot be read."""
+    try:
+        holder = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+    return holder if isinstance(holder, dict) else None
+
+
+def _is_running(holder: Mapping[str, Any]) -> bool:
+    """Whether the process of a claim still runs (a claim from another host is taken as running)."""
+    pid = holder.get("pid")
+    if holder.get("host") != socket.gethostname():
+        return True
+    if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def read_json_record(path: Path, parse: Callable[[dict[str, Any]], T], what: str) -> T:
