@@ -196,3 +196,16 @@ def test_a_second_benchmark_on_the_same_folder_is_refused(tmp_path: Path) -> Non
     with pytest.raises(ConfigError, match="in use by process"):
         runner.run()
     assert not (folder / "config.json").exists()  # nothing was written
+
+
+def test_a_damaged_record_is_run_again_not_trusted_or_fatal(tmp_path: Path) -> None:
+    from obsgraph.bench.results import ResultStore
+
+    store = ResultStore(tmp_path)
+    (tmp_path / "obsgraph").mkdir()
+    (tmp_path / "obsgraph" / "1000-000.json").write_text('{"question_id": "1000-0')  # cut off mid-write
+    (tmp_path / "obsgraph" / "1000-001.json").write_text("{}")
+    with pytest.warns(UserWarning, match="damaged"):
+        assert not store.has("obsgraph", "1000-000")
+    assert (tmp_path / "obsgraph" / "1000-000.json.damaged").is_file()
+    assert store.has("obsgraph", "1000-001") and not store.has("obsgraph", "1000-002")

@@ -262,8 +262,22 @@ class ResultStore:
         return self.root / method / f"{question_id}.json"
 
     def has(self, method: str, question_id: str) -> bool:
-        """Whether ``method`` already answered ``question_id`` in this run."""
-        return self.path_of(method, question_id).is_file()
+        """Whether ``method`` already answered ``question_id`` in this run. A damaged record (not
+        a JSON object: a disk that filled up, a hand edit gone wrong) does not count: it is moved
+        aside to ``<question_id>.json.damaged``, with a warning, and the question is run again."""
+        path = self.path_of(method, question_id)
+        if not path.is_file():
+            return False
+        try:
+            document = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+            document = None
+        if isinstance(document, dict):
+            return True
+        damaged = path.with_name(path.name + ".damaged")
+        path.replace(damaged)
+        warnings.warn(f"{path} is damaged: moved to {damaged.name}, the question runs again", stacklevel=2)
+        return False
 
     def write(self, result: QuestionResult) -> Path:
         """Write ``result`` atomically; returns its path."""
