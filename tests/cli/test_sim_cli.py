@@ -41,3 +41,13 @@ def test_bad_input_is_a_message(tmp_path: Path, capsys) -> None:
     bad.write_text("{not json")
     assert main(["sim", "render", "--seed", "0", "--rooms", "99", "--out", str(tmp_path / "x")]) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_an_os_error_is_a_message_and_exit_status_1(tmp_path: Path, capsys) -> None:
+    """A path the system cannot write (here: under a file, which even root cannot) used to end in a
+    Python traceback."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    assert main(["sim", "house", "--seed", "4", "--out", str(blocker / "house.json")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("obsgraph: error:") and "a-file" in err and "Traceback" not in err

@@ -1,7 +1,9 @@
 """``obsgraph`` command-line entry point.
 
 Each command group lives in its own module exposing ``register(subparsers)``; this module only
-assembles them and turns library errors into a one-line message and exit status 2.
+assembles them and turns errors into a one-line message: library errors exit with status 2, an
+operating-system error (a read-only or full disk, a file that vanished) with status 1, never with
+a traceback.
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ObsGraphError as exc:
         print(f"obsgraph: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        print(f"obsgraph: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("obsgraph: interrupted", file=sys.stderr)
         return 130
