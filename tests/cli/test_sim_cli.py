@@ -51,3 +51,16 @@ def test_an_os_error_is_a_message_and_exit_status_1(tmp_path: Path, capsys) -> N
     assert main(["sim", "house", "--seed", "4", "--out", str(blocker / "house.json")]) == 1
     err = capsys.readouterr().err
     assert err.startswith("obsgraph: error:") and "a-file" in err and "Traceback" not in err
+
+
+def test_sizes_that_cannot_work_are_refused_before_any_work(tmp_path: Path, capsys) -> None:
+    """``sim render --width 100000`` ran out of memory; ``build --voxel-size-m 1e-9`` ended in
+    numpy's "invalid dims"."""
+    assert main(["sim", "render", "--seed", "0", "--width", "100000", "--out", str(tmp_path / "r")]) == 2
+    assert "4096" in capsys.readouterr().err and not (tmp_path / "r").exists()
+    from obsgraph.core.errors import ConfigError
+    from obsgraph.graph.objects import ObjectLayerConfig
+    import pytest
+
+    with pytest.raises(ConfigError, match="voxel_size_m"):
+        ObjectLayerConfig(voxel_size_m=1e-9)

@@ -77,8 +77,9 @@ def _cmd_house(args: argparse.Namespace) -> int:
 
 def _cmd_render(args: argparse.Namespace) -> int:
     house = _house(args)
+    env = _env(args, house)
     args.out.mkdir(parents=True, exist_ok=True)
-    with _env(args, house) as env:
+    with env:
         poses = []
         for i, room in enumerate(house.rooms[: max(1, args.views)]):
             centre = np.asarray(room.polygon_xy, dtype=np.float64).mean(axis=0)

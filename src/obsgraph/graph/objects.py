@@ -102,6 +102,12 @@ STATE_VERSION = 1
 _UNIT_NORM_TOLERANCE = 1e-3
 
 
+#: Voxels below a millimetre resolve nothing a depth camera measures, and their grid indices
+#: overflow; above half a metre an object is a handful of voxels.
+MIN_VOXEL_SIZE_M = 0.001
+MAX_VOXEL_SIZE_M = 0.5
+
+
 @dataclass(frozen=True, slots=True)
 class ObjectLayerConfig:
     """Parameters of the object layer.
@@ -169,6 +175,9 @@ class ObjectLayerConfig:
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ConfigError(f"ObjectLayerConfig.{name} must be positive, got {getattr(self, name)}")
+        if not MIN_VOXEL_SIZE_M <= self.voxel_size_m <= MAX_VOXEL_SIZE_M:
+            raise ConfigError(f"ObjectLayerConfig.voxel_size_m must be in [{MIN_VOXEL_SIZE_M}, {MAX_VOXEL_SIZE_M}] m, "
+                              f"got {self.voxel_size_m}")
         for name in non_negative:
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"ObjectLayerConfig.{name} must be non-negative, got {getattr(self, name)}")

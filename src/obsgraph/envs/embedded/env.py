@@ -27,6 +27,11 @@ from obsgraph.envs.embedded.render import RenderConfig, Renderer, make_renderer
 __all__ = ["RigConfig", "EmbeddedEnvConfig", "EmbeddedEnv"]
 
 
+#: The largest rig image side: 3D-Mem's camera is 1280²; a 4096² frame with depth and ids is
+#: already ~190 MB, and larger sizes ran the machine out of memory instead of failing.
+MAX_RIG_SIDE_PX = 4096
+
+
 @dataclass(frozen=True, slots=True)
 class RigConfig:
     """The camera rig: image size, field of view, camera height and tilt, views per step.
@@ -46,8 +51,8 @@ class RigConfig:
     first_step_spacing_deg: float = 40.0
 
     def __post_init__(self) -> None:
-        if self.width < 8 or self.height < 8:
-            raise ConfigError(f"rig images must be at least 8x8, got {self.width}x{self.height}")
+        if not (8 <= self.width <= MAX_RIG_SIDE_PX and 8 <= self.height <= MAX_RIG_SIDE_PX):
+            raise ConfigError(f"rig images must be 8 to {MAX_RIG_SIDE_PX} pixels a side, got {self.width}x{self.height}")
         if not 10.0 <= self.hfov_deg <= 170.0:
             raise ConfigError(f"hfov_deg must be in [10, 170], got {self.hfov_deg}")
         if not 0.1 <= self.height_m <= 2.5:
