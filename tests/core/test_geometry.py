@@ -9,7 +9,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from obsgraph.core import FormatError, Intrinsics, Pose, backproject, camera_pose_from_yaw_pitch, project
+from obsgraph.core import (
+    FormatError,
+    Intrinsics,
+    Pose,
+    backproject,
+    camera_pose_from_yaw_pitch,
+    check_rigid,
+    normalised_quaternion,
+    project,
+)
 
 angles = st.floats(-math.pi, math.pi, allow_nan=False)
 coords = st.floats(-50.0, 50.0, allow_nan=False)
@@ -101,3 +110,50 @@ def test_intrinsics_from_hfov_and_matrix_agree() -> None:
 def test_bad_geometry_raises_format_error(bad) -> None:
     with pytest.raises(FormatError):
         bad()
+
+
+def _with_rotation(rotation: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = (1.0, 2.0, 3.0)
+    return m
+
+
+#: Matrices that are not rigid transforms, and the words of the refusal.
+NOT_RIGID = {
+    "scaled": (_with_rotation(1.5 * np.eye(3)), "not orthonormal"),
+    "sheared": (_with_rotation([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), "not orthonormal"),
+    "mirrored": (_with_rotation(np.diag([1.0, 1.0, -1.0])), "reflection"),
+    "projective": (np.vstack([np.eye(4)[:3], [0.0, 0.0, 0.1, 1.0]]), "last row"),
+    "infinite": (_with_rotation(np.full((3, 3), np.inf)), "finite"),
+    "ragged": ([[1.0, 0.0], [0.0]], "4x4 matrix"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(NOT_RIGID))
+def test_check_rigid_refuses_what_is_not_a_rigid_transform(name: str) -> None:
+    matrix, words = NOT_RIGID[name]
+    with pytest.raises(FormatError, match=f"frame 3: .*{words}"):
+        check_rigid(matrix, "frame 3")
+
+
+@given(poses())
+def test_check_rigid_accepts_rigid_transforms_unchanged(pose: Pose) -> None:
+    checked = check_rigid(pose.matrix, "pose")
+    assert np.array_equal(checked, pose.matrix) and checked.dtype == np.float64
+
+
+def test_check_rigid_tolerance() -> None:
+    nearly = _with_rotation((1.0 + 4e-5) * np.eye(3))
+    assert np.array_equal(check_rigid(nearly, "pose"), nearly)  # within the default 1e-4
+    with pytest.raises(FormatError, match="not orthonormal"):
+        check_rigid(nearly, "pose", tol=1e-5)
+
+
+def test_normalised_quaternion_accepts_rounding_and_refuses_the_rest() -> None:
+    q = normalised_quaternion([0.0, 0.0, 0.0, 1.0005], "pose")
+    assert np.allclose(q, [0, 0, 0, 1], atol=0) and np.linalg.norm(q) == pytest.approx(1.0, abs=1e-15)
+    for bad, words in (([0, 0, 0, 1.5], "norm 1.5"), ([0, 0, 0, 0.9], "norm 0.9"), ([0, 0, np.nan, 1], "not a"),
+                       ([0, 0, 1], "not a")):
+        with pytest.raises(FormatError, match=f"pose: .*{words}"):
+            normalised_quaternion(bad, "pose")

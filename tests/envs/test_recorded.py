@@ -211,7 +211,7 @@ def test_truncated_or_malformed_index_is_a_format_error(written: tuple[Path, lis
         open_episode(folder)
     (folder / "episode.json").write_text(text)
     _rewrite(folder, lambda d: d["frames"][0].update(rgb="../../outside.png"))
-    with pytest.raises(FormatError, match="leaves the episode folder"):
+    with pytest.raises(FormatError, match="leaves the folder"):
         open_episode(folder)
 
 
@@ -270,3 +270,44 @@ def test_detection_prefers_our_index(written: tuple[Path, list[Observation]]) ->
     Image.fromarray(np.zeros((H, W, 3), np.uint8)).save(copy / "000000-rgb.png")
     np.savetxt(copy / "000000.txt", np.eye(4))
     assert detect_format(copy) == "openeqa"
+
+
+def _not_rigid(kind: str) -> list[list[float]]:
+    rotation = {
+        "scaled": 1.5 * np.eye(3),
+        "sheared": np.array([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+        "mirrored": np.diag([1.0, 1.0, -1.0]),
+    }[kind]
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = (0.5, -0.2, 1.3)
+    return m.tolist()
+
+
+@pytest.mark.parametrize(("kind", "words"), [("scaled", "not orthonormal"), ("sheared", "not orthonormal"),
+                                             ("mirrored", "reflection")])
+def test_a_pose_that_is_not_rigid_is_refused(written: tuple[Path, list[Observation]], kind: str, words: str) -> None:
+    folder, _ = written
+    _rewrite(folder, lambda d: d["frames"][1].update(world_T_cam=_not_rigid(kind)))
+    with pytest.raises(FormatError, match=f"frame 5: world_T_cam: .*{words}"):
+        open_episode(folder)
+
+
+@pytest.mark.parametrize("field", ["rgb", "depth", "instance_ids"])
+def test_frame_files_outside_the_folder_are_refused(
+    written: tuple[Path, list[Observation]], tmp_path: Path, field: str
+) -> None:
+    folder, _ = written
+    document = json.loads((folder / "episode.json").read_text())
+    name = document["frames"][0][field]
+    outside = tmp_path / "outside" / Path(name).name
+    outside.parent.mkdir()
+    shutil.copyfile(folder / name, outside)
+    (folder / name).unlink()
+    (folder / name).symlink_to(outside)  # a symbolic link out of the folder
+    with pytest.raises(FormatError, match=f"frame 0: {field} entry '{name}' leaves the folder"):
+        open_episode(folder)
+    (folder / name).unlink()
+    _rewrite(folder, lambda d: d["frames"][0].update({field: str(outside)}))  # an absolute name
+    with pytest.raises(FormatError, match=f"frame 0: {field} entry .* is an absolute path"):
+        open_episode(folder)

@@ -182,3 +182,45 @@ def test_missing_depth_or_pose_is_named(hm3d: Path) -> None:
     (hm3d / "00002.txt").write_text("1 2 3\n")
     with pytest.raises(FormatError, match="00002.txt"):
         open_episode(hm3d, format="openeqa")
+
+
+def _with_rotation(rotation: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = (1.0, 1.5, 0.5)
+    return m
+
+
+#: Poses that are not rigid: re-orthonormalising them would silently make up another pose.
+NOT_RIGID = {
+    "scaled": (_with_rotation(1.5 * np.eye(3)), "not orthonormal"),
+    "sheared": (_with_rotation(np.array([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])), "not orthonormal"),
+    "mirrored": (_with_rotation(np.diag([1.0, 1.0, -1.0])), "reflection"),
+}
+
+
+@pytest.mark.parametrize("source", ["hm3d", "scannet"])
+@pytest.mark.parametrize("kind", sorted(NOT_RIGID))
+def test_a_pose_that_is_not_rigid_is_refused(tmp_path: Path, source: str, kind: str) -> None:
+    if source == "hm3d":
+        folder = tmp_path / "hm3d-v0" / "000-hm3d-x"
+        _write_hm3d(folder, [_habitat_pose((1.0, 1.5, 2.0), 0.0)] * 2, HM3D_DEPTH_PNG)
+        pose_file = folder / "00001.txt"
+    else:
+        folder = tmp_path / "scannet-v0" / "002-scannet-x"
+        _write_scannet(folder, [SCANNET_POSES[0], SCANNET_POSES[2]], (2 * W, 2 * H))
+        pose_file = folder / "000001.txt"
+    assert len(open_episode(folder)) == 2  # valid poses pass
+    matrix, words = NOT_RIGID[kind]
+    np.savetxt(pose_file, matrix)
+    with pytest.raises(FormatError, match=f"{pose_file.name}: .*{words}"):
+        open_episode(folder)
+
+
+@pytest.mark.parametrize("name", ["00001-rgb.png", "00001-depth.png", "00001.txt", "intrinsic_depth.txt"])
+def test_files_linked_out_of_the_folder_are_refused(hm3d: Path, tmp_path: Path, name: str) -> None:
+    outside = tmp_path / f"outside-{name}"
+    (hm3d / name).rename(outside)
+    (hm3d / name).symlink_to(outside)
+    with pytest.raises(FormatError, match=f"entry '{name}' leaves the folder"):
+        open_episode(hm3d, source="scannet")  # the ScanNet conventions read intrinsic_depth.txt

@@ -145,3 +145,41 @@ def test_real_sequence_is_z_up(redkitchen: Path) -> None:
     heights = _world_points(episode.frame(0))[:, 2]
     counts, _ = np.histogram(heights, bins=np.arange(heights.min(), heights.max() + 0.01, 0.01))
     assert np.convolve(counts, np.ones(3), "valid").max() / heights.size > 0.15
+
+
+def _with_rotation(rotation: np.ndarray) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = rotation
+    m[:3, 3] = (1.0, 0.0, 0.5)
+    return m
+
+
+#: Poses that are not rigid: re-orthonormalising them would silently make up another pose.
+NOT_RIGID = {
+    "scaled": (_with_rotation(1.5 * np.eye(3)), "not orthonormal"),
+    "sheared": (_with_rotation(np.array([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])), "not orthonormal"),
+    "mirrored": (_with_rotation(np.diag([1.0, 1.0, -1.0])), "reflection"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(NOT_RIGID))
+def test_a_pose_that_is_not_rigid_is_refused(tmp_path: Path, kind: str) -> None:
+    root = _write_sequence(tmp_path / "seq")
+    matrix, words = NOT_RIGID[kind]
+    np.savetxt(root / "frames" / "frame-000008.pose.txt", matrix)
+    with pytest.raises(FormatError, match=f"frame-000008.pose.txt: .*{words}"):
+        open_episode(root)
+
+
+def test_frame_files_linked_out_of_the_folder_are_refused(tmp_path: Path) -> None:
+    root = _write_sequence(tmp_path / "seq")
+    for suffix in ("color.jpg", "depth.png", "pose.txt"):
+        name = root / "frames" / f"frame-000004.{suffix}"
+        outside = tmp_path / f"outside.{suffix}"
+        name.rename(outside)
+        name.symlink_to(outside)
+        with pytest.raises(FormatError, match=f"entry 'frames/frame-000004.{suffix}' leaves the folder"):
+            open_episode(root)
+        name.unlink()
+        outside.rename(name)
+    assert open_episode(root).frame_indices == (0, 4, 8)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -112,3 +113,58 @@ def test_malformed_or_missing_files(sequence: Path) -> None:
         detect_format(sequence)
     with pytest.raises(FormatError, match="groundtruth.txt"):
         open_episode(sequence, format="tum-rgbd")
+
+
+def _spy_on_opened_images(monkeypatch: pytest.MonkeyPatch) -> list[Path]:
+    """Record every image path PIL is asked to open."""
+    opened: list[Path] = []
+    original = Image.open
+
+    def spy(fp, *args, **kwargs):  # type: ignore[no-untyped-def]
+        opened.append(Path(fp).resolve())
+        return original(fp, *args, **kwargs)
+
+    monkeypatch.setattr(Image, "open", spy)
+    return opened
+
+
+@pytest.mark.parametrize("list_file", ["rgb.txt", "depth.txt"])
+@pytest.mark.parametrize("how", ["parent", "absolute", "symlink"])
+def test_listed_files_outside_the_folder_are_refused_unopened(
+    sequence: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, list_file: str, how: str
+) -> None:
+    outside = tmp_path / "outside.png"  # a real, readable image next to the sequence folder
+    Image.fromarray(np.zeros((H, W), np.uint16)).save(outside)
+    entry = {"parent": "../outside.png", "absolute": str(outside), "symlink": f"{list_file[:-4]}/link.png"}[how]
+    if how == "symlink":
+        (sequence / entry).symlink_to(outside)
+    times = RGB_TIMES if list_file == "rgb.txt" else DEPTH_TIMES
+    folder = list_file[:-4]
+    (sequence / list_file).write_text(f"{times[0]} {entry}\n" + "".join(f"{t} {folder}/{t}.png\n" for t in times[1:]))
+    opened = _spy_on_opened_images(monkeypatch)
+    with pytest.raises(FormatError, match=re.escape(f"{list_file}: {folder} entry '{entry}'")):
+        episode = open_episode(sequence)
+        episode.frame(0)  # (before the fix the file was read here)
+    assert outside.resolve() not in opened
+
+
+def test_a_list_file_linked_from_outside_is_refused(sequence: Path, tmp_path: Path) -> None:
+    (tmp_path / "elsewhere.txt").write_text((sequence / "rgb.txt").read_text())
+    (sequence / "rgb.txt").unlink()
+    (sequence / "rgb.txt").symlink_to(tmp_path / "elsewhere.txt")
+    with pytest.raises(FormatError, match="rgb.txt"):
+        open_episode(sequence, format="tum-rgbd")
+
+
+def test_quaternions_are_normalised_within_rounding_and_refused_beyond(sequence: Path) -> None:
+    # Shear and reflection cannot be written as a quaternion; a scaled rotation can (norm != 1).
+    rows = [line.split() for line in GROUNDTRUTH]
+    rows[0][4:8] = ["0", "0", "0.7074", "0.7074"]  # norm 1.00042: rounding, normalised
+    (sequence / "groundtruth.txt").write_text("\n".join(" ".join(r) for r in rows) + "\n")
+    first = open_episode(sequence).frame(0).world_T_cam
+    assert np.allclose(first.rotation, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
+    for scaled in (["0", "0", "1.0606601717798214", "1.0606601717798214"], ["0", "0", "0", "0.99"]):
+        rows[0][4:8] = scaled  # norm 1.5, then 0.99
+        (sequence / "groundtruth.txt").write_text("\n".join(" ".join(r) for r in rows) + "\n")
+        with pytest.raises(FormatError, match=r"groundtruth\.txt: pose at 1305031101\.995000: .*norm"):
+            open_episode(sequence)

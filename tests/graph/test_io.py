@@ -357,3 +357,41 @@ def test_plain_json_export_lists_rooms_views_objects(tmp_path: Path) -> None:
         assert (tmp_path / "graph" / view["image"]).is_file()
     assert all((tmp_path / "graph" / o["crop"]).is_file() for o in plain["objects"])
     assert math.isfinite(kitchen["area_m2"]) and kitchen["area_m2"] > 10
+
+
+def test_images_linked_out_of_the_graph_folder_are_refused(tmp_path: Path, saved_builder: Path) -> None:
+    directory = tmp_path / "copy"
+    save_graph(load_graph(saved_builder), directory)
+    crop = directory / "images" / "crop_O0.png"
+    outside = tmp_path / "outside.png"
+    crop.rename(outside)
+    crop.symlink_to(outside)  # a valid image, but outside the graph folder
+    with pytest.raises(FormatError, match="entry 'images/crop_O0.png' leaves the folder"):
+        load_graph(directory)
+    crop.unlink()
+    outside.rename(crop)
+    assert load_graph(directory) == load_graph(saved_builder)
+    (directory / "images").rename(tmp_path / "images-elsewhere")
+    (directory / "images").symlink_to(tmp_path / "images-elsewhere")  # the whole folder
+    with pytest.raises(FormatError, match="entry 'images/.*' leaves the folder"):
+        load_graph(directory)
+
+
+@pytest.mark.parametrize(
+    ("rotation", "words"),
+    [(1.5 * np.eye(3), "not orthonormal"), ([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "not orthonormal"),
+     (np.diag([1.0, 1.0, -1.0]), "reflection")],
+    ids=["scaled", "sheared", "mirrored"],
+)
+def test_a_frame_pose_that_is_not_rigid_is_refused(tmp_path: Path, saved_builder: Path, rotation, words: str) -> None:
+    directory = tmp_path / "copy"
+    save_graph(load_graph(saved_builder), directory)
+
+    def change(document: dict) -> None:
+        pose = np.array(document["frames"][0]["world_T_cam"])
+        pose[:3, :3] = rotation
+        document["frames"][0]["world_T_cam"] = pose.tolist()
+
+    edit_document(directory, change)
+    with pytest.raises(FormatError, match=f"frame 0 world_T_cam: .*{words}"):
+        load_graph(directory)

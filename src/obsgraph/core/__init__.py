@@ -18,18 +18,23 @@ from obsgraph.core.errors import (
 )
 from obsgraph.core.events import ListSink, NullSink, Sink
 from obsgraph.core.geometry import (
+    QUATERNION_NORM_TOL,
+    RIGID_TOL,
     Intrinsics,
     Pose,
     backproject,
     base_pose,
     camera_pose_from_yaw_pitch,
+    check_rigid,
     heading_of,
     is_base_pose,
+    normalised_quaternion,
     project,
     transform_points,
 )
 from obsgraph.core.ids import Layer, NodeId, object_id, room_id, view_id
 from obsgraph.core.observation import Detection, Observation
+from obsgraph.core.paths import contained_path
 
 __all__ = [
     "Action",
@@ -51,6 +56,8 @@ __all__ = [
     "ObsGraphError",
     "Observation",
     "Pose",
+    "QUATERNION_NORM_TOL",
+    "RIGID_TOL",
     "RenderError",
     "Sink",
     "Stop",
@@ -59,8 +66,11 @@ __all__ = [
     "backproject",
     "base_pose",
     "camera_pose_from_yaw_pitch",
+    "check_rigid",
+    "contained_path",
     "heading_of",
     "is_base_pose",
+    "normalised_quaternion",
     "config_from_dict",
     "config_to_dict",
     "object_id",

@@ -26,7 +26,17 @@ __all__ = [
     "base_pose",
     "heading_of",
     "is_base_pose",
+    "check_rigid",
+    "RIGID_TOL",
+    "normalised_quaternion",
+    "QUATERNION_NORM_TOL",
 ]
+
+#: Default tolerance of :func:`check_rigid`: largest entry of ``|R·Rᵀ − I|`` and of the last
+#: row's deviation from ``[0, 0, 0, 1]``.
+RIGID_TOL = 1e-4
+#: Default tolerance of :func:`normalised_quaternion` on ``| |q| − 1 |`` (rounding in text files).
+QUATERNION_NORM_TOL = 1e-3
 
 #: Rotation taking OpenCV camera axes to a z-up "body" frame looking along +x with zero pitch:
 #: camera z (forward) -> body x, camera x (right) -> body -y, camera y (down) -> body -z.
@@ -76,7 +86,11 @@ class Pose:
 
     @classmethod
     def from_quaternion(cls, translation: ArrayLike, quat_xyzw: ArrayLike) -> Pose:
-        """Build from a translation and a unit quaternion in ``(x, y, z, w)`` order."""
+        """Build from a translation and a quaternion in ``(x, y, z, w)`` order.
+
+        Any non-zero quaternion is normalised silently; for quaternions read from files check
+        their norm first with :func:`normalised_quaternion`.
+        """
         q = np.asarray(quat_xyzw, dtype=np.float64)
         if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-9:
             raise FormatError(f"not a quaternion (x, y, z, w): {q}")
@@ -131,6 +145,77 @@ class Pose:
     def __repr__(self) -> str:
         t = np.round(self.translation, 3).tolist()
         return f"Pose(t={t}, yaw={math.degrees(self.yaw):.1f}deg)"
+
+
+def check_rigid(matrix: ArrayLike, what: str, tol: float = RIGID_TOL) -> NDArray[np.float64]:
+    """Check that ``matrix`` is a rigid 4×4 transform (a proper rotation and a translation).
+
+    Call it where a pose enters from outside (a file, a document); :class:`Pose` itself does not
+    check rotations, so that composing poses in loops stays cheap.
+
+    >>> check_rigid(np.eye(4), "pose").shape
+    (4, 4)
+    >>> try:
+    ...     check_rigid(np.diag([1.5, 1.5, 1.5, 1.0]), "pose")
+    ... except FormatError:
+    ...     print("refused")
+    refused
+
+    Args:
+        matrix: the candidate ``a_T_b``.
+        what: what the matrix is (file, frame), for the error message.
+        tol: the largest accepted deviation of ``R·Rᵀ`` from ``I`` (any entry) and of the last
+            row from ``[0, 0, 0, 1]``. An orthonormal block has ``det R = ±1``; the sign
+            tells a rotation from a reflection, and the size is then within about 1.5 ``tol`` of 1.
+
+    Returns:
+        The matrix as a new float64 array, unchanged.
+
+    Raises:
+        FormatError: the matrix is not 4×4 numbers, not finite, its last row is not ``[0, 0, 0, 1]``,
+            its rotation block is scaled or sheared (not orthonormal) or a reflection (det −1).
+    """
+    try:
+        m = np.array(matrix, dtype=np.float64)
+    except (TypeError, ValueError) as exc:  # ragged nested lists, non-numbers
+        raise FormatError(f"{what}: a pose is a 4x4 matrix of numbers ({exc})") from exc
+    if m.shape != (4, 4):
+        raise FormatError(f"{what}: a pose is a 4x4 matrix, got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise FormatError(f"{what}: a pose must be finite")
+    if np.abs(m[3] - (0.0, 0.0, 0.0, 1.0)).max() > tol:
+        raise FormatError(f"{what}: the last row of a pose must be [0, 0, 0, 1], got {m[3].tolist()}")
+    r = m[:3, :3]
+    error = float(np.abs(r @ r.T - np.eye(3)).max())
+    if error > tol:
+        raise FormatError(
+            f"{what}: the rotation block is not orthonormal (max |R·Rᵀ − I| = {error:.3g} > {tol:g}): "
+            "the pose is scaled or sheared, not rigid"
+        )
+    det = float(np.linalg.det(r))
+    if det < 0.0:  # orthonormal within tol already bounds |det R − 1| by about 1.5 tol
+        raise FormatError(
+            f"{what}: the rotation block has determinant {det:.6g}, not +1: it is a reflection, not a rotation"
+        )
+    return m
+
+
+def normalised_quaternion(quat_xyzw: ArrayLike, what: str, tol: float = QUATERNION_NORM_TOL) -> NDArray[np.float64]:
+    """A quaternion ``(x, y, z, w)`` read from a file, divided by its norm if that is 1 within ``tol``.
+
+    Text files round their quaternions, so a norm slightly off 1 is rounding; a norm further off
+    means a corrupt or non-rotation entry.
+
+    Raises:
+        FormatError: not 4 finite numbers, or ``| |q| − 1 | > tol``.
+    """
+    q = np.asarray(quat_xyzw, dtype=np.float64)
+    if q.shape != (4,) or not np.isfinite(q).all():
+        raise FormatError(f"{what}: not a quaternion (x, y, z, w): {q}")
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > tol:
+        raise FormatError(f"{what}: the quaternion {q.tolist()} has norm {norm:.6g}, not 1 (tolerance {tol:g})")
+    return q / norm
 
 
 def camera_pose_from_yaw_pitch(position: ArrayLike, yaw: float, pitch: float = 0.0) -> Pose:

@@ -46,7 +46,8 @@ from PIL import Image
 
 from obsgraph import __version__
 from obsgraph.core.errors import FormatError
-from obsgraph.core.geometry import Intrinsics, Pose
+from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
+from obsgraph.core.paths import contained_path
 from obsgraph.core.ids import Layer, NodeId
 from obsgraph.graph.objects import ClassVote, InstanceVote, ObjectCrop
 from obsgraph.graph.rooms import RoomSegmentation
@@ -512,7 +513,13 @@ def _write_object(obj: ObjectNode, target: Path) -> dict[str, Any]:
 
 
 def load_graph(directory: str | Path) -> SceneGraph:
-    """Read the graph of a save (graph-only or builder); raises :class:`FormatError`."""
+    """Read the graph of a save (graph-only or builder).
+
+    Raises:
+        FormatError: the save is missing, malformed or of another version, a frame pose is not
+            rigid (:func:`~obsgraph.core.geometry.check_rigid`), or a file it names lies outside
+            ``directory`` (also through a symbolic link in ``images/``).
+    """
     document, arrays = _read(Path(directory))
     return _graph_from(document, arrays, Path(directory))
 
@@ -540,7 +547,7 @@ def load_builder_state(directory: str | Path) -> GraphBuilderState:
 
 
 def _read(root: Path) -> tuple[_GraphDoc, dict[str, NDArray[Any]]]:
-    path = root / GRAPH_FILE
+    path = contained_path(root, GRAPH_FILE, "graph document")
     if not path.is_file():
         raise FormatError(f"{root} is not a saved obsgraph graph: {GRAPH_FILE} is missing")
     try:
@@ -563,7 +570,7 @@ def _read(root: Path) -> tuple[_GraphDoc, dict[str, NDArray[Any]]]:
     except pydantic.ValidationError as exc:
         raise FormatError(f"{path} is malformed: {exc}") from exc
     try:
-        with np.load(root / ARRAYS_FILE, allow_pickle=False) as archive:
+        with np.load(contained_path(root, ARRAYS_FILE, "graph arrays"), allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
     except (OSError, ValueError) as exc:
         raise FormatError(f"{root / ARRAYS_FILE} is missing or unreadable: {exc}") from exc
@@ -619,7 +626,7 @@ def _frame_from(frame: _FrameDoc, root: Path) -> FrameRecord:
     return FrameRecord(
         frame_index=frame.frame_index,
         time_s=frame.time_s,
-        world_T_cam=Pose(np.array(frame.world_T_cam, np.float64)),
+        world_T_cam=Pose(check_rigid(frame.world_T_cam, f"{root / GRAPH_FILE}: frame {frame.frame_index} world_T_cam")),
         intrinsics=Intrinsics(k.fx, k.fy, k.cx, k.cy, k.width, k.height),
         image=image,
     )
@@ -711,10 +718,11 @@ def _read_file(root: Path, name: str) -> bytes:
     parts = Path(name).parts
     if len(parts) != 2 or parts[0] != IMAGES_DIR or parts[1] in ("", ".", ".."):
         raise FormatError(f"image file names must be {IMAGES_DIR}/<name>, got {name!r}")
+    path = contained_path(root, name, f"{root / GRAPH_FILE}: image")
     try:
-        return (root / name).read_bytes()
+        return path.read_bytes()
     except OSError as exc:
-        raise FormatError(f"cannot read {root / name}: {exc}") from exc
+        raise FormatError(f"cannot read {path}: {exc}") from exc
 
 
 def _array(

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from PIL import Image, UnidentifiedImageError
 
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.core.geometry import Intrinsics, Pose
+from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
 from obsgraph.core.observation import Observation
 
 __all__ = [
@@ -40,8 +40,14 @@ __all__ = [
     "check_frame_selection",
     "select_frames",
     "orthonormalised",
+    "RECORDED_RIGID_TOL",
     "drop_non_finite_poses",
 ]
+
+
+#: Rigidity tolerance of recorded matrix poses (7-Scenes, OpenEQA) before they are
+#: re-orthonormalised: about ten times the drift of real 7-Scenes poses, far below a scale or shear.
+RECORDED_RIGID_TOL = 5e-3
 
 
 @dataclass(frozen=True, slots=True)
@@ -284,12 +290,17 @@ def orthonormalised(matrix: NDArray[np.float64], source: Path) -> NDArray[np.flo
     """A 4×4 rigid transform with its rotation block replaced by the nearest rotation (SVD).
 
     Recorded poses are often only approximately orthonormal (7-Scenes: ``|R Rᵀ − I|`` up to
-    4e-4); composing many of them amplifies that. A reflection is a :class:`FormatError`.
+    4e-4, ``|det R − 1|`` up to 5.4e-4); composing many of them amplifies that. The matrix is
+    first checked with :func:`~obsgraph.core.geometry.check_rigid` within
+    :data:`RECORDED_RIGID_TOL`, so a scaled, sheared or mirrored pose is refused rather than
+    silently replaced by some rotation.
+
+    Raises:
+        FormatError: the matrix is not rigid within :data:`RECORDED_RIGID_TOL` (named by ``source``).
     """
+    matrix = check_rigid(matrix, str(source), tol=RECORDED_RIGID_TOL)
     u, _, vt = np.linalg.svd(matrix[:3, :3])
     rotation = u @ vt
-    if np.linalg.det(rotation) < 0.0:
-        raise FormatError(f"{source}: the pose's rotation block is a reflection")
     result = matrix.copy()
     result[:3, :3] = rotation
     return result

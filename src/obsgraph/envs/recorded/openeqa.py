@@ -9,8 +9,9 @@ ScanNet (``openeqa-scannet``)
     Depth ``uint16`` millimetres (``depth_m = png / 1000``), 640×480; colour 1296×968 is resized
     (bilinear) to the depth size, and the camera is ``intrinsic_depth.txt`` (OpenCV pixel
     convention, so cx, cy gain 0.5 px). Poses are already OpenCV camera-to-world in a z-up
-    world and are only re-orthonormalised. Frames whose pose is not finite (ScanNet writes
-    ``-inf`` where tracking failed) are skipped with a warning.
+    world and are only re-orthonormalised (after a rigidity check: a scaled, sheared or
+    mirrored pose is a :class:`FormatError`, as it is for HM3D). Frames whose pose is not
+    finite (ScanNet writes ``-inf`` where tracking failed) are skipped with a warning.
 
 HM3D (``openeqa-hm3d``)
     Depth ``depth_m = png · 10 / 65535``; colour and depth 1920×1080. The camera is computed
@@ -45,6 +46,7 @@ from numpy.typing import NDArray
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose
+from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
     DepthEncoding,
     RecordedEpisode,
@@ -145,8 +147,9 @@ def detect_openeqa_source(root: Path) -> Literal["hm3d", "scannet"]:
     rgb_files = _rgb_files(root)
     if not rgb_files:
         raise FormatError(f"{root}: no *{_RGB_SUFFIX} frames")
-    depth_path = root / f"{_stem(rgb_files[0])}-depth.png"
-    return "scannet" if read_image_size(rgb_files[0]) != read_image_size(depth_path) else "hm3d"
+    rgb_path = contained_path(root, rgb_files[0].name, "OpenEQA colour file")
+    depth_path = contained_path(root, f"{_stem(rgb_files[0])}-depth.png", "OpenEQA depth file")
+    return "scannet" if read_image_size(rgb_path) != read_image_size(depth_path) else "hm3d"
 
 
 def read_openeqa_episode(path: str | Path, config: OpenEQAConfig | dict[str, Any] | None = None) -> RecordedEpisode:
@@ -154,7 +157,9 @@ def read_openeqa_episode(path: str | Path, config: OpenEQAConfig | dict[str, Any
 
     Raises:
         FormatError: no frames, a non-numeric stem, a missing depth / pose / intrinsics file
-            (the message names it), or a malformed matrix.
+            (the message names it), a malformed matrix, a pose that is not rigid (scaled,
+            sheared or mirrored beyond :data:`~obsgraph.envs.recorded.episode.RECORDED_RIGID_TOL`),
+            or a file that is a symbolic link leading out of the folder.
     """
     cfg = config if isinstance(config, OpenEQAConfig) else config_from_dict(OpenEQAConfig, config)
     root = Path(path)
@@ -168,7 +173,7 @@ def read_openeqa_episode(path: str | Path, config: OpenEQAConfig | dict[str, Any
     stem_of = {int(s): s for s in stems}
     if len(stem_of) != len(stems):
         raise FormatError(f"{root}: two frame files share a frame number (e.g. 0001 and 001)")
-    pose_paths = {n: root / f"{s}.txt" for n, s in sorted(stem_of.items())}
+    pose_paths = {n: contained_path(root, f"{s}.txt", "OpenEQA pose file") for n, s in sorted(stem_of.items())}
     require_files(list(pose_paths.values()))
     candidates = drop_non_finite_poses([(n, read_matrix(p, (4, 4))) for n, p in pose_paths.items()], root)
     source = detect_openeqa_source(root) if cfg.source == "auto" else cfg.source
@@ -185,8 +190,8 @@ def read_openeqa_episode(path: str | Path, config: OpenEQAConfig | dict[str, Any
             RecordedFrame(
                 frame_index=frame_number,
                 time_s=frame_number / cfg.frame_rate_hz,
-                rgb_path=root / f"{stem}{_RGB_SUFFIX}",
-                depth_path=root / f"{stem}-depth.png",
+                rgb_path=contained_path(root, f"{stem}{_RGB_SUFFIX}", "OpenEQA colour file"),
+                depth_path=contained_path(root, f"{stem}-depth.png", "OpenEQA depth file"),
                 instance_ids_path=None,
                 world_T_cam=world_T_cam,
             )
@@ -200,7 +205,8 @@ def read_openeqa_episode(path: str | Path, config: OpenEQAConfig | dict[str, Any
         intrinsics = Intrinsics.from_hfov(width, height, cfg.hm3d_hfov_deg)
         encoding = DepthEncoding(metres_per_unit=HM3D_METRES_PER_UNIT)
     else:
-        intrinsics = intrinsics_from_opencv(read_matrix(root / "intrinsic_depth.txt", (4, 4)), width, height)
+        k_path = contained_path(root, "intrinsic_depth.txt", "OpenEQA intrinsics file")
+        intrinsics = intrinsics_from_opencv(read_matrix(k_path, (4, 4)), width, height)
         encoding = DepthEncoding(metres_per_unit=SCANNET_METRES_PER_UNIT)
     return RecordedEpisode(
         name=root.resolve().name,

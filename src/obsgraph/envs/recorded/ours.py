@@ -51,8 +51,9 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import FormatError
-from obsgraph.core.geometry import Intrinsics, Pose
+from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
 from obsgraph.core.observation import Observation
+from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
     DepthEncoding,
     RecordedEpisode,
@@ -311,13 +312,6 @@ class EpisodeWriter:
             self._closed = True
 
 
-def _inside(root: Path, relative: str, what: str) -> Path:
-    path = root / relative
-    if Path(relative).is_absolute() or not path.resolve().is_relative_to(root.resolve()):
-        raise FormatError(f"{root / EPISODE_FILE}: {what} path {relative!r} leaves the episode folder")
-    return path
-
-
 def _parse_document(path: Path) -> _EpisodeDocument:
     try:
         text = path.read_text(encoding="utf-8")
@@ -350,12 +344,14 @@ def read_obsgraph_episode(
         config: an :class:`ObsGraphEpisodeConfig` or its dict form.
 
     Raises:
-        FormatError: ``episode.json`` is missing, truncated or malformed, a pose is not rigid,
-            an index repeats, or a frame file is missing (the message names it).
+        FormatError: ``episode.json`` is missing, truncated or malformed, a pose is not rigid
+            (scaled, sheared or mirrored beyond :data:`~obsgraph.core.geometry.RIGID_TOL`), an
+            index repeats, a file name is absolute or leaves the folder (also through a
+            symbolic link), or a frame file is missing (the message names it).
     """
     cfg = config if isinstance(config, ObsGraphEpisodeConfig) else config_from_dict(ObsGraphEpisodeConfig, config)
     root = Path(path)
-    document_path = root / EPISODE_FILE
+    document_path = contained_path(root, EPISODE_FILE, "episode index")
     document = _parse_document(document_path)
     try:
         k = document.intrinsics
@@ -368,17 +364,17 @@ def read_obsgraph_episode(
         if entry.index in seen:
             raise FormatError(f"{document_path}: frame index {entry.index} appears twice")
         seen.add(entry.index)
-        try:
-            world_T_cam = Pose(np.array(entry.world_T_cam, dtype=np.float64))
-        except (FormatError, ValueError) as exc:
-            raise FormatError(f"{document_path}: frame {entry.index}: world_T_cam: {exc}") from exc
-        ids_path = None if entry.instance_ids is None else _inside(root, entry.instance_ids, "instance_ids")
+        what = f"{document_path}: frame {entry.index}"
+        world_T_cam = Pose(check_rigid(entry.world_T_cam, f"{what}: world_T_cam"))
+        ids_path = None
+        if entry.instance_ids is not None:
+            ids_path = contained_path(root, entry.instance_ids, f"{what}: instance_ids")
         frames.append(
             RecordedFrame(
                 frame_index=entry.index,
                 time_s=entry.time_s,
-                rgb_path=_inside(root, entry.rgb, "rgb"),
-                depth_path=_inside(root, entry.depth, "depth"),
+                rgb_path=contained_path(root, entry.rgb, f"{what}: rgb"),
+                depth_path=contained_path(root, entry.depth, f"{what}: depth"),
                 instance_ids_path=ids_path,
                 world_T_cam=world_T_cam,
             )
@@ -386,7 +382,7 @@ def read_obsgraph_episode(
     selected = select_frames(frames, cfg.stride, cfg.max_frames)
     require_files([p for f in selected for p in (f.rgb_path, f.depth_path, f.instance_ids_path) if p is not None])
     ground_truth = None
-    ground_truth_path = root / GROUND_TRUTH_FILE
+    ground_truth_path = contained_path(root, GROUND_TRUTH_FILE, "ground truth")
     if ground_truth_path.exists():
         try:
             ground_truth = json.loads(ground_truth_path.read_text(encoding="utf-8"))

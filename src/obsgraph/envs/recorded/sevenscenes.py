@@ -14,7 +14,9 @@ Conversion to DESIGN §3:
   the colour image (also 640×480) is returned as it is, so colour lands a few pixels off the
   depth, mostly at edges.
 - Poses are camera-to-world with OpenCV camera axes; their rotations are only approximately
-  orthonormal and are re-orthonormalised (SVD).
+  orthonormal and are re-orthonormalised (SVD) once they pass a rigidity check within
+  :data:`~obsgraph.envs.recorded.episode.RECORDED_RIGID_TOL` (a scaled, sheared or mirrored
+  pose is a :class:`FormatError`).
 - World frame: 7-Scenes' world is the tracker's (roughly the first camera, y pointing down),
   not z-up. The whole sequence is rotated by the minimal rotation ``R`` that takes the world's
   gravity direction ``g`` (``gravity-direction.txt``, or :attr:`SevenScenesConfig.gravity_world`)
@@ -38,6 +40,7 @@ from scipy.spatial.transform import Rotation
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Pose
+from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
     DepthEncoding,
     RecordedEpisode,
@@ -116,10 +119,11 @@ def world_R_source_from_gravity(gravity_source: ArrayLike) -> NDArray[np.float64
     return rotation.as_matrix()
 
 
-def _find_file(name: str, folders: tuple[Path, ...]) -> Path | None:
+def _find_file(root: Path, name: str, folders: tuple[Path, ...]) -> Path | None:
     for folder in folders:
-        if (folder / name).is_file():
-            return folder / name
+        candidate = contained_path(root, folder.relative_to(root) / name, "7-Scenes file")
+        if candidate.is_file():
+            return candidate
     return None
 
 
@@ -138,7 +142,10 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
 
     Raises:
         FormatError: no ``frame-*.pose.txt``, a missing colour/depth file (named), a
-            malformed pose, or no gravity direction while ``align_gravity`` is True.
+            malformed pose or one that is not rigid (scaled, sheared or mirrored beyond
+            :data:`~obsgraph.envs.recorded.episode.RECORDED_RIGID_TOL`), a file that is a
+            symbolic link leading out of the folder, or no gravity direction while
+            ``align_gravity`` is True.
     """
     cfg = config if isinstance(config, SevenScenesConfig) else config_from_dict(SevenScenesConfig, config)
     root = Path(path)
@@ -151,7 +158,7 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
         if cfg.gravity_world is not None:
             gravity = np.asarray(cfg.gravity_world, dtype=np.float64)
         else:
-            gravity_path = _find_file("gravity-direction.txt", lookup)
+            gravity_path = _find_file(root, "gravity-direction.txt", lookup)
             if gravity_path is None:
                 raise FormatError(
                     f"{root}: no gravity-direction.txt to make the world z-up; pass gravity_world=(gx, gy, gz) "
@@ -159,7 +166,9 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
                 )
             gravity = _read_gravity(gravity_path)
         world_T_source[:3, :3] = world_R_source_from_gravity(gravity)
-    pose_paths = dict(sorted((int(m.group(1)), p) for p in folder.iterdir() if (m := _POSE_NAME.match(p.name))))
+    prefix = folder.relative_to(root)
+    numbered = sorted((int(m.group(1)), p.name) for p in folder.iterdir() if (m := _POSE_NAME.match(p.name)))
+    pose_paths = {number: contained_path(root, prefix / name, "7-Scenes pose file") for number, name in numbered}
     candidates = drop_non_finite_poses([(n, read_matrix(p, (4, 4))) for n, p in pose_paths.items()], folder)
     frames: list[RecordedFrame] = []
     for frame_number, matrix in candidates:
@@ -170,13 +179,14 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
             world_T_cam = Pose(world_T_source @ rigid)
         except FormatError as exc:
             raise FormatError(f"{pose_path}: {exc}") from exc
-        jpg = stem.with_name(stem.name + ".color.jpg")
+        jpg = contained_path(root, prefix / f"{stem.name}.color.jpg", f"{pose_path}: colour")
+        png = contained_path(root, prefix / f"{stem.name}.color.png", f"{pose_path}: colour")
         frames.append(
             RecordedFrame(
                 frame_index=frame_number,
                 time_s=frame_number / cfg.frame_rate_hz,
-                rgb_path=jpg if jpg.is_file() else stem.with_name(stem.name + ".color.png"),
-                depth_path=stem.with_name(stem.name + ".depth.png"),
+                rgb_path=jpg if jpg.is_file() else png,
+                depth_path=contained_path(root, prefix / f"{stem.name}.depth.png", f"{pose_path}: depth"),
                 instance_ids_path=None,
                 world_T_cam=world_T_cam,
             )
@@ -186,7 +196,7 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
         raise FormatError(f"{folder}: no frame has a finite pose")
     require_files([p for f in selected for p in (f.rgb_path, f.depth_path)])
     width, height = read_image_size(selected[0].depth_path)
-    k_path = _find_file("camera-intrinsics.txt", lookup)
+    k_path = _find_file(root, "camera-intrinsics.txt", lookup)
     k = SEVEN_SCENES_DEPTH_K if k_path is None else read_matrix(k_path, (3, 3))
     intrinsics = intrinsics_from_opencv(k, width, height)
     return RecordedEpisode(

@@ -13,7 +13,10 @@ Conversion to DESIGN §3:
   depth. The depth images are already registered to the colour camera.
 - Poses are camera-to-world of the colour camera's optical centre, OpenCV camera axes (x right,
   y down, z forward), so they are used as they are. The world frame is the motion-capture
-  system's, **which is not necessarily z-up**; it is left unchanged.
+  system's, **which is not necessarily z-up**; it is left unchanged. Quaternions are normalised
+  when their norm is 1 within 1e-3 (rounding in the text file) and refused otherwise.
+- File names in ``rgb.txt`` / ``depth.txt`` must be relative and stay inside the sequence folder
+  (:func:`~obsgraph.core.paths.contained_path`), and so must the list files themselves.
 - Camera: ``camera="auto"`` takes the ``freiburg3`` calibration when the folder name says
   ``freiburg3`` (those images are undistorted) and ROS' default Kinect parameters otherwise,
   which TUM recommends for the pre-registered depth of freiburg1/2 since undistorting it is
@@ -34,7 +37,8 @@ from scipy.spatial import cKDTree
 
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.core.geometry import Pose
+from obsgraph.core.geometry import Pose, normalised_quaternion
+from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
     DepthEncoding,
     RecordedEpisode,
@@ -171,15 +175,18 @@ def read_tum_rgbd_episode(path: str | Path, config: TumConfig | dict[str, Any] |
     """Open a TUM RGB-D sequence folder (frames are read lazily).
 
     Raises:
-        FormatError: a list file is missing or malformed, no frame has colour, depth and pose
-            within ``max_time_difference_s``, or a listed image is missing (named).
+        FormatError: a list file is missing or malformed, a listed file name is absolute or
+            leaves the folder (also through a symbolic link), a quaternion's norm is not 1
+            within :data:`~obsgraph.core.geometry.QUATERNION_NORM_TOL`, no frame has colour,
+            depth and pose within ``max_time_difference_s``, or a listed image is missing (named).
     """
     cfg = config if isinstance(config, TumConfig) else config_from_dict(TumConfig, config)
     root = Path(path)
-    require_files([root / name for name in TUM_LIST_FILES])
-    rgb_times, rgb_names = _read_list(root / "rgb.txt")
-    depth_times, depth_names = _read_list(root / "depth.txt")
-    groundtruth = _read_groundtruth(root / "groundtruth.txt")
+    list_paths = {name: contained_path(root, name, "TUM list file") for name in TUM_LIST_FILES}
+    require_files(list(list_paths.values()))
+    rgb_times, rgb_names = _read_list(list_paths["rgb.txt"])
+    depth_times, depth_names = _read_list(list_paths["depth.txt"])
+    groundtruth = _read_groundtruth(list_paths["groundtruth.txt"])
     rgb_index, depth_index = associate_timestamps(rgb_times, depth_times, cfg.max_time_difference_s)
     matched, pose_index = associate_timestamps(rgb_times[rgb_index], groundtruth[:, 0], cfg.max_time_difference_s)
     rgb_index, depth_index = rgb_index[matched], depth_index[matched]
@@ -188,16 +195,14 @@ def read_tum_rgbd_episode(path: str | Path, config: TumConfig | dict[str, Any] |
     frames: list[RecordedFrame] = []
     for frame_index, (i, j, p) in enumerate(zip(rgb_index.tolist(), depth_index.tolist(), pose_index.tolist())):
         row = groundtruth[p]
-        try:
-            world_T_cam = Pose.from_quaternion(row[1:4], row[4:8])
-        except FormatError as exc:
-            raise FormatError(f"{root / 'groundtruth.txt'}: pose at {row[0]:.6f}: {exc}") from exc
+        what = f"{list_paths['groundtruth.txt']}: pose at {row[0]:.6f}"
+        world_T_cam = Pose.from_quaternion(row[1:4], normalised_quaternion(row[4:8], what))
         frames.append(
             RecordedFrame(
                 frame_index=frame_index,
                 time_s=float(rgb_times[i]),
-                rgb_path=root / rgb_names[i],
-                depth_path=root / depth_names[j],
+                rgb_path=contained_path(root, rgb_names[i], f"{list_paths['rgb.txt']}: rgb"),
+                depth_path=contained_path(root, depth_names[j], f"{list_paths['depth.txt']}: depth"),
                 instance_ids_path=None,
                 world_T_cam=world_T_cam,
             )
