@@ -71,22 +71,41 @@ __all__ = ["add_reasoner_options", "make_graph_factory", "make_reasoner_factory"
 
 
 def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
-    """The ``--reasoner``, ``--model`` and ``--base-url`` options (shared with ``obsgraph ask``)."""
+    """The ``--reasoner``, ``--model``, ``--base-url`` and ``--llm-deadline`` options (shared with
+    ``obsgraph ask``)."""
     parser.add_argument("--reasoner", choices=["offline", "openai"], default="offline",
                         help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server)")
     parser.add_argument("--model", default="gpt-4o", help="model name for --reasoner openai (default gpt-4o)")
     parser.add_argument("--base-url", default=None, metavar="URL",
                         help="server of --reasoner openai (vLLM, Ollama...); default OpenAI's; key from OPENAI_API_KEY")
 
+    def positive_seconds(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+        if not 0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(f"must be a positive, finite number of seconds, got {text!r}")
+        return value
+
+    parser.add_argument("--llm-deadline", type=positive_seconds, default=None, metavar="SECONDS",
+                        help="most seconds one LLM call of --reasoner openai may take, retries and back-off "
+                             "included (default 120)")
+
 
 def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
     """The reasoner factory of ``args``, its LLM ledger (None offline) and a description; offline
-    text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``."""
+    text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``. For ``openai``,
+    ``args.llm_deadline`` (when set) becomes :attr:`OpenAIConfig.deadline_s`."""
     if args.reasoner == "openai":
         from obsgraph.reasoning.openai_client import OpenAICompatibleClient, OpenAIConfig
 
         ledger = Accounting()
-        client = OpenAICompatibleClient(OpenAIConfig(model=args.model, base_url=args.base_url), ledger=ledger)
+        config = OpenAIConfig(model=args.model, base_url=args.base_url)
+        deadline_s = getattr(args, "llm_deadline", None)
+        if deadline_s is not None:
+            config = replace(config, deadline_s=deadline_s)
+        client = OpenAICompatibleClient(config, ledger=ledger)
         reasoner = LLMReasoner(client)
         return (lambda _answerer: reasoner), ledger, f"openai:{args.model}"
     if getattr(args, "text_embedder", "minilm") == "words":

@@ -8,7 +8,11 @@ written to an :class:`Accounting` ledger as a :class:`CallRecord`.
 
 Structured replies go through :func:`ask_structured`: the request carries the pydantic model's
 JSON schema, the reply's first JSON object is validated against the model, and an invalid reply is
-shown back to the model with the validation error so that it can correct itself.
+shown back to the model with the validation error so that it can correct itself. Replies are
+data, never instructions: the re-ask quotes at most :data:`REPLY_CHARS_IN_REASK` characters of an
+invalid reply, and every string value of a reply's JSON object is cut to
+:data:`REPLY_FIELD_CHARS` characters before validation, so that a free-text field such as
+``reason`` stays bounded whatever the model sends.
 
 >>> from pydantic import BaseModel
 >>> class Choice(BaseModel):
@@ -51,6 +55,20 @@ __all__ = [
 
 #: How many characters of a reply an error message quotes.
 REPLY_CHARS_IN_ERRORS = 500
+
+#: How many characters of an invalid reply the corrective re-ask of :func:`ask_structured` quotes
+#: (a longer reply is cut, with a note saying so).
+REPLY_CHARS_IN_REASK = 2_000
+
+#: How many characters of a validation error the corrective re-ask quotes.
+ERROR_CHARS_IN_REASK = 2_000
+
+#: The longest string value (e.g. a ``reason``) a parsed reply keeps; longer ones are cut and end
+#: with :data:`CUT_MARK`.
+REPLY_FIELD_CHARS = 2_000
+
+#: The mark that ends a string cut to :data:`REPLY_FIELD_CHARS`.
+CUT_MARK = "…"
 
 SchemaT = TypeVar("SchemaT", bound=pydantic.BaseModel)
 
@@ -385,7 +403,8 @@ _FENCE = re.compile(r"```[A-Za-z0-9_-]*[ \t]*\r?\n?(.*?)```", re.DOTALL)
 
 
 def _first_json_object(text: str) -> dict[str, Any]:
-    """The first JSON object in ``text``, looking inside ```` ``` ```` fences first; raises ValueError."""
+    """The first JSON object in ``text``, looking inside ```` ``` ```` fences first; raises ValueError
+    (also for JSON nested too deeply to decode)."""
     decoder = json.JSONDecoder()
     candidates = [match.group(1) for match in _FENCE.finditer(text)] + [text]
     for candidate in candidates:
@@ -396,15 +415,34 @@ def _first_json_object(text: str) -> dict[str, Any]:
             except json.JSONDecodeError:
                 start = candidate.find("{", start + 1)
                 continue
+            except RecursionError:
+                raise ValueError("the reply's JSON is nested too deeply") from None
             if isinstance(value, dict):
                 return value
             start = candidate.find("{", start + 1)
     raise ValueError("the reply contains no JSON object")
 
 
+def _cap_strings(value: Any, max_chars: int) -> Any:
+    """``value`` (decoded JSON) with every string value cut to ``max_chars`` characters.
+
+    Object keys are kept as they are; a cut string ends with :data:`CUT_MARK`.
+    """
+    if isinstance(value, str):
+        return value if len(value) <= max_chars else value[: max_chars - len(CUT_MARK)] + CUT_MARK
+    if isinstance(value, list):
+        return [_cap_strings(item, max_chars) for item in value]
+    if isinstance(value, dict):
+        return {key: _cap_strings(item, max_chars) for key, item in value.items()}
+    return value
+
+
 def _validate_reply(text: str, schema: type[SchemaT]) -> SchemaT:
-    """``text``'s first JSON object validated as ``schema``; raises ValueError with the reason."""
-    obj = _first_json_object(text)
+    """``text``'s first JSON object, strings capped, validated as ``schema``; raises ValueError with the reason."""
+    try:
+        obj = _cap_strings(_first_json_object(text), REPLY_FIELD_CHARS)
+    except RecursionError:
+        raise ValueError("the reply's JSON is nested too deeply") from None
     try:
         return schema.model_validate(obj)
     except pydantic.ValidationError as exc:
@@ -415,7 +453,8 @@ def parse_structured_reply(text: str, schema: type[SchemaT]) -> SchemaT:
     """Validate the first JSON object in a reply against ``schema``.
 
     Leading prose and Markdown code fences (```` ```json ... ``` ````) are tolerated: the first
-    JSON object inside a fence, or else in the text, is used. Raises
+    JSON object inside a fence, or else in the text, is used. Its string values are cut to
+    :data:`REPLY_FIELD_CHARS` characters (ending with :data:`CUT_MARK`) before validation. Raises
     :class:`~obsgraph.core.errors.LLMReplyError` with the reason and the (truncated) reply.
     """
     try:
@@ -426,7 +465,20 @@ def parse_structured_reply(text: str, schema: type[SchemaT]) -> SchemaT:
         ) from exc
 
 
+def _reply_excerpt(text: str) -> str:
+    """``text`` as quoted back by the re-ask: at most :data:`REPLY_CHARS_IN_REASK` characters,
+    followed by a note when it was cut."""
+    if len(text) <= REPLY_CHARS_IN_REASK:
+        return text
+    return (
+        f"{text[:REPLY_CHARS_IN_REASK]}\n[reply cut: only the first {REPLY_CHARS_IN_REASK} of "
+        f"{len(text)} characters are shown]"
+    )
+
+
 def _correction(error: str) -> str:
+    if len(error) > ERROR_CHARS_IN_REASK:
+        error = error[:ERROR_CHARS_IN_REASK] + " [error cut]"
     return (
         f"Your reply could not be used: {error}\n"
         "Reply again with only one JSON object that follows the requested JSON schema."
@@ -447,7 +499,9 @@ def ask_structured(
     :func:`parse_structured_reply`) is validated with pydantic. When the reply is malformed or
     invalid, the next attempt appends the invalid reply as an assistant turn and the validation
     error as a user turn, so the model can correct itself (and so that the retry is a different
-    request for caches and transcripts).
+    request for caches and transcripts). The assistant turn quotes at most
+    :data:`REPLY_CHARS_IN_REASK` characters of the reply (a longer one is cut, with a note), the
+    user turn at most :data:`ERROR_CHARS_IN_REASK` of the error, so re-asks stay bounded.
 
     Args:
         client: any :class:`LLMClient`.
@@ -493,7 +547,7 @@ def ask_structured(
                 attempt_request,
                 follow_up_turns=(
                     *attempt_request.follow_up_turns,
-                    ChatTurn("assistant", reply.text),
+                    ChatTurn("assistant", _reply_excerpt(reply.text)),
                     ChatTurn("user", _correction(last_error)),
                 ),
             )

@@ -19,6 +19,18 @@ jitter (``Retry-After``/``retry-after-ms`` headers replace the computed delay, c
 the attempts. Other 4xx statuses are not retried and raise :class:`~obsgraph.core.errors.LLMError`
 with the server's message.
 
+Deadline: :attr:`OpenAIConfig.timeout_s` bounds each read of one attempt, which a server that
+drips its answer defeats; :attr:`OpenAIConfig.deadline_s` bounds the whole call — every attempt,
+every back-off sleep. Each attempt runs in a worker thread that the caller waits for at most the
+time left (its HTTP timeouts are cut to that time too, and it reads the body chunk by chunk,
+stopping once the time is spent); a back-off that would end past the deadline is not slept. When
+the time is spent, :class:`LLMDeadlineExceeded` (an ``LLMUnavailable``) is raised.
+
+Sizes: the body is read in chunks and abandoned past :attr:`OpenAIConfig.max_response_bytes`;
+a message text longer than :attr:`OpenAIConfig.max_reply_chars` is refused. Both raise
+:class:`~obsgraph.core.errors.LLMReplyError`, and are not retried. A body that is not a chat
+completion (not JSON, wrong types) raises :class:`~obsgraph.core.errors.LLMError`.
+
 Usage comes from the response's ``usage`` (``prompt_tokens``, ``completion_tokens``); a server
 that sends none gets ``LLMUsage(0, 0, reported=False)`` — counts are never estimated.
 
@@ -39,14 +51,15 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import Any, Literal, get_args
+from typing import Any, Literal, NoReturn, get_args
 
-from obsgraph.core.errors import BackendUnavailable, ConfigError, LLMError, LLMUnavailable
+from obsgraph.core.errors import BackendUnavailable, ConfigError, LLMError, LLMReplyError, LLMUnavailable
 from obsgraph.reasoning.images import IMAGE_DETAILS, ImageDetail, encode_jpeg
 from obsgraph.reasoning.llm import Accounting, CallRecord, LLMReply, LLMRequest, LLMUsage
 
 __all__ = [
     "OPENAI_BASE_URL",
+    "LLMDeadlineExceeded",
     "MaxTokensField",
     "OpenAICompatibleClient",
     "OpenAIConfig",
@@ -69,6 +82,23 @@ MaxTokensField = Literal["max_tokens", "max_completion_tokens"]
 _RETRIED_STATUSES = frozenset({408, 429})
 _MESSAGE_CHARS = 500
 
+#: Bytes of HTTP body allowed per reply character (JSON escapes such as ``\\uXXXX`` take 6),
+#: plus room for the rest of the completion; see :attr:`OpenAIConfig.max_response_bytes`.
+_BYTES_PER_REPLY_CHAR = 6
+_BODY_OVERHEAD_BYTES = 65_536
+
+
+class LLMDeadlineExceeded(LLMUnavailable):
+    """A call to the server passed its :attr:`OpenAIConfig.deadline_s`, retries included."""
+
+
+class _DeadlineHit(Exception):
+    """Internal: an attempt ran out of the call's time (becomes :class:`LLMDeadlineExceeded`)."""
+
+
+class _BodyTooLarge(Exception):
+    """Internal: the response body passed :attr:`OpenAIConfig.max_response_bytes`."""
+
 
 @dataclass(frozen=True, slots=True)
 class OpenAIConfig:
@@ -79,7 +109,8 @@ class OpenAIConfig:
         base_url: the server's API root (e.g. ``"http://localhost:8000/v1"``); None = OpenAI's.
         api_key_env: environment variable holding the API key, read when the client is built.
             Required for OpenAI's server; a custom server without a key gets ``"EMPTY"``.
-        timeout_s: seconds to wait for one HTTP response before it counts as a timeout.
+        timeout_s: seconds one HTTP step (connect, each read or write) may wait before the attempt
+            counts as a timeout; it does not bound a server that keeps sending slowly (see ``deadline_s``).
         max_retries: retries after the first attempt (so at most ``max_retries + 1`` requests).
         backoff_initial_s: delay before the first retry; retry k waits
             ``min(backoff_max_s, backoff_initial_s * 2**k)`` reduced by jitter.
@@ -93,6 +124,12 @@ class OpenAIConfig:
             recent Ollama), ``"json_object"`` (JSON mode) or ``"none"`` (prompt only).
         max_tokens_field: the request field of the token limit: ``"max_tokens"`` (most servers)
             or ``"max_completion_tokens"`` (OpenAI reasoning models).
+        deadline_s: seconds the whole call may take — all attempts and back-off sleeps — before
+            it fails with :class:`LLMDeadlineExceeded`; positive and finite. Each attempt's HTTP
+            timeouts are cut to the time left.
+        max_reply_chars: the longest reply text accepted (characters, at least 1); a longer one
+            raises :class:`~obsgraph.core.errors.LLMReplyError`. It also sets
+            :attr:`max_response_bytes`, the most HTTP body bytes read.
     """
 
     model: str = "gpt-4o"
@@ -109,6 +146,8 @@ class OpenAIConfig:
     jpeg_quality: int = 85
     response_format: ResponseFormatMode = "json_schema"
     max_tokens_field: MaxTokensField = "max_tokens"
+    deadline_s: float = 120.0
+    max_reply_chars: int = 100_000
 
     def __post_init__(self) -> None:
         if not self.model:
@@ -119,6 +158,11 @@ class OpenAIConfig:
             raise ConfigError("OpenAIConfig.api_key_env must name an environment variable")
         if not self.timeout_s > 0:
             raise ConfigError(f"OpenAIConfig.timeout_s must be positive, got {self.timeout_s}")
+        if not (0 < self.deadline_s < math.inf):
+            raise ConfigError(f"OpenAIConfig.deadline_s must be positive and finite, got {self.deadline_s}")
+        chars = self.max_reply_chars
+        if isinstance(chars, bool) or not isinstance(chars, int) or chars < 1:
+            raise ConfigError(f"OpenAIConfig.max_reply_chars must be a positive integer, got {self.max_reply_chars!r}")
         if self.max_retries < 0:
             raise ConfigError(f"OpenAIConfig.max_retries must be non-negative, got {self.max_retries}")
         if not 0 <= self.backoff_initial_s <= self.backoff_max_s:
@@ -144,6 +188,11 @@ class OpenAIConfig:
                 f"OpenAIConfig.max_tokens_field must be one of {get_args(MaxTokensField)}, "
                 f"got {self.max_tokens_field!r}"
             )
+
+    @property
+    def max_response_bytes(self) -> int:
+        """The most HTTP body bytes read for one reply: ``6 * max_reply_chars + 65536``."""
+        return _BYTES_PER_REPLY_CHAR * self.max_reply_chars + _BODY_OVERHEAD_BYTES
 
     @property
     def resolved_base_url(self) -> str:
@@ -253,25 +302,44 @@ class OpenAICompatibleClient:
         return f"OpenAICompatibleClient(model={self._config.model!r}, base_url={self._config.resolved_base_url!r})"
 
     def complete(self, request: LLMRequest) -> LLMReply:
-        """Send ``request``, retrying transient failures; see the module docstring.
+        """Send ``request``, retrying transient failures within the deadline; see the module docstring.
 
         Raises:
+            LLMDeadlineExceeded: :attr:`OpenAIConfig.deadline_s` passed (attempts and back-off
+                included); it is an ``LLMUnavailable``.
             LLMUnavailable: still failing (408/429/5xx, timeout, connection) after all retries.
-            LLMError: refused by the server (other 4xx) or answered without a message.
+            LLMReplyError: the body or the reply text is larger than the configured caps.
+            LLMError: refused by the server (other 4xx) or answered with something that is not a
+                chat completion with a message.
         """
+        config = self._config
         kwargs = self._create_kwargs(request)
         with self._rng_lock:
-            delays_s = backoff_delays_s(self._config, self._rng)
+            delays_s = backoff_delays_s(config, self._rng)
         started = time.perf_counter()
+        deadline = started + config.deadline_s
         attempts = 0
+        reason = "no attempt finished"
         while True:
+            remaining_s = deadline - time.perf_counter()
+            if remaining_s <= 0:
+                self._raise_deadline(request, attempts, started, reason)
             attempts += 1
+            attempt_timeout_s = min(config.timeout_s, remaining_s)
             try:
-                completion = self._sdk.chat.completions.create(**kwargs)
+                body = self._attempt(kwargs, attempt_timeout_s, deadline)
+            except _DeadlineHit:
+                self._raise_deadline(request, attempts, started, "the attempt was still running")
+            except _BodyTooLarge as exc:
+                error: LLMError = LLMReplyError(
+                    f"{self._where()}: the response to prompt {request.prompt_name!r} is too large: {exc}"
+                )
+                self._fail(request, attempts, started, error)
+                raise error from None
             except self._openai.APIStatusError as exc:
                 status = exc.status_code
                 if status not in _RETRIED_STATUSES and status < 500:
-                    error: LLMError = LLMError(
+                    error = LLMError(
                         f"{self._where()}: HTTP {status} for prompt {request.prompt_name!r}: "
                         f"{self._server_message(exc)}"
                     )
@@ -280,11 +348,11 @@ class OpenAICompatibleClient:
                 reason = f"HTTP {status}: {self._server_message(exc)}"
                 retry_after_s = _retry_after_s(exc.response.headers)
             except self._openai.APITimeoutError:
-                reason, retry_after_s = f"timed out after {self._config.timeout_s:g} s", None
+                reason, retry_after_s = f"timed out after {attempt_timeout_s:g} s", None
             except self._openai.APIConnectionError as exc:
                 cause = f" ({exc.__cause__})" if exc.__cause__ is not None else ""
                 reason, retry_after_s = f"connection failed: {self._scrub(f'{exc}{cause}')}", None
-            except (self._openai.APIResponseValidationError, json.JSONDecodeError) as exc:
+            except (self._openai.APIResponseValidationError, ValueError) as exc:
                 error = LLMError(
                     f"{self._where()}: the response to prompt {request.prompt_name!r} is not a chat completion: "
                     f"{self._scrub(str(exc))[:_MESSAGE_CHARS]}"
@@ -293,14 +361,14 @@ class OpenAICompatibleClient:
                 raise error from None
             else:
                 try:
-                    reply = self._reply(request, completion, attempts, time.perf_counter() - started)
+                    reply = self._reply(request, body, attempts, time.perf_counter() - started)
                 except LLMError as exc:
                     self._fail(request, attempts, started, exc)
                     raise
                 if self._ledger is not None:
                     self._ledger.add(CallRecord.from_reply(request, reply))
                 return reply
-            if attempts > self._config.max_retries:
+            if attempts > config.max_retries:
                 unavailable = LLMUnavailable(
                     f"{self._where()}: prompt {request.prompt_name!r} failed after {attempts} attempt(s); "
                     f"last: {reason}"
@@ -309,8 +377,69 @@ class OpenAICompatibleClient:
                 raise unavailable from None
             delay_s = delays_s[attempts - 1]
             if retry_after_s is not None:
-                delay_s = min(retry_after_s, self._config.backoff_max_s)
+                delay_s = min(retry_after_s, config.backoff_max_s)
+            if delay_s >= deadline - time.perf_counter():
+                self._raise_deadline(request, attempts, started, f"{reason}; the next retry would start too late")
             self._sleep(delay_s)
+
+    def _attempt(self, kwargs: dict[str, Any], timeout_s: float, deadline: float) -> Any:
+        """One HTTP request, in a worker thread waited for until ``deadline``; the decoded JSON body.
+
+        The worker's HTTP timeouts are ``timeout_s`` (connect, read, write, pool), it reads the body
+        in chunks and stops once ``deadline`` passes or the caller has given up on it; the caller
+        waits for it no longer than ``deadline`` whatever the server does. SDK errors raised in
+        the worker are raised here.
+
+        Raises:
+            _DeadlineHit: ``deadline`` passed before the attempt finished.
+            _BodyTooLarge: the body passed :attr:`OpenAIConfig.max_response_bytes`.
+            ValueError: the body is not JSON (``json.JSONDecodeError``) or not UTF-8.
+        """
+        abandoned = threading.Event()
+        outcome: dict[str, Any] = {}
+        timeout = self._openai.Timeout(timeout_s, connect=timeout_s, read=timeout_s, write=timeout_s, pool=timeout_s)
+
+        def work() -> None:
+            try:
+                outcome["body"] = self._fetch(kwargs, timeout, deadline, abandoned)
+            except BaseException as exc:  # handed to the caller's thread
+                outcome["error"] = exc
+
+        worker = threading.Thread(target=work, name="openai-attempt", daemon=True)
+        worker.start()
+        worker.join(max(0.0, deadline - time.perf_counter()))
+        if worker.is_alive():
+            abandoned.set()  # the worker stops at its next chunk or timeout; nobody waits for it
+            raise _DeadlineHit()
+        if "error" in outcome:
+            raise outcome["error"]
+        return outcome["body"]
+
+    def _fetch(self, kwargs: dict[str, Any], timeout: Any, deadline: float, abandoned: threading.Event) -> Any:
+        """The worker of :meth:`_attempt`: send, read the body within the caps, decode it."""
+        limit = self._config.max_response_bytes
+        chunks: list[bytes] = []
+        size = 0
+        with self._sdk.chat.completions.with_streaming_response.create(**kwargs, timeout=timeout) as response:
+            declared = response.headers.get("content-length")
+            if declared is not None and declared.strip().isdigit() and int(declared) > limit:
+                raise _BodyTooLarge(f"the server announces {int(declared)} bytes, more than the limit of {limit}")
+            for chunk in response.iter_bytes():
+                if abandoned.is_set() or time.perf_counter() >= deadline:
+                    raise _DeadlineHit()
+                size += len(chunk)
+                if size > limit:
+                    raise _BodyTooLarge(f"more than {limit} bytes (max_reply_chars={self._config.max_reply_chars})")
+                chunks.append(chunk)
+        return json.loads(b"".join(chunks))
+
+    def _raise_deadline(self, request: LLMRequest, attempts: int, started: float, reason: str) -> NoReturn:
+        error = LLMDeadlineExceeded(
+            f"{self._where()}: prompt {request.prompt_name!r} passed its deadline of "
+            f"{self._config.deadline_s:g} s after {attempts} attempt(s); last: {reason}"
+        )
+        self._fail(request, attempts, started, error)
+        raise error from None
 
     def _where(self) -> str:
         return f"{self._config.model} at {self._config.resolved_base_url}"
@@ -384,30 +513,68 @@ class OpenAICompatibleClient:
             kwargs["response_format"] = response_format
         return kwargs
 
-    def _reply(self, request: LLMRequest, completion: Any, attempts: int, latency_s: float) -> LLMReply:
-        """An :class:`LLMReply` from an SDK ``ChatCompletion``."""
-        choices = getattr(completion, "choices", None)
+    def _reply(self, request: LLMRequest, body: Any, attempts: int, latency_s: float) -> LLMReply:
+        """An :class:`LLMReply` from a decoded chat-completion body, checking each field's type."""
+        where = f"{self._where()}: reply to prompt {request.prompt_name!r}"
+        if not isinstance(body, dict):
+            raise LLMError(f"{where} is not a chat completion: the body is a JSON {type(body).__name__}, not an object")
+        choices = body.get("choices")
         if not choices:
-            raise LLMError(f"{self._where()}: reply to prompt {request.prompt_name!r} has no choices")
-        message = choices[0].message
-        if message.content is None:
-            refusal = getattr(message, "refusal", None)
+            raise LLMError(f"{where} has no choices")
+        if not isinstance(choices, list) or not isinstance(choices[0], dict):
+            raise LLMError(f"{where} is not a chat completion: 'choices' is not a list of objects")
+        choice = choices[0]
+        message = choice.get("message")
+        if not isinstance(message, dict):
+            raise LLMError(f"{where} is not a chat completion: choices[0] has no 'message' object")
+        content = message.get("content")
+        finish_reason = choice.get("finish_reason")
+        if content is None:
+            refusal = message.get("refusal")
             raise LLMError(
-                f"{self._where()}: reply to prompt {request.prompt_name!r} has no text "
-                f"(finish_reason={choices[0].finish_reason!r}, refusal={refusal!r})"
+                f"{where} has no text (finish_reason={_short(finish_reason)}, refusal={_short(refusal)})"
             )
-        usage = getattr(completion, "usage", None)
+        if not isinstance(content, str):
+            raise LLMError(f"{where} is not a chat completion: the message content is a {type(content).__name__}")
+        if len(content) > self._config.max_reply_chars:
+            raise LLMReplyError(
+                f"{where} is too large: {len(content)} characters, more than max_reply_chars="
+                f"{self._config.max_reply_chars}"
+            )
+        usage = body.get("usage")
         if usage is None:
             llm_usage = LLMUsage(0, 0, reported=False)
         else:
-            llm_usage = LLMUsage(int(usage.prompt_tokens or 0), int(usage.completion_tokens or 0))
+            llm_usage = LLMUsage(
+                _token_count(usage, "prompt_tokens", where), _token_count(usage, "completion_tokens", where)
+            )
+        model = body.get("model")
         return LLMReply(
-            text=message.content,
+            text=content,
             usage=llm_usage,
-            model=getattr(completion, "model", None) or self.model,
+            model=model[:_MESSAGE_CHARS] if isinstance(model, str) and model else self.model,
             latency_s=latency_s,
             attempts=attempts,
         )
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to :data:`_MESSAGE_CHARS` characters (for error messages)."""
+    return repr(value)[:_MESSAGE_CHARS]
+
+
+def _token_count(usage: Any, key: str, where: str) -> int:
+    """``usage[key]`` as a non-negative int (missing or null: 0); raises LLMError for other values."""
+    if not isinstance(usage, dict):
+        raise LLMError(f"{where} is not a chat completion: 'usage' is not an object")
+    value = usage.get(key)
+    if value is None:
+        return 0
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise LLMError(f"{where} is not a chat completion: usage.{key} is {_short(value)}")
+    return value
 
 
 def _schema_name(json_schema: dict[str, Any]) -> str:
