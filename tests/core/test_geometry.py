@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from rigid_cases import NOT_RIGID as READER_CASES, with_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -112,20 +113,11 @@ def test_bad_geometry_raises_format_error(bad) -> None:
         bad()
 
 
-def _with_rotation(rotation: np.ndarray) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, :3] = rotation
-    m[:3, 3] = (1.0, 2.0, 3.0)
-    return m
-
-
-#: Matrices that are not rigid transforms, and the words of the refusal.
+#: Matrices check_rigid refuses, and the words of the refusal: the readers' cases and more.
 NOT_RIGID = {
-    "scaled": (_with_rotation(1.5 * np.eye(3)), "not orthonormal"),
-    "sheared": (_with_rotation([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]), "not orthonormal"),
-    "mirrored": (_with_rotation(np.diag([1.0, 1.0, -1.0])), "reflection"),
+    **READER_CASES,
     "projective": (np.vstack([np.eye(4)[:3], [0.0, 0.0, 0.1, 1.0]]), "last row"),
-    "infinite": (_with_rotation(np.full((3, 3), np.inf)), "finite"),
+    "infinite": (with_rotation(np.full((3, 3), np.inf)), "finite"),
     "ragged": ([[1.0, 0.0], [0.0]], "4x4 matrix"),
 }
 
@@ -144,7 +136,7 @@ def test_check_rigid_accepts_rigid_transforms_unchanged(pose: Pose) -> None:
 
 
 def test_check_rigid_tolerance() -> None:
-    nearly = _with_rotation((1.0 + 4e-5) * np.eye(3))
+    nearly = with_rotation((1.0 + 4e-5) * np.eye(3))
     assert np.array_equal(check_rigid(nearly, "pose"), nearly)  # within the default 1e-4
     with pytest.raises(FormatError, match="not orthonormal"):
         check_rigid(nearly, "pose", tol=1e-5)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rigid_cases import NOT_RIGID
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
@@ -147,19 +148,6 @@ def test_real_sequence_is_z_up(redkitchen: Path) -> None:
     assert np.convolve(counts, np.ones(3), "valid").max() / heights.size > 0.15
 
 
-def _with_rotation(rotation: np.ndarray) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, :3] = rotation
-    m[:3, 3] = (1.0, 0.0, 0.5)
-    return m
-
-
-#: Poses that are not rigid: re-orthonormalising them would silently make up another pose.
-NOT_RIGID = {
-    "scaled": (_with_rotation(1.5 * np.eye(3)), "not orthonormal"),
-    "sheared": (_with_rotation(np.array([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])), "not orthonormal"),
-    "mirrored": (_with_rotation(np.diag([1.0, 1.0, -1.0])), "reflection"),
-}
 
 
 @pytest.mark.parametrize("kind", sorted(NOT_RIGID))
