@@ -110,3 +110,21 @@ def test_partial_nested_config_overrides_the_fields_own_default() -> None:
 def test_backend_unavailable_can_name_its_own_install_steps() -> None:
     err = BackendUnavailable("habitat_sim", "habitat", "no module", install="build habitat-sim from source")
     assert "build habitat-sim from source" in str(err) and "pip install" not in str(err)
+
+
+def test_a_frame_time_that_is_not_a_finite_number_is_refused_where_the_frame_enters() -> None:
+    """A NaN time_s used to be caught only when the graph was saved, after the whole build."""
+    import math
+
+    import numpy as np
+    import pytest
+
+    from obsgraph.core import FormatError, Intrinsics, Observation, Pose
+
+    k = Intrinsics.from_hfov(4, 3, 90.0)
+    frame = dict(rgb=np.zeros((3, 4, 3), np.uint8), depth=np.ones((3, 4), np.float32), world_T_cam=Pose.identity(),
+                 intrinsics=k)
+    assert Observation(**frame, time_s=np.float32(1.5)).time_s == 1.5
+    for bad in (math.nan, math.inf, True, "1.0"):
+        with pytest.raises(FormatError, match="time_s"):
+            Observation(**frame, time_s=bad)

@@ -311,3 +311,15 @@ def test_frame_files_outside_the_folder_are_refused(
     _rewrite(folder, lambda d: d["frames"][0].update({field: str(outside)}))  # an absolute name
     with pytest.raises(FormatError, match=f"frame 0: {field} entry .* is an absolute path"):
         open_episode(folder)
+
+
+def test_a_decompression_bomb_is_a_format_error(tmp_path) -> None:
+    """PIL's DecompressionBombError used to escape as a traceback."""
+    from PIL import Image
+
+    from obsgraph.envs.recorded.episode import read_image_size
+
+    bomb = tmp_path / "bomb.png"
+    Image.new("1", (20_000, 20_000)).save(bomb)  # a few kB on disk, 400 M pixels decoded
+    with pytest.raises(FormatError, match="cannot read image"):
+        read_image_size(bomb)

@@ -395,3 +395,15 @@ def test_a_frame_pose_that_is_not_rigid_is_refused(tmp_path: Path, saved_builder
     edit_document(directory, change)
     with pytest.raises(FormatError, match=f"frame 0 world_T_cam: .*{words}"):
         load_graph(directory)
+
+
+def test_a_truncated_arrays_file_is_a_format_error_not_a_zip_traceback(tmp_path) -> None:
+    """A save cut off mid-write (a full disk) raised zipfile.BadZipFile."""
+    from obsgraph.graph.io import ARRAYS_FILE
+
+    graph_dir = tmp_path / "g"
+    save_graph(built().graph, graph_dir)
+    arrays = graph_dir / ARRAYS_FILE
+    arrays.write_bytes(arrays.read_bytes()[: len(arrays.read_bytes()) // 2])
+    with pytest.raises(FormatError, match="truncated"):
+        load_graph(graph_dir)

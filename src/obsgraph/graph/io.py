@@ -34,6 +34,7 @@ import json
 import os
 import shutil
 import uuid
+import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -169,7 +170,7 @@ def _read_png(payload: bytes, name: str, shape: tuple[int, ...]) -> NDArray[Any]
             if image.format != "PNG" or image.mode != ("RGB" if len(shape) == 3 else "I;16"):
                 raise FormatError(f"{name} is not a {'RGB' if len(shape) == 3 else '16-bit'} PNG ({image.format} {image.mode})")
             array = np.asarray(image)
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, Image.DecompressionBombError) as exc:
         raise FormatError(f"cannot decode {name}: {exc}") from exc
     if array.shape != shape:
         raise FormatError(f"{name} has shape {array.shape}, expected {shape}")
@@ -192,7 +193,7 @@ def _read_ids_file(payload: bytes, name: str, shape: tuple[int, int]) -> NDArray
         try:
             with np.load(io.BytesIO(payload), allow_pickle=False) as archive:
                 ids = np.asarray(archive["instance_ids"], np.int32)
-        except (OSError, ValueError, KeyError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             raise FormatError(f"{name} is not an instance-id .npz file: {exc}") from exc
         if ids.shape != shape:
             raise FormatError(f"{name} has shape {ids.shape}, expected {shape}")
@@ -572,8 +573,8 @@ def _read(root: Path) -> tuple[_GraphDoc, dict[str, NDArray[Any]]]:
     try:
         with np.load(contained_path(root, ARRAYS_FILE, "graph arrays"), allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
-    except (OSError, ValueError) as exc:
-        raise FormatError(f"{root / ARRAYS_FILE} is missing or unreadable: {exc}") from exc
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise FormatError(f"{root / ARRAYS_FILE} is missing or unreadable (truncated?): {exc}") from exc
     return document, arrays
 
 

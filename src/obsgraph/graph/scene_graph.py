@@ -99,7 +99,7 @@ def decode_rgb(payload: bytes, codec: ImageCodec, height: int, width: int) -> ND
         try:
             with Image.open(io.BytesIO(payload)) as image:
                 array = np.asarray(image.convert("RGB"))
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, Image.DecompressionBombError) as exc:
             raise FormatError(f"cannot decode the JPEG image: {exc}") from exc
         if array.shape != (height, width, 3):
             raise FormatError(f"expected a {width}x{height} image, got {array.shape[1]}x{array.shape[0]}")

@@ -187,7 +187,7 @@ def _open_image(path: Path) -> Image.Image:
         image.load()
     except FileNotFoundError as exc:
         raise FormatError(f"missing frame file {path}") from exc
-    except (UnidentifiedImageError, OSError) as exc:
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
         raise FormatError(f"cannot read image {path}: {exc}") from exc
     return image
 
@@ -260,7 +260,7 @@ def read_image_size(path: Path) -> tuple[int, int]:
             return image.size
     except FileNotFoundError as exc:
         raise FormatError(f"missing frame file {path}") from exc
-    except (UnidentifiedImageError, OSError) as exc:
+    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
         raise FormatError(f"cannot read image {path}: {exc}") from exc
 
 
