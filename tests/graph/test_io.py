@@ -407,3 +407,16 @@ def test_a_truncated_arrays_file_is_a_format_error_not_a_zip_traceback(tmp_path)
     arrays.write_bytes(arrays.read_bytes()[: len(arrays.read_bytes()) // 2])
     with pytest.raises(FormatError, match="truncated"):
         load_graph(graph_dir)
+
+
+def test_saving_over_a_graph_keeps_what_else_the_folder_holds(tmp_path) -> None:
+    """build --overwrite used to delete everything in the folder, a user's notes included."""
+    graph_dir = tmp_path / "g"
+    save_graph(built().graph, graph_dir)
+    (graph_dir / "notes.txt").write_text("mine")
+    (graph_dir / "report").mkdir()
+    (graph_dir / "report" / "index.html").write_text("<html>")
+    save_graph(built(batches=BATCHES[:1]).graph, graph_dir)
+    assert (graph_dir / "notes.txt").read_text() == "mine"
+    assert (graph_dir / "report" / "index.html").is_file()
+    assert load_graph(graph_dir) == built(batches=BATCHES[:1]).graph

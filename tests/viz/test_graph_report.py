@@ -235,3 +235,16 @@ def test_the_page_names_each_room_as_the_house_does_and_says_where_they_disagree
     assert "R0 kitchen (the house's kitchen too)" in page
     assert 'R1 bedroom <span class="disagree">(the house calls it bedroom 2)</span>' in page
     assert "the house" not in graph_report_html(graph, draw_graph_top_down(graph))
+
+
+def test_a_folder_with_someone_elses_page_is_not_overwritten(graph: SceneGraph, tmp_path) -> None:
+    """``show --out`` used to overwrite an existing index.html."""
+    from obsgraph.core.errors import FormatError
+
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "index.html").write_text("my own page")
+    with pytest.raises(FormatError, match="no obsgraph report"):
+        write_graph_report(graph, tmp_path / "site")
+    assert (tmp_path / "site" / "index.html").read_text() == "my own page"
+    write_graph_report(graph, tmp_path / "report")
+    write_graph_report(graph, tmp_path / "report")  # a previous report is replaced

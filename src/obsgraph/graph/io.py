@@ -320,7 +320,7 @@ class _GraphDoc(_Strict):
 def save_graph(source: SceneGraph | BuilderLike, directory: str | Path) -> None:
     """Write a graph, or a builder with its whole state, to ``directory`` (module docstring).
 
-    The directory is created, or replaced when it holds a previous save (or is empty).
+    The directory is created, or its previous save replaced (other files in it are kept).
 
     Raises:
         FormatError: ``directory`` exists and is neither empty nor an obsgraph save, or a
@@ -380,7 +380,8 @@ def _write(graph: SceneGraph, state: GraphBuilderState | None, target: Path) -> 
 
 
 def _write_atomically(directory: Path, write: Callable[[Path], None]) -> None:
-    """Run ``write`` on a fresh temporary sibling of ``directory``, then swap it into place."""
+    """Run ``write`` on a fresh temporary sibling of ``directory``, then swap it into place,
+    keeping the entries of the old ``directory`` that the new save does not write."""
     if directory.exists():
         is_save = directory.is_dir() and (not any(directory.iterdir()) or (directory / GRAPH_FILE).is_file())
         if not is_save:
@@ -391,6 +392,11 @@ def _write_atomically(directory: Path, write: Callable[[Path], None]) -> None:
     try:
         write(temporary)
         if directory.exists():
+            # Files the save does not write (a report, notes, the build record) move over: a
+            # save replaces the graph, never what else the folder holds.
+            for entry in directory.iterdir():
+                if not (temporary / entry.name).exists():
+                    os.replace(entry, temporary / entry.name)
             old = directory.parent / f".{directory.name}.{uuid.uuid4().hex}.old"
             os.replace(directory, old)
             os.replace(temporary, directory)

@@ -37,7 +37,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 from scipy import ndimage
 
-from obsgraph.core.errors import ConfigError
+from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Pose
 from obsgraph.core.ids import NodeId
 from obsgraph.envs.embedded.house import House
@@ -509,8 +509,17 @@ def write_graph_report(
     config: GraphReportConfig = GraphReportConfig(),
 ) -> GraphReport:
     """Write ``index.html``, ``top_down.png`` and ``hierarchy.png`` of ``graph`` to ``out_dir``
-    (created; existing report files are replaced)."""
+    (created; a previous report there is replaced).
+
+    Raises:
+        FormatError: ``out_dir`` holds files but not a previous report (it would overwrite a
+            page that is not ours).
+    """
     folder = Path(out_dir)
+    report_files = (INDEX_FILE, TOP_DOWN_FILE, HIERARCHY_FILE)
+    if folder.is_dir() and any(folder.iterdir()) and not all((folder / name).is_file() for name in report_files):
+        raise FormatError(f"{folder} holds files but no obsgraph report ({', '.join(report_files)}); "
+                          "give --out a new or empty folder")
     folder.mkdir(parents=True, exist_ok=True)
     report = GraphReport(folder / INDEX_FILE, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE)
     top_down = draw_graph_top_down(graph, house, config)
