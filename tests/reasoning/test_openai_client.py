@@ -303,3 +303,32 @@ def test_config_is_strict() -> None:
     ):
         with pytest.raises(ConfigError):
             config_from_dict(OpenAIConfig, bad)
+
+
+def test_credentials_never_reach_messages_or_records() -> None:
+    """A base URL with credentials was printed in errors; the recorded reasoner ignored the server."""
+    from obsgraph.reasoning.openai_client import redacted_url
+
+    assert redacted_url("https://me:secret@llm.example/v1?key=abc") == "https://***@llm.example/v1?***"
+    assert redacted_url("http://localhost:8000/v1") == "http://localhost:8000/v1"
+    config = OpenAIConfig(model="m", base_url="https://me:secret@llm.example/v1")
+    assert "secret" not in config.display_base_url
+    with pytest.raises(ConfigError) as caught:
+        OpenAIConfig(model="m", base_url="ftp://me:secret@llm.example")
+    assert "secret" not in str(caught.value)
+
+
+def test_the_recorded_backend_names_model_server_and_prompts() -> None:
+    from obsgraph.cli.bench import backend_identity
+    from obsgraph.reasoning.reasoner import LLMReasoner
+
+    class Client:
+        model = "m"
+
+        def complete(self, request):  # pragma: no cover - never called
+            raise AssertionError
+
+    reasoner = LLMReasoner(Client())
+    here = backend_identity(OpenAIConfig(model="m", base_url="http://localhost:8000/v1"), reasoner)
+    there = backend_identity(OpenAIConfig(model="m", base_url="http://other:8000/v1"), reasoner)
+    assert here.startswith("openai:m@http://localhost:8000/v1 prompts:") and here != there

@@ -134,7 +134,7 @@ def test_llm_deadline_flag_reaches_the_client() -> None:
     )
     make_reasoner, ledger, description = make_reasoner_factory(args)
     reasoner = make_reasoner(None)
-    assert ledger is not None and description == "openai:m"
+    assert ledger is not None and description.startswith("openai:m@http://127.0.0.1:9/v1 prompts:")
     assert reasoner._client.config.deadline_s == 4.0  # noqa: SLF001 - the factory's client
     plain = _parser().parse_args(["--reasoner", "openai", "--base-url", "http://127.0.0.1:9/v1"])
     default = make_reasoner_factory(plain)

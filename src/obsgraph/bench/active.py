@@ -248,7 +248,8 @@ class AEQAConfig:
         start_seed: seed of the start draws.
         evidence_radius_m: evidence points lie within this distance of an evidence object's box.
         judge: ``"auto"``, ``"exact"`` or ``"llm-match"`` (module doc).
-        reasoner: a description of the reasoner (``"offline"``, ``"openai:gpt-4o"``).
+        reasoner: the reasoner's identity (``"offline"``, or the model, server and prompts digest of
+            :func:`~obsgraph.cli.bench.backend_identity`), compared when a run resumes.
         progress: show a progress bar.
     """
 

@@ -23,6 +23,7 @@ matched by floor IoU, view-room assignment, for both memory kinds built by the s
 from __future__ import annotations
 
 import argparse
+import hashlib
 from dataclasses import replace
 from pathlib import Path
 
@@ -65,9 +66,17 @@ from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.offline import OfflineReasoner
+from obsgraph.reasoning.openai_client import OpenAIConfig
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
 
-__all__ = ["add_reasoner_options", "make_graph_factory", "make_reasoner_factory", "parse_agent_methods", "register"]
+__all__ = [
+    "add_reasoner_options",
+    "backend_identity",
+    "make_graph_factory",
+    "make_reasoner_factory",
+    "parse_agent_methods",
+    "register",
+]
 
 
 def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
@@ -93,12 +102,21 @@ def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
                              "included (default 120)")
 
 
+def backend_identity(config: OpenAIConfig, reasoner: LLMReasoner) -> str:
+    """What a run records as its reasoner, and a resumed run must match: the model, the server
+    (credentials redacted) and a digest of the prompts' hashes, e.g.
+    ``"openai:gpt-4o@https://api.openai.com/v1 prompts:3f2a9c1b0d4e"``; results of another
+    server or other prompts never mix into one run folder."""
+    prompts = hashlib.sha256("".join(p.sha256 for p in reasoner.prompts).encode("ascii")).hexdigest()[:12]
+    return f"openai:{config.model}@{config.display_base_url} prompts:{prompts}"
+
+
 def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
     """The reasoner factory of ``args``, its LLM ledger (None offline) and a description; offline
     text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``. For ``openai``,
     ``args.llm_deadline`` (when set) becomes :attr:`OpenAIConfig.deadline_s`."""
     if args.reasoner == "openai":
-        from obsgraph.reasoning.openai_client import OpenAICompatibleClient, OpenAIConfig
+        from obsgraph.reasoning.openai_client import OpenAICompatibleClient
 
         ledger = Accounting()
         config = OpenAIConfig(model=args.model, base_url=args.base_url)
@@ -107,7 +125,7 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
             config = replace(config, deadline_s=deadline_s)
         client = OpenAICompatibleClient(config, ledger=ledger)
         reasoner = LLMReasoner(client)
-        return (lambda _answerer: reasoner), ledger, f"openai:{args.model}"
+        return (lambda _answerer: reasoner), ledger, backend_identity(config, reasoner)
     if getattr(args, "text_embedder", "minilm") == "words":
         embed_texts = HashedWordEmbedder()
     else:

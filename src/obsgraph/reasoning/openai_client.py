@@ -48,6 +48,7 @@ import os
 import random
 import threading
 import time
+import urllib.parse
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -63,6 +64,7 @@ __all__ = [
     "MaxTokensField",
     "OpenAICompatibleClient",
     "OpenAIConfig",
+    "redacted_url",
     "ResponseFormatMode",
     "backoff_delays_s",
 ]
@@ -86,6 +88,20 @@ _MESSAGE_CHARS = 500
 #: plus room for the rest of the completion; see :attr:`OpenAIConfig.max_response_bytes`.
 _BYTES_PER_REPLY_CHAR = 6
 _BODY_OVERHEAD_BYTES = 65_536
+
+
+def redacted_url(url: str) -> str:
+    """``url`` without credentials, for messages and records: the ``user:password@`` part and the
+    query (where servers take keys, ``?api-key=...``) are replaced by ``***``.
+
+    >>> redacted_url("https://me:secret@llm.example/v1?key=abc")
+    'https://***@llm.example/v1?***'
+    """
+    parts = urllib.parse.urlsplit(url)
+    host = parts.netloc
+    if "@" in host:
+        host = "***@" + host.rsplit("@", 1)[1]
+    return urllib.parse.urlunsplit((parts.scheme, host, parts.path, "***" if parts.query else "", ""))
 
 
 class LLMDeadlineExceeded(LLMUnavailable):
@@ -153,7 +169,8 @@ class OpenAIConfig:
         if not self.model:
             raise ConfigError("OpenAIConfig.model must not be empty")
         if self.base_url is not None and not self.base_url.startswith(("http://", "https://")):
-            raise ConfigError(f"OpenAIConfig.base_url must start with http:// or https://, got {self.base_url!r}")
+            raise ConfigError(f"OpenAIConfig.base_url must start with http:// or https://, got "
+                              f"{redacted_url(self.base_url)!r}")
         if not self.api_key_env:
             raise ConfigError("OpenAIConfig.api_key_env must name an environment variable")
         if not self.timeout_s > 0:
@@ -198,6 +215,12 @@ class OpenAIConfig:
     def resolved_base_url(self) -> str:
         """:attr:`base_url`, or OpenAI's when it is None."""
         return self.base_url if self.base_url is not None else OPENAI_BASE_URL
+
+    @property
+    def display_base_url(self) -> str:
+        """:attr:`resolved_base_url` without credentials (:func:`redacted_url`), for messages and
+        the records of a run."""
+        return redacted_url(self.resolved_base_url)
 
     @property
     def is_openai_server(self) -> bool:
@@ -299,7 +322,7 @@ class OpenAICompatibleClient:
         return self._config
 
     def __repr__(self) -> str:
-        return f"OpenAICompatibleClient(model={self._config.model!r}, base_url={self._config.resolved_base_url!r})"
+        return f"OpenAICompatibleClient(model={self._config.model!r}, base_url={self._config.display_base_url!r})"
 
     def complete(self, request: LLMRequest) -> LLMReply:
         """Send ``request``, retrying transient failures within the deadline; see the module docstring.
@@ -442,7 +465,7 @@ class OpenAICompatibleClient:
         raise error from None
 
     def _where(self) -> str:
-        return f"{self._config.model} at {self._config.resolved_base_url}"
+        return f"{self._config.model} at {self._config.display_base_url}"
 
     def _scrub(self, text: str) -> str:
         """``text`` with the API key masked (servers sometimes echo it)."""
