@@ -160,3 +160,26 @@ def test_parse_methods_rejects_unknown_names_and_keeps_order() -> None:
         parse_methods("obsgraph,nope")
     with pytest.raises(ConfigError, match="no method"):
         parse_methods(" , ")
+
+
+def test_a_damaged_cached_graph_is_rebuilt_not_fatal(tmp_path) -> None:
+    """A truncated arrays.npz in a run's cache was never rebuilt: every resume failed on it."""
+    from obsgraph.bench.em_eqa import cached_graph
+    from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
+    from obsgraph.graph.io import ARRAYS_FILE
+    from obsgraph.graph.scene_graph import SceneGraph
+
+    builds = []
+
+    def build() -> SceneGraph:
+        builds.append(1)
+        return SceneGraph(room_types=DEFAULT_ROOM_TYPES)
+
+    folder = tmp_path / "graph-obsgraph"
+    first = cached_graph(folder, build)
+    assert cached_graph(folder, build) == first and len(builds) == 1  # the cache is used
+    arrays = folder / ARRAYS_FILE
+    arrays.write_bytes(arrays.read_bytes()[:10])
+    with pytest.warns(UserWarning, match="damaged"):
+        assert cached_graph(folder, build) == first
+    assert len(builds) == 2 and cached_graph(folder, build) == first and len(builds) == 2

@@ -36,7 +36,9 @@ the pixels of the evidence's images and crops.
 
 from __future__ import annotations
 
+import shutil
 import time
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,6 +91,7 @@ __all__ = [
     "NoVisualAnswerer",
     "ReasonerFactory",
     "answer_with_method",
+    "cached_graph",
     "frame_evidence",
     "tour_opener",
 ]
@@ -486,12 +489,9 @@ class EMEQARunner:
 
     def _graph(self, scene: _Scene, memory: str, episode: RecordedEpisode) -> SceneGraph:
         folder = scene.graph_dir(memory)
-        if folder is not None and (folder / GRAPH_FILE).is_file():
-            return SceneGraph.load(folder)
-        graph = self._build_graph(episode, memory)  # type: ignore[arg-type]
-        if folder is not None:
-            graph.save(folder)
-        return graph
+        if folder is None:
+            return self._build_graph(episode, memory)  # type: ignore[arg-type]
+        return cached_graph(folder, lambda: self._build_graph(episode, memory))  # type: ignore[arg-type]
 
     def _run_scene(self, scene: _Scene, pending: Sequence[tuple[EMEQAQuestion, MethodConfig]]) -> Iterator[QuestionResult]:
         episode = scene.open_episode()
@@ -540,6 +540,21 @@ class EMEQARunner:
             return 0.0, None
         mark = reasoner.judge(question.text, question.answer, answer, question.extra_answers)
         return mark.normalised, None
+
+
+def cached_graph(folder: Path, build: Callable[[], SceneGraph]) -> SceneGraph:
+    """The graph saved in ``folder``, or ``build()``'s, saved there. A saved graph that no longer
+    loads (a truncated ``arrays.npz``, a damaged ``graph.json``) is rebuilt, with a warning,
+    instead of stopping the run."""
+    if (folder / GRAPH_FILE).is_file():
+        try:
+            return SceneGraph.load(folder)
+        except FormatError as exc:
+            warnings.warn(f"the cached graph in {folder} is damaged ({exc}): building it again", stacklevel=2)
+            shutil.rmtree(folder)
+    graph = build()
+    graph.save(folder)
+    return graph
 
 
 def tour_opener(house: House, folder: Path, suite: EmbeddedSuiteConfig) -> Callable[[], RecordedEpisode]:

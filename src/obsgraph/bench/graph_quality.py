@@ -110,14 +110,13 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, tour_opener
+from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, cached_graph, tour_opener
 from obsgraph.bench.results import ResultStore, aligned_table, atomic_write_text, read_json_record
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
 from obsgraph.envs.embedded.visual_oracle import VisualOracleConfig
 from obsgraph.envs.recorded import RecordedEpisode
-from obsgraph.graph.io import GRAPH_FILE
 from obsgraph.graph.rooms import RoomSegmentation
 from obsgraph.graph.scene_graph import ObjectNode, SceneGraph
 
@@ -864,13 +863,16 @@ class GraphQualityRunner:
         return out
 
     def _graph(self, folder: Path, episode: RecordedEpisode, memory: str) -> tuple[SceneGraph, float]:
-        if (folder / GRAPH_FILE).is_file():
-            return SceneGraph.load(folder), 0.0
-        started = time.perf_counter()
-        graph = self._graph_factory(episode, memory)  # type: ignore[arg-type]
-        build_s = time.perf_counter() - started
-        graph.save(folder)
-        return graph, build_s
+        build_s = 0.0
+
+        def build() -> SceneGraph:
+            nonlocal build_s
+            started = time.perf_counter()
+            graph = self._graph_factory(episode, memory)  # type: ignore[arg-type]
+            build_s = time.perf_counter() - started
+            return graph
+
+        return cached_graph(folder, build), build_s
 
 
 # --- summary -------------------------------------------------------------------------------------
