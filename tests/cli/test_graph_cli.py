@@ -203,3 +203,13 @@ def test_default_voxel_size_and_walls_only_free_space(house: House) -> None:
     for room in house.rooms:  # each room's centre lies in a region of its own
         assert segmentation.label_at(np.asarray(room.centre_xy)).item() > 0
     assert len({segmentation.label_at(np.asarray(r.centre_xy)).item() for r in house.rooms}) == len(house.rooms)
+
+
+def test_an_output_that_cannot_be_written_fails_before_any_work(tmp_path, capsys) -> None:
+    """A build used to run to its end before its save failed on the output."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    # the episode does not exist either: the output is checked first, before the episode is read
+    assert main(["build", str(tmp_path / "no-episode"), "--out", str(blocker / "graph")]) == 1
+    err = capsys.readouterr().err
+    assert "a-file" in err and "not a folder" in err and "no-episode" not in err

@@ -3,20 +3,24 @@
 Each command group lives in its own module exposing ``register(subparsers)``; this module only
 assembles them and turns errors into a one-line message: library errors exit with status 2, an
 operating-system error (a read-only or full disk, a file that vanished) with status 1, never with
-a traceback.
+a traceback. A command's ``--out`` is checked for writability before the command runs
+(:func:`check_writable`), so a build or a benchmark is not lost to an output it cannot write.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
 from obsgraph import __version__
 from obsgraph.core.errors import ObsGraphError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "check_writable", "main"]
 
 #: Modules that contribute sub-commands, in the order they appear in ``--help``.
 COMMAND_MODULES: tuple[str, ...] = ("obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.bench", "obsgraph.cli.ask", "obsgraph.cli.demo")
@@ -32,6 +36,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def check_writable(out: Path) -> None:
+    """Fail before any work when ``out`` (a folder, or a file such as ``house.json``) cannot be
+    written: the nearest existing folder on its way must take a new file. The error is the
+    operating system's (exit status 1), raised now rather than after a build or a benchmark."""
+    folder = out.parent if out.suffix else out
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "not a folder, so nothing can be written under it", str(folder))
+    with tempfile.TemporaryFile(dir=folder):
+        pass
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit status."""
     parser = build_parser()
@@ -40,6 +57,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 1
     try:
+        out = getattr(args, "out", None)
+        if isinstance(out, Path):
+            check_writable(out)
         return int(args.handler(args) or 0)
     except ObsGraphError as exc:
         print(f"obsgraph: error: {exc}", file=sys.stderr)
