@@ -213,3 +213,15 @@ def test_an_output_that_cannot_be_written_fails_before_any_work(tmp_path, capsys
     assert main(["build", str(tmp_path / "no-episode"), "--out", str(blocker / "graph")]) == 1
     err = capsys.readouterr().err
     assert "a-file" in err and "not a folder" in err and "no-episode" not in err
+
+
+def test_an_episode_without_valid_depth_warns_that_the_graph_is_empty(tour: Path, tmp_path: Path, capsys) -> None:
+    """All-invalid depth gave an empty graph with exit status 0 and no word about it."""
+    source = open_episode(tour, max_frames=3)
+    with EpisodeWriter(tmp_path / "episode", source.intrinsics, ground_truth=source.ground_truth) as writer:
+        for observation in source:
+            writer.add(Observation(observation.rgb, np.zeros_like(observation.depth), observation.world_T_cam,
+                                   observation.intrinsics, observation.time_s, observation.frame_index,
+                                   observation.instance_ids))
+    assert main(["build", str(tmp_path / "episode"), "--out", str(tmp_path / "g"), "--no-progress"]) == 0
+    assert "holds no object" in capsys.readouterr().err

@@ -39,6 +39,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from collections import Counter
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -430,6 +431,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
     }
     (args.out / BUILD_FILE).write_text(json.dumps(build_document, indent=1))
     print(_summary_line(graph))
+    if not graph.objects:
+        print("obsgraph: warning: the graph holds no object; check the episode's depth (0 or NaN is invalid, "
+              "so all-invalid depth leaves nothing to fuse) and the detector", file=sys.stderr)
     print(f"saved to {args.out} ({GRAPH_FILE}, {PLAIN_EXPORT_FILE}, {BUILD_FILE}"
           f"{', ' + HOUSE_FILE if house is not None else ''}); see it with: obsgraph show {args.out}")
     return 0
