@@ -80,6 +80,8 @@ from obsgraph.bench.embedded_oracle import (
     EmbeddedPerception,
     EmbeddedPerceptionConfig,
     OracleVisualAnswerer,
+    RoomClassifierKind,
+    check_room_classifier_kind,
     embedded_perception,
 )
 from obsgraph.bench.episode import EpisodeResult, continue_episode
@@ -101,6 +103,7 @@ from obsgraph.bench.results import (
     atomic_write_text,
     format_vs_reference,
     paired_against_reference,
+    scores_by_id,
 )
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
@@ -157,6 +160,9 @@ _GOAL_VIEW_TRIES = 8
 _CROP_GOAL_FRACTION = 0.25
 _CROP_GOAL_PIXELS = 12
 
+#: The stop reason of an episode or subtask that ran out of steps (a budget-out).
+_BUDGET_STOP = "budget"
+
 _GOAT_TASK_KIND: dict[str, str] = {"object": "goat_object", "description": "goat_description", "image": "goat_image"}
 _GOAT_CYCLE: tuple[GOATKind, ...] = ("object", "description", "image")
 
@@ -193,11 +199,10 @@ class ActiveSuiteConfig:
     rig_height: int = 240
     renderer: Literal["auto", "mujoco", "numpy"] = "auto"
     max_steps: int = 50
-    room_classifier: Literal["minilm", "oracle"] = "minilm"
+    room_classifier: RoomClassifierKind = "minilm"
 
     def __post_init__(self) -> None:
-        if self.room_classifier not in ("minilm", "oracle"):
-            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
+        check_room_classifier_kind(self.room_classifier, "ActiveSuiteConfig")
         if self.houses < 1 or self.seed < 0 or self.max_steps < 1:
             raise ConfigError(f"houses and max_steps must be >= 1 and seed >= 0, got {self.houses}, "
                               f"{self.max_steps}, {self.seed}")
@@ -536,7 +541,7 @@ class AEQAResult:
     @property
     def budget_out(self) -> bool:
         """Whether the episode ended on the step budget."""
-        return self.stopped_by == "budget"
+        return self.stopped_by == _BUDGET_STOP
 
     def outcome(self) -> AEQAOutcome:
         """The metrics record (``p = ∞`` when unanswered or out of budget: SPL 0)."""
@@ -660,7 +665,7 @@ class AEQARunner:
         self.store.write_trace(method, question.question_id, outcome.trace)
         answer = outcome.trace.answer
         scored = answer
-        if outcome.trace.stopped_by == "budget":
+        if outcome.trace.stopped_by == _BUDGET_STOP:
             scored = run.reasoner.answer(Task("eqa", question.text), Evidence()).text
         if self.judge == "exact":
             correct: bool | None = exact_match(scored or None, question)
@@ -1018,9 +1023,6 @@ def _instance_of(agent: Agent, answer: str | None) -> int | None:
 
 # --- summaries -----------------------------------------------------------------------------------
 
-#: The stop reason of an episode or subtask that ran out of steps (counted by ``budget_outs``).
-_BUDGET_STOP = "budget"
-
 
 @dataclass(frozen=True, slots=True)
 class AEQAMethodSummary:
@@ -1128,7 +1130,8 @@ def summarise_aeqa(
     Raises:
         FormatError: a question id twice among one method's results.
     """
-    points = {method: {r.question_id: 25.0 * (r.raw_score - 1) for r in results}
+    points = {method: scores_by_id(((r.question_id, 25.0 * (r.raw_score - 1)) for r in results),
+                                   f"question id under {method}")
               for method, results in results_by_method.items()}
     summaries = []
     for method, results in results_by_method.items():
@@ -1157,7 +1160,8 @@ def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
     Raises:
         FormatError: a subtask twice among one method's results.
     """
-    success = {method: {r.subtask_id: 100.0 if r.success else 0.0 for r in results}
+    success = {method: scores_by_id(((r.subtask_id, 100.0 if r.success else 0.0) for r in results),
+                                    f"subtask id under {method}")
                for method, results in results_by_method.items()}
     summaries = []
     for method, results in results_by_method.items():

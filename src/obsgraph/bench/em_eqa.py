@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 from obsgraph.bench.datasets import load_openeqa_questions
-from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
+from obsgraph.bench.embedded_oracle import OracleVisualAnswerer, RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.methods import MemoryKind, MethodConfig
 from obsgraph.bench.results import JudgeKind, QueryRecord, QuestionResult, ResultStore
 from obsgraph.core.config import config_to_dict
@@ -189,12 +189,11 @@ class EMEQAConfig:
     max_questions: int | None = None
     judge: JudgeKind = "auto"
     reasoner: str = "offline"
-    room_classifier: Literal["minilm", "oracle"] = "minilm"
+    room_classifier: RoomClassifierKind = "minilm"
     progress: bool = True
 
     def __post_init__(self) -> None:
-        if self.room_classifier not in ("minilm", "oracle"):
-            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
+        check_room_classifier_kind(self.room_classifier, "EMEQAConfig")
         if self.suite not in (EMBEDDED_SUITE, OPENEQA_SUITE):
             raise ConfigError(f"suite must be 'embedded' or 'openeqa', got {self.suite!r}")
         if not self.methods:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
-from obsgraph.envs.embedded.house import House
+from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.embedded.questions import EmbeddedQuestion
 from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
 from obsgraph.exploration.segmentation import OracleSegmenter, OracleSegmenterConfig
@@ -54,18 +54,30 @@ from obsgraph.perception.rooms import (
     MiniLMRoomClassifier,
     OracleRoomClassifier,
     OracleRoomClassifierConfig,
+    RoomClassifier,
     RoomPrediction,
 )
 from obsgraph.reasoning.reasoner import Evidence, Task, VisualAnswer
 
 __all__ = [
     "FREE_SPACE_CELL_M",
+    "ROOM_CLASSIFIER_KINDS",
+    "RoomClassifierKind",
     "EmbeddedPerception",
     "EmbeddedPerceptionConfig",
     "OracleVisualAnswerer",
+    "as_room_query_fn",
+    "check_room_classifier_kind",
     "embedded_perception",
+    "ground_truth_room_classifier",
     "house_free_space",
 ]
+
+#: Where the room layer's types come from: ``"minilm"`` (the detected labels, as a real system's)
+#: or ``"oracle"`` (each instance's ground-truth room type, an ablation).
+RoomClassifierKind = Literal["minilm", "oracle"]
+#: The accepted :data:`RoomClassifierKind` values.
+ROOM_CLASSIFIER_KINDS: tuple[str, ...] = get_args(RoomClassifierKind)
 
 #: Cell of the walls-only free space of an embedded house (the navigation grid's default).
 FREE_SPACE_CELL_M = 0.05
@@ -151,15 +163,14 @@ class EmbeddedPerceptionConfig:
     """
 
     detector: OracleConfig = OracleConfig()
-    room_classifier: Literal["minilm", "oracle"] = "minilm"
+    room_classifier: RoomClassifierKind = "minilm"
     oracle_rooms: OracleRoomClassifierConfig = OracleRoomClassifierConfig()
     segmenter: OracleSegmenterConfig = OracleSegmenterConfig()
     visual_oracle: VisualOracleConfig = VisualOracleConfig()
     room_types: tuple[str, ...] = DEFAULT_ROOM_TYPES
 
     def __post_init__(self) -> None:
-        if self.room_classifier not in ("minilm", "oracle"):
-            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
+        check_room_classifier_kind(self.room_classifier, "EmbeddedPerceptionConfig")
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -187,23 +198,40 @@ def embedded_perception(
     table = house.ground_truth()
     confusions = {c.name: c.similar for c in CATEGORIES if c.similar}
     detector = OracleDetector(house.instance_labels, config.detector, confusions=confusions)
-    classifier: MiniLMRoomClassifier | OracleRoomClassifier
+    classifier: RoomClassifier
     if config.room_classifier == "minilm":
         classifier = MiniLMRoomClassifier(config.room_types)
     else:
-        type_of_room = {room.index: room.room_type for room in table.rooms}
-        classifier = OracleRoomClassifier(
-            {o.instance_id: type_of_room[o.room_index] for o in table.objects}, config.room_types, config.oracle_rooms
-        )
+        classifier = ground_truth_room_classifier(table, config.room_types, config.oracle_rooms)
+    segmenter = OracleSegmenter(house.instance_labels, {o.instance_id: (o.colour,) for o in table.objects},
+                                config.segmenter)
+    answerer = OracleVisualAnswerer(VisualOracle(table, config.visual_oracle), questions)
+    return EmbeddedPerception(detector, as_room_query_fn(classifier), segmenter, answerer)
 
+
+def check_room_classifier_kind(kind: object, owner: str) -> None:
+    """Raise :class:`ConfigError` unless ``kind`` is a :data:`RoomClassifierKind` (``owner``
+    names the config in the message)."""
+    if kind not in ROOM_CLASSIFIER_KINDS:
+        raise ConfigError(f"{owner}.room_classifier must be one of {ROOM_CLASSIFIER_KINDS}, got {kind!r}")
+
+
+def ground_truth_room_classifier(
+    table: GroundTruthTable, room_types: Sequence[str], config: OracleRoomClassifierConfig = OracleRoomClassifierConfig()
+) -> OracleRoomClassifier:
+    """The ablation's room classifier: each detected instance's ground-truth room type from
+    ``table`` (more than the pixels show), with ``config``'s noise."""
+    type_of_room = {room.index: room.room_type for room in table.rooms}
+    return OracleRoomClassifier({o.instance_id: type_of_room[o.room_index] for o in table.objects}, room_types, config)
+
+
+def as_room_query_fn(classifier: RoomClassifier) -> RoomClassifierFn:
+    """``classifier`` as the graph builder's room query callable (``RoomQuery -> RoomPrediction``)."""
     def classify(query: RoomQuery) -> RoomPrediction:
         return classifier.classify(query.object_labels, query.rgb, view_index=query.frame_index,
                                    view_instance_ids=query.instance_ids)
 
-    segmenter = OracleSegmenter(house.instance_labels, {o.instance_id: (o.colour,) for o in table.objects},
-                                config.segmenter)
-    answerer = OracleVisualAnswerer(VisualOracle(table, config.visual_oracle), questions)
-    return EmbeddedPerception(detector, classify, segmenter, answerer)
+    return classify
 
 
 def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> FreeSpaceMap:

@@ -110,6 +110,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
+from obsgraph.bench.embedded_oracle import RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, cached_graph, tour_opener
 from obsgraph.bench.results import ResultStore, aligned_table, atomic_write_text, read_json_record
 from obsgraph.core.config import config_from_dict, config_to_dict
@@ -199,7 +200,7 @@ class GraphQualityConfig:
     min_pixels: int = VisualOracleConfig().presence_px
     room_iou: float = 0.5
     memories: tuple[str, ...] = MEMORIES
-    room_classifier: Literal["minilm", "oracle"] = "minilm"
+    room_classifier: RoomClassifierKind = "minilm"
     progress: bool = True
 
     def __post_init__(self) -> None:
@@ -212,8 +213,7 @@ class GraphQualityConfig:
         unknown = [m for m in self.memories if m not in MEMORIES]
         if unknown or len(set(self.memories)) != len(self.memories):
             raise ConfigError(f"memories must be distinct names among {', '.join(MEMORIES)}, got {list(self.memories)}")
-        if self.room_classifier not in ("minilm", "oracle"):
-            raise ConfigError(f"room_classifier must be 'minilm' or 'oracle', got {self.room_classifier!r}")
+        check_room_classifier_kind(self.room_classifier, "GraphQualityConfig")
         self.suite  # validates houses, seed, rig, renderer, views and the house settings
 
     @property

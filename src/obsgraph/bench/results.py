@@ -28,9 +28,8 @@ import socket
 import tempfile
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, TypeVar
@@ -42,7 +41,6 @@ from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 
 __all__ = [
-    "read_json_record",
     "atomic_write_text",
     "aligned_table",
     "CONFIG_FILE",
@@ -60,6 +58,8 @@ __all__ = [
     "format_table",
     "format_vs_reference",
     "paired_against_reference",
+    "read_json_record",
+    "scores_by_id",
     "summarise",
     "write_summary",
 ]
@@ -450,7 +450,7 @@ def summarise(
         FormatError: a question id twice among one method's results.
     """
     scores_by_method = {
-        method: _scores_by_id(((r.question_id, r.score) for r in results), f"question id under {method}")
+        method: scores_by_id(((r.question_id, r.score) for r in results), f"question id under {method}")
         for method, results in results_by_method.items()
     }
     summaries = []
@@ -484,7 +484,12 @@ def summarise(
     return tuple(summaries)
 
 
-def _scores_by_id(pairs: Iterable[tuple[str, float]], what: str) -> dict[str, float]:
+def scores_by_id(pairs: Iterable[tuple[str, float]], what: str) -> dict[str, float]:
+    """``{item id: score}`` of ``(id, score)`` pairs, the input of :func:`paired_against_reference`.
+
+    Raises:
+        FormatError: an id appears twice (``what`` names the ids in the message).
+    """
     scores: dict[str, float] = {}
     for item, score in pairs:
         if item in scores:

@@ -40,6 +40,7 @@ from obsgraph.bench.active import (
     summarise_goat,
     write_active_summary,
 )
+from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
 from obsgraph.bench.em_eqa import (
     EMBEDDED_SUITE,
     OPENEQA_SUITE,
@@ -202,7 +203,7 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--room-classifier", choices=["minilm", "oracle"], default="minilm",
+    parser.add_argument("--room-classifier", choices=ROOM_CLASSIFIER_KINDS, default="minilm",
                         help="room types from the detected labels (minilm, default) or the ground truth (oracle, an "
                              "ablation)")
 

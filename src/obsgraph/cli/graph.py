@@ -18,8 +18,8 @@ graph (:func:`build_scene_graph`). It opens the episode (any layout
 - the **room classifier**: the oracle (the ground truth's room of each instance) or MiniLM on
   the object labels; by default the oracle when the episode has a ground truth, else MiniLM;
 - the **free space** of the room segmentation: for an embedded tour the house's walls and door
-  frames rasterised on a :data:`FREE_SPACE_CELL_M` grid (no furniture, which would split rooms,
-  and no inflation), given to the first update; otherwise an
+  frames (:func:`~obsgraph.bench.embedded_oracle.house_free_space`: no furniture, which would
+  split rooms, and no inflation), given to the first update; otherwise an
   :class:`~obsgraph.exploration.occupancy.OccupancyGrid` over the camera positions integrated
   from every frame's depth, whose free cells are given to every update;
 
@@ -52,30 +52,23 @@ from obsgraph import __version__
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
-from obsgraph.bench.embedded_oracle import FREE_SPACE_CELL_M, house_free_space
+from obsgraph.bench.embedded_oracle import (
+    as_room_query_fn,
+    ground_truth_room_classifier,
+    house_free_space,
+)
 from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode
 from obsgraph.exploration.occupancy import CellState, OccupancyConfig, OccupancyGrid
-from obsgraph.graph.builder import (
-    FreeSpaceMap,
-    GraphBuilder,
-    GraphBuilderConfig,
-    RoomClassifierFn,
-    RoomQuery,
-)
+from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfig
 from obsgraph.graph.io import GRAPH_FILE
 from obsgraph.graph.objects import ObjectLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.perception.base import Detector
 from obsgraph.perception.embedders import make_embedder
 from obsgraph.perception.oracle import OracleDetector
-from obsgraph.perception.rooms import (
-    MiniLMRoomClassifier,
-    OracleRoomClassifier,
-    RoomClassifier,
-    RoomPrediction,
-)
+from obsgraph.perception.rooms import MiniLMRoomClassifier, RoomClassifier
 from obsgraph.perception.yolo import YoloWorldDetector, YoloWorldDetectorConfig
 from obsgraph.viz.graph_report import write_graph_report
 
@@ -102,7 +95,6 @@ PLAIN_EXPORT_FILE = "graph_plain.json"
 BUILD_FILE = "build.json"
 HOUSE_FILE = "house.json"
 REPORT_DIR = "report"
-
 
 #: Frames up to this wide get the coarser voxel of :func:`default_voxel_size_m`.
 _COARSE_VOXEL_MAX_WIDTH_PX = 640
@@ -250,16 +242,7 @@ def _room_classifier(config: BuildConfig, table: GroundTruthTable | None, room_t
     if table is None:
         raise ConfigError("--room-classifier oracle needs the episode's ground truth (the embedded house or "
                           "ground_truth.json); use --room-classifier minilm")
-    type_of_room = {room.index: room.room_type for room in table.rooms}
-    return OracleRoomClassifier({o.instance_id: type_of_room[o.room_index] for o in table.objects}, room_types)
-
-
-def _as_room_classifier_fn(classifier: RoomClassifier) -> RoomClassifierFn:
-    def classify(query: RoomQuery) -> RoomPrediction:
-        return classifier.classify(query.object_labels, query.rgb, view_index=query.frame_index,
-                                   view_instance_ids=query.instance_ids)
-
-    return classify
+    return ground_truth_room_classifier(table, room_types)
 
 
 def resolved_config(config: BuildConfig, episode: RecordedEpisode, has_ground_truth: bool) -> BuildConfig:
@@ -299,7 +282,7 @@ def build_scene_graph(
     builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
                                         view_selector=config.view_layer)
     classifier = _room_classifier(config, table, builder_config.rooms.room_types)
-    builder = GraphBuilder(builder_config, room_classifier=_as_room_classifier_fn(classifier),
+    builder = GraphBuilder(builder_config, room_classifier=as_room_query_fn(classifier),
                            embed_crops=embedder.embed_crops)
     occupancy = None
     if house is None and len(episode):

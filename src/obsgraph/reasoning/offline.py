@@ -417,7 +417,6 @@ class OfflineReasoner:
             raise ConfigError("this OfflineReasoner query needs a visual_answerer (none was given)")
         return self._visual_answerer.answer(task, evidence)
 
-
     # -- the queries --
 
     def classify_room(self, view: ViewEvidence, room_types: Sequence[str]) -> RoomClassification:
