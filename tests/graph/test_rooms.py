@@ -293,6 +293,18 @@ def test_two_rooms_of_one_type_are_two_instances_and_untyped_rooms_have_no_type(
     assert [(r.index, r.name) for r in layer.rooms] == [(0, "bedroom 1"), (1, "bedroom 2")]
 
 
+def test_same_type_rooms_are_numbered_west_to_east_as_the_house_numbers_them() -> None:
+    labels = np.zeros((40, 81), np.int32)
+    labels[1:39, 41:80] = 1  # the east room is found first and takes index 0
+    labels[1:39, 1:40] = 2
+    layer = RoomLayer(RoomLayerConfig(room_types=TYPES))
+    layer.set_segmentation(RoomSegmentation(labels, CELL_M, (0.0, 0.0)))
+    layer.add_view_evidence(evidence(0, (2.0, 2.0), {"bedroom": 1.0}))
+    layer.add_view_evidence(evidence(1, (6.0, 2.0), {"bedroom": 1.0}))
+    assert [(r.index, r.centroid_xy[0] > 4.0, r.name) for r in layer.rooms] == [(0, True, "bedroom 2"),
+                                                                              (1, False, "bedroom 1")]
+
+
 def test_direct_room_predictions_assign_views_to_the_rooms_they_see() -> None:
     layer = layer_with_two_rooms()
     layer.set_object_centers({3: (7.0, 1.0)})  # in the right room, no likelihood

@@ -78,7 +78,7 @@ a view to 360 px, so P is a looser bar here):
 - ``n_views``: view nodes kept; ``n_frames``: frames fused into the graph.
 - ``view_room_accuracy``: among views whose camera stands inside a real room (its (x, y) in the
   room's rectangle, first room on a shared line), the fraction whose assigned room — the first of
-  the view's ``room_ids``, which are ascending, so the room of lowest id — is the graph room
+  the view's ``room_ids``, the room the graph places its camera in when it places it — is the graph room
   matched to that real room. A view without rooms, or in a real room without a match, is wrong.
   None when no view stands in a real room. ``view_room_contains`` is the looser variant: the
   matched graph room is any of the view's ``room_ids``.

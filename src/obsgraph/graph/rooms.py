@@ -45,8 +45,10 @@ within ``locate_radius_m`` (object centres usually lie on furniture, which is no
 - *Room type* = argmax of the type evidence located in the region: ``view_type_weight ×`` the
   type probabilities of its views plus ``object_type_weight ×`` the posteriors of its objects
   that have evidence (soft votes, so one overconfident object does not decide); None without
-  evidence. Names follow the house generator: ``"bedroom"`` when it is the only bedroom, else
-  ``"bedroom 1"``, ``"bedroom 2"`` … by room index (``"room"``, ``"room 1"`` … when untyped).
+  evidence. Names follow the house generator's rule (:func:`obsgraph.core.vocabulary.room_names`):
+  ``"bedroom"`` when it is the only bedroom, else ``"bedroom 1"``, ``"bedroom 2"`` … west to east
+  by region centroid (``"room"``, ``"room 1"`` … when untyped), so a room that matches the
+  house's takes the house's name and an answer that names it means the same room.
 - *Object → room*: an object belongs to the room whose region contains its centre iff its
   posterior argmax type (with posterior ``>= min_object_posterior``) equals the room's type.
   When they disagree the object is left unassigned rather than sent to the nearest room of its
@@ -55,10 +57,13 @@ within ``locate_radius_m`` (object centres usually lie on furniture, which is no
 - *View → rooms* (the paper's two sources, and a third): (1) *direct*: the rooms the view can
   see — the room of its camera and the rooms of the objects it shows — whose type has a view
   probability ``>= min_view_prob``; (2) *object cues*: the rooms its objects are assigned to;
-  (3) *where it was taken*: the room its camera stands in, always. Departure from the paper: a
-  view from a hallway looking through a doorway is mostly of the kitchen, so (1) and (2) give
-  only the kitchen, and the hallway lost the view although the view shows its floor and the
-  agent stood there (graph-quality benchmark: 0.77 of views were in their camera's room).
+  (3) *where it was taken*: the room its camera stands in, always, and first: a view's rooms
+  are its camera's room (when the camera stands in one), then the others ascending, so
+  ``rooms_of_view(v)[0]`` is the room a person would say the picture was taken in. Departure
+  from the paper: a view from a hallway looking through a doorway is mostly of the kitchen, so
+  (1) and (2) give only the kitchen, and the hallway lost the view although the view shows its
+  floor and the agent stood there (graph-quality benchmark: 0.77 of views were in their
+  camera's room).
 
 **Re-segmentation** (:meth:`RoomLayer.set_segmentation`) keeps room indices stable: a new region
 takes the index of the previous room whose region overlaps it with IoU ``> match_iou``
@@ -70,7 +75,6 @@ indices, and indices of rooms that disappear are never reused.
 from __future__ import annotations
 
 import math
-from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -83,7 +87,7 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.special import softmax
 
-from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES, room_names
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.ids import NodeId, room_id
@@ -805,8 +809,8 @@ class RoomLayer:
         return self.get_room(room_index).object_indices
 
     def rooms_of_view(self, view_index: int) -> tuple[int, ...]:
-        """Rooms a view belongs to, by direct prediction or object cues (sorted);
-        raises :class:`NodeNotFound` for a view without evidence."""
+        """Rooms a view belongs to: its camera's room first, then those of direct prediction or
+        object cues, ascending; raises :class:`NodeNotFound` for a view without evidence."""
         self._get_view(view_index)
         return self._derive().rooms_of_view[view_index]
 
@@ -1046,8 +1050,9 @@ class RoomLayer:
                 and view.type_probs[type_of_room[r]] >= config.min_view_prob
             }
             cues = {room_of_object[o] for o in view.object_indices if room_of_object.get(o) is not None}
-            stands = {room_at_camera[v]} - {None}
-            rooms_of_view[v] = tuple(sorted(direct | cues | stands))  # type: ignore[type-var]
+            home = room_at_camera[v]
+            others = sorted(r for r in direct | cues if r is not None and r != home)
+            rooms_of_view[v] = tuple(others if home is None else [home, *others])
         rooms = self._room_records(seg, scores, type_of_room, room_of_object, rooms_of_view)
         return _Derived(MappingProxyType(rooms), MappingProxyType(room_of_object), MappingProxyType(rooms_of_view))
 
@@ -1061,17 +1066,14 @@ class RoomLayer:
     ) -> dict[int, Room]:
         types = self._config.room_types
         by_index = sorted((self._room_of_label[region.label], region, row) for region, row in zip(seg.regions, scores))
-        type_name = {i: ("room" if type_of_room[i] is None else types[type_of_room[i]]) for i, _, _ in by_index}
-        totals = Counter(type_name.values())
-        seen: Counter[str] = Counter()
+        names = room_names([None if type_of_room[i] is None else types[type_of_room[i]] for i, _, _ in by_index],
+                           [region.centroid_xy for _, region, _ in by_index])
         rooms = {}
-        for index, region, row in by_index:
-            base = type_name[index]
-            seen[base] += 1
+        for (index, region, row), name in zip(by_index, names):
             k = type_of_room[index]
             rooms[index] = Room(
                 index=index,
-                name=f"{base} {seen[base]}" if totals[base] > 1 else base,
+                name=name,
                 room_type=None if k is None else types[k],
                 label=region.label,
                 area_m2=region.area_m2,

@@ -365,7 +365,8 @@ class ViewNode:
         represented_object_ids: the objects whose co-visibility context the view stands for
             (its cluster of the view layer's hierarchy, of which it sees at least one object per
             child cluster, not necessarily all; 3D-Mem: the snapshot's cluster, all seen).
-        room_ids: rooms the view is assigned to.
+        room_ids: rooms the view is assigned to; the room its camera stands in first, when it
+            stands in one, then the others ascending.
         image: the frame's encoded image, or None when the frame store did not keep it.
     """
 
@@ -385,7 +386,11 @@ class ViewNode:
             raise FormatError(f"view {self.id} must show frame {self.id.index}, got frame {self.frame_index}")
         _check_ids(self.object_ids, Layer.OBJECT, f"{self.id}.object_ids")
         _check_ids(self.represented_object_ids, Layer.OBJECT, f"{self.id}.represented_object_ids")
-        _check_ids(self.room_ids, Layer.ROOM, f"{self.id}.room_ids")
+        _check_ids(self.room_ids[1:], Layer.ROOM, f"{self.id}.room_ids after the first")
+        if self.room_ids:
+            _check_layer(self.room_ids[0], Layer.ROOM, f"{self.id}.room_ids")
+            if self.room_ids[0] in self.room_ids[1:]:
+                raise FormatError(f"{self.id}.room_ids repeats {self.room_ids[0]}")
         if self.image is not None and self.image.frame_index != self.frame_index:
             raise FormatError(f"view {self.id} carries the image of frame {self.image.frame_index}")
 
@@ -689,7 +694,7 @@ class SceneGraph:
         return tuple(self._objects[o] for o in self.get_view(view_id).object_ids)
 
     def rooms_of_view(self, view_id: NodeId | str) -> tuple[RoomNode, ...]:
-        """The rooms a view is assigned to, ascending."""
+        """The rooms a view is assigned to, its camera's room first (:attr:`ViewNode.room_ids`)."""
         return tuple(self._rooms[r] for r in self.get_view(view_id).room_ids)
 
     def views_of_object(self, object_id: NodeId | str) -> tuple[ViewNode, ...]:

@@ -41,6 +41,7 @@ from obsgraph.envs.embedded.house import (
     ObjectSpec,
     generate_house,
 )
+from obsgraph.core.vocabulary import room_names
 from obsgraph.envs.embedded.scene import SceneBox
 
 SEEDS = tuple(range(8))
@@ -181,7 +182,9 @@ def test_room_counts_types_and_names() -> None:
         seen_types |= {r.room_type for r in h.rooms}
         for room_type, n in Counter(r.room_type for r in h.rooms).items():
             names = [r.name for r in h.rooms if r.room_type == room_type]
-            assert names == ([room_type] if n == 1 else [f"{room_type} {i}" for i in range(1, n + 1)])
+            assert sorted(names) == ([room_type] if n == 1 else [f"{room_type} {i}" for i in range(1, n + 1)])
+        assert [r.name for r in h.rooms] == list(room_names([r.room_type for r in h.rooms],
+                                                            [tuple(np.mean(r.polygon_xy, axis=0)) for r in h.rooms]))
     assert set(counts) <= set(range(4, 11)) and len(counts) >= 4
     assert len(seen_types) >= 8
     sizes = [len(generate_house(0, HouseConfig(n_rooms=n, object_density=0.0)).rooms) for n in (1, 5, 12)]

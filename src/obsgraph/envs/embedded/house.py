@@ -59,6 +59,7 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose
+from obsgraph.core.vocabulary import room_names
 from obsgraph.envs.embedded.catalog import (
     CATEGORIES,
     ROOM_TYPES,
@@ -193,7 +194,7 @@ class RoomSpec:
         index: position in :attr:`House.rooms`.
         room_type: a catalogue room type (``"bedroom"``).
         name: unique display name: the type, numbered when the house has several
-            (``"bedroom 2"``).
+            (``"bedroom 2"``, west to east: :func:`obsgraph.core.vocabulary.room_names`).
         polygon_xy: the 4 corners ``(x, y)`` counter-clockwise from the min corner, on the wall
             centre lines (metres, world frame).
         floor_z: floor height (0).
@@ -776,12 +777,9 @@ def _choose_room_types(rng: np.random.Generator, n_rooms: int) -> list[str]:
 
 
 def _name_rooms(types: list[str], rects: list[RectXY], config: HouseConfig) -> tuple[RoomSpec, ...]:
-    totals = Counter(types)
-    seen: Counter[str] = Counter()
+    names = room_names(types, [((x0 + x1) / 2.0, (y0 + y1) / 2.0) for x0, y0, x1, y1 in rects])
     rooms = []
-    for i, (room_type, (x0, y0, x1, y1)) in enumerate(zip(types, rects)):
-        seen[room_type] += 1
-        name = f"{room_type} {seen[room_type]}" if totals[room_type] > 1 else room_type
+    for i, (room_type, name, (x0, y0, x1, y1)) in enumerate(zip(types, names, rects)):
         rooms.append(RoomSpec(i, room_type, name, ((x0, y0), (x1, y0), (x1, y1), (x0, y1)), 0.0,
                               config.wall_height_m))
     return tuple(rooms)
