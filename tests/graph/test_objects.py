@@ -6,6 +6,7 @@ rendered analytically by ray casting, so every depth value, mask and box is know
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 
@@ -400,8 +401,50 @@ def test_cleanup_merges_duplicates_into_the_more_confident_object() -> None:
 def test_cleanup_merge_needs_similar_embeddings() -> None:
     _, update = duplicated_layer(merge_visual=0.9999)  # the sofa pair's cosine is 0.9999-: only the table merges
     assert update.merged == (ObjectMerge(1, 3),)
-    _, update = duplicated_layer(merge_overlap=1.0)  # overlap can never exceed 1
+    _, update = duplicated_layer(merge_overlap=1.0, merge_stack_gap_m=0.0)  # overlap can never exceed 1
     assert update.merged == ()
+
+
+FACING_BACK = camera_pose_from_yaw_pitch([4.0, 0.0, 1.0], yaw=np.pi)  # looks along -x from behind the patches
+
+
+def test_cleanup_merges_the_two_faces_of_a_door_seen_from_both_rooms() -> None:
+    """A 4-cm door seen from its front in one frame and from its back in the next: the faces are
+    farther apart than one voxel, so association makes two objects; the cleanup's wider
+    ``merge_radius_m`` makes them one (the split-door fault of the graph-quality benchmark)."""
+    front = Patch(2.0, (-0.4, 0.4), (0.0, 2.0), "door", 0.9, (1.0, 0.2, 0.0, 0.0), instance_id=21)
+    back = Patch(2.04, (-0.4, 0.4), (0.0, 2.0), "door", 0.9, (1.0, 0.2, 0.0, 0.0), instance_id=21)
+    for radius, objects in ((0.025, 2), (ObjectLayerConfig().merge_radius_m, 1)):
+        layer = ObjectLayer(ObjectLayerConfig(cleanup_every_frames=2, merge_radius_m=radius))
+        assert fuse(layer, [front], POSE_A, 0)[0].created == (0,)
+        update = fuse(layer, [back], FACING_BACK, 1)[0]
+        assert update.created == (1,) and update.cleaned_up
+        assert len(layer.objects) == objects
+    assert update.merged == (ObjectMerge(1, 0),) and layer.get_object(0).n_detections == 2
+
+
+def stacked_layer(shade: Patch, base: Patch, **config: float) -> ObjectLayer:
+    layer = ObjectLayer(ObjectLayerConfig(cleanup_every_frames=2, **config))
+    fuse(layer, [shade], POSE_A, 0)
+    fuse(layer, [base], POSE_A, 1)
+    return layer
+
+
+def test_cleanup_merges_stacked_fragments_of_one_object() -> None:
+    """A floor lamp whose shade one view keeps and whose base another keeps, half a metre apart:
+    one label, one footprint, a small gap, so one object; not when the label differs, the gap
+    is too large or the rule is off."""
+    shade = Patch(2.0, (-0.2, 0.2), (1.2, 1.6), "lamp", 0.9, (0.0, 1.0, 0.1, 0.0), instance_id=31)
+    base = Patch(2.0, (-0.1, 0.1), (0.0, 0.7), "lamp", 0.8, (0.0, 1.0, 0.1, 0.0), instance_id=31)
+    layer = stacked_layer(shade, base)
+    assert sorted(layer.objects) == [0] and layer.get_object(0).n_detections == 2
+    assert len(stacked_layer(shade, base, merge_stack_gap_m=0.0).objects) == 2
+    assert len(stacked_layer(shade, dataclasses.replace(base, label="plant")).objects) == 2
+    assert len(stacked_layer(shade, dataclasses.replace(base, z_m=(0.0, 0.5))).objects) == 2  # a 0.7 m gap
+    aside = dataclasses.replace(base, y_m=(0.15, 0.5))  # its footprint mostly beside the shade's
+    assert len(stacked_layer(shade, aside).objects) == 2
+    with pytest.raises(ConfigError, match="merge_footprint"):
+        ObjectLayerConfig(merge_footprint=0.0)
 
 
 def test_cleanup_removes_far_objects_seen_rarely() -> None:

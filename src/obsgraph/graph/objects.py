@@ -48,10 +48,13 @@ Every ``cleanup_every_frames`` frames (0: never) :meth:`ObjectLayer.cleanup` run
 current camera position: DBSCAN-denoise every object; remove objects farther than
 ``filter_far_distance_m`` (x–y, box centre) with fewer than ``filter_far_min_detections``
 detections; then merge duplicates: pairs with point overlap (fraction of one object's points
-closer than ``overlap_radius_m`` to the other's) above ``merge_overlap`` and embedding cosine
+closer than ``merge_radius_m`` to the other's) above ``merge_overlap`` and embedding cosine
 above ``merge_visual``, taken in decreasing overlap, the lower-confidence object into the higher
 (equal confidence: the newer into the older). Overlaps are computed once before merging, cosines
-when each pair is taken (ConceptGraphs' ``merge_overlap_objects``).
+when each pair is taken (ConceptGraphs' ``merge_overlap_objects``). After the overlapping pairs
+come the *stacked fragments* (``merge_stack_gap_m``: one label, one footprint, a small vertical
+gap), in decreasing footprint share, under the same cosine test. Both the wider merge radius and
+the stacked rule are departures from 3D-Mem, measured by ``obsgraph bench graph`` (README).
 
 Object indices are stable: a removed or merged-away object leaves a hole and its index is never
 reused, so node ids (``O7``) stay valid.
@@ -131,7 +134,12 @@ class ObjectLayerConfig:
         min_depth_m: depths at or below this are invalid.
         max_depth_m: depths above this are invalid.
         overlap_radius_m: a point overlaps an object if it is closer than this to one of its
-            points (association and cleanup merges).
+            points (association).
+        merge_radius_m: the same radius for the cleanup's duplicate merges. Departure from
+            3D-Mem, which uses one radius for both: the two faces of a door or of a wardrobe's
+            side, seen from either side or edge-on, lie a panel's thickness (4–8 cm) apart, so at
+            one voxel they never overlap and every door seen from both rooms became two nodes.
+            Association keeps the tight radius, where a wrong merge cannot be undone.
         sim_threshold: a detection matches the best object if ``spatial + visual`` exceeds it.
         box_expand_m: both boxes are grown by this before the intersection test that selects
             candidate pairs.
@@ -143,6 +151,15 @@ class ObjectLayerConfig:
         filter_far_min_detections: ...that have fewer detections than this.
         merge_overlap: cleanup merges pairs whose point overlap exceeds this...
         merge_visual: ...and whose embedding cosine exceeds this.
+        merge_stack_gap_m: cleanup also merges *stacked fragments*: two objects of one majority
+            label, with embedding cosine above ``merge_visual``, where the x–y footprint of the
+            smaller box lies at least ``merge_footprint`` inside the larger's and the vertical
+            gap between the boxes is at most this. Departure from 3D-Mem, which has no such rule:
+            a floor lamp's pole, a plant's stem or a table's legs are a few pixels wide, depth
+            samples them sparsely, and the largest-cluster rule keeps the shade in one view
+            and the base in another, so one lamp became two nodes half a metre apart. 0 turns
+            the rule off.
+        merge_footprint: see ``merge_stack_gap_m``.
         crop_padding_px: the best crop is the detection box grown by this many pixels (clipped
             to the image).
     """
@@ -164,12 +181,15 @@ class ObjectLayerConfig:
     filter_far_min_detections: int = 2
     merge_overlap: float = 0.7
     merge_visual: float = 0.7
+    merge_radius_m: float = 0.06
+    merge_stack_gap_m: float = 0.6
+    merge_footprint: float = 0.8
     crop_padding_px: int = 20
 
     def __post_init__(self) -> None:
-        positive = ("voxel_size_m", "dbscan_eps_m", "overlap_radius_m", "max_depth_m")
+        positive = ("voxel_size_m", "dbscan_eps_m", "overlap_radius_m", "merge_radius_m", "max_depth_m")
         non_negative = (
-            "dbscan_cell_m", "min_depth_m", "box_expand_m", "max_detection_distance_m",
+            "dbscan_cell_m", "min_depth_m", "box_expand_m", "max_detection_distance_m", "merge_stack_gap_m",
             "filter_far_distance_m", "cleanup_every_frames", "filter_far_min_detections", "crop_padding_px",
         )
         for name in positive:
@@ -184,6 +204,8 @@ class ObjectLayerConfig:
         for name in ("dbscan_min_points", "max_points_per_detection", "min_points"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"ObjectLayerConfig.{name} must be at least 1, got {getattr(self, name)}")
+        if not 0.0 < self.merge_footprint <= 1.0:
+            raise ConfigError(f"ObjectLayerConfig.merge_footprint must be in (0, 1], got {self.merge_footprint}")
         if self.max_depth_m <= self.min_depth_m:
             raise ConfigError(f"max_depth_m ({self.max_depth_m}) must exceed min_depth_m ({self.min_depth_m})")
 
@@ -555,9 +577,13 @@ class _Object:
         if other.best_crop.is_better_than(self.best_crop):
             self.best_crop = other.best_crop
 
+    def ranked_votes(self) -> list[tuple[str, tuple[int, float]]]:
+        """Class votes, the majority label first (most votes, then summed confidence, then name)."""
+        return sorted(self.votes.items(), key=lambda kv: (-kv[1][0], -kv[1][1], kv[0]))
+
     def snapshot(self) -> FusedObject:
         """The read-only record of the current state."""
-        ranked = sorted(self.votes.items(), key=lambda kv: (-kv[1][0], -kv[1][1], kv[0]))
+        ranked = self.ranked_votes()
         class_votes = tuple(ClassVote(label, count, confidence_sum) for label, (count, confidence_sum) in ranked)
         instance_votes = tuple(
             InstanceVote(instance, count)
@@ -1052,7 +1078,7 @@ class ObjectLayer:
         live = [self._objects[i] for i in sorted(self._objects)]
         if len(live) < 2:
             return []
-        grow = config.box_expand_m
+        grow = np.array([config.box_expand_m, config.box_expand_m, max(config.box_expand_m, config.merge_stack_gap_m)])
         lows = np.stack([obj.bbox_min for obj in live]) - grow
         highs = np.stack([obj.bbox_max for obj in live]) + grow
         touching = np.all(lows[:, None, :] <= highs[None, :, :], axis=2) & np.all(
@@ -1061,12 +1087,17 @@ class ObjectLayer:
         first, second = np.nonzero(np.triu(touching, k=1))
         entries = []
         for a, b in zip(first.tolist(), second.tolist()):
+            overlapped = False
             for near, far in ((live[a], live[b]), (live[b], live[a])):
-                ratio = near.overlap_of(far.points, config.overlap_radius_m)
+                ratio = near.overlap_of(far.points, config.merge_radius_m)
                 if ratio > config.merge_overlap:
-                    entries.append((-ratio, near.index, far.index))
+                    entries.append((0, -ratio, near.index, far.index))
+                    overlapped = True
+            footprint = 0.0 if overlapped else _stacked_footprint(live[a], live[b], config)
+            if footprint >= config.merge_footprint:
+                entries.append((1, -footprint, live[a].index, live[b].index))
         merges = []
-        for _, i, j in sorted(entries):
+        for _, _, i, j in sorted(entries):
             if i not in self._objects or j not in self._objects:
                 continue
             obj_i, obj_j = self._objects[i], self._objects[j]
@@ -1244,6 +1275,24 @@ def _denoise_groups(
         best[heads] = order[first]
     cell_best = best[cell_groups]
     return ((cell_best == -1) | (labels == cell_best))[inverse]
+
+
+def _stacked_footprint(a: _Object, b: _Object, config: ObjectLayerConfig) -> float:
+    """For two objects of one majority label whose boxes are at most ``merge_stack_gap_m``
+    apart vertically, the fraction of the smaller x–y footprint inside the larger (boxes grown
+    by ``box_expand_m``); 0 otherwise (``ObjectLayerConfig.merge_stack_gap_m``)."""
+    if config.merge_stack_gap_m <= 0 or a.ranked_votes()[0][0] != b.ranked_votes()[0][0]:
+        return 0.0
+    gap = max(a.bbox_min[2] - b.bbox_max[2], b.bbox_min[2] - a.bbox_max[2])
+    if gap > config.merge_stack_gap_m:
+        return 0.0
+    grow = config.box_expand_m
+    side = [np.maximum(o.bbox_max[:2] - o.bbox_min[:2] + 2 * grow, 1e-9) for o in (a, b)]
+    small = min(range(2), key=lambda k: float(np.prod(side[k])))
+    low = np.maximum(a.bbox_min[:2], b.bbox_min[:2]) - grow
+    high = np.minimum(a.bbox_max[:2], b.bbox_max[:2]) + grow
+    inter = float(np.prod(np.clip(high - low, 0.0, None)))
+    return min(1.0, inter / float(np.prod(side[small])))
 
 
 def _cosine(a: NDArray[np.float32] | None, b: NDArray[np.float32] | None) -> float:
