@@ -217,7 +217,8 @@ def test_one_object_seen_from_many_angles_is_one_node() -> None:
     record = score_graph(builder.graph, house, pixels, "obsgraph")
     split = {c.category for c in record.objects.duplicates_by_category}
     assert not split & {"stove", "tv", "armchair"}, record.objects.duplicates_by_category
-    assert record.objects.duplicates <= 0.06 and record.objects.recall == 1.0
+    # 0.051 before the cleanup merged a fridge's side face into its front (merge_radius_m)
+    assert record.objects.duplicates <= 0.03 and record.objects.recall == 1.0
 
 
 def test_the_strip_outside_the_outer_walls_is_not_floor() -> None:

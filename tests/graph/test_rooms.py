@@ -319,6 +319,11 @@ def test_direct_room_predictions_assign_views_to_the_rooms_they_see() -> None:
     assert layer.rooms_of_view(0) == (0,)
     assert layer.rooms_of_view(2) == (0, 1)
     assert layer.rooms_of_view(3) == (0,)
+    # camera in the bedroom (room 1) looking into the kitchen: its own room comes first
+    layer.set_object_centers({3: (7.0, 1.0), 4: (1.0, 1.0)})
+    layer.add_view_evidence(evidence(4, (6.0, 2.0), {"kitchen": 0.8, "bedroom": 0.2}, objects=(4,)))
+    assert [r.room_type for r in layer.rooms] == ["kitchen", "bedroom"]
+    assert layer.rooms_of_view(4) == (1, 0)
     # with a lower threshold the weakly seen bedroom counts too
     loose = layer_with_two_rooms(RoomLayerConfig(room_types=TYPES, min_view_prob=0.25))
     loose.set_object_centers({3: (7.0, 1.0)})
