@@ -238,3 +238,26 @@ def test_the_strip_outside_the_outer_walls_is_not_floor() -> None:
         inside |= room.contains(xy)
     assert inside.mean() > 0.999  # every segmented cell lies in a room of the house
     assert len(segmentation.regions) <= len(house.rooms)
+
+
+def test_rooms_of_house_0_take_the_house_names() -> None:
+    """The issue's house 0: the graph numbered same-type rooms in the order it found them ("R7
+    bathroom 2" for the house's bathroom 1). With one numbering rule for both, every graph room
+    matched to a house room carries that room's name."""
+    from obsgraph.bench.em_eqa import EmbeddedSuiteConfig, tour_opener
+    from obsgraph.bench.graph_quality import score_graph, tour_pixel_counts
+    from obsgraph.envs.embedded.house import generate_house
+    import tempfile
+
+    house = generate_house(0)
+    suite = EmbeddedSuiteConfig(houses=1, seed=0, rig_width=160, rig_height=120, look_around_views=4)
+    with tempfile.TemporaryDirectory() as folder:
+        episode = tour_opener(house, Path(folder) / "tour", suite)()
+        builder, _ = build_scene_graph(episode, BuildConfig(room_classifier="oracle"), progress=False)
+        pixels = tour_pixel_counts(episode, [o.instance_id for o in house.ground_truth().objects])
+    graph = builder.graph
+    record = score_graph(graph, house, pixels, "obsgraph")
+    assert record.rooms.room_f1 == 1.0 and sum(r.room_type == "bathroom" for r in house.rooms) == 2
+    names = {p.graph_room: p.real_name for p in record.rooms.pairs}
+    assert {graph.get_room(r).name for r in names} == {r.name for r in house.rooms}
+    assert all(graph.get_room(r).name == real for r, real in names.items())
