@@ -203,6 +203,26 @@ def test_openeqa_file_that_is_not_json_or_missing(tmp_path: Path) -> None:
         load_openeqa_questions(tmp_path / "absent.json")
 
 
+@pytest.mark.parametrize("history", ["../../etc", "/etc", "hm3d-v0/../../x", "C:/frames", "hm3d-v0\\..\\..\\x", ""])
+def test_an_episode_history_that_could_leave_the_frames_folder_is_refused(tmp_path: Path, history: str) -> None:
+    """Such a name was handed on as it was, and the EM-EQA runner opened ``<root>/frames/<name>``."""
+    records = _openeqa_records()
+    records[1]["episode_history"] = history
+    path = _write_json(tmp_path / "open-eqa-v0.json", records)
+    with pytest.raises(FormatError, match=r"\[1\]\.episode_history"):
+        load_openeqa_questions(path)
+
+
+def test_a_damaged_gzip_question_file_is_a_format_error(tmp_path: Path) -> None:
+    """A damaged deflate stream ended in zlib.error, which is not an OSError."""
+    data = bytearray(gzip.compress(json.dumps(_openeqa_records()).encode(), mtime=0))
+    data[12] ^= 0xFF
+    path = tmp_path / "open-eqa-v0.json.gz"
+    path.write_bytes(bytes(data))
+    with pytest.raises(FormatError, match="open-eqa-v0.json.gz: cannot be read"):
+        load_openeqa_questions(path)
+
+
 def test_llm_match_marks(tmp_path: Path) -> None:
     path = _write_json(tmp_path / "open-eqa-184-gpt-4o-1234-metrics.json", {Q_HM3D_A: 1, Q_HM3D_B: 5})
     assert load_llm_match_marks(path) == {Q_HM3D_A: 1, Q_HM3D_B: 5}

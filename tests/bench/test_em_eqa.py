@@ -183,3 +183,33 @@ def test_a_damaged_cached_graph_is_rebuilt_not_fatal(tmp_path) -> None:
     with pytest.warns(UserWarning, match="damaged"):
         assert cached_graph(folder, build) == first
     assert len(builds) == 2 and cached_graph(folder, build) == first and len(builds) == 2
+
+
+def test_an_openeqa_episode_history_linked_out_of_frames_is_refused_unread(tmp_path: Path) -> None:
+    """An episode-history folder that is a symbolic link out of ``<root>/frames`` was opened as
+    it was, and its frames read."""
+    from opened_files import recording_opens
+    from PIL import Image
+
+    from obsgraph.core import camera_pose_from_yaw_pitch
+    from obsgraph.core.errors import FormatError
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    for i in range(2):  # a valid ScanNet-style episode history outside the data folder
+        Image.fromarray(np.full((6, 8, 3), 40 * i, np.uint8)).save(elsewhere / f"{i:06d}-rgb.png")
+        Image.fromarray(np.full((6, 8), 1500, np.uint16)).save(elsewhere / f"{i:06d}-depth.png")
+        np.savetxt(elsewhere / f"{i:06d}.txt", camera_pose_from_yaw_pitch((1.0 + i, 2.0, 1.4), 0.3, -0.2).matrix)
+    np.savetxt(elsewhere / "intrinsic_depth.txt", [[5.0, 0, 3.5, 0], [0, 5.0, 2.5, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    root = tmp_path / "data"
+    (root / "frames" / "scannet-v0").mkdir(parents=True)
+    (root / "frames" / "scannet-v0" / "002-scannet-scene0709_00").symlink_to(elsewhere)
+    (root / "open-eqa-v0.json").write_text(json.dumps([{
+        "question": "What colour is the sofa?", "answer": "Grey", "category": "attribute recognition",
+        "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32",
+        "episode_history": "scannet-v0/002-scannet-scene0709_00"}]))
+    config = EMEQAConfig(suite="openeqa", methods=parse_methods("blind"), openeqa_root=str(root), progress=False)
+    runner = EMEQARunner(config, tmp_path / "run", Counting().make_reasoner, Counting().build_graph)
+    with recording_opens() as opened, pytest.raises(FormatError, match="episode_history entry .* leaves the folder"):
+        runner.run()
+    assert not [p for p in opened if Path(p).resolve().is_relative_to(elsewhere)]  # nothing there opened or listed

@@ -10,12 +10,14 @@ import pytest
 
 from obsgraph.bench.metrics import PairedComparison, paired_comparison
 from obsgraph.bench.results import (
+    CHECKSUM_KEY,
     QueryRecord,
     QuestionResult,
     ResultStore,
     format_markdown,
     format_table,
     format_vs_reference,
+    record_checksum,
     summarise,
     write_summary,
 )
@@ -49,8 +51,11 @@ def test_broken_result_files_and_names_are_format_errors(tmp_path: Path) -> None
     store = ResultStore(tmp_path)
     (tmp_path / "obsgraph").mkdir()
     (tmp_path / "obsgraph" / "1000-000.json").write_text('{"question_id": "1000-000"}')
-    with pytest.raises(FormatError, match="1000-000.json"):
+    with pytest.raises(FormatError, match="1000-000.json is damaged: it has no sha256 checksum"):
         store.get("obsgraph", "1000-000")
+    store.write_record("obsgraph", "1000-001", {"question_id": "1000-001"})  # intact, but not a result
+    with pytest.raises(FormatError, match="1000-001.json: malformed question result"):
+        store.get("obsgraph", "1000-001")
     with pytest.raises(FormatError, match="cannot name a result file"):
         store.path_of("../escape", "1")
     with pytest.raises(FormatError, match="score"):
@@ -204,8 +209,81 @@ def test_a_damaged_record_is_run_again_not_trusted_or_fatal(tmp_path: Path) -> N
     store = ResultStore(tmp_path)
     (tmp_path / "obsgraph").mkdir()
     (tmp_path / "obsgraph" / "1000-000.json").write_text('{"question_id": "1000-0')  # cut off mid-write
-    (tmp_path / "obsgraph" / "1000-001.json").write_text("{}")
+    store.write(result("1000-001", 100.0))
     with pytest.warns(UserWarning, match="damaged"):
         assert not store.has("obsgraph", "1000-000")
     assert (tmp_path / "obsgraph" / "1000-000.json.damaged").is_file()
     assert store.has("obsgraph", "1000-001") and not store.has("obsgraph", "1000-002")
+
+
+# --- records are checksummed: an edited record is not trusted ----------------------------------
+
+
+def test_a_record_carries_the_checksum_of_its_content(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    path = store.write(result("1000-000", 100.0))
+    stored = json.loads(path.read_text())
+    assert stored[CHECKSUM_KEY] == record_checksum(stored) == record_checksum(result("1000-000", 100.0).to_json_dict())
+    assert QuestionResult.from_json_dict(stored) == result("1000-000", 100.0)  # the schema takes the field
+
+
+def test_an_edited_score_is_detected_moved_aside_and_redone(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    path = store.write(result("1000-000", 0.0))
+    store.write(result("1000-001", 0.0))
+    edited = json.loads(path.read_text())
+    edited["score"], edited["correct"] = 100.0, True  # a hand edit, still a valid record
+    path.write_text(json.dumps(edited, indent=1))
+    with pytest.warns(UserWarning, match=r"1000-000\.json is damaged: its content does not match its sha256"):
+        assert not store.has("obsgraph", "1000-000")
+    assert not path.exists() and json.loads((tmp_path / "obsgraph" / "1000-000.json.damaged").read_text()) == edited
+    store.write(result("1000-000", 0.0))  # the question is answered again
+    assert store.has("obsgraph", "1000-000") and [r.score for r in store.results("obsgraph")] == [0.0, 0.0]
+
+
+def test_an_edited_record_is_left_out_of_the_summary(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    path = store.write(result("1000-000", 0.0))
+    store.write(result("1000-001", 100.0))
+    path.write_text(path.read_text().replace('"score": 0.0', '"score": 100.0'))
+    with pytest.warns(UserWarning, match="1000-000.json is damaged"):
+        kept = store.results("obsgraph")
+    assert [r.question_id for r in kept] == ["1000-001"] and (tmp_path / "obsgraph" / "1000-000.json.damaged").is_file()
+    assert summarise({"obsgraph": kept})[0].n_questions == 1
+    with pytest.raises(FormatError, match="no result"):
+        store.get("obsgraph", "1000-000")
+
+
+def test_a_record_without_a_checksum_is_redone(tmp_path: Path) -> None:
+    store = ResultStore(tmp_path)
+    path = store.path_of("obsgraph", "1000-000")
+    path.parent.mkdir()
+    path.write_text(json.dumps(result("1000-000", 100.0).to_json_dict(), indent=1))  # as written before checksums
+    with pytest.warns(UserWarning, match="1000-000.json is damaged: it has no sha256 checksum"):
+        assert not store.has("obsgraph", "1000-000")
+    assert (tmp_path / "obsgraph" / "1000-000.json.damaged").is_file() and store.results("obsgraph") == ()
+
+
+def test_an_intact_record_is_kept_whatever_its_layout(tmp_path: Path, recwarn: pytest.WarningsRecorder) -> None:
+    store = ResultStore(tmp_path)
+    path = store.write(result("1000-000", 100.0))
+    stored = json.loads(path.read_text())
+    path.write_text(json.dumps(dict(reversed(stored.items()))))  # other key order, no indentation: same content
+    assert store.has("obsgraph", "1000-000") and store.get("obsgraph", "1000-000") == result("1000-000", 100.0)
+    assert store.results("obsgraph") == (result("1000-000", 100.0),)
+    assert path.is_file() and not recwarn.list
+
+
+def test_a_record_cannot_shadow_the_checksum_field(tmp_path: Path) -> None:
+    with pytest.raises(FormatError, match="field named 'sha256'"):
+        ResultStore(tmp_path).write_record("obsgraph", "1000-000", {"sha256": "mine"})
+
+
+def test_a_damaged_config_is_a_format_error_naming_it(tmp_path: Path) -> None:
+    """A run folder whose config.json was cut short ended a resume in a JSONDecodeError."""
+    store = ResultStore(tmp_path)
+    store.write_config({"suite": "embedded", "seed": 1000, "methods": ["obsgraph"]})
+    for damaged in (b'{"suite": "emb', b"[1, 2]", b"\xff\xfe{}"):
+        (tmp_path / "config.json").write_bytes(damaged)
+        with pytest.raises(FormatError, match="config.json"):
+            store.write_config({"suite": "embedded", "seed": 1000, "methods": ["obsgraph"]})

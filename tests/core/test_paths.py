@@ -55,3 +55,13 @@ def test_the_message_does_not_tell_whether_the_outside_file_exists(root: Path) -
         messages.append(str(caught.value).replace(name, "NAME"))
     assert messages[0] == messages[1]
     assert "missing" not in messages[0] and "exist" not in messages[0]
+
+
+def test_relative_name_is_the_lexical_check_before_the_folder_is_known() -> None:
+    from obsgraph.core import relative_name
+
+    for name in ("hm3d-v0/000-hm3d-BFRyYbPCCPE", "a/./b", "..hidden/x", "a//b"):
+        assert relative_name(name, "episode_history") == name
+    for name in ("../x", "a/../../x", "a\\..\\x", "..", "/etc", "C:/x", "C:x", "\\\\host\\share", "", "a\x00b"):
+        with pytest.raises(FormatError, match="episode_history entry"):
+            relative_name(name, "episode_history")

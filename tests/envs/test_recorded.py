@@ -323,3 +323,23 @@ def test_a_decompression_bomb_is_a_format_error(tmp_path) -> None:
     Image.new("1", (20_000, 20_000)).save(bomb)  # a few kB on disk, 400 M pixels decoded
     with pytest.raises(FormatError, match="cannot read image"):
         read_image_size(bomb)
+
+
+@pytest.mark.parametrize("name", ["episode.json", "ground_truth.json"])
+def test_an_index_that_is_not_utf8_or_a_folder_or_nested_too_deep_is_a_format_error(
+    written: tuple[Path, list[Observation]], name: str
+) -> None:
+    """Such files ended in UnicodeDecodeError, IsADirectoryError and RecursionError."""
+    folder, _ = written
+    path = folder / name
+    path.write_bytes(b"\xff" + path.read_bytes())
+    with pytest.raises(FormatError, match=f"{name}: not UTF-8 text"):
+        open_episode(folder)
+    path.unlink()
+    path.mkdir()
+    with pytest.raises(FormatError, match=f"{name} is not a file"):
+        open_episode(folder, format="obsgraph-episode")
+    path.rmdir()
+    path.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(FormatError, match="truncated or malformed JSON"):
+        open_episode(folder)

@@ -171,3 +171,50 @@ def test_frame_files_linked_out_of_the_folder_are_refused(tmp_path: Path) -> Non
         name.unlink()
         outside.rename(name)
     assert open_episode(root).frame_indices == (0, 4, 8)
+
+
+# -- faults the fuzz suite found (tests/fuzz/test_hostile_datasets.py), pinned ---------------------
+
+
+def test_a_frames_folder_linked_out_of_the_sequence_is_refused_unlisted(tmp_path: Path) -> None:
+    """``frames/`` as a link to a valid sequence elsewhere: the reader listed that outside folder
+    before refusing its files."""
+    from opened_files import paths_outside, recording_opens
+
+    elsewhere = _write_sequence(tmp_path / "elsewhere")
+    root = tmp_path / "seq"
+    root.mkdir()
+    (root / "frames").symlink_to(elsewhere / "frames")
+    (root / "gravity-direction.txt").write_text("0 1 0\n")
+    with recording_opens() as opened, pytest.raises(FormatError, match="folder entry 'frames' leaves the folder"):
+        open_episode(root, format="7scenes")
+    assert not paths_outside(opened, root, tmp_path)
+    with pytest.raises(FormatError, match="leaves the folder"):
+        detect_format(root)
+
+
+def test_a_pose_file_that_is_a_folder_is_a_format_error(tmp_path: Path) -> None:
+    """It ended in IsADirectoryError."""
+    root = _write_sequence(tmp_path / "seq")
+    (root / "frames" / "frame-000004.pose.txt").unlink()
+    (root / "frames" / "frame-000004.pose.txt").mkdir()
+    with pytest.raises(FormatError, match="frame-000004.pose.txt is not a file"):
+        open_episode(root)
+
+
+@pytest.mark.parametrize("name", ["frames/frame-000004.pose.txt", "gravity-direction.txt", "camera-intrinsics.txt"])
+def test_a_text_file_that_is_not_utf8_is_a_format_error(tmp_path: Path, name: str) -> None:
+    """Named as such: text files are read as TUM's list files are, where one that was not UTF-8
+    ended in UnicodeDecodeError."""
+    root = _write_sequence(tmp_path / "seq")
+    (root / name).write_bytes(b"\xff 0 0\n")
+    with pytest.raises(FormatError, match=f"{name}: not UTF-8 text"):
+        open_episode(root)
+
+
+def test_two_pose_files_for_one_frame_number_are_refused(tmp_path: Path) -> None:
+    """``frame-0.pose.txt`` beside ``frame-000000.pose.txt``: one of them was silently dropped."""
+    root = _write_sequence(tmp_path / "seq")
+    np.savetxt(root / "frames" / "frame-0.pose.txt", np.eye(4))
+    with pytest.raises(FormatError, match="two pose files share frame number 0"):
+        open_episode(root)

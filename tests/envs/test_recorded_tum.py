@@ -168,3 +168,50 @@ def test_quaternions_are_normalised_within_rounding_and_refused_beyond(sequence:
         (sequence / "groundtruth.txt").write_text("\n".join(" ".join(r) for r in rows) + "\n")
         with pytest.raises(FormatError, match=r"groundtruth\.txt: pose at 1305031101\.995000: .*norm"):
             open_episode(sequence)
+
+
+# -- faults the fuzz suite found (tests/fuzz/test_hostile_datasets.py), pinned ---------------------
+
+
+def test_a_list_file_that_is_not_utf8_is_a_format_error(sequence: Path) -> None:
+    """A flipped byte in ``depth.txt`` ended in a UnicodeDecodeError."""
+    (sequence / "depth.txt").write_bytes(b"\x80" + (sequence / "depth.txt").read_bytes()[1:])
+    with pytest.raises(FormatError, match=r"depth\.txt: not UTF-8 text"):
+        open_episode(sequence)
+    (sequence / "groundtruth.txt").write_bytes(b"\xff\xfe" + (sequence / "groundtruth.txt").read_bytes())
+    (sequence / "depth.txt").write_text("".join(f"{t} depth/{t}.png\n" for t in DEPTH_TIMES))
+    with pytest.raises(FormatError, match=r"groundtruth\.txt: not UTF-8 text"):
+        open_episode(sequence)
+
+
+@pytest.mark.parametrize(("list_file", "value"), [("rgb.txt", "nan"), ("depth.txt", "inf"), ("groundtruth.txt", "nan"),
+                                                  ("groundtruth.txt", "-inf")])
+def test_a_timestamp_that_is_not_finite_is_a_format_error(sequence: Path, list_file: str, value: str) -> None:
+    """A NaN or infinite timestamp ended in scipy's ValueError ("data must be finite")."""
+    lines = (sequence / list_file).read_text().splitlines()
+    first = next(i for i, line in enumerate(lines) if not line.startswith("#"))
+    lines[first] = " ".join([value, *lines[first].split()[1:]])
+    (sequence / list_file).write_text("\n".join(lines) + "\n")
+    with pytest.raises(FormatError, match=f"{list_file}.*not a finite number|{list_file}:.*not finite"):
+        open_episode(sequence)
+
+
+def test_timestamps_near_the_float_range_do_not_overflow_the_association(sequence: Path) -> None:
+    """A timestamp of 1e308 overflowed scipy's squared distance ("Encountering floating point overflow")."""
+    lines = (sequence / "depth.txt").read_text().splitlines()
+    lines[-1] = f"1e308 depth/{DEPTH_TIMES[-1]}.png"
+    (sequence / "depth.txt").write_text("\n".join(lines) + "\n")
+    assert open_episode(sequence).frame_indices == (0, 1)  # that depth frame has no partner, the others read
+    first, second = associate_timestamps([1e308, -1e308, 1.0], [-1e308, 1e308, 1.01], 0.02)
+    assert first.tolist() == [0, 1, 2] and second.tolist() == [1, 0, 2]
+    with pytest.raises(FormatError, match="finite"):
+        associate_timestamps([float("nan")], [1.0], 0.02)
+
+
+def test_an_image_whose_header_pillow_refuses_with_a_value_error_is_a_format_error(sequence: Path) -> None:
+    """A PNG with a zero-length IHDR chunk ended in Pillow's ValueError ("Truncated IHDR chunk")."""
+    path = sequence / "depth" / f"{DEPTH_TIMES[0]}.png"
+    data = path.read_bytes()
+    path.write_bytes(data[:11] + b"\x00" + data[12:])  # the IHDR length's last byte
+    with pytest.raises(FormatError, match="cannot read image .*Truncated IHDR chunk"):
+        open_episode(sequence)

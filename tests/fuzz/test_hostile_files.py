@@ -1,7 +1,8 @@
 """Fuzzing the readers of files a user hands over: a saved graph, a recorded episode, a run
 folder's records. Each is fed 1,000 generated damaged variants of a valid file; every outcome
 must be a correct result or a typed error (:class:`~obsgraph.core.errors.ObsGraphError`), never
-another exception."""
+another exception, and a changed result record is never trusted. (The recorded-dataset readers
+are fuzzed in :mod:`test_hostile_datasets`.)"""
 
 from __future__ import annotations
 
@@ -10,13 +11,13 @@ import shutil
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from json_damage import damaged
 
-from obsgraph.bench.results import ResultStore
+from obsgraph.bench.results import CHECKSUM_KEY, QueryRecord, QuestionResult, ResultStore
 from obsgraph.core.errors import ObsGraphError
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
@@ -27,14 +28,6 @@ from obsgraph.graph.io import GRAPH_FILE, load_graph
 from obsgraph.cli.graph import BuildConfig, build_scene_graph
 
 FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
-
-#: Any JSON value, small.
-JSON_VALUES = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True, allow_infinity=True)
-    | st.text(max_size=12),
-    lambda children: st.lists(children, max_size=3) | st.dictionaries(st.text(max_size=6), children, max_size=3),
-    max_leaves=6,
-)
 
 
 @pytest.fixture(scope="module")
@@ -49,61 +42,6 @@ def saved(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
                                    progress=False)
     builder.graph.save(root / "graph")
     return root / "tour", root / "graph"
-
-
-def _paths(value: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
-    """Every path to a value inside a JSON document."""
-    found = [prefix]
-    if isinstance(value, dict):
-        for key, child in value.items():
-            found += _paths(child, (*prefix, key))
-    elif isinstance(value, list):
-        for index, child in enumerate(value[:4]):
-            found += _paths(child, (*prefix, index))
-    return found
-
-
-def _replaced(document: Any, path: tuple[Any, ...], new: Any) -> Any:
-    if not path:
-        return new
-    copy = document.copy() if isinstance(document, (dict, list)) else document
-    copy[path[0]] = _replaced(document[path[0]], path[1:], new)
-    return copy
-
-
-def damaged(text: str) -> st.SearchStrategy[str]:
-    """Variants of a JSON document: one value replaced by any JSON value, a key dropped, the text
-    cut short, or bytes of it changed."""
-    document = json.loads(text)
-    paths = _paths(document)[1:]
-
-    def replace_value(args: tuple[int, Any]) -> str:
-        return json.dumps(_replaced(document, paths[args[0] % len(paths)], args[1]))
-
-    keyed = [p for p in paths if isinstance(p[-1], str)]
-
-    def drop_key(index: int) -> str:
-        path = keyed[index % len(keyed)]
-        copy = json.loads(text)
-        target = copy
-        for step in path[:-1]:
-            target = target[step]
-        target.pop(path[-1], None)
-        return json.dumps(copy)
-
-    def cut(index: int) -> str:
-        return text[: index % max(1, len(text))]
-
-    def flip(args: tuple[int, str]) -> str:
-        index = args[0] % max(1, len(text))
-        return text[:index] + args[1] + text[index + 1:]
-
-    return st.one_of(
-        st.tuples(st.integers(0, 10**6), JSON_VALUES).map(replace_value),
-        st.integers(0, 10**6).map(drop_key),
-        st.integers(0, 10**6).map(cut),
-        st.tuples(st.integers(0, 10**6), st.sampled_from(list('{}[]",:0-e.\\ \x00n'))).map(flip),
-    )
 
 
 def _variant_folder(source: Path, name: str, text: str) -> Path:
@@ -154,7 +92,7 @@ def test_a_damaged_episode_reads_or_is_a_typed_error(saved: tuple[Path, Path]) -
 
 @FUZZ
 @given(st.binary(max_size=300) | st.text(max_size=300).map(lambda t: t.encode("utf-8", "surrogatepass")))
-def test_a_damaged_result_record_is_redone_or_a_typed_error(payload: bytes) -> None:
+def test_a_damaged_result_record_is_set_aside_and_redone(payload: bytes) -> None:
     folder = Path(tempfile.mkdtemp())
     try:
         (folder / "obsgraph").mkdir()
@@ -162,10 +100,39 @@ def test_a_damaged_result_record_is_redone_or_a_typed_error(payload: bytes) -> N
         store = ResultStore(folder)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            assert isinstance(store.has("obsgraph", "1000-000"), bool)
-        try:
-            store.results("obsgraph")
-        except ObsGraphError:
-            pass
+            assert not store.has("obsgraph", "1000-000")  # no generated payload carries a valid checksum
+        assert (folder / "obsgraph" / "1000-000.json.damaged").is_file() and store.results("obsgraph") == ()
     finally:
         shutil.rmtree(folder)
+
+
+def test_a_changed_result_record_is_never_trusted(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """A checksummed record, damaged: it is either kept with exactly its written content, or moved
+    aside (and its question redone); a record that reads back different is never kept."""
+    original = QuestionResult(
+        question_id="1000-000", method="obsgraph", scene="1000", question="Is there a sofa?",
+        category="object recognition", kind="presence", answer="yes", reference="yes", extra_answers=("a sofa",),
+        score=100.0, correct=True, judge="exact", answer_reason="seen in V3", rooms=("R1",), classes=("sofa",),
+        views=("V3",), objects=("O2",), retrieved_objects=("O2",), images_given=2,
+        queries=(QueryRecord("answer", "offline", None, None, 2),), llm_calls=0, llm_images=0, input_tokens=7,
+        output_tokens=3, latency_s=0.25,
+    )
+    store = ResultStore(tmp_path_factory.mktemp("records"))
+    path = store.write(original)
+    text = path.read_text()
+    assert CHECKSUM_KEY in json.loads(text)
+
+    @FUZZ
+    @given(damaged(text))
+    def check(variant: str) -> None:
+        path.write_text(variant, encoding="utf-8", errors="surrogatepass")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            kept = store.has("obsgraph", "1000-000")
+        if kept:
+            assert store.get("obsgraph", "1000-000") == original and store.results("obsgraph") == (original,)
+        else:
+            assert not path.exists() and path.with_name(path.name + ".damaged").is_file()
+            assert store.results("obsgraph") == ()
+
+    check()

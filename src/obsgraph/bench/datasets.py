@@ -33,6 +33,7 @@ Heights
 from __future__ import annotations
 
 import gzip
+import zlib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -45,6 +46,7 @@ from scipy.spatial.transform import Rotation
 
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, base_pose
+from obsgraph.core.paths import relative_name
 from obsgraph.envs.recorded.openeqa import WORLD_R_HABITAT, world_T_cam_from_habitat
 
 __all__ = [
@@ -352,6 +354,17 @@ class _Strict(pydantic.BaseModel):
 _NonEmptyStr = Annotated[str, pydantic.StringConstraints(min_length=1)]
 _Finite = Annotated[float, pydantic.Field(allow_inf_nan=False)]
 _Vec3 = tuple[_Finite, _Finite, _Finite]
+
+
+def _episode_folder(text: str) -> str:
+    """An ``episode_history`` that cannot lead out of OpenEQA's ``frames/`` folder (:func:`relative_name`)."""
+    try:
+        return relative_name(text, "episode_history")
+    except FormatError as exc:
+        raise ValueError(str(exc)) from exc
+
+
+_EpisodeFolder = Annotated[str, pydantic.AfterValidator(_episode_folder)]
 _Quat = tuple[_Finite, _Finite, _Finite, _Finite]
 
 
@@ -360,7 +373,7 @@ class _OpenEQARecord(_Strict):
     answer: str
     category: EQACategory
     question_id: _NonEmptyStr
-    episode_history: _NonEmptyStr
+    episode_history: _EpisodeFolder
     extra_answers: tuple[str, ...] = ()
 
 
@@ -444,7 +457,7 @@ def _read_bytes(path: Path) -> bytes:
         return path.read_bytes()
     except FileNotFoundError as exc:
         raise FormatError(f"{path}: file not found") from exc
-    except (OSError, EOFError) as exc:
+    except (OSError, EOFError, zlib.error) as exc:  # zlib.error: a damaged .gz stream
         raise FormatError(f"{path}: cannot be read ({exc})") from exc
 
 
@@ -489,7 +502,8 @@ def load_openeqa_questions(path: str | Path) -> list[EQAQuestion]:
 
     Raises:
         FormatError: not a JSON list of question records, an unknown category, an unknown
-            field, or a repeated ``question_id``.
+            field, a repeated ``question_id``, or an ``episode_history`` that could lead out of
+            OpenEQA's ``frames/`` folder (absolute, or with a ``..`` part: :func:`relative_name`).
     """
     source = Path(path)
     records = _parse(_OPENEQA_FILE_ADAPTER, source)

@@ -10,9 +10,11 @@
   by the injected :data:`GraphFactory` and cached (``<run>/houses/<seed>/graph-<memory>``); a
   house whose questions are all answered is not opened again.
 - ``openeqa``: OpenEQA's questions (``<root>/open-eqa-v0.json``) over its episode histories
-  (``<root>/frames/<episode_history>``). Its frames carry no instance ids, so the graph factory
-  needs a learned detector (``obsgraph bench em-eqa --detector yolo-world``); the oracle's
-  factory stops with a :class:`~obsgraph.core.errors.ConfigError` saying so at the first graph.
+  (``<root>/frames/<episode_history>``, which must stay inside ``frames/`` once symbolic links
+  are resolved: :func:`~obsgraph.core.paths.contained_path`). Its frames carry no instance ids,
+  so the graph factory needs a learned detector (``obsgraph bench em-eqa --detector
+  yolo-world``); the oracle's factory stops with a :class:`~obsgraph.core.errors.ConfigError`
+  saying so at the first graph.
 
 **Methods** (:mod:`obsgraph.bench.methods`) differ only in memory and retrieval (DESIGN §8):
 ``hierarchical`` → :class:`~obsgraph.retrieval.hierarchical.HierarchicalRetriever` and
@@ -54,6 +56,7 @@ from obsgraph.bench.methods import MemoryKind, MethodConfig
 from obsgraph.bench.results import JudgeKind, QueryRecord, QuestionResult, ResultStore
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.paths import contained_path
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.envs.embedded.questions import EmbeddedQuestion, QuestionConfig, exact_match, generate_questions
@@ -478,7 +481,7 @@ class EMEQARunner:
                 EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
                               extra_answers=q.extra_answers))
         for history, items in by_episode.items():
-            folder = root / "frames" / history
+            folder = contained_path(root / "frames", history, "OpenEQA episode_history")
             if not folder.is_dir():
                 raise FormatError(f"episode history {history} is missing: no folder {folder}")
             episode = open_episode(folder)

@@ -17,10 +17,18 @@ leaves only complete files, and :meth:`ResultStore.has` lets a re-run skip finis
 Each file names what the answering model was given (rooms, views, crops) and what it cost
 (reasoner queries with their prompt names and hashes, LLM calls, images, tokens, latency), so a
 reader can audit why an answer was right or wrong.
+
+Nothing damaged or edited is trusted: every record carries a ``"sha256"`` field, the
+:func:`record_checksum` of the rest of it, written with it and verified whenever the store reads
+it (:meth:`ResultStore.has` on resume, :meth:`ResultStore.read_records` for summaries). A record
+that is not a JSON object, has no checksum, or whose checksum does not match (a disk that filled
+up, a hand-edited score) is moved aside to ``<question_id>.json.damaged``, with a warning naming
+it, and its question runs again.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -43,6 +51,7 @@ from obsgraph.core.errors import ConfigError, FormatError
 __all__ = [
     "atomic_write_text",
     "aligned_table",
+    "CHECKSUM_KEY",
     "CONFIG_FILE",
     "LOCK_FILE",
     "JudgeKind",
@@ -59,6 +68,7 @@ __all__ = [
     "format_vs_reference",
     "paired_against_reference",
     "read_json_record",
+    "record_checksum",
     "scores_by_id",
     "summarise",
     "write_summary",
@@ -72,6 +82,8 @@ T = TypeVar("T")
 JudgeKind = Literal["auto", "exact", "llm-match"]
 
 CONFIG_FILE = "config.json"
+#: The field of a stored record that holds its :func:`record_checksum`.
+CHECKSUM_KEY = "sha256"
 #: The file that claims a run folder for one writer (:meth:`ResultStore.lock`).
 LOCK_FILE = ".lock"
 SUMMARY_JSON = "summary.json"
@@ -180,14 +192,19 @@ class QuestionResult:
 
     @classmethod
     def from_json_dict(cls, data: Mapping[str, Any]) -> QuestionResult:
-        """Parse :meth:`to_json_dict` output; raises :class:`FormatError` on a malformed record."""
+        """Parse :meth:`to_json_dict` output, or a stored record (its :data:`CHECKSUM_KEY` field is
+        ignored here: :class:`ResultStore` verifies it); raises :class:`FormatError` on a
+        malformed record."""
+        fields = {key: value for key, value in data.items() if key != CHECKSUM_KEY}
         try:
-            return config_from_dict(cls, dict(data))
+            return config_from_dict(cls, fields)
         except ConfigError as exc:
             raise FormatError(f"malformed question result: {exc}") from exc
 
 
 def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` (creating its folder) through a temporary file renamed over it,
+    so that ``path`` holds either its old content or all of ``text``."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -197,6 +214,19 @@ def atomic_write_text(path: Path, text: str) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def record_checksum(document: Mapping[str, Any]) -> str:
+    """The SHA-256 (hex) of a record without its :data:`CHECKSUM_KEY` field, over its canonical JSON
+    (``json.dumps(sort_keys=True, separators=(",", ":"), ensure_ascii=False)``, UTF-8), so
+    indentation and key order do not matter and any change of a value does.
+
+    >>> record_checksum({"b": 1, "a": "x"}) == record_checksum({"a": "x", "b": 1, "sha256": "old"})
+    True
+    """
+    content = {key: value for key, value in document.items() if key != CHECKSUM_KEY}
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
 
 
 class ResultStore:
@@ -262,35 +292,43 @@ class ResultStore:
         return self.root / method / f"{question_id}.json"
 
     def has(self, method: str, question_id: str) -> bool:
-        """Whether ``method`` already answered ``question_id`` in this run. A damaged record (not
-        a JSON object: a disk that filled up, a hand edit gone wrong) does not count: it is moved
-        aside to ``<question_id>.json.damaged``, with a warning, and the question is run again."""
+        """Whether ``method`` already answered ``question_id`` in this run. A damaged or edited
+        record (module doc) does not count: it is moved aside to ``<question_id>.json.damaged``,
+        with a warning, and the question is run again."""
         path = self.path_of(method, question_id)
-        if not path.is_file():
-            return False
-        try:
-            document = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-            document = None
-        if isinstance(document, dict):
-            return True
-        damaged = path.with_name(path.name + ".damaged")
-        path.replace(damaged)
-        warnings.warn(f"{path} is damaged: moved to {damaged.name}, the question runs again", stacklevel=2)
-        return False
+        return path.is_file() and self._verified(path) is not None
 
     def write(self, result: QuestionResult) -> Path:
-        """Write ``result`` atomically; returns its path."""
-        path = self.path_of(result.method, result.question_id)
-        atomic_write_text(path, json.dumps(result.to_json_dict(), indent=1))
+        """Write ``result`` atomically, with its checksum; returns its path."""
+        return self.write_record(result.method, result.question_id, result.to_json_dict())
+
+    def write_record(self, method: str, item_id: str, document: Mapping[str, Any]) -> Path:
+        """Write any JSON-object record (a :class:`QuestionResult` or a runner's own record type) as
+        the result file of ``item_id`` under ``method``, atomically and with its
+        :func:`record_checksum`; returns its path.
+
+        Raises:
+            FormatError: ``method`` or ``item_id`` cannot name a file, or ``document`` has a
+                field named :data:`CHECKSUM_KEY` of its own.
+        """
+        path = self.path_of(method, item_id)
+        if CHECKSUM_KEY in document:
+            raise FormatError(f"{path}: a record cannot have a field named {CHECKSUM_KEY!r}, the store's checksum")
+        stored = {**document, CHECKSUM_KEY: record_checksum(document)}
+        atomic_write_text(path, json.dumps(stored, indent=1))
         return path
 
     def get(self, method: str, question_id: str) -> QuestionResult:
-        """The stored result; raises :class:`FormatError` when missing or malformed."""
+        """The stored result; raises :class:`FormatError` when missing, damaged (then moved aside, as
+        by :meth:`has`) or malformed."""
         path = self.path_of(method, question_id)
         if not path.is_file():
             raise FormatError(f"no result for {question_id} under {method} in {self.root}")
-        return _read_result(path)
+        try:
+            document = _checked_record(path)
+        except FormatError as exc:
+            raise FormatError(f"{exc}: moved to {_moved_aside(path)}, the question runs again on resume") from exc
+        return _parsed(path, document, QuestionResult.from_json_dict)
 
     def methods(self) -> tuple[str, ...]:
         """The methods with at least one result, sorted."""
@@ -299,11 +337,37 @@ class ResultStore:
         return tuple(sorted(p.name for p in self.root.iterdir() if p.is_dir() and any(p.glob("*.json"))))
 
     def results(self, method: str) -> tuple[QuestionResult, ...]:
-        """Every stored result of ``method``, by question id."""
+        """Every intact stored result of ``method``, by question id (see :meth:`read_records`)."""
+        return self.read_records(method, QuestionResult.from_json_dict)
+
+    def read_records(self, method: str, parse: Callable[[dict[str, Any]], T]) -> tuple[T, ...]:
+        """Every intact record of ``method``, by file name, made by ``parse`` from the stored JSON
+        object without its checksum field. A damaged or edited record is left out and moved
+        aside with a warning (as by :meth:`has`), so a summary never counts it and a resumed run
+        answers its question again.
+
+        Raises:
+            FormatError: an intact record that ``parse`` refuses (the message names the file).
+        """
         folder = self.root / method
         if not folder.is_dir():
             return ()
-        return tuple(_read_result(p) for p in sorted(folder.glob("*.json")))
+        records = []
+        for path in sorted(folder.glob("*.json")):
+            document = self._verified(path)
+            if document is not None:
+                records.append(_parsed(path, document, parse))
+        return tuple(records)
+
+    def _verified(self, path: Path) -> dict[str, Any] | None:
+        """The record in ``path`` without its checksum field, or None when it is damaged
+        (:func:`_checked_record`); a damaged record is moved to ``<name>.damaged`` with a warning
+        that names it and says what is wrong."""
+        try:
+            return _checked_record(path)
+        except FormatError as exc:
+            warnings.warn(f"{exc}: moved to {_moved_aside(path)}, the question runs again", stacklevel=3)
+            return None
 
     def write_config(self, config: Mapping[str, Any]) -> Path:
         """Write the run's resolved config to ``config.json``.
@@ -314,11 +378,12 @@ class ResultStore:
 
         Raises:
             ConfigError: the folder holds a different run.
+            FormatError: its ``config.json`` is damaged (not a JSON object).
         """
         path = self.root / CONFIG_FILE
         document = dict(config)
         if path.is_file():
-            previous = json.loads(path.read_text(encoding="utf-8"))
+            previous = read_json_record(path, dict, "a run's config")
             changed = sorted(k for k in set(previous) | set(document)
                              if k not in _RESUMABLE_KEYS and previous.get(k) != document.get(k))
             if changed:
@@ -358,23 +423,54 @@ def _is_running(holder: Mapping[str, Any]) -> bool:
     return True
 
 
+def _checked_record(path: Path) -> dict[str, Any]:
+    """The JSON object in ``path`` without its checksum field, once the checksum is verified.
+
+    Raises:
+        FormatError: the file cannot be read as JSON, is not an object, has no
+            :data:`CHECKSUM_KEY` field, or its content does not match it.
+    """
+    try:
+        document = json.loads(path.read_text(encoding="utf-8"))
+        intact = isinstance(document, dict) and document.get(CHECKSUM_KEY) == record_checksum(document)
+    except (OSError, ValueError, RecursionError) as exc:  # unreadable, not UTF-8, not JSON, nested too deep
+        raise FormatError(f"{path} is damaged: not a readable JSON file ({exc})") from exc
+    if not isinstance(document, dict):
+        raise FormatError(f"{path} is damaged: not a JSON object")
+    if CHECKSUM_KEY not in document:
+        raise FormatError(f"{path} is damaged: it has no {CHECKSUM_KEY} checksum, so a change to it cannot be told")
+    if not intact:
+        raise FormatError(f"{path} is damaged: its content does not match its {CHECKSUM_KEY} checksum "
+                          "(it was changed after it was written)")
+    return {key: value for key, value in document.items() if key != CHECKSUM_KEY}
+
+
+def _moved_aside(path: Path) -> str:
+    """Rename a damaged record to ``<name>.damaged`` (replacing an older one); returns the new name."""
+    damaged = path.with_name(path.name + ".damaged")
+    path.replace(damaged)
+    return damaged.name
+
+
 def read_json_record(path: Path, parse: Callable[[dict[str, Any]], T], what: str) -> T:
     """The record ``parse`` makes of the JSON object in ``path``; :class:`FormatError` naming the
-    file when it is not JSON, not an object, or not a valid ``what``."""
+    file when it is not JSON, not an object, or not a valid ``what``. No checksum is verified:
+    records of a :class:`ResultStore` are read with :meth:`ResultStore.read_records`."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+    except (ValueError, RecursionError) as exc:  # not UTF-8, not JSON, nested too deep
         raise FormatError(f"{path}: not JSON ({exc})") from exc
     if not isinstance(data, dict):
         raise FormatError(f"{path}: {what} is a JSON object")
+    return _parsed(path, data, parse)
+
+
+def _parsed(path: Path, data: dict[str, Any], parse: Callable[[dict[str, Any]], T]) -> T:
+    """``parse(data)``, its :class:`FormatError` prefixed with ``path``."""
     try:
         return parse(data)
     except FormatError as exc:
         raise FormatError(f"{path}: {exc}") from exc
-
-
-def _read_result(path: Path) -> QuestionResult:
-    return read_json_record(path, QuestionResult.from_json_dict, "a result file")
 
 
 # --- summary -------------------------------------------------------------------------------------

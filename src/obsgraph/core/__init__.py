@@ -34,7 +34,7 @@ from obsgraph.core.geometry import (
 )
 from obsgraph.core.ids import Layer, NodeId, object_id, room_id, view_id
 from obsgraph.core.observation import Detection, Observation
-from obsgraph.core.paths import contained_path
+from obsgraph.core.paths import contained_path, relative_name
 
 __all__ = [
     "Action",
@@ -75,6 +75,7 @@ __all__ = [
     "config_to_dict",
     "object_id",
     "project",
+    "relative_name",
     "room_id",
     "transform_points",
     "view_id",

@@ -15,6 +15,7 @@ therefore add half a pixel to the principal point they read (:func:`intrinsics_f
 
 from __future__ import annotations
 
+import struct
 import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -23,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
@@ -35,6 +36,7 @@ __all__ = [
     "RecordedEpisode",
     "intrinsics_from_opencv",
     "read_matrix",
+    "read_text_file",
     "read_image_size",
     "require_files",
     "check_frame_selection",
@@ -44,6 +46,10 @@ __all__ = [
     "drop_non_finite_poses",
 ]
 
+
+#: What Pillow raises for a file it cannot decode: OSError (unknown format, truncated data), and
+#: ValueError, SyntaxError, EOFError or struct.error from its parsers on damaged headers and chunks.
+_IMAGE_ERRORS = (OSError, ValueError, SyntaxError, EOFError, struct.error, Image.DecompressionBombError)
 
 #: Rigidity tolerance of recorded matrix poses (7-Scenes, OpenEQA) before they are
 #: re-orthonormalised: about ten times the drift of real 7-Scenes poses, far below a scale or shear.
@@ -187,7 +193,7 @@ def _open_image(path: Path) -> Image.Image:
         image.load()
     except FileNotFoundError as exc:
         raise FormatError(f"missing frame file {path}") from exc
-    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
+    except _IMAGE_ERRORS as exc:
         raise FormatError(f"cannot read image {path}: {exc}") from exc
     return image
 
@@ -240,12 +246,32 @@ def intrinsics_from_opencv(k: ArrayLike, width: int, height: int) -> Intrinsics:
     return Intrinsics.from_matrix(m + half_pixel, width, height)
 
 
-def read_matrix(path: Path, shape: tuple[int, int]) -> NDArray[np.float64]:
-    """Read a whitespace-separated text matrix of ``shape`` (``inf``/``nan`` are kept)."""
+def read_text_file(path: Path) -> str:
+    """The text of an index or matrix file of a recorded episode, which must be UTF-8.
+
+    Raises:
+        FormatError: the file is missing, is a folder, or is not UTF-8 text (the message names it).
+    """
     try:
-        matrix = np.loadtxt(path, dtype=np.float64, ndmin=2)
+        return path.read_text(encoding="utf-8")
     except FileNotFoundError as exc:
         raise FormatError(f"missing file {path}") from exc
+    except (IsADirectoryError, NotADirectoryError) as exc:
+        raise FormatError(f"{path} is not a file ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise FormatError(f"{path}: not UTF-8 text ({exc})") from exc
+
+
+def read_matrix(path: Path, shape: tuple[int, int]) -> NDArray[np.float64]:
+    """Read a whitespace-separated text matrix of ``shape`` (``inf``/``nan`` are kept).
+
+    Raises:
+        FormatError: the file cannot be read (:func:`read_text_file`), is not numbers, or has
+            another shape.
+    """
+    lines = read_text_file(path).splitlines()
+    try:
+        matrix = np.loadtxt(lines, dtype=np.float64, ndmin=2)
     except ValueError as exc:
         raise FormatError(f"{path}: not a numeric matrix ({exc})") from exc
     if matrix.shape != shape:
@@ -260,7 +286,7 @@ def read_image_size(path: Path) -> tuple[int, int]:
             return image.size
     except FileNotFoundError as exc:
         raise FormatError(f"missing frame file {path}") from exc
-    except (UnidentifiedImageError, OSError, Image.DecompressionBombError) as exc:
+    except _IMAGE_ERRORS as exc:
         raise FormatError(f"cannot read image {path}: {exc}") from exc
 
 

@@ -59,6 +59,7 @@ from obsgraph.envs.recorded.episode import (
     RecordedEpisode,
     RecordedFrame,
     check_frame_selection,
+    read_text_file,
     require_files,
     select_frames,
 )
@@ -313,13 +314,12 @@ class EpisodeWriter:
 
 
 def _parse_document(path: Path) -> _EpisodeDocument:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError as exc:
-        raise FormatError(f"{path.parent} is not an obsgraph episode: {EPISODE_FILE} is missing") from exc
+    if not path.exists():
+        raise FormatError(f"{path.parent} is not an obsgraph episode: {EPISODE_FILE} is missing")
+    text = read_text_file(path)
     try:
         raw = json.loads(text)
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, RecursionError) as exc:  # RecursionError: nested too deep
         raise FormatError(f"{path}: truncated or malformed JSON ({exc})") from exc
     if not isinstance(raw, dict) or raw.get("format") != FORMAT_NAME:
         found = raw.get("format") if isinstance(raw, dict) else type(raw).__name__
@@ -384,9 +384,10 @@ def read_obsgraph_episode(
     ground_truth = None
     ground_truth_path = contained_path(root, GROUND_TRUTH_FILE, "ground truth")
     if ground_truth_path.exists():
+        text = read_text_file(ground_truth_path)
         try:
-            ground_truth = json.loads(ground_truth_path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
+            ground_truth = json.loads(text)
+        except (json.JSONDecodeError, RecursionError) as exc:
             raise FormatError(f"{ground_truth_path}: truncated or malformed JSON ({exc})") from exc
     return RecordedEpisode(
         name=root.resolve().name,

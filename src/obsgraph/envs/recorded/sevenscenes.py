@@ -51,6 +51,7 @@ from obsgraph.envs.recorded.episode import (
     orthonormalised,
     read_image_size,
     read_matrix,
+    read_text_file,
     require_files,
     select_frames,
 )
@@ -97,12 +98,21 @@ class SevenScenesConfig:
             raise ConfigError(f"frame_rate_hz must be positive, got {self.frame_rate_hz}")
 
 
+def _has_pose_files(folder: Path) -> bool:
+    return folder.is_dir() and any(_POSE_NAME.match(p.name) for p in folder.glob("frame-*.pose.txt"))
+
+
 def frames_folder(root: Path) -> Path | None:
-    """The folder holding ``frame-*.pose.txt`` files: ``root`` or ``root/frames``, else None."""
-    for folder in (root, root / "frames"):
-        if folder.is_dir() and any(_POSE_NAME.match(p.name) for p in folder.glob("frame-*.pose.txt")):
-            return folder
-    return None
+    """The folder holding ``frame-*.pose.txt`` files: ``root`` or ``root/frames``, else None.
+
+    Raises:
+        FormatError: ``root`` has no pose files and ``root/frames`` is a symbolic link leading out
+            of ``root`` (it is not listed).
+    """
+    if _has_pose_files(root):
+        return root
+    frames = contained_path(root, "frames", "7-Scenes frames folder")
+    return frames if _has_pose_files(frames) else None
 
 
 def world_R_source_from_gravity(gravity_source: ArrayLike) -> NDArray[np.float64]:
@@ -128,8 +138,9 @@ def _find_file(root: Path, name: str, folders: tuple[Path, ...]) -> Path | None:
 
 
 def _read_gravity(path: Path) -> NDArray[np.float64]:
+    lines = read_text_file(path).splitlines()
     try:
-        values = np.loadtxt(path, dtype=np.float64).reshape(-1)
+        values = np.loadtxt(lines, dtype=np.float64).reshape(-1)
     except ValueError as exc:
         raise FormatError(f"{path}: not a numeric vector ({exc})") from exc
     if values.shape != (3,):
@@ -141,11 +152,11 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
     """Open a 7-Scenes sequence folder, rotated to a z-up world (frames are read lazily).
 
     Raises:
-        FormatError: no ``frame-*.pose.txt``, a missing colour/depth file (named), a
-            malformed pose or one that is not rigid (scaled, sheared or mirrored beyond
-            :data:`~obsgraph.envs.recorded.episode.RECORDED_RIGID_TOL`), a file that is a
-            symbolic link leading out of the folder, or no gravity direction while
-            ``align_gravity`` is True.
+        FormatError: no ``frame-*.pose.txt``, two of them for one frame number, a missing
+            colour/depth file (named), a malformed pose or one that is not rigid (scaled, sheared
+            or mirrored beyond :data:`~obsgraph.envs.recorded.episode.RECORDED_RIGID_TOL`), a
+            file or the ``frames/`` folder that is a symbolic link leading out of the folder, a
+            text file that is not UTF-8, or no gravity direction while ``align_gravity`` is True.
     """
     cfg = config if isinstance(config, SevenScenesConfig) else config_from_dict(SevenScenesConfig, config)
     root = Path(path)
@@ -169,6 +180,9 @@ def read_7scenes_episode(path: str | Path, config: SevenScenesConfig | dict[str,
     prefix = folder.relative_to(root)
     numbered = sorted((int(m.group(1)), p.name) for p in folder.iterdir() if (m := _POSE_NAME.match(p.name)))
     pose_paths = {number: contained_path(root, prefix / name, "7-Scenes pose file") for number, name in numbered}
+    if len(pose_paths) != len(numbered):
+        twice = next(a for a, b in zip(numbered, numbered[1:]) if a[0] == b[0])
+        raise FormatError(f"{folder}: two pose files share frame number {twice[0]} (e.g. frame-0 and frame-000000)")
     candidates = drop_non_finite_poses([(n, read_matrix(p, (4, 4))) for n, p in pose_paths.items()], folder)
     frames: list[RecordedFrame] = []
     for frame_number, matrix in candidates:

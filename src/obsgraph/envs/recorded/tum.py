@@ -27,13 +27,13 @@ Conversion to DESIGN §3:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
@@ -46,6 +46,7 @@ from obsgraph.envs.recorded.episode import (
     check_frame_selection,
     intrinsics_from_opencv,
     read_image_size,
+    read_text_file,
     require_files,
     select_frames,
 )
@@ -122,13 +123,30 @@ def associate_timestamps(
 
     Returns:
         ``(first_indices, second_indices)``, equal-length index arrays sorted by the first.
+
+    Raises:
+        FormatError: a timestamp is not finite.
     """
     a = np.asarray(first_s, dtype=np.float64).reshape(-1)
     b = np.asarray(second_s, dtype=np.float64).reshape(-1)
+    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+        raise FormatError("timestamps must be finite numbers")
     if a.size == 0 or b.size == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.intp)
-    pairs = cKDTree(a[:, None]).sparse_distance_matrix(cKDTree(b[:, None]), max_difference_s, output_type="ndarray")
-    pairs = pairs[pairs["v"] < max_difference_s]
+    # Candidate pairs from a sorted window (twice the limit wide, so rounding of a ± limit drops
+    # none), then the exact test. No squared distances: timestamps near the float range (1e308)
+    # cannot overflow.
+    b_order = np.argsort(b, kind="stable")
+    b_sorted = b[b_order]
+    with np.errstate(over="ignore"):
+        low = np.searchsorted(b_sorted, a - 2.0 * max_difference_s, side="left")
+        high = np.searchsorted(b_sorted, a + 2.0 * max_difference_s, side="right")
+    counts = high - low
+    i = np.repeat(np.arange(a.size), counts)
+    j = b_order[np.repeat(low, counts) + np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)]
+    v = np.abs(a[i] - b[j])
+    close = v < max_difference_s
+    pairs = {"i": i[close], "j": j[close], "v": v[close]}
     order = np.lexsort((pairs["j"], pairs["i"], pairs["v"]))
     used_a = np.zeros(a.size, dtype=bool)
     used_b = np.zeros(b.size, dtype=bool)
@@ -146,7 +164,7 @@ def associate_timestamps(
 def _read_list(path: Path) -> tuple[NDArray[np.float64], list[str]]:
     times: list[float] = []
     names: list[str] = []
-    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+    for number, line in enumerate(read_text_file(path).splitlines(), start=1):
         text = line.strip()
         if not text or text.startswith("#"):
             continue
@@ -154,7 +172,10 @@ def _read_list(path: Path) -> tuple[NDArray[np.float64], list[str]]:
         try:
             if len(fields) != 2:
                 raise ValueError(f"{len(fields)} fields")
-            times.append(float(fields[0]))
+            time_s = float(fields[0])
+            if not math.isfinite(time_s):
+                raise ValueError("the timestamp is not finite")
+            times.append(time_s)
         except ValueError as exc:
             raise FormatError(f"{path}:{number}: expected 'timestamp filename', got {text!r} ({exc})") from exc
         names.append(fields[1])
@@ -162,23 +183,30 @@ def _read_list(path: Path) -> tuple[NDArray[np.float64], list[str]]:
 
 
 def _read_groundtruth(path: Path) -> NDArray[np.float64]:
+    lines = read_text_file(path).splitlines()
     try:
-        table = np.loadtxt(path, dtype=np.float64, comments="#", ndmin=2)
+        table = np.loadtxt(lines, dtype=np.float64, comments="#", ndmin=2)
     except ValueError as exc:
         raise FormatError(f"{path}: expected lines 'timestamp tx ty tz qx qy qz qw' ({exc})") from exc
     if table.size and table.shape[1] != 8:
         raise FormatError(f"{path}: expected 8 columns 'timestamp tx ty tz qx qy qz qw', got {table.shape[1]}")
-    return table.reshape(-1, 8)
+    table = table.reshape(-1, 8)
+    bad = ~np.isfinite(table[:, 0])
+    if bad.any():
+        raise FormatError(f"{path}: the timestamp of pose {int(np.argmax(bad)) + 1} is {table[bad][0, 0]}, "
+                          "not a finite number")
+    return table
 
 
 def read_tum_rgbd_episode(path: str | Path, config: TumConfig | dict[str, Any] | None = None) -> RecordedEpisode:
     """Open a TUM RGB-D sequence folder (frames are read lazily).
 
     Raises:
-        FormatError: a list file is missing or malformed, a listed file name is absolute or
-            leaves the folder (also through a symbolic link), a quaternion's norm is not 1
-            within :data:`~obsgraph.core.geometry.QUATERNION_NORM_TOL`, no frame has colour,
-            depth and pose within ``max_time_difference_s``, or a listed image is missing (named).
+        FormatError: a list file is missing, malformed or not UTF-8, a timestamp is not a
+            finite number, a listed file name is absolute or leaves the folder (also through a
+            symbolic link), a quaternion's norm is not 1 within
+            :data:`~obsgraph.core.geometry.QUATERNION_NORM_TOL`, no frame has colour, depth and
+            pose within ``max_time_difference_s``, or a listed image is missing (named).
     """
     cfg = config if isinstance(config, TumConfig) else config_from_dict(TumConfig, config)
     root = Path(path)
