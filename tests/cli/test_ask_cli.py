@@ -64,6 +64,6 @@ def test_ask_without_a_visual_answerer_says_it_cannot_tell(graph_dir: Path, caps
     assert (graph_dir / "ask").is_dir() and not any(p.stem.startswith("O") for p in (graph_dir / "ask").glob("*.png"))
 
 
-def test_ask_on_a_folder_without_a_graph_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["ask", str(tmp_path), "Is there a sofa?"]) == 2
+def test_ask_on_a_folder_without_a_graph_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["ask", str(tmp_path), "Is there a sofa?"]) == 1  # bad input data: a run failure
     assert "obsgraph: error:" in capsys.readouterr().err

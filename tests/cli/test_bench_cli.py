@@ -67,7 +67,7 @@ def test_openeqa_loads_questions_and_episodes_then_asks_for_a_learned_detector(
     (root / "frames" / "scannet-v0" / "002-scannet-scene0709_00" / "000000-rgb.png").unlink()
     (root / "open-eqa-v0.json").unlink()
     assert main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "blind",
-                 "--out", str(tmp_path / "run2")]) == 2
+                 "--out", str(tmp_path / "run2")]) == 1  # the data folder is incomplete: a run failure
     assert "no open-eqa-v0.json" in capsys.readouterr().err
 
 

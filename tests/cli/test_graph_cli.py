@@ -94,9 +94,10 @@ def test_build_refuses_an_existing_folder_unless_overwrite(tour: Path, tmp_path:
     out.mkdir()
     (out / "notes.txt").write_text("mine")
     args = ["build", str(tour), "--out", str(out), "--max-frames", "6", "--no-progress"]
-    assert main(args) == 2
+    assert main(args) == 1
     assert "pass --overwrite" in capsys.readouterr().err
-    assert main([*args, "--overwrite"]) == 2  # not a graph folder: never deleted
+    assert main([*args, "--overwrite"]) == 1  # not a graph folder: never deleted
+    assert "is not an obsgraph graph folder" in capsys.readouterr().err
     assert (out / "notes.txt").read_text() == "mine"
     graph_dir = tmp_path / "built"
     assert main(["build", str(tour), "--out", str(graph_dir), "--max-frames", "6", "--no-progress"]) == 0
@@ -157,7 +158,7 @@ def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys, m
     weights.write_bytes(b"weights")
     monkeypatch.setitem(sys.modules, "ultralytics", None)  # as if not installed
     assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world",
-                 "--detector-weights", str(weights)]) == 2
+                 "--detector-weights", str(weights)]) == 1  # an extra that is not installed: a run failure
     err = capsys.readouterr().err
     assert "obsgraph[perception]" in err and "Traceback" not in err and not out.exists()
 
@@ -182,8 +183,9 @@ def test_instance_ids_without_labels_and_misconfigurations(tour: Path, tmp_path:
     assert "are for the learned detector" in capsys.readouterr().err
     assert main(["build", str(tour), "--out", str(tmp_path / "g"), "--embedder", "clip"]) == 2
     assert "needs local weights" in capsys.readouterr().err
-    assert main(["show", str(tmp_path / "nothing")]) == 2
-    assert "Traceback" not in capsys.readouterr().err
+    assert main(["show", str(tmp_path / "nothing")]) == 1  # no graph there: bad input, a run failure
+    err = capsys.readouterr().err
+    assert "is not a saved obsgraph graph" in err and "Traceback" not in err
 
 
 def test_default_voxel_size_and_walls_only_free_space(house: House) -> None:

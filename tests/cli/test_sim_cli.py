@@ -28,12 +28,14 @@ def test_sim_render_writes_pictures(tmp_path: Path) -> None:
     assert (out / "top_down.png").exists()
 
 
-def test_sim_record_writes_an_episode(tmp_path: Path) -> None:
+def test_sim_record_writes_an_episode(tmp_path: Path, capsys) -> None:
     out = tmp_path / "tour"
     args = ["sim", "record", "--seed", "2", "--rooms", "4", "--width", "48", "--height", "36", "--renderer", "numpy"]
     assert main(args + ["--out", str(out)]) == 0
     assert len(open_episode(out)) > 10
-    assert main(args + ["--out", str(out)]) == 2  # refuses to overwrite, with a message, no traceback
+    assert main(args + ["--out", str(out)]) == 1  # refuses to overwrite, with a message, no traceback
+    err = capsys.readouterr().err
+    assert "already holds an episode" in err and "Traceback" not in err
 
 
 def test_bad_input_is_a_message(tmp_path: Path, capsys) -> None:

@@ -217,8 +217,7 @@ def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``bench`` with its ``em-eqa``, ``a-eqa``, ``goat`` and ``graph`` sub-commands."""
     bench = subparsers.add_parser("bench", help="run a benchmark")
-    tasks = bench.add_subparsers(dest="bench_task", metavar="TASK")
-    bench.set_defaults(handler=lambda _args: bench.print_help() or 1)
+    tasks = bench.add_subparsers(dest="bench_task", metavar="TASK", required=True)
     em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
     em.add_argument("--suite", choices=[EMBEDDED_SUITE, OPENEQA_SUITE], default=EMBEDDED_SUITE)
     em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",

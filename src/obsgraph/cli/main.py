@@ -1,10 +1,26 @@
 """``obsgraph`` command-line entry point.
 
 Each command group lives in its own module exposing ``register(subparsers)``; this module only
-assembles them and turns errors into a one-line message: library errors exit with status 2, an
-operating-system error (a read-only or full disk, a file that vanished) with status 1, never with
-a traceback. A command's ``--out`` is checked for writability before the command runs
-(:func:`check_writable`), so a build or a benchmark is not lost to an output it cannot write.
+assembles them and turns errors into a one-line message on stderr, never a traceback, with an
+exit status that tells a usage error from a run failure:
+
+==========  ===================================================================================
+status      cause
+==========  ===================================================================================
+0           success
+1           a run failure: any library error other than :class:`~obsgraph.core.errors.ConfigError`
+            (bad input data such as a :class:`~obsgraph.core.errors.FormatError`, a missing node,
+            a navigation or LLM failure, an optional extra that is not installed:
+            :class:`~obsgraph.core.errors.BackendUnavailable`), or an operating-system error (a
+            read-only or full disk, a file that vanished)
+2           a usage error: a command line argparse refuses, no command given (the help is
+            printed), or a :class:`~obsgraph.core.errors.ConfigError` (a bad flag value or
+            combination of flags)
+130         interrupted (Ctrl-C)
+==========  ===================================================================================
+
+A command's ``--out`` is checked for writability before the command runs (:func:`check_writable`),
+so a build or a benchmark is not lost to an output it cannot write.
 """
 
 from __future__ import annotations
@@ -18,9 +34,17 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from obsgraph import __version__
-from obsgraph.core.errors import ObsGraphError
+from obsgraph.core.errors import ConfigError, ObsGraphError
 
-__all__ = ["build_parser", "check_writable", "main"]
+__all__ = ["EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "check_writable", "main"]
+
+#: Exit status of a run failure: bad data, a failed backend or call, an operating-system error.
+EXIT_FAILURE = 1
+#: Exit status of a usage error: argparse's for a command line it refuses, also given for a
+#: :class:`ConfigError` and for a missing command.
+EXIT_USAGE = 2
+#: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
+EXIT_INTERRUPTED = 130
 
 #: Modules that contribute sub-commands, in the order they appear in ``--help``.
 COMMAND_MODULES: tuple[str, ...] = ("obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.bench", "obsgraph.cli.ask", "obsgraph.cli.demo")
@@ -50,27 +74,34 @@ def check_writable(out: Path) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the process exit status."""
+    """Run the CLI; returns the process exit status (module doc: 0, 1, 2 or 130).
+
+    A command line argparse refuses exits with status 2 from within ``parse_args``
+    (:class:`SystemExit`), as argparse does.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "handler", None) is None:
-        parser.print_help()
-        return 1
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
     try:
         out = getattr(args, "out", None)
         if isinstance(out, Path):
             check_writable(out)
         return int(args.handler(args) or 0)
+    except ConfigError as exc:
+        print(f"obsgraph: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except ObsGraphError as exc:
         print(f"obsgraph: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_FAILURE
     except OSError as exc:
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
         print(f"obsgraph: error: {exc.strerror or exc}{where}", file=sys.stderr)
-        return 1
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print("obsgraph: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":
