@@ -21,6 +21,7 @@ from obsgraph.bench.graph_quality import (
     size_class,
     summarise_graph_quality,
 )
+from obsgraph.bench.results import CHECKSUM_KEY, record_checksum
 from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
@@ -143,7 +144,9 @@ def test_a_tiny_run_writes_one_record_per_house_and_memory(run) -> None:
     out, runner, factory, made = run
     assert made == 2 and sorted(factory.calls) == ["3dmem", "obsgraph"]
     for memory in ("obsgraph", "3dmem"):
-        data = json.loads((out / memory / "5.json").read_text())
+        stored = json.loads((out / memory / "5.json").read_text())
+        data = {k: v for k, v in stored.items() if k != CHECKSUM_KEY}
+        assert stored[CHECKSUM_KEY] == record_checksum(data)
         record = GraphQualityRecord.from_json_dict(data)
         assert record.house_seed == 5 and record.memory == memory and record.to_json_dict() == data
         for name, value in _fractions(record).items():
@@ -169,6 +172,18 @@ def test_a_rerun_makes_nothing_and_other_settings_are_refused(run) -> None:
     assert len(factory.calls) == before
     with pytest.raises(ConfigError, match="other settings"):
         GraphQualityRunner(GraphQualityConfig(**{**TINY, "min_pixels": 10}, progress=False), out, factory).run()
+
+
+def test_an_edited_record_is_moved_aside_and_scored_again(run) -> None:
+    out, runner, factory, _ = run
+    path = out / "obsgraph" / "5.json"
+    original = json.loads(path.read_text())
+    path.write_text(json.dumps({**original, "build_s": 0.0}))  # a hand edit keeps the old checksum
+    with pytest.warns(UserWarning, match="does not match"):
+        assert runner.results()["obsgraph"] == ()  # a summary never counts it
+    assert (out / "obsgraph" / "5.json.damaged").is_file() and not path.exists()
+    assert GraphQualityRunner(GraphQualityConfig(**TINY, progress=False), out, factory).run() == 1
+    assert runner.results()["obsgraph"][0].house_seed == 5
 
 
 def test_summary_and_table(run) -> None:

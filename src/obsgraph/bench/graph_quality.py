@@ -88,7 +88,8 @@ a view to 360 px, so P is a looser bar here):
   object, whatever the object layer made of it.
 
 **Records** (:class:`GraphQualityRecord`): one JSON file per house and memory,
-``<run>/<memory>/<seed>.json`` (atomic writes), the resolved config in ``<run>/config.json`` (a
+``<run>/<memory>/<seed>.json`` (atomic, checksummed writes through :class:`ResultStore`: a
+damaged or edited record is moved aside and scored again), the resolved config in ``<run>/config.json`` (a
 folder holding another run's settings is refused). A re-run skips stored records; a house whose
 records are all stored is not opened again. :func:`summarise_graph_quality` averages the records
 over houses per memory (every house counts once; metrics that are None for a house are left out of
@@ -97,7 +98,6 @@ its mean) and :func:`format_graph_quality_table` prints one row per memory.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections import Counter
@@ -112,7 +112,7 @@ from tqdm import tqdm
 
 from obsgraph.bench.embedded_oracle import RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, cached_graph, tour_opener
-from obsgraph.bench.results import ResultStore, aligned_table, atomic_write_text, read_json_record
+from obsgraph.bench.results import ResultStore, aligned_table
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
@@ -830,7 +830,7 @@ class GraphQualityRunner:
         self.store.write_config(document)
         suite = self.config.suite
         todo = [(seed, m) for seed in suite.house_seeds for m in self.config.memories
-                if not self.record_path(m, seed).is_file()]
+                if not self.store.has(m, str(seed))]
         made = 0
         with tqdm(total=len(todo), desc="graph quality", unit="graph", disable=not self.config.progress) as bar:
             for seed in suite.house_seeds:
@@ -845,21 +845,20 @@ class GraphQualityRunner:
                 for memory in pending:
                     graph, build_s = self._graph(folder / f"graph-{memory}", episode, memory)
                     record = score_graph(graph, house, pixels, memory, self.config, build_s)
-                    atomic_write_text(self.record_path(memory, seed), json.dumps(record.to_json_dict(), indent=1))
+                    self.store.write_record(memory, str(seed), record.to_json_dict())
                     made += 1
                     bar.update(1)
         return made
 
     def results(self) -> dict[str, tuple[GraphQualityRecord, ...]]:
-        """The stored records of the config's memories and houses, by memory in table order, by seed."""
+        """The intact stored records of the config's memories and houses, by memory in table order,
+        by seed (checksummed: a damaged or edited record is moved aside and scored again on
+        resume, :meth:`ResultStore.read_records`)."""
+        seeds = set(self.config.house_seeds)
         out: dict[str, tuple[GraphQualityRecord, ...]] = {}
         for memory in self.config.memories:
-            records = []
-            for seed in self.config.house_seeds:
-                path = self.record_path(memory, seed)
-                if path.is_file():
-                    records.append(read_json_record(path, GraphQualityRecord.from_json_dict, "a graph-quality record"))
-            out[memory] = tuple(records)
+            records = self.store.read_records(memory, GraphQualityRecord.from_json_dict)
+            out[memory] = tuple(sorted((r for r in records if r.house_seed in seeds), key=lambda r: r.house_seed))
         return out
 
     def _graph(self, folder: Path, episode: RecordedEpisode, memory: str) -> tuple[SceneGraph, float]:
