@@ -227,3 +227,13 @@ def test_an_episode_without_valid_depth_warns_that_the_graph_is_empty(tour: Path
                                    observation.instance_ids))
     assert main(["build", str(tmp_path / "episode"), "--out", str(tmp_path / "g"), "--no-progress"]) == 0
     assert "holds no object" in capsys.readouterr().err
+
+
+def test_an_episode_without_frames_is_refused_as_such(tour: Path, tmp_path: Path, capsys) -> None:
+    """An empty episode was reported as one "without instance ids" (exit 2, a usage error)."""
+    source = open_episode(tour, max_frames=1)
+    with EpisodeWriter(tmp_path / "episode", source.intrinsics, ground_truth=source.ground_truth):
+        pass
+    assert main(["build", str(tmp_path / "episode"), "--out", str(tmp_path / "g"), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "has no frames" in err and "instance ids" not in err and not (tmp_path / "g").exists()

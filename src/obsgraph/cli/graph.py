@@ -271,8 +271,10 @@ def build_scene_graph(
         ConfigError: the detector, room classifier or embedder cannot work on this episode, or
             is not configured (the message says what to do).
         BackendUnavailable: a backend is not installed.
-        FormatError: broken episode files.
+        FormatError: broken episode files, or an episode without frames.
     """
+    if not len(episode):
+        raise FormatError(f"the episode in {episode.root} has no frames: there is nothing to build a graph from")
     house = episode_house(episode)
     table = episode_label_table(episode, house)
     detector = _detector(config, episode, table)
