@@ -238,6 +238,20 @@ def test_aeqa_resumes_and_refuses_other_settings(aeqa_run: AEQARunner) -> None:
         other.run()
 
 
+def test_an_edited_aeqa_record_is_not_trusted_but_run_again(aeqa_run: AEQARunner) -> None:
+    (result,) = aeqa_run.results()["E1"]
+    path = aeqa_run.store.results.root / "E1" / f"{result.question_id}.json"
+    edited = json.loads(path.read_text())
+    edited["raw_score"] = 6 - edited["raw_score"]
+    path.write_text(json.dumps(edited, indent=1))
+    with pytest.warns(UserWarning, match="does not match its sha256 checksum"):
+        assert aeqa_run.results()["E1"] == ()  # left out of summaries, moved aside
+    assert path.with_name(path.name + ".damaged").is_file()
+    assert aeqa_run.run() == 1
+    (redone,) = aeqa_run.results()["E1"]
+    assert replace(redone, latency_s=0.0) == replace(result, latency_s=0.0)
+
+
 @pytest.fixture(scope="module")
 def goat_run(tmp_path_factory: pytest.TempPathFactory) -> GOATRunner:
     runner = GOATRunner(GOATConfig(suite=SUITE, subtasks_per_episode=3, progress=False),
@@ -398,5 +412,5 @@ def test_cli_goat_prints_the_table(tmp_path: Path, capsys: pytest.CaptureFixture
     printed = capsys.readouterr().out
     assert "2 subtasks run now" in printed and "description S/SPL" in printed and "E2" in printed
     assert (out / "summary.md").read_text().startswith("```")
-    assert main(["bench", "goat", *TINY_CLI, "--method", "blind", "--out", str(out)]) != 0
+    assert main(["bench", "goat", *TINY_CLI, "--method", "blind", "--out", str(out)]) == 2  # a usage error
     assert "unknown method(s) ['blind']" in capsys.readouterr().err

@@ -48,7 +48,8 @@ Offline, the reasoner's eyes for searches are :class:`GoalOracleAnswerer`: it kn
 goal instances by the task text and names the graph object whose crop shows one.
 
 **Results** (:class:`AEQAResult`, :class:`GOATSubtaskResult`): one JSON file per question or
-subtask and method in ``<run>/<method>/`` (atomic writes), the agent's
+subtask and method in ``<run>/<method>/`` (atomic, checksummed writes: a damaged or edited record
+is moved aside and run again, see :mod:`obsgraph.bench.results`), the agent's
 :class:`~obsgraph.agent.trace.EpisodeTrace` of it (per step: the options, the choice and why, the
 queries, images and tokens, the path) in ``<run>/<method>/traces/``, the resolved config in
 ``<run>/config.json``. A re-run skips what is stored; a GOAT episode is stored subtask by subtask
@@ -63,7 +64,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -96,6 +97,7 @@ from obsgraph.bench.metrics import (
     goat_spl,
     goat_success,
 )
+from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import (
     JudgeKind,
     ResultStore,
@@ -550,7 +552,8 @@ class AEQAResult:
 
 
 class _Store:
-    """Per-episode JSON records of one run folder on top of :class:`ResultStore`'s layout."""
+    """Per-episode JSON records of one run folder on top of :class:`ResultStore`'s layout, written
+    and read through it (checksummed; a damaged or edited record runs again)."""
 
     def __init__(self, root: str | Path) -> None:
         self.results = ResultStore(root)
@@ -559,9 +562,7 @@ class _Store:
         return self.results.has(method, item_id)
 
     def write(self, method: str, item_id: str, record: object) -> Path:
-        path = self.results.path_of(method, item_id)
-        atomic_write_text(path, json.dumps(config_to_dict(record), indent=1))
-        return path
+        return self.results.write_record(method, item_id, config_to_dict(record))
 
     def write_trace(self, method: str, item_id: str, trace: EpisodeTrace) -> Path:
         """Write an episode's trace beside its record, as ``<method>/traces/<item_id>.json``."""
@@ -570,16 +571,13 @@ class _Store:
         return path
 
     def read_all(self, method: str, cls: type) -> tuple[Any, ...]:
-        folder = self.results.root / method
-        if not folder.is_dir():
-            return ()
-        records = []
-        for path in sorted(folder.glob("*.json")):
+        def parse(data: dict[str, Any]) -> Any:
             try:
-                records.append(config_from_dict(cls, json.loads(path.read_text(encoding="utf-8"))))
-            except (json.JSONDecodeError, ConfigError) as exc:
-                raise FormatError(f"{path}: malformed {cls.__name__}: {exc}") from exc
-        return tuple(records)
+                return config_from_dict(cls, data)
+            except ConfigError as exc:
+                raise FormatError(f"malformed {cls.__name__}: {exc}") from exc
+
+        return self.results.read_records(method, parse)
 
 
 @dataclass(frozen=True, slots=True)
@@ -619,37 +617,42 @@ class AEQARunner:
             return self.config.judge
         return "llm-match" if self._ledger is not None else "exact"
 
-    def run(self) -> int:
+    def run(self, workers: Workers = Workers(), rebuild: Callable[[], AEQARunner] | None = None) -> int:
         """Run every episode not stored yet; returns how many ran now (the folder is claimed
-        while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`)."""
+        while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`). Houses run where
+        ``workers`` says, a parallel run on the runners ``rebuild`` makes (:mod:`obsgraph.bench.parallel`)."""
         with self.store.results.lock():
-            return self._run()
+            self.store.results.write_config({**_resolved(self.config), "judge_resolved": self.judge})
+            houses = [(str(seed), n) for seed in self.config.suite.house_seeds if (n := len(self._pending(seed)[2]))]
+            with tqdm(total=sum(n for _, n in houses), desc="a-eqa", unit="episode",
+                      disable=not self.config.progress) as bar:
+                return run_houses([h for h, _ in houses], self, workers, rebuild, bar)
 
-    def _run(self) -> int:
-        self.store.results.write_config({**_resolved(self.config), "judge_resolved": self.judge})
+    def run_house(self, house: str, bar: tqdm | None = None) -> int:
+        """Run the house's episodes not stored yet (the seed as a string; the folder must be
+        claimed by this run); returns how many ran."""
+        spec, questions, pending = self._pending(int(house))
+        if not pending:
+            return 0
         suite = self.config.suite
-        done = 0
-        with tqdm(desc="a-eqa", unit="episode", disable=not self.config.progress) as bar:
-            for seed in suite.house_seeds:
-                house = generate_house(seed, suite.house_config)
-                nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy,
-                                              suite.env_config.navigation)
-                questions = aeqa_questions(house, self.config)
-                specs = aeqa_episodes(house, nav, questions, self.config)
-                pending = [(s, m) for s in specs for m in self.config.methods
-                           if not self.store.has(m, s.question.question_id)]
-                if not pending:
-                    continue
-                bar.set_postfix(house=seed)
-                with EmbeddedEnv(house, suite.env_config) as env:
-                    perception = embedded_perception(house, questions, suite.perception_config)
-                    reasoner = self._make_reasoner(perception.visual_answerer)
-                    run = _HouseRun(house, env, perception, reasoner)
-                    for spec, method in pending:
-                        self.store.write(method, spec.question.question_id, self._episode(run, spec, method))
-                        done += 1
-                        bar.update(1)
-        return done
+        with EmbeddedEnv(spec, suite.env_config) as env:
+            perception = embedded_perception(spec, questions, suite.perception_config)
+            reasoner = self._make_reasoner(perception.visual_answerer)
+            run = _HouseRun(spec, env, perception, reasoner)
+            for episode, method in pending:
+                self.store.write(method, episode.question.question_id, self._episode(run, episode, method))
+                if bar is not None:
+                    bar.update(1)
+        return len(pending)
+
+    def _pending(self, seed: int) -> tuple[House, tuple[EmbeddedQuestion, ...], list[tuple[AEQAEpisodeSpec, Method]]]:
+        suite = self.config.suite
+        house = generate_house(seed, suite.house_config)
+        nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy, suite.env_config.navigation)
+        questions = aeqa_questions(house, self.config)
+        specs = aeqa_episodes(house, nav, questions, self.config)
+        return house, questions, [(s, m) for s in specs for m in self.config.methods
+                                  if not self.store.has(m, s.question.question_id)]
 
     def results(self) -> dict[str, tuple[AEQAResult, ...]]:
         """The stored results by method, in table order."""
@@ -928,40 +931,42 @@ class GOATRunner:
     def __repr__(self) -> str:
         return f"GOATRunner({self.store.results.root}, methods={list(self.config.methods)})"
 
-    def run(self) -> int:
+    def run(self, workers: Workers = Workers(), rebuild: Callable[[], GOATRunner] | None = None) -> int:
         """Run every episode with a subtask not stored yet; returns the subtasks run now (the
-        folder is claimed while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`)."""
+        folder is claimed while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`). Houses
+        run where ``workers`` says, a parallel run on the runners ``rebuild`` makes
+        (:mod:`obsgraph.bench.parallel`)."""
         with self.store.results.lock():
-            return self._run()
+            self.store.results.write_config(_resolved(self.config))
+            houses = [str(seed) for seed in self.config.suite.house_seeds]
+            with tqdm(desc="goat", unit="subtask", disable=not self.config.progress) as bar:
+                return run_houses(houses, self, workers, rebuild, bar)
 
-    def _run(self) -> int:
-        self.store.results.write_config(_resolved(self.config))
-        suite = self.config.suite
-        done = 0
-        with tqdm(desc="goat", unit="subtask", disable=not self.config.progress) as bar:
-            for seed in suite.house_seeds:
-                house = generate_house(seed, suite.house_config)
-                with EmbeddedEnv(house, suite.env_config) as env:
-                    episode = goat_episode(house, env, self.config)
-                    ids = [_subtask_id(seed, s.index) for s in episode.subtasks]
-                    pending = [m for m in self.config.methods if not all(self.store.has(m, i) for i in ids)]
-                    if not pending or not episode.subtasks:
-                        continue
-                    bar.set_postfix(house=seed)
-                    perception = embedded_perception(house, (), suite.perception_config)
-                    table = house.ground_truth()
-                    category = {o.instance_id: o.category for o in table.objects}
-                    reasoner = self._make_reasoner(GoalOracleAnswerer(
-                        {s.text: s.goal_instance_ids for s in episode.subtasks}, perception.visual_answerer,
-                        goal_words={s.text: category[s.goal_instance_ids[0]] for s in episode.subtasks
-                                    if s.kind == "image"},
-                        background=[b.instance_id for b in table.background]))
-                    run = _HouseRun(house, env, perception, reasoner)
-                    for method in pending:
-                        for result in self._episode(run, episode, method):
-                            self.store.write(method, result.subtask_id, result)
-                            done += 1
-                            bar.update(1)
+    def run_house(self, house: str, bar: tqdm | None = None) -> int:
+        """Run the house's episode for every method with a subtask not stored yet (the seed as a
+        string; the folder must be claimed by this run); returns the subtasks run."""
+        seed, suite, done = int(house), self.config.suite, 0
+        spec = generate_house(seed, suite.house_config)
+        with EmbeddedEnv(spec, suite.env_config) as env:
+            episode = goat_episode(spec, env, self.config)
+            ids = [_subtask_id(seed, s.index) for s in episode.subtasks]
+            pending = [m for m in self.config.methods if not all(self.store.has(m, i) for i in ids)]
+            if not pending or not episode.subtasks:
+                return 0
+            perception = embedded_perception(spec, (), suite.perception_config)
+            table = spec.ground_truth()
+            category = {o.instance_id: o.category for o in table.objects}
+            reasoner = self._make_reasoner(GoalOracleAnswerer(
+                {s.text: s.goal_instance_ids for s in episode.subtasks}, perception.visual_answerer,
+                goal_words={s.text: category[s.goal_instance_ids[0]] for s in episode.subtasks if s.kind == "image"},
+                background=[b.instance_id for b in table.background]))
+            run = _HouseRun(spec, env, perception, reasoner)
+            for method in pending:
+                for result in self._episode(run, episode, method):
+                    self.store.write(method, result.subtask_id, result)
+                    done += 1
+                    if bar is not None:
+                        bar.update(1)
         return done
 
     def results(self) -> dict[str, tuple[GOATSubtaskResult, ...]]:

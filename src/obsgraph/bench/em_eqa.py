@@ -50,9 +50,10 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from obsgraph.bench.datasets import load_openeqa_questions
+from obsgraph.bench.datasets import EQAQuestion, load_openeqa_questions
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer, RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.methods import MemoryKind, MethodConfig
+from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import JudgeKind, QueryRecord, QuestionResult, ResultStore
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
@@ -417,34 +418,34 @@ class EMEQARunner:
             return self.config.judge
         return "llm-match" if self._ledger is not None or self.config.suite == OPENEQA_SUITE else "exact"
 
-    def run(self) -> int:
+    def run(self, workers: Workers = Workers(), rebuild: Callable[[], EMEQARunner] | None = None) -> int:
         """Answer every unanswered (question, method) pair; returns how many were answered now.
+        Scenes run where ``workers`` says, a parallel run on the runners ``rebuild`` makes
+        (:mod:`obsgraph.bench.parallel`).
 
         Raises:
             ConfigError: another run holds the folder, or it is not a run folder
                 (:meth:`ResultStore.lock`), or it holds a run of other settings.
         """
         with self.store.lock():
-            return self._run()
+            self.store.write_config({**self.config.resolved_dict(), "judge_resolved": self.judge})
+            todo = [(scene, n) for scene in self._scene_ids() if (n := len(self._pending(self._scene(scene))))]
+            with tqdm(total=sum(n for _, n in todo), desc="em-eqa", unit="answer",
+                      disable=not self.config.progress) as bar:
+                return run_houses([scene for scene, _ in todo], self, workers, rebuild, bar)
 
-    def _run(self) -> int:
-        self.store.write_config({**self.config.resolved_dict(), "judge_resolved": self.judge})
-        scenes = list(self._scenes())
-        todo = sum(not self.store.has(m.name, q.question_id) for s in scenes for q in s.questions
-                   for m in self.config.methods)
-        answered = 0
-        with tqdm(total=todo, desc="em-eqa", unit="answer", disable=not self.config.progress) as bar:
-            for scene in scenes:
-                pending = [(q, m) for q in scene.questions for m in self.config.methods
-                           if not self.store.has(m.name, q.question_id)]
-                if not pending:
-                    continue
-                bar.set_postfix(scene=scene.scene)
-                for result in self._run_scene(scene, pending):
-                    self.store.write(result)
-                    answered += 1
-                    bar.update(1)
-        return answered
+    def run_house(self, house: str, bar: tqdm | None = None) -> int:
+        """Answer the scene's unanswered pairs (a house seed as a string, or an OpenEQA episode
+        history; the folder must be claimed by this run); returns how many were answered."""
+        scene = self._scene(house)
+        pending = self._pending(scene)
+        if not pending:
+            return 0
+        for result in self._run_scene(scene, pending):
+            self.store.write(result)
+            if bar is not None:
+                bar.update(1)
+        return len(pending)
 
     def results(self) -> dict[str, tuple[QuestionResult, ...]]:
         """The stored results of the config's methods, by method in table order."""
@@ -452,40 +453,38 @@ class EMEQARunner:
 
     # -- scenes --
 
-    def _scenes(self) -> Iterator[_Scene]:
-        if self.config.suite == EMBEDDED_SUITE:
-            yield from self._embedded_scenes()
-        else:
-            yield from self._openeqa_scenes()
+    def _pending(self, scene: _Scene) -> list[tuple[EMEQAQuestion, MethodConfig]]:
+        return [(q, m) for q in scene.questions for m in self.config.methods if not self.store.has(m.name, q.question_id)]
 
-    def _embedded_scenes(self) -> Iterator[_Scene]:
-        suite = self.config.embedded
-        for seed in suite.house_seeds:
-            house = generate_house(seed, suite.house_config)
+    def _scene_ids(self) -> list[str]:
+        if self.config.suite == EMBEDDED_SUITE:
+            return [str(seed) for seed in self.config.embedded.house_seeds]
+        return list(dict.fromkeys(q.episode_history for q in self._openeqa_questions()))
+
+    def _scene(self, scene_id: str) -> _Scene:
+        if self.config.suite == EMBEDDED_SUITE:
+            suite = self.config.embedded
+            house = generate_house(int(scene_id), suite.house_config)
             generated = generate_questions(house, n=suite.questions_per_house, seed=suite.question_seed,
                                            config=QuestionConfig())
-            folder = self.store.root / "houses" / str(seed)
-            yield _Scene(str(seed), tuple(EMEQAQuestion.from_embedded(q) for q in generated),
-                         tour_opener(house, folder / "tour", suite), house,
-                         lambda memory, folder=folder: folder / f"graph-{memory}")
-
-    def _openeqa_scenes(self) -> Iterator[_Scene]:
+            folder = self.store.root / "houses" / scene_id
+            return _Scene(scene_id, tuple(EMEQAQuestion.from_embedded(q) for q in generated),
+                          tour_opener(house, folder / "tour", suite), house,
+                          lambda memory, folder=folder: folder / f"graph-{memory}")
+        items = tuple(EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
+                                    extra_answers=q.extra_answers)
+                      for q in self._openeqa_questions() if q.episode_history == scene_id)
         root = Path(str(self.config.openeqa_root))
-        questions_file = root / "open-eqa-v0.json"
+        folder = contained_path(root / "frames", scene_id, "OpenEQA episode_history")
+        if not folder.is_dir():
+            raise FormatError(f"episode history {scene_id} is missing: no folder {folder}")
+        return _Scene(scene_id, items, lambda: open_episode(folder), None, lambda memory: None)
+
+    def _openeqa_questions(self) -> list[EQAQuestion]:
+        questions_file = Path(str(self.config.openeqa_root)) / "open-eqa-v0.json"
         if not questions_file.is_file():
-            raise FormatError(f"{root} is not OpenEQA's data folder: no open-eqa-v0.json")
-        questions = load_openeqa_questions(questions_file)[: self.config.max_questions]
-        by_episode: dict[str, list[EMEQAQuestion]] = {}
-        for q in questions:
-            by_episode.setdefault(q.episode_history, []).append(
-                EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
-                              extra_answers=q.extra_answers))
-        for history, items in by_episode.items():
-            folder = contained_path(root / "frames", history, "OpenEQA episode_history")
-            if not folder.is_dir():
-                raise FormatError(f"episode history {history} is missing: no folder {folder}")
-            episode = open_episode(folder)
-            yield _Scene(history, tuple(items), lambda episode=episode: episode, None, lambda memory: None)
+            raise FormatError(f"{questions_file.parent} is not OpenEQA's data folder: no open-eqa-v0.json")
+        return load_openeqa_questions(questions_file)[: self.config.max_questions]
 
     # -- one scene --
 

@@ -101,7 +101,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
-from collections.abc import Collection, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -112,6 +112,7 @@ from tqdm import tqdm
 
 from obsgraph.bench.embedded_oracle import RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, cached_graph, tour_opener
+from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import ResultStore, aligned_table
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
@@ -814,41 +815,40 @@ class GraphQualityRunner:
     def __repr__(self) -> str:
         return f"GraphQualityRunner({self.store.root}, memories={list(self.config.memories)})"
 
-    def record_path(self, memory: str, house_seed: int) -> Path:
-        """The record file of ``house_seed`` under ``memory``."""
-        return self.store.path_of(memory, str(house_seed))
-
-    def run(self) -> int:
+    def run(self, workers: Workers = Workers(), rebuild: Callable[[], GraphQualityRunner] | None = None) -> int:
         """Score every (house, memory) not stored yet; returns how many records were made now
-        (the folder is claimed while it runs: :meth:`ResultStore.lock`)."""
+        (the folder is claimed while it runs: :meth:`ResultStore.lock`). Houses run where
+        ``workers`` says, a parallel run on the runners ``rebuild`` makes (:mod:`obsgraph.bench.parallel`)."""
         with self.store.lock():
-            return self._run()
+            document = config_to_dict(self.config)
+            document["methods"] = list(document.pop("memories"))
+            self.store.write_config(document)
+            todo = [(str(seed), n) for seed in self.config.suite.house_seeds if (n := len(self._pending(seed)))]
+            with tqdm(total=sum(n for _, n in todo), desc="graph quality", unit="graph",
+                      disable=not self.config.progress) as bar:
+                return run_houses([house for house, _ in todo], self, workers, rebuild, bar)
 
-    def _run(self) -> int:
-        document = config_to_dict(self.config)
-        document["methods"] = list(document.pop("memories"))
-        self.store.write_config(document)
-        suite = self.config.suite
-        todo = [(seed, m) for seed in suite.house_seeds for m in self.config.memories
-                if not self.store.has(m, str(seed))]
-        made = 0
-        with tqdm(total=len(todo), desc="graph quality", unit="graph", disable=not self.config.progress) as bar:
-            for seed in suite.house_seeds:
-                pending = [m for s, m in todo if s == seed]
-                if not pending:
-                    continue
-                bar.set_postfix(house=seed)
-                house = generate_house(seed, suite.house_config)
-                folder = self.store.root / "houses" / str(seed)
-                episode = tour_opener(house, folder / "tour", suite)()
-                pixels = tour_pixel_counts(episode, [o.instance_id for o in house.objects])
-                for memory in pending:
-                    graph, build_s = self._graph(folder / f"graph-{memory}", episode, memory)
-                    record = score_graph(graph, house, pixels, memory, self.config, build_s)
-                    self.store.write_record(memory, str(seed), record.to_json_dict())
-                    made += 1
-                    bar.update(1)
-        return made
+    def run_house(self, house: str, bar: tqdm | None = None) -> int:
+        """Score the house's graphs not stored yet (the seed as a string; the folder must be
+        claimed by this run); returns how many records were made."""
+        seed, suite = int(house), self.config.suite
+        pending = self._pending(seed)
+        if not pending:
+            return 0
+        spec = generate_house(seed, suite.house_config)
+        folder = self.store.root / "houses" / house
+        episode = tour_opener(spec, folder / "tour", suite)()
+        pixels = tour_pixel_counts(episode, [o.instance_id for o in spec.objects])
+        for memory in pending:
+            graph, build_s = self._graph(folder / f"graph-{memory}", episode, memory)
+            record = score_graph(graph, spec, pixels, memory, self.config, build_s)
+            self.store.write_record(memory, house, record.to_json_dict())
+            if bar is not None:
+                bar.update(1)
+        return len(pending)
+
+    def _pending(self, seed: int) -> list[str]:
+        return [m for m in self.config.memories if not self.store.has(m, str(seed))]
 
     def results(self) -> dict[str, tuple[GraphQualityRecord, ...]]:
         """The intact stored records of the config's memories and houses, by memory in table order,

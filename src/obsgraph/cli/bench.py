@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 from obsgraph.agent.loop import METHODS
@@ -59,6 +60,7 @@ from obsgraph.bench.graph_quality import (
 )
 from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
+from obsgraph.bench.parallel import RAY_LOCAL, Workers
 from obsgraph.bench.results import format_table, summarise, write_summary
 from obsgraph.cli.demo import HashedWordEmbedder
 from obsgraph.core.errors import ConfigError
@@ -72,7 +74,11 @@ from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
 
 __all__ = [
     "add_reasoner_options",
+    "aeqa_runner",
     "backend_identity",
+    "em_eqa_runner",
+    "goat_runner",
+    "graph_runner",
     "make_graph_factory",
     "make_reasoner_factory",
     "parse_agent_methods",
@@ -199,7 +205,23 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
                         help="the offline reasoner's text similarity (words needs no model)")
     _add_room_classifier_option(parser)
     add_reasoner_options(parser)
+    _add_worker_options(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _add_worker_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="run the houses in N local processes (default 1: one after the other); the records "
+                             "are the same as a sequential run's")
+    parser.add_argument("--ray", nargs="?", const=RAY_LOCAL, default=None, metavar="ADDRESS",
+                        help="run each house as a Ray task: on a Ray instance started here (no ADDRESS) or on the "
+                             "cluster at ADDRESS (e.g. auto); needs pip install 'obsgraph[ray]'")
+    parser.add_argument("--ray-gpus", type=float, default=0.0, metavar="G",
+                        help="GPUs each Ray task asks for (e.g. 1 per Habitat worker; default 0)")
+
+
+def _workers(args: argparse.Namespace) -> Workers:
+    return Workers(n=args.workers, ray=args.ray, gpus_per_task=args.ray_gpus)
 
 
 def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
@@ -236,6 +258,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
                     help="auto: LLM-Match with an LLM, else exact answers (embedded)")
     add_reasoner_options(em)
+    _add_worker_options(em)
     em.add_argument("--no-progress", action="store_true", help="no progress bar")
     em.set_defaults(handler=_cmd_em_eqa)
     aeqa = tasks.add_parser("a-eqa", help="active EQA: explore a house to answer a question")
@@ -268,11 +291,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     graph.add_argument("--room-iou", type=float, default=graph_defaults.room_iou,
                        help=f"floor IoU for a graph room to match a real room (default {graph_defaults.room_iou})")
     _add_room_classifier_option(graph)
+    _add_worker_options(graph)
     graph.add_argument("--no-progress", action="store_true", help="no progress bar")
     graph.set_defaults(handler=_cmd_graph)
 
 
-def _cmd_em_eqa(args: argparse.Namespace) -> int:
+def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
+    """The EM-EQA runner of parsed ``bench em-eqa`` arguments (also what each parallel worker
+    builds: :mod:`obsgraph.bench.parallel`)."""
     methods = parse_methods(args.method)
     suite = EmbeddedSuiteConfig(houses=args.houses, seed=args.seed, questions_per_house=args.questions_per_house,
                                 question_seed=args.question_seed, rig_width=args.width, rig_height=args.height,
@@ -286,8 +312,14 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
     )
     perception = BuildConfig(**detector_settings(args), room_classifier=args.room_classifier)
-    runner = EMEQARunner(config, args.out, make_reasoner, make_graph_factory(perception=perception), ledger=ledger)
-    answered = runner.run()
+    return EMEQARunner(config, args.out, make_reasoner, make_graph_factory(perception=perception), ledger=ledger)
+
+
+def _cmd_em_eqa(args: argparse.Namespace) -> int:
+    workers = _workers(args)
+    runner = em_eqa_runner(args)
+    answered = runner.run(workers, partial(em_eqa_runner, args))
+    suite, description = runner.config.embedded, runner.config.reasoner
     summaries = summarise(runner.results(), seed=suite.seed)
     write_summary(runner.store, summaries)
     scope = (f"houses {suite.seed}..{suite.seed + suite.houses - 1}" if args.suite == EMBEDDED_SUITE
@@ -298,14 +330,21 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_a_eqa(args: argparse.Namespace) -> int:
+def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
+    """The A-EQA runner of parsed ``bench a-eqa`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
     config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
                         questions_per_house=args.questions_per_house, question_seed=args.question_seed,
                         start_seed=args.start_seed, judge=args.judge, reasoner=description,
                         progress=not args.no_progress)
-    runner = AEQARunner(config, args.out, make_reasoner, ledger=ledger)
-    ran = runner.run()
+    return AEQARunner(config, args.out, make_reasoner, ledger=ledger)
+
+
+def _cmd_a_eqa(args: argparse.Namespace) -> int:
+    workers = _workers(args)
+    runner = aeqa_runner(args)
+    ran = runner.run(workers, partial(aeqa_runner, args))
+    config, description = runner.config, runner.config.reasoner
     summaries = summarise_aeqa(runner.results(), seed=config.suite.seed)
     table = format_aeqa_table(summaries)
     write_active_summary(args.out, summaries, table)
@@ -316,14 +355,21 @@ def _cmd_a_eqa(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_goat(args: argparse.Namespace) -> int:
+def goat_runner(args: argparse.Namespace) -> GOATRunner:
+    """The GOAT runner of parsed ``bench goat`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
     config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
                         subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
                         success_distance_m=args.success_distance, reasoner=description,
                         progress=not args.no_progress)
-    runner = GOATRunner(config, args.out, make_reasoner, ledger=ledger)
-    ran = runner.run()
+    return GOATRunner(config, args.out, make_reasoner, ledger=ledger)
+
+
+def _cmd_goat(args: argparse.Namespace) -> int:
+    workers = _workers(args)
+    runner = goat_runner(args)
+    ran = runner.run(workers, partial(goat_runner, args))
+    config, description = runner.config, runner.config.reasoner
     summaries = summarise_goat(runner.results(), GOATMetricsConfig(config.success_distance_m), seed=config.suite.seed)
     table = format_goat_table(summaries)
     write_active_summary(args.out, summaries, table)
@@ -334,15 +380,23 @@ def _cmd_goat(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_graph(args: argparse.Namespace) -> int:
+def graph_runner(args: argparse.Namespace) -> GraphQualityRunner:
+    """The graph-quality runner of parsed ``bench graph`` arguments (also what each parallel
+    worker builds)."""
     config = GraphQualityConfig(houses=args.houses, seed=args.seed, rig_width=args.width, rig_height=args.height,
                                 renderer=args.renderer, look_around_views=args.look_around_views, n_rooms=args.rooms,
                                 object_density=args.object_density, min_pixels=args.min_pixels,
                                 room_iou=args.room_iou, room_classifier=args.room_classifier,
                                 progress=not args.no_progress)
     factory = make_graph_factory(perception=BuildConfig(room_classifier=args.room_classifier))
-    runner = GraphQualityRunner(config, args.out, factory)
-    made = runner.run()
+    return GraphQualityRunner(config, args.out, factory)
+
+
+def _cmd_graph(args: argparse.Namespace) -> int:
+    workers = _workers(args)
+    runner = graph_runner(args)
+    made = runner.run(workers, partial(graph_runner, args))
+    config = runner.config
     summaries = summarise_graph_quality(runner.results())
     table = format_graph_quality_table(summaries)
     write_active_summary(args.out, summaries, table)  # type: ignore[arg-type]
