@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
 from pathlib import Path
+from typing import Any, Protocol, TypeVar
 
 from obsgraph.agent.loop import METHODS
 from obsgraph.bench.active import (
@@ -71,6 +73,13 @@ from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.openai_client import OpenAIConfig
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
+
+class _Runner(Protocol):
+    def run(self, workers: Workers = ..., rebuild: Callable[[], Any] | None = None) -> int: ...
+
+
+#: A benchmark runner type (any of the four).
+R = TypeVar("R", bound=_Runner)
 
 __all__ = [
     "add_reasoner_options",
@@ -220,8 +229,12 @@ def _add_worker_options(parser: argparse.ArgumentParser) -> None:
                         help="GPUs each Ray task asks for (e.g. 1 per Habitat worker; default 0)")
 
 
-def _workers(args: argparse.Namespace) -> Workers:
-    return Workers(n=args.workers, ray=args.ray, gpus_per_task=args.ray_gpus)
+def _run_where_asked(args: argparse.Namespace, make_runner: Callable[[argparse.Namespace], R]) -> tuple[R, int]:
+    """The runner of ``args`` and how many records its run made now, its houses run where
+    ``--workers`` / ``--ray`` say; each worker rebuilds the runner with ``make_runner``."""
+    workers = Workers(n=args.workers, ray=args.ray, gpus_per_task=args.ray_gpus)
+    runner = make_runner(args)
+    return runner, runner.run(workers, partial(make_runner, args))
 
 
 def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
@@ -316,9 +329,7 @@ def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
 
 
 def _cmd_em_eqa(args: argparse.Namespace) -> int:
-    workers = _workers(args)
-    runner = em_eqa_runner(args)
-    answered = runner.run(workers, partial(em_eqa_runner, args))
+    runner, answered = _run_where_asked(args, em_eqa_runner)
     suite, description = runner.config.embedded, runner.config.reasoner
     summaries = summarise(runner.results(), seed=suite.seed)
     write_summary(runner.store, summaries)
@@ -341,9 +352,7 @@ def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
 
 
 def _cmd_a_eqa(args: argparse.Namespace) -> int:
-    workers = _workers(args)
-    runner = aeqa_runner(args)
-    ran = runner.run(workers, partial(aeqa_runner, args))
+    runner, ran = _run_where_asked(args, aeqa_runner)
     config, description = runner.config, runner.config.reasoner
     summaries = summarise_aeqa(runner.results(), seed=config.suite.seed)
     table = format_aeqa_table(summaries)
@@ -366,9 +375,7 @@ def goat_runner(args: argparse.Namespace) -> GOATRunner:
 
 
 def _cmd_goat(args: argparse.Namespace) -> int:
-    workers = _workers(args)
-    runner = goat_runner(args)
-    ran = runner.run(workers, partial(goat_runner, args))
+    runner, ran = _run_where_asked(args, goat_runner)
     config, description = runner.config, runner.config.reasoner
     summaries = summarise_goat(runner.results(), GOATMetricsConfig(config.success_distance_m), seed=config.suite.seed)
     table = format_goat_table(summaries)
@@ -393,9 +400,7 @@ def graph_runner(args: argparse.Namespace) -> GraphQualityRunner:
 
 
 def _cmd_graph(args: argparse.Namespace) -> int:
-    workers = _workers(args)
-    runner = graph_runner(args)
-    made = runner.run(workers, partial(graph_runner, args))
+    runner, made = _run_where_asked(args, graph_runner)
     config = runner.config
     summaries = summarise_graph_quality(runner.results())
     table = format_graph_quality_table(summaries)
