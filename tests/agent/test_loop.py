@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import zlib
 
@@ -381,3 +382,31 @@ def test_3dmem_without_frontiers_still_chooses_among_its_snapshots(world):
     result = run_episode(env, agent, Task("eqa", question.text), max_steps=12)
     assert all(not s.options for s in result.trace.steps)
     assert result.trace.stopped_by == "snapshot" and exact_match(result.answer, question)
+
+
+def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
+    """Adding a method touches one registry line: here "frontiers", ObsGraph's memory and
+    retrieval exploring by frontiers only, runs an A-EQA episode like any built-in method."""
+    from obsgraph.agent.loop import AGENT_PRESETS, AgentPreset, register_agent_method
+    from obsgraph.bench.active import ActiveSuiteConfig, AEQAConfig, AEQARunner
+    from obsgraph.cli.demo import HashedWordEmbedder
+    from obsgraph.reasoning.offline import OfflineReasoner
+
+    register_agent_method("frontiers", AgentPreset("frontiers only", room_exploration=False, view_refinement=False))
+    try:
+        with pytest.raises(ConfigError, match="new"):
+            register_agent_method("frontiers", AgentPreset("again"))
+        suite = ActiveSuiteConfig(houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy",
+                                  max_steps=3)
+        embed = HashedWordEmbedder()
+        runner = AEQARunner(AEQAConfig(methods=("frontiers",), suite=suite, questions_per_house=1, progress=False),
+                            tmp_path, lambda answerer: OfflineReasoner(embed, visual_answerer=answerer))
+        assert runner.run() == 1
+        (result,) = runner.results()["frontiers"]
+        trace = json.loads((tmp_path / "frontiers" / "traces" / f"{result.question_id}.json").read_text())
+        offered = {kind for step in trace["steps"] for kind in step["activated_kinds"]}
+        assert offered <= {"frontier"}
+    finally:
+        AGENT_PRESETS.pop("frontiers", None)
+    with pytest.raises(ConfigError, match="go together"):
+        AgentPreset("inconsistent", policy="snapshot_or_frontier")

@@ -45,7 +45,13 @@ with whatever the prompt holds), and stops only when it chooses none.
 object id. The agent walks to the navigable point nearest that object's box (choice kind
 ``"goal"``) and stops once it is within ``goal_reach_distance_m`` of the box.
 
-**3D-Mem** (``method="3dmem"``): the builder should use the snapshot memory
+**Methods are presets.** The loop never compares method names: it reads the knobs of the
+method's :class:`AgentPreset` in :data:`AGENT_PRESETS` (memory, retrieval, which options are
+offered, the decision policy, which crops the evidence carries). ObsGraph, 3D-Mem, E1 and E2 are
+four entries there; a new method is one more (:func:`register_agent_method`).
+
+**3D-Mem** (``method="3dmem"``: snapshots, prefilter, the snapshot-or-frontier policy, crops
+for searches): the builder should use the snapshot memory
 (:func:`builder_config_for`), the retriever is 3D-Mem's prefilter, the options are frontiers
 only, and when the reasoner implements
 :class:`~obsgraph.reasoning.reasoner.ThreeDMemReasoner` its single ``choose_snapshot`` query
@@ -113,7 +119,9 @@ from obsgraph.retrieval.baselines import SnapshotRetrieval, ThreeDMemRetrievalCo
 from obsgraph.retrieval.hierarchical import HierarchicalRetriever, Retrieval, RetrievalConfig
 
 __all__ = [
+    "AGENT_PRESETS",
     "METHODS",
+    "AgentPreset",
     "Agent",
     "AgentConfig",
     "AgentDecision",
@@ -121,13 +129,80 @@ __all__ = [
     "builder_config_for",
     "make_retriever",
     "method_preset",
+    "register_agent_method",
 ]
 
 #: The methods one agent runs: ObsGraph, the 3D-Mem baseline, and the exploration ablations E1
 #: (no room exploration) and E2 (no view refinement).
 Method = Literal["obsgraph", "3dmem", "E1", "E2"]
-#: The accepted :data:`Method` values.
+#: The built-in :data:`Method` values, in table order.
 METHODS: tuple[str, ...] = get_args(Method)
+
+
+@dataclass(frozen=True, slots=True)
+class AgentPreset:
+    """What a method is, as the knobs of one agent (module docstring).
+
+    Attributes:
+        description: one line for tables and ``--help``.
+        memory: ``"views"`` (ObsGraph's view layer) or ``"snapshots"`` (3D-Mem's snapshot
+            memory), the builder's view selector (:func:`builder_config_for`).
+        retrieval: ``"hierarchical"`` (rooms → classes → views → objects) or ``"prefilter"``
+            (3D-Mem's class prefilter over snapshots) (:func:`make_retriever`).
+        room_exploration: whether room exploration can be offered.
+        view_refinement: whether view refinement can be offered.
+        policy: ``"options"`` (a termination check, then a choice among the offered options) or
+            ``"snapshot_or_frontier"`` (3D-Mem's one query that answers from a snapshot or picks
+            a frontier, with a commitment to the chosen snapshot).
+        crops: ``"retrieved"`` (the crops retrieval returns, as its config says) or
+            ``"searches"`` (crops for search tasks only, as 3D-Mem's GOAT prompt).
+    """
+
+    description: str
+    memory: Literal["views", "snapshots"] = "views"
+    retrieval: Literal["hierarchical", "prefilter"] = "hierarchical"
+    room_exploration: bool = True
+    view_refinement: bool = True
+    policy: Literal["options", "snapshot_or_frontier"] = "options"
+    crops: Literal["retrieved", "searches"] = "retrieved"
+
+    def __post_init__(self) -> None:
+        allowed = {"memory": ("views", "snapshots"), "retrieval": ("hierarchical", "prefilter"),
+                   "policy": ("options", "snapshot_or_frontier"), "crops": ("retrieved", "searches")}
+        for name, values in allowed.items():
+            if getattr(self, name) not in values:
+                raise ConfigError(f"AgentPreset.{name} must be one of {values}, got {getattr(self, name)!r}")
+        if (self.policy == "snapshot_or_frontier") != (self.retrieval == "prefilter"):
+            raise ConfigError("AgentPreset: the snapshot_or_frontier policy and the prefilter retrieval go together "
+                              "(the policy chooses among the prefilter's snapshots)")
+
+
+#: The registry of agent methods: the only place that tells methods apart. Adding a method is
+#: one entry here (or :func:`register_agent_method`).
+AGENT_PRESETS: dict[str, AgentPreset] = {
+    "obsgraph": AgentPreset("ObsGraph: rooms, views, crops; frontier, room exploration and view refinement"),
+    "3dmem": AgentPreset("3D-Mem: snapshots, prefilter, one snapshot-or-frontier choice", memory="snapshots",
+                         retrieval="prefilter", room_exploration=False, view_refinement=False,
+                         policy="snapshot_or_frontier", crops="searches"),
+    "E1": AgentPreset("ablation E1: ObsGraph without room exploration", room_exploration=False),
+    "E2": AgentPreset("ablation E2: ObsGraph without view refinement", view_refinement=False),
+}
+
+
+def register_agent_method(name: str, preset: AgentPreset) -> None:
+    """Add a method to :data:`AGENT_PRESETS` (a name not taken yet)."""
+    if not isinstance(name, str) or not name or name.lower() == "all" or name in AGENT_PRESETS:
+        raise ConfigError(f"an agent method needs a new, non-empty name other than 'all', got {name!r}")
+    if not isinstance(preset, AgentPreset):
+        raise ConfigError(f"an agent method is an AgentPreset, got {type(preset).__name__}")
+    AGENT_PRESETS[name] = preset
+
+
+def _known_method(method: str, what: str) -> AgentPreset:
+    preset = AGENT_PRESETS.get(method) if isinstance(method, str) else None
+    if preset is None:
+        raise ConfigError(f"{what} must be one of {tuple(AGENT_PRESETS)}, got {method!r}")
+    return preset
 
 #: Renders the rig camera at a pose (e.g. a frontier's view pose) for the options' pictures.
 RenderView = Callable[[Pose], Observation]
@@ -138,10 +213,11 @@ class AgentConfig:
     """Settings of :class:`Agent` (strict: :func:`~obsgraph.core.config_from_dict`).
 
     Attributes:
-        method: which method the loop runs (:data:`METHODS`, module docstring).
+        method: which method the loop runs: a name in :data:`AGENT_PRESETS`, whose knobs
+            (:attr:`preset`) are all the loop reads of it.
         max_steps: the step budget: moves before the agent must answer.
-        retrieval: ObsGraph's hierarchical retrieval (methods other than ``"3dmem"``).
-        threedmem_retrieval: 3D-Mem's prefilter (``"3dmem"``).
+        retrieval: ObsGraph's hierarchical retrieval (the "hierarchical" retrieval knob).
+        threedmem_retrieval: 3D-Mem's prefilter (the "prefilter" retrieval knob).
         occupancy: the occupancy grid.
         frontiers: frontier extraction and tracking.
         options: the option set (room pictures, refinement presets).
@@ -153,7 +229,7 @@ class AgentConfig:
             far beyond its objects' extent (3D-Mem's A-EQA ``final_observe_distance``, 0.75 m).
     """
 
-    method: Method = "obsgraph"
+    method: str = "obsgraph"
     max_steps: int = 50
     retrieval: RetrievalConfig = field(default_factory=RetrievalConfig)
     threedmem_retrieval: ThreeDMemRetrievalConfig = field(default_factory=ThreeDMemRetrievalConfig)
@@ -166,8 +242,7 @@ class AgentConfig:
     snapshot_observe_distance_m: float = 0.75
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ConfigError(f"AgentConfig.method must be one of {METHODS}, got {self.method!r}")
+        _known_method(self.method, "AgentConfig.method")
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 0:
             raise ConfigError(f"AgentConfig.max_steps must be a non-negative integer, got {self.max_steps!r}")
         for name in ("goal_reach_distance_m", "target_reached_m", "min_progress_m", "snapshot_observe_distance_m"):
@@ -178,14 +253,19 @@ class AgentConfig:
                 raise ConfigError(f"AgentConfig.{name} must be positive, got {distance!r}")
 
     @property
+    def preset(self) -> AgentPreset:
+        """The method's knobs (:data:`AGENT_PRESETS`)."""
+        return AGENT_PRESETS[self.method]
+
+    @property
     def offers_room_exploration(self) -> bool:
         """Whether room exploration can be activated (not for 3D-Mem and E1)."""
-        return self.method in ("obsgraph", "E2")
+        return self.preset.room_exploration
 
     @property
     def offers_view_refinement(self) -> bool:
         """Whether view refinement can be activated (not for 3D-Mem and E2)."""
-        return self.method in ("obsgraph", "E1")
+        return self.preset.view_refinement
 
 
 def method_preset(method: Method, max_steps: int = 50) -> AgentConfig:
@@ -195,20 +275,20 @@ def method_preset(method: Method, max_steps: int = 50) -> AgentConfig:
 
 def builder_config_for(method: Method, base: GraphBuilderConfig | None = None) -> GraphBuilderConfig:
     """The graph builder configuration ``method`` needs: ``base`` (default settings when None)
-    with 3D-Mem's snapshot memory as the view selector for ``"3dmem"``, ObsGraph's view layer
-    otherwise."""
-    if method not in METHODS:
-        raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
+    with 3D-Mem's snapshot memory as the view selector for a method whose memory is
+    ``"snapshots"``, ObsGraph's view layer otherwise."""
+    preset = _known_method(method, "method")
     base = GraphBuilderConfig() if base is None else base
-    return replace(base, view_selector="3dmem" if method == "3dmem" else "obsgraph")
+    return replace(base, view_selector="3dmem" if preset.memory == "snapshots" else "obsgraph")
 
 
 def make_retriever(config: AgentConfig, reasoner: Reasoner) -> HierarchicalRetriever | ThreeDMemRetriever:
-    """The retriever of ``config.method``: 3D-Mem's prefilter for ``"3dmem"`` (the reasoner must
-    implement ``prefilter_classes``), ObsGraph's hierarchical retrieval otherwise."""
-    if config.method == "3dmem":
+    """The retriever of ``config.method``: 3D-Mem's prefilter for the ``"prefilter"`` retrieval
+    (the reasoner must implement ``prefilter_classes``), ObsGraph's hierarchical retrieval
+    otherwise."""
+    if config.preset.retrieval == "prefilter":
         if not isinstance(reasoner, ThreeDMemReasoner):
-            raise ConfigError("the 3dmem method needs a reasoner with prefilter_classes and choose_snapshot")
+            raise ConfigError(f"the {config.method} method needs a reasoner with prefilter_classes and choose_snapshot")
         return ThreeDMemRetriever(reasoner, config.threedmem_retrieval)
     return HierarchicalRetriever(reasoner, config.retrieval)
 
@@ -286,7 +366,7 @@ class Agent:
     ) -> None:
         if not isinstance(config, AgentConfig):
             raise ConfigError(f"config must be an AgentConfig, got {type(config).__name__}")
-        wants_snapshots = config.method == "3dmem"
+        wants_snapshots = config.preset.retrieval == "prefilter"
         if wants_snapshots != isinstance(retriever, ThreeDMemRetriever):
             expected = "ThreeDMemRetriever" if wants_snapshots else "HierarchicalRetriever"
             raise ConfigError(f"method {config.method!r} needs a {expected}, got {type(retriever).__name__}")
@@ -452,7 +532,8 @@ class Agent:
         evidence = retrieval.evidence(graph, self._include_crops(task))
         state.summary = _retrieval_summary(retrieval)
 
-        if self.config.method != "3dmem" and not retrieval.is_empty:
+        snapshot_policy = self.config.preset.policy == "snapshot_or_frontier"
+        if not snapshot_policy and not retrieval.is_empty:
             decision = self._reasoner.check_termination(task, evidence)
             queries.extend(t for t in (decision.trace,) if t is not None)
             state.termination = TerminationRecord(decision.stop, decision.answer, decision.confidence,
@@ -474,11 +555,11 @@ class Agent:
         self._excluded = set()
         state.activated = tuple(option_set.activated_kinds)
         state.options = tuple(_option_record(o) for o in offered)
-        snapshots_only = self.config.method == "3dmem" and bool(evidence.views)
+        snapshots_only = snapshot_policy and bool(evidence.views)
         if not offered and not snapshots_only:
             return self._answer_and_stop("no_options", task, evidence, state)
 
-        if self.config.method == "3dmem" and isinstance(self._reasoner, ThreeDMemReasoner):
+        if snapshot_policy and isinstance(self._reasoner, ThreeDMemReasoner):
             snapshot = self._reasoner.choose_snapshot(
                 task, evidence.views, [_reasoning_option(o) for o in offered],
                 current_view=observations[-1].rgb if observations else None, objects=evidence.objects,
@@ -517,7 +598,7 @@ class Agent:
     def _include_crops(self, task: Task) -> bool:
         """Whether evidence carries object crops: ObsGraph's retrieval setting; 3D-Mem's prompt has
         crops for searches only (its GOAT prompt shows each snapshot object; its A-EQA prompt none)."""
-        if self.config.method == "3dmem":
+        if self.config.preset.crops == "searches":
             return task.is_search
         return self.config.retrieval.include_crops
 

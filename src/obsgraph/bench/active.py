@@ -73,7 +73,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from obsgraph.agent.loop import METHODS, Agent, AgentConfig, Method, builder_config_for, make_retriever
+from obsgraph.agent.loop import AGENT_PRESETS, METHODS, Agent, AgentConfig, Method, builder_config_for, make_retriever
 from obsgraph.agent.trace import EpisodeTrace
 from obsgraph.bench.datasets import GOATKind
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, ReasonerFactory
@@ -238,9 +238,9 @@ class ActiveSuiteConfig:
 def _check_methods(methods: Sequence[str]) -> None:
     if not methods:
         raise ConfigError("a run needs at least one method")
-    unknown = [m for m in methods if m not in METHODS]
+    unknown = [m for m in methods if m not in AGENT_PRESETS]
     if unknown or len(set(methods)) != len(methods):
-        raise ConfigError(f"methods must be distinct names among {METHODS}, got {tuple(methods)}")
+        raise ConfigError(f"methods must be distinct names among {tuple(AGENT_PRESETS)}, got {tuple(methods)}")
 
 
 @dataclass(frozen=True, slots=True)

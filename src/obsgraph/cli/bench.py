@@ -30,7 +30,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from obsgraph.agent.loop import METHODS
+from obsgraph.agent.loop import AGENT_PRESETS, METHODS
 from obsgraph.bench.active import (
     AEQAConfig,
     AEQARunner,
@@ -178,10 +178,10 @@ def parse_agent_methods(text: str) -> tuple[str, ...]:
         raise ConfigError("no method given; pass --method NAME[,NAME...] or --method all")
     if any(n.lower() == "all" for n in names):
         return tuple(METHODS)
-    by_lower = {m.lower(): m for m in METHODS}
+    by_lower = {m.lower(): m for m in AGENT_PRESETS}
     unknown = [n for n in names if n.lower() not in by_lower]
     if unknown:
-        raise ConfigError(f"unknown method(s) {unknown}; choose from {', '.join(METHODS)} or all")
+        raise ConfigError(f"unknown method(s) {unknown}; choose from {', '.join(AGENT_PRESETS)} or all")
     return tuple(dict.fromkeys(by_lower[n.lower()] for n in names))
 
 
