@@ -217,9 +217,9 @@ def test_configuration_is_strict(world):
     house, questions = world
     perception = embedded_perception(house, questions)
     reasoner = OfflineReasoner(bag_of_words, perception.visual_answerer)
-    with pytest.raises(ConfigError):
-        Agent(AgentConfig(method="3dmem"), reasoner, perception.detector, GraphBuilder(),
-              make_retriever(AgentConfig(), reasoner))
+    with pytest.raises(ConfigError, match="retrieve"):
+        Agent(AgentConfig(method="3dmem"), reasoner, perception.detector, GraphBuilder(), object())  # type: ignore[arg-type]  # not a Retriever
+    assert type(make_retriever(AgentConfig(method="3dmem"), reasoner)).__name__ == "ThreeDMemRetriever"
     assert math.isclose(AgentConfig().goal_reach_distance_m, 1.0)
 
 
@@ -408,5 +408,5 @@ def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
         assert offered <= {"frontier"}
     finally:
         AGENT_PRESETS.pop("frontiers", None)
-    with pytest.raises(ConfigError, match="go together"):
-        AgentPreset("inconsistent", policy="snapshot_or_frontier")
+    with pytest.raises(ConfigError, match="retrieval must be one of"):
+        AgentPreset("unknown retrieval", retrieval="flat")

@@ -115,11 +115,13 @@ from obsgraph.perception.base import Detector
 from obsgraph.reasoning import reasoner as reasoning
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.reasoner import Evidence, QueryTrace, Reasoner, Task, ThreeDMemReasoner
-from obsgraph.retrieval.baselines import SnapshotRetrieval, ThreeDMemRetrievalConfig, ThreeDMemRetriever
-from obsgraph.retrieval.hierarchical import HierarchicalRetriever, Retrieval, RetrievalConfig
+from obsgraph.retrieval.base import RetrievalResult, Retriever
+from obsgraph.retrieval.baselines import ThreeDMemRetrievalConfig, ThreeDMemRetriever
+from obsgraph.retrieval.hierarchical import HierarchicalRetriever, RetrievalConfig
 
 __all__ = [
     "AGENT_PRESETS",
+    "RETRIEVERS",
     "METHODS",
     "AgentPreset",
     "Agent",
@@ -147,8 +149,9 @@ class AgentPreset:
         description: one line for tables and ``--help``.
         memory: ``"views"`` (ObsGraph's view layer) or ``"snapshots"`` (3D-Mem's snapshot
             memory), the builder's view selector (:func:`builder_config_for`).
-        retrieval: ``"hierarchical"`` (rooms → classes → views → objects) or ``"prefilter"``
-            (3D-Mem's class prefilter over snapshots) (:func:`make_retriever`).
+        retrieval: a name in :data:`RETRIEVERS`: ``"hierarchical"`` (rooms → classes → views
+            → objects) or ``"prefilter"`` (3D-Mem's class prefilter over snapshots)
+            (:func:`make_retriever`).
         room_exploration: whether room exploration can be offered.
         view_refinement: whether view refinement can be offered.
         policy: ``"options"`` (a termination check, then a choice among the offered options) or
@@ -160,21 +163,33 @@ class AgentPreset:
 
     description: str
     memory: Literal["views", "snapshots"] = "views"
-    retrieval: Literal["hierarchical", "prefilter"] = "hierarchical"
+    retrieval: str = "hierarchical"
     room_exploration: bool = True
     view_refinement: bool = True
     policy: Literal["options", "snapshot_or_frontier"] = "options"
     crops: Literal["retrieved", "searches"] = "retrieved"
 
     def __post_init__(self) -> None:
-        allowed = {"memory": ("views", "snapshots"), "retrieval": ("hierarchical", "prefilter"),
+        allowed = {"memory": ("views", "snapshots"), "retrieval": tuple(RETRIEVERS),
                    "policy": ("options", "snapshot_or_frontier"), "crops": ("retrieved", "searches")}
         for name, values in allowed.items():
             if getattr(self, name) not in values:
                 raise ConfigError(f"AgentPreset.{name} must be one of {values}, got {getattr(self, name)!r}")
-        if (self.policy == "snapshot_or_frontier") != (self.retrieval == "prefilter"):
-            raise ConfigError("AgentPreset: the snapshot_or_frontier policy and the prefilter retrieval go together "
-                              "(the policy chooses among the prefilter's snapshots)")
+
+
+def _prefilter(config: AgentConfig, reasoner: Reasoner) -> Retriever:
+    if not isinstance(reasoner, ThreeDMemReasoner):
+        raise ConfigError(f"the {config.method} method needs a reasoner with prefilter_classes and choose_snapshot")
+    return ThreeDMemRetriever(reasoner, config.threedmem_retrieval)
+
+
+#: The retrieval methods, by the name an :class:`AgentPreset` gives: each makes the retriever of
+#: an agent's configuration and reasoner. A new retrieval method is a
+#: :class:`~obsgraph.retrieval.base.Retriever` and one entry here.
+RETRIEVERS: dict[str, Callable[[AgentConfig, Reasoner], Retriever]] = {
+    "hierarchical": lambda config, reasoner: HierarchicalRetriever(reasoner, config.retrieval),
+    "prefilter": _prefilter,
+}
 
 
 #: The registry of agent methods: the only place that tells methods apart. Adding a method is
@@ -282,15 +297,11 @@ def builder_config_for(method: Method, base: GraphBuilderConfig | None = None) -
     return replace(base, view_selector="3dmem" if preset.memory == "snapshots" else "obsgraph")
 
 
-def make_retriever(config: AgentConfig, reasoner: Reasoner) -> HierarchicalRetriever | ThreeDMemRetriever:
-    """The retriever of ``config.method``: 3D-Mem's prefilter for the ``"prefilter"`` retrieval
-    (the reasoner must implement ``prefilter_classes``), ObsGraph's hierarchical retrieval
-    otherwise."""
-    if config.preset.retrieval == "prefilter":
-        if not isinstance(reasoner, ThreeDMemReasoner):
-            raise ConfigError(f"the {config.method} method needs a reasoner with prefilter_classes and choose_snapshot")
-        return ThreeDMemRetriever(reasoner, config.threedmem_retrieval)
-    return HierarchicalRetriever(reasoner, config.retrieval)
+def make_retriever(config: AgentConfig, reasoner: Reasoner) -> Retriever:
+    """The retriever of ``config.method``'s retrieval knob (:data:`RETRIEVERS`): 3D-Mem's
+    prefilter for ``"prefilter"`` (the reasoner must implement ``prefilter_classes``), ObsGraph's
+    hierarchical retrieval for ``"hierarchical"``."""
+    return RETRIEVERS[config.preset.retrieval](config, reasoner)
 
 
 @dataclass(frozen=True, slots=True)
@@ -359,17 +370,15 @@ class Agent:
         reasoner: Reasoner,
         detector: Detector,
         builder: GraphBuilder,
-        retriever: HierarchicalRetriever | ThreeDMemRetriever,
+        retriever: Retriever,
         segmenter: Segmenter | None = None,
         render_view: RenderView | None = None,
         accounting: Accounting | None = None,
     ) -> None:
         if not isinstance(config, AgentConfig):
             raise ConfigError(f"config must be an AgentConfig, got {type(config).__name__}")
-        wants_snapshots = config.preset.retrieval == "prefilter"
-        if wants_snapshots != isinstance(retriever, ThreeDMemRetriever):
-            expected = "ThreeDMemRetriever" if wants_snapshots else "HierarchicalRetriever"
-            raise ConfigError(f"method {config.method!r} needs a {expected}, got {type(retriever).__name__}")
+        if not isinstance(retriever, Retriever):
+            raise ConfigError(f"retriever must have a retrieve(task, graph) method, got {type(retriever).__name__}")
         self.config = config
         self._reasoner = reasoner
         self._detector = detector
@@ -658,7 +667,7 @@ class Agent:
         return ViewData(view, frame, labels)
 
     def _agent_room(
-        self, retrieval: Retrieval, graph: SceneGraph, agent_xy: NDArray[np.float64]
+        self, retrieval: RetrievalResult, graph: SceneGraph, agent_xy: NDArray[np.float64]
     ) -> RoomContext | None:
         segmentation = graph.room_segmentation
         index = self._builder.room_layer.room_at(agent_xy)
@@ -675,7 +684,7 @@ class Agent:
 
     def _option_set(
         self,
-        retrieval: Retrieval | SnapshotRetrieval,
+        retrieval: RetrievalResult,
         graph: SceneGraph,
         agent_xy: NDArray[np.float64],
         agent_yaw: float,
@@ -692,17 +701,16 @@ class Agent:
         rooms: tuple[NodeId, ...] = ()
         agent_room = None
         views: list[ViewData] = []
-        if isinstance(retrieval, Retrieval):
-            if self.config.offers_room_exploration:
-                rooms = retrieval.rooms
-                agent_room = self._agent_room(retrieval, graph, agent_xy)
-            if self.config.offers_view_refinement:
-                for view in retrieval.views:
-                    data = self._view_data(graph, view)
-                    if data is None:
-                        notes.append(f"{view} has no stored frame: not offered for refinement")
-                    else:
-                        views.append(data)
+        if self.config.offers_room_exploration:
+            rooms = retrieval.rooms
+            agent_room = self._agent_room(retrieval, graph, agent_xy)
+        if self.config.offers_view_refinement:
+            for view in retrieval.views:
+                data = self._view_data(graph, view)
+                if data is None:
+                    notes.append(f"{view} has no stored frame: not offered for refinement")
+                else:
+                    views.append(data)
         return build_option_set(frontiers, rooms, agent_room, views, grid, agent_xy, agent_yaw, self.config.options)
 
     def _previous_option_id(self, offered: Sequence[ExplorationOption]) -> str | None:
@@ -920,9 +928,9 @@ def _check_task(task: object, max_steps: object) -> None:
         raise ConfigError(f"max_steps must be a non-negative integer, got {max_steps!r}")
 
 
-def _retrieval_summary(retrieval: Retrieval | SnapshotRetrieval) -> RetrievalSummary:
+def _retrieval_summary(retrieval: RetrievalResult) -> RetrievalSummary:
     notes = tuple(e.text for e in retrieval.trace if not isinstance(e, QueryTrace) and hasattr(e, "text"))
-    rooms = retrieval.rooms if isinstance(retrieval, Retrieval) else ()
+    rooms = retrieval.rooms
     return RetrievalSummary(
         rooms=tuple(str(r) for r in rooms), classes=tuple(retrieval.classes),
         views=tuple(str(v) for v in retrieval.views), objects=tuple(str(o) for o in retrieval.objects), notes=notes,

@@ -105,6 +105,11 @@ class SnapshotRetrieval:
             raise FormatError(f"SnapshotRetrieval.n_llm_calls must be a non-negative integer, got {self.n_llm_calls!r}")
 
     @property
+    def rooms(self) -> tuple[NodeId, ...]:
+        """No rooms: 3D-Mem's memory has none (:class:`~obsgraph.retrieval.base.RetrievalResult`)."""
+        return ()
+
+    @property
     def objects(self) -> tuple[NodeId, ...]:
         """Every kept snapshot's kept objects, snapshot by snapshot."""
         return tuple(o for objects in self.snapshot_objects for o in objects)
