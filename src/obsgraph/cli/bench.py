@@ -72,6 +72,7 @@ from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.openai_client import OpenAIConfig
+from obsgraph.reasoning.priors import load_answer_prior
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
 
 class _Runner(Protocol):
@@ -129,7 +130,8 @@ def backend_identity(config: OpenAIConfig, reasoner: LLMReasoner) -> str:
 
 def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
     """The reasoner factory of ``args``, its LLM ledger (None offline) and a description; offline
-    text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``. For ``openai``,
+    text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``, and a blind offline
+    answer comes from the shipped development-house prior (:mod:`obsgraph.reasoning.priors`). For ``openai``,
     ``args.llm_deadline`` (when set) becomes :attr:`OpenAIConfig.deadline_s`."""
     if args.reasoner == "openai":
         from obsgraph.reasoning.openai_client import OpenAICompatibleClient
@@ -149,8 +151,10 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
 
         embed_texts = MiniLMTextEmbedder().embed_texts
 
+    prior = load_answer_prior()
+
     def offline(answerer: VisualAnswerer) -> Reasoner:
-        return OfflineReasoner(embed_texts, visual_answerer=answerer)
+        return OfflineReasoner(embed_texts, visual_answerer=answerer, answer_prior=prior)
 
     return offline, None, "offline"
 

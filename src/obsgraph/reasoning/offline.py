@@ -42,7 +42,9 @@ synonym groups (``couch`` → ``sofa``). Every ranking is stable: ties keep the 
   (:meth:`~obsgraph.reasoning.reasoner.VisualAnswerer.describe_goal`), as a VLM would read the
   picture, in every text match above.
 - ``check_termination``: stop iff the visual answerer gives an answer with confidence ≥
-  ``stop_confidence``. ``answer``: the visual answer, or ``unknown_answer``.
+  ``stop_confidence``. ``answer``: the visual answer, or ``unknown_answer``. Blind (a question,
+  evidence with no view and no object) it answers from its :class:`~obsgraph.reasoning.priors.AnswerPrior`
+  when it has one, as a blind LLM answers from world knowledge, else ``unknown_answer``.
 - ``choose_exploration`` and ``choose_snapshot`` (3D-Mem) score options by **one rule**, the same
   for every kind and every method (the embedded suite's "same brain", DESIGN §8):
 
@@ -83,6 +85,7 @@ from numpy.typing import NDArray
 
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.reasoning.priors import AnswerPrior
 from obsgraph.reasoning.reasoner import (
     Answer,
     ClassCandidates,
@@ -274,6 +277,9 @@ class OfflineReasoner:
         room_classifier: ``(view, room_types) -> RoomClassification``; needed by
             ``classify_room``.
         config: the rules' settings; defaults when None.
+        answer_prior: what a blind ``answer`` says (learned from development houses:
+            :func:`~obsgraph.reasoning.priors.load_answer_prior`); None answers
+            ``unknown_answer`` blind.
 
     See the module doc for the rules of each query.
     """
@@ -284,10 +290,14 @@ class OfflineReasoner:
         visual_answerer: VisualAnswerer | None = None,
         room_classifier: RoomClassifierFn | None = None,
         config: OfflineReasonerConfig | None = None,
+        answer_prior: AnswerPrior | None = None,
     ) -> None:
         if not callable(text_embedder):
             raise ConfigError(f"text_embedder must be callable, got {type(text_embedder).__name__}")
+        if answer_prior is not None and not isinstance(answer_prior, AnswerPrior):
+            raise ConfigError(f"answer_prior must be an AnswerPrior, got {type(answer_prior).__name__}")
         self.config = config or OfflineReasonerConfig()
+        self._prior = answer_prior
         self._embedder = text_embedder
         self._visual_answerer = visual_answerer
         self._room_classifier = room_classifier
@@ -511,7 +521,13 @@ class OfflineReasoner:
         return TerminationDecision(stop, visual.answer if stop else None, visual.confidence, visual.reason, trace)
 
     def answer(self, task: Task, evidence: Evidence) -> Answer:
-        """The visual answer, or ``unknown_answer`` when the visual answerer cannot tell."""
+        """The visual answer, or ``unknown_answer`` when the visual answerer cannot tell; blind,
+        the prior's answer when there is one (module doc)."""
+        if self._prior is not None and not task.is_search and not evidence.views and not evidence.objects:
+            guess = self._prior.answer(task.text)
+            if guess is not None:
+                return Answer(guess, "blind: the most frequent answer to this form of question",
+                              self._trace("answer", f"blind prior {guess!r}", 0))
         visual = self._see(task, evidence)
         text = visual.answer if visual.answer is not None else self.config.unknown_answer
         trace = self._trace("answer", f"visual answer {visual.answer!r} (confidence {visual.confidence:.2f})",
