@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import json
 import pickle
+import sys
 from functools import partial
 from pathlib import Path
 
@@ -109,3 +110,15 @@ def test_a_worker_builds_its_runner_once() -> None:
     rebuild = partial(_rebuild)
     assert run_house_in_worker(rebuild, "2") == 2 and run_house_in_worker(partial(_rebuild), "3") == 3
     assert parallel._WORKER_RUNNERS[pickle.dumps(rebuild)].ran == ["2", "3"]
+
+
+def test_ray_without_the_extra_names_it_and_bad_worker_counts_are_usage_errors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if not installed
+    assert main(["bench", "a-eqa", *CLI, "--ray", "--out", str(tmp_path / "a")]) == 1
+    assert "pip install 'obsgraph[ray]'" in capsys.readouterr().err
+    assert main(["bench", "a-eqa", *CLI, "--workers", "0", "--out", str(tmp_path / "b")]) == 2
+    assert "Workers.n" in capsys.readouterr().err
+    assert main(["bench", "a-eqa", *CLI, "--workers", "2", "--ray", "--out", str(tmp_path / "c")]) == 2
+    assert "not both" in capsys.readouterr().err

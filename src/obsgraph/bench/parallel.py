@@ -145,7 +145,7 @@ def _run_on_ray(houses: Sequence[str], workers: Workers, rebuild: Callable[[], H
     try:
         import ray
     except ImportError as exc:
-        raise BackendUnavailable("Ray runs need the ray extra: pip install 'obsgraph[ray]'") from exc
+        raise BackendUnavailable("Ray", "ray", "--ray runs each house as a Ray task") from exc
     if not ray.is_initialized():
         if workers.ray == RAY_LOCAL:
             ray.init(include_dashboard=False, log_to_driver=False)
