@@ -37,7 +37,7 @@ from obsgraph.exploration.options import (
     resolve_choice,
 )
 from obsgraph.exploration.room_exploration import room_exploration_targets
-from obsgraph.exploration.segmentation import OracleSegmenter
+from obsgraph.perception.segmentation import OracleSegmenter
 
 AGENT_XY = (1.05, 2.05)
 INTRINSICS = Intrinsics.from_hfov(160, 120, 90.0)

@@ -23,7 +23,7 @@ from obsgraph.core import (
 )
 from obsgraph.exploration.occupancy import OccupancyConfig, OccupancyGrid, OccupancyGridState
 from obsgraph.exploration.refinement import RefinementConfig, estimate_region, refinement_target
-from obsgraph.exploration.segmentation import (
+from obsgraph.perception.segmentation import (
     OracleSegmenter,
     OracleSegmenterConfig,
     SamSegmenter,

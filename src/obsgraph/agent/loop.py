@@ -108,7 +108,7 @@ from obsgraph.exploration.options import (
     resolve_choice,
 )
 from obsgraph.exploration.room_exploration import room_exploration_targets, room_mask_on_grid
-from obsgraph.exploration.segmentation import Segmenter
+from obsgraph.core.segmentation import Segmenter
 from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.perception.base import Detector

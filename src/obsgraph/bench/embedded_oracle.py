@@ -12,7 +12,7 @@
   (:class:`~obsgraph.perception.rooms.OracleRoomClassifier`) reads each detected instance's
   ground-truth room type, more than the pixels show (an object seen through a doorway still gets
   its true room): kept for ablation, reported beside the default;
-- the **segmenter** of view refinement: :class:`~obsgraph.exploration.segmentation.OracleSegmenter`
+- the **segmenter** of view refinement: :class:`~obsgraph.perception.segmentation.OracleSegmenter`
   over the instance labels, with each object's colour as an attribute phrase;
 - the **free space** of the room segmentation when a graph is built from an embedded tour
   (:func:`house_free_space`): the floor the walls leave free, read from the house;
@@ -46,7 +46,7 @@ from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.embedded.questions import EmbeddedQuestion
 from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
-from obsgraph.exploration.segmentation import OracleSegmenter, OracleSegmenterConfig
+from obsgraph.perception.segmentation import OracleSegmenter, OracleSegmenterConfig
 from obsgraph.graph.builder import FreeSpaceMap, RoomClassifierFn, RoomQuery
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.oracle import OracleConfig, OracleDetector

@@ -50,7 +50,7 @@ from obsgraph.exploration.room_exploration import (
     geodesic_distance_field,
     project_targets_onto_view,
 )
-from obsgraph.exploration.segmentation import Segmenter
+from obsgraph.core.segmentation import Segmenter
 
 __all__ = [
     "EXPLORATION_KINDS",

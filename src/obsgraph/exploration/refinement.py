@@ -1,7 +1,7 @@
 """View refinement (paper §3.3, DESIGN §6): from a region of a retrieved view to a better viewpoint.
 
 The VLM picks a retrieved view, describes its task-relevant region and a strategy; a
-:class:`~obsgraph.exploration.segmentation.Segmenter` gives the region's mask; one preset
+:class:`~obsgraph.perception.segmentation.Segmenter` gives the region's mask; one preset
 function per strategy turns mask + view into a navigable target pose (:func:`refinement_target`).
 All of it is pure: no state, no randomness.
 

@@ -5,9 +5,10 @@ region ("the knobs of the stove"); a :class:`Segmenter` turns that description i
 the view, from which :func:`~obsgraph.exploration.refinement.refinement_target` computes where
 to go.
 
-The protocol lives here rather than in :mod:`obsgraph.perception` because exploration may import
-only ``core`` and ``graph`` (DESIGN §2); the backends sit beside it and keep their heavy imports
-inside their constructors.
+The :class:`~obsgraph.core.segmentation.Segmenter` protocol and its result live in ``core``,
+because exploration, which calls a segmenter, may import only ``core`` and ``graph`` (DESIGN §2);
+they are re-exported here beside the backends, which keep their heavy imports inside their
+constructors.
 
 Two implementations:
 
@@ -39,13 +40,14 @@ from __future__ import annotations
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
+from obsgraph.core.segmentation import SegmentationResult, Segmenter
 from obsgraph.core.weights import SAM_WEIGHTS_HINT, WEIGHTS_LOAD_ERRORS, YOLO_WORLD_WEIGHTS_HINT, get_weights_file
 
 __all__ = [
@@ -59,55 +61,6 @@ __all__ = [
 ]
 
 _WORD = re.compile(r"[a-z0-9]+")
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class SegmentationResult:
-    """The mask a :class:`Segmenter` found for a description.
-
-    Attributes:
-        mask: ``(H, W)`` bool mask of the region in the image, or None when nothing matched.
-            Read-only.
-        score: confidence in ``[0, 1]`` (the oracle: 1 with a mask, 0 without).
-        label: what the description was resolved to (the oracle's label, the backend's prompt),
-            or None.
-        instance_id: the ground-truth instance of the mask (oracle only), or None.
-    """
-
-    mask: NDArray[np.bool_] | None
-    score: float
-    label: str | None = None
-    instance_id: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.mask is not None:
-            mask = np.array(self.mask)
-            if mask.ndim != 2 or mask.dtype != np.bool_:
-                raise FormatError(f"a segmentation mask must be a 2-D bool array, got {mask.dtype} {mask.shape}")
-            mask.setflags(write=False)
-            object.__setattr__(self, "mask", mask)
-        if isinstance(self.score, bool) or not isinstance(self.score, (int, float)) or not 0.0 <= self.score <= 1.0:
-            raise FormatError(f"a segmentation score must be in [0, 1], got {self.score!r}")
-
-    @property
-    def has_mask(self) -> bool:
-        """Whether a region was found."""
-        return self.mask is not None
-
-
-@runtime_checkable
-class Segmenter(Protocol):
-    """Turns a description of a region of an image into its mask."""
-
-    def segment(
-        self, image_rgb: NDArray[np.uint8], description: str, *, instance_ids: NDArray[np.integer] | None = None
-    ) -> SegmentationResult:
-        """The mask of the region ``description`` names in the ``(H, W, 3)`` uint8 ``image_rgb``.
-
-        ``instance_ids`` is the image's ``(H, W)`` ground-truth instance-id buffer, when the
-        data has one (oracle segmenters need it; model backends ignore it).
-        """
-        ...
 
 
 def description_words(text: str) -> tuple[str, ...]:
