@@ -115,7 +115,10 @@ MAX_VOXEL_SIZE_M = 0.5
 class ObjectLayerConfig:
     """Parameters of the object layer.
 
-    The defaults are 3D-Mem's (3dmem.md §1.3), except ``dbscan_cell_m`` (ours; 0 gives 3D-Mem's behaviour) and the depth range (3D-Mem takes Habitat's depth, which its sensor clips at 10 m).
+    The defaults are 3D-Mem's (3dmem.md §1.3), except ``dbscan_cell_m`` (ours; 0 gives 3D-Mem's
+    behaviour), the cleanup's ``merge_radius_m`` and stacked-fragment rule (ours; ``merge_radius_m =
+    overlap_radius_m`` and ``merge_stack_gap_m = 0`` give 3D-Mem's) and the depth range (3D-Mem
+    takes Habitat's depth, which its sensor clips at 10 m).
 
     Attributes:
         voxel_size_m: voxel edge of the stored point clouds (3D-Mem: 0.01 m, for 1280² frames
@@ -1088,7 +1091,9 @@ class ObjectLayer:
         entries = []
         for a, b in zip(first.tolist(), second.tolist()):
             overlapped = False
-            for near, far in ((live[a], live[b]), (live[b], live[a])):
+            # No point lies within merge_radius_m of the other's across a wider vertical gap.
+            close = _vertical_gap(live[a], live[b]) < config.merge_radius_m
+            for near, far in ((live[a], live[b]), (live[b], live[a])) if close else ():
                 ratio = near.overlap_of(far.points, config.merge_radius_m)
                 if ratio > config.merge_overlap:
                     entries.append((0, -ratio, near.index, far.index))
@@ -1277,14 +1282,18 @@ def _denoise_groups(
     return ((cell_best == -1) | (labels == cell_best))[inverse]
 
 
+def _vertical_gap(a: _Object, b: _Object) -> float:
+    """The gap between the two boxes along z (negative when they overlap in z)."""
+    return float(max(a.bbox_min[2] - b.bbox_max[2], b.bbox_min[2] - a.bbox_max[2]))
+
+
 def _stacked_footprint(a: _Object, b: _Object, config: ObjectLayerConfig) -> float:
     """For two objects of one majority label whose boxes are at most ``merge_stack_gap_m``
     apart vertically, the fraction of the smaller x–y footprint inside the larger (boxes grown
     by ``box_expand_m``); 0 otherwise (``ObjectLayerConfig.merge_stack_gap_m``)."""
     if config.merge_stack_gap_m <= 0 or a.ranked_votes()[0][0] != b.ranked_votes()[0][0]:
         return 0.0
-    gap = max(a.bbox_min[2] - b.bbox_max[2], b.bbox_min[2] - a.bbox_max[2])
-    if gap > config.merge_stack_gap_m:
+    if _vertical_gap(a, b) > config.merge_stack_gap_m:
         return 0.0
     grow = config.box_expand_m
     side = [np.maximum(o.bbox_max[:2] - o.bbox_min[:2] + 2 * grow, 1e-9) for o in (a, b)]
