@@ -606,6 +606,7 @@ class AEQARunner:
         self.store = _Store(out)
         self._make_reasoner = make_reasoner
         self._ledger = ledger
+        self._houses: dict[int, tuple[House, tuple[EmbeddedQuestion, ...], tuple[AEQAEpisodeSpec, ...]]] = {}
 
     def __repr__(self) -> str:
         return f"AEQARunner({self.store.results.root}, methods={list(self.config.methods)})"
@@ -646,13 +647,20 @@ class AEQARunner:
         return len(pending)
 
     def _pending(self, seed: int) -> tuple[House, tuple[EmbeddedQuestion, ...], list[tuple[AEQAEpisodeSpec, Method]]]:
-        suite = self.config.suite
-        house = generate_house(seed, suite.house_config)
-        nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy, suite.env_config.navigation)
-        questions = aeqa_questions(house, self.config)
-        specs = aeqa_episodes(house, nav, questions, self.config)
+        house, questions, specs = self._episodes(seed)
         return house, questions, [(s, m) for s in specs for m in self.config.methods
                                   if not self.store.has(m, s.question.question_id)]
+
+    def _episodes(self, seed: int) -> tuple[House, tuple[EmbeddedQuestion, ...], tuple[AEQAEpisodeSpec, ...]]:
+        """A house, its questions and episodes, made once per runner (counting what is pending
+        and running the house both need them)."""
+        if seed not in self._houses:
+            suite = self.config.suite
+            house = generate_house(seed, suite.house_config)
+            nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy, suite.env_config.navigation)
+            questions = aeqa_questions(house, self.config)
+            self._houses[seed] = (house, questions, tuple(aeqa_episodes(house, nav, questions, self.config)))
+        return self._houses[seed]
 
     def results(self) -> dict[str, tuple[AEQAResult, ...]]:
         """The stored results by method, in table order."""

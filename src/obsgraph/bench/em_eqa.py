@@ -407,6 +407,8 @@ class EMEQARunner:
         self._make_reasoner = make_reasoner
         self._build_graph = build_graph
         self._ledger = ledger
+        self._scenes: dict[str, _Scene] = {}
+        self._questions: list[EQAQuestion] | None = None
 
     def __repr__(self) -> str:
         return f"EMEQARunner({self.store.root}, methods={[m.name for m in self.config.methods]})"
@@ -462,6 +464,12 @@ class EMEQARunner:
         return list(dict.fromkeys(q.episode_history for q in self._openeqa_questions()))
 
     def _scene(self, scene_id: str) -> _Scene:
+        """A scene, made once per runner (counting what is pending and running it both need it)."""
+        if scene_id not in self._scenes:
+            self._scenes[scene_id] = self._make_scene(scene_id)
+        return self._scenes[scene_id]
+
+    def _make_scene(self, scene_id: str) -> _Scene:
         if self.config.suite == EMBEDDED_SUITE:
             suite = self.config.embedded
             house = generate_house(int(scene_id), suite.house_config)
@@ -481,10 +489,13 @@ class EMEQARunner:
         return _Scene(scene_id, items, lambda: open_episode(folder), None, lambda memory: None)
 
     def _openeqa_questions(self) -> list[EQAQuestion]:
-        questions_file = Path(str(self.config.openeqa_root)) / "open-eqa-v0.json"
-        if not questions_file.is_file():
-            raise FormatError(f"{questions_file.parent} is not OpenEQA's data folder: no open-eqa-v0.json")
-        return load_openeqa_questions(questions_file)[: self.config.max_questions]
+        """OpenEQA's questions, read once per runner."""
+        if self._questions is None:
+            questions_file = Path(str(self.config.openeqa_root)) / "open-eqa-v0.json"
+            if not questions_file.is_file():
+                raise FormatError(f"{questions_file.parent} is not OpenEQA's data folder: no open-eqa-v0.json")
+            self._questions = load_openeqa_questions(questions_file)[: self.config.max_questions]
+        return self._questions
 
     # -- one scene --
 
