@@ -146,7 +146,7 @@ class AgentPreset:
     """What a method is, as the knobs of one agent (module docstring).
 
     Attributes:
-        description: one line for tables and ``--help``.
+        description: a few words for ``--help`` (the bench commands list every method with it).
         memory: ``"views"`` (ObsGraph's view layer) or ``"snapshots"`` (3D-Mem's snapshot
             memory), the builder's view selector (:func:`builder_config_for`).
         retrieval: a name in :data:`RETRIEVERS`: ``"hierarchical"`` (rooms → classes → views
@@ -195,12 +195,12 @@ RETRIEVERS: dict[str, Callable[[AgentConfig, Reasoner], Retriever]] = {
 #: The registry of agent methods: the only place that tells methods apart. Adding a method is
 #: one entry here (or :func:`register_agent_method`).
 AGENT_PRESETS: dict[str, AgentPreset] = {
-    "obsgraph": AgentPreset("ObsGraph: rooms, views, crops; frontier, room exploration and view refinement"),
-    "3dmem": AgentPreset("3D-Mem: snapshots, prefilter, one snapshot-or-frontier choice", memory="snapshots",
+    "obsgraph": AgentPreset("rooms, views and crops; frontiers, room exploration, view refinement"),
+    "3dmem": AgentPreset("3D-Mem's snapshots, prefilter and snapshot-or-frontier choice", memory="snapshots",
                          retrieval="prefilter", room_exploration=False, view_refinement=False,
                          policy="snapshot_or_frontier", crops="searches"),
-    "E1": AgentPreset("ablation E1: ObsGraph without room exploration", room_exploration=False),
-    "E2": AgentPreset("ablation E2: ObsGraph without view refinement", view_refinement=False),
+    "E1": AgentPreset("ObsGraph without room exploration", room_exploration=False),
+    "E2": AgentPreset("ObsGraph without view refinement", view_refinement=False),
 }
 
 

@@ -209,7 +209,8 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
     defaults = ActiveSuiteConfig()
     parser.add_argument("--suite", choices=["embedded"], default="embedded", help="the generated houses")
     parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
-                        help="agent methods: obsgraph, 3dmem, E1, E2, or all (default)")
+                        help="agent methods, or all (default): " + "; ".join(
+                            f"{name}: {preset.description}" for name, preset in AGENT_PRESETS.items()))
     parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(parser, defaults, "rig")
     parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
