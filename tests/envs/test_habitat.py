@@ -1,4 +1,5 @@
-"""The Habitat adapter against a small fake ``habitat_sim`` (tests/envs/fake_habitat_sim/).
+"""The Habitat adapter against a small fake ``habitat_sim`` (tests/envs/fake_habitat_sim/, imported
+by the ``fake_habitat_sim`` fixture of tests/envs/conftest.py), on its floor scenes.
 
 The fake renders an infinite floor at the navmesh height in Habitat's conventions (y up, OpenGL
 cameras) and navigates over rectangles, so the expectations below are computed by hand in our
@@ -8,7 +9,6 @@ onto z = floor height, moves of at most 1 m along the path.
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import sys
@@ -51,7 +51,6 @@ from obsgraph.envs.habitat import (
     yaw_from_habitat_rotation,
 )
 
-FAKE_ROOT = Path(__file__).resolve().parent / "fake_habitat_sim"
 SCENE_ID = "00800-TEEsavR23oF"
 FLOOR_Y = 0.25
 #: Odd sizes put a pixel centre on the optical axis: (32, 24) at cx = 32.5, cy = 24.5.
@@ -63,20 +62,6 @@ NAVMESH = {"floor_y": FLOOR_Y, "rectangles": [[0.0, -2.0, 4.5, 0.0], [4.0, -8.0,
 #: y [0, 3]; an unannotated id 9 at x >= 3; the floor (id 1) elsewhere.
 SCENE = {"floor_y": FLOOR_Y, "patches": [[0, -3, 3, 0, 2], [3, -100, 100, 100, 9], [-100, -100, 100, 100, 1]]}
 SEMANTIC_TXT = 'HM3D Semantic Annotations\n1,AABBCC,"floor",0\n2,DDEEFF,"rug",0\n'
-
-
-@pytest.fixture
-def fake_habitat_sim(monkeypatch: pytest.MonkeyPatch) -> Iterator[ModuleType]:
-    """The fake package imported as ``habitat_sim`` (and forgotten afterwards)."""
-    names = ("habitat_sim", "habitat_sim.agent")
-    for name in names:
-        monkeypatch.delitem(sys.modules, name, raising=False)
-    monkeypatch.syspath_prepend(str(FAKE_ROOT))
-    module = importlib.import_module("habitat_sim")
-    assert Path(module.__file__).is_relative_to(FAKE_ROOT)
-    yield module
-    for name in names:
-        sys.modules.pop(name, None)
 
 
 def _write_scene(root: Path, semantic: bool = True) -> Path:
