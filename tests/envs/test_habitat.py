@@ -333,6 +333,13 @@ def test_targets_on_another_island_are_unreachable(env: HabitatEnv) -> None:
     assert env.geodesic_distance(np.array([1.0, 1.0]), np.array([11.0, 1.0])) == math.inf
 
 
+def test_path_finder_bounds_are_the_rectangles_extent(env: HabitatEnv) -> None:
+    lower, upper = env.simulator.pathfinder.get_bounds()
+    assert lower.dtype == upper.dtype == np.float32 and lower.shape == upper.shape == (3,)
+    np.testing.assert_allclose(lower, [0.0, FLOOR_Y, -8.0])  # habitat x-z: A, B and C span x [0, 12], z [-8, 0]
+    np.testing.assert_allclose(upper, [12.0, FLOOR_Y, 0.0])
+
+
 def test_navigability_queries_keep_the_input_shape(env: HabitatEnv) -> None:
     env.reset(_start(1.0, 1.0, 0.0))
     xy = np.array([[[1.0, 1.0], [1.0, 3.0]], [[11.0, 1.0], [np.nan, 1.0]]])
