@@ -1,2 +1,34 @@
 """Shared test configuration: this folder is on the import path, so test modules can share
-helpers such as :mod:`rigid_cases`."""
+helpers such as :mod:`rigid_cases`; the fake ``habitat_sim`` package (tests/envs/fake_habitat_sim/,
+a stand-in that also serves embedded houses) as a fixture for the environment and benchmark tests."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+#: The folder holding the fake ``habitat_sim`` package.
+FAKE_HABITAT_ROOT = Path(__file__).resolve().parent / "envs" / "fake_habitat_sim"
+
+
+def _habitat_sim_modules() -> list[str]:
+    return [name for name in sys.modules if name == "habitat_sim" or name.startswith("habitat_sim.")]
+
+
+@pytest.fixture
+def fake_habitat_sim(monkeypatch: pytest.MonkeyPatch) -> Iterator[ModuleType]:
+    """The fake package imported as ``habitat_sim`` (its submodules, ``habitat_sim.standin`` among
+    them, importable too), forgotten afterwards."""
+    for name in _habitat_sim_modules():
+        monkeypatch.delitem(sys.modules, name, raising=False)
+    monkeypatch.syspath_prepend(str(FAKE_HABITAT_ROOT))
+    module = importlib.import_module("habitat_sim")
+    assert Path(module.__file__).is_relative_to(FAKE_HABITAT_ROOT)
+    yield module
+    for name in _habitat_sim_modules():
+        sys.modules.pop(name, None)

@@ -309,3 +309,32 @@ def test_sensor_states_given_explicitly_render_that_pose(
     with pytest.raises(KeyError, match="no sensor"):
         state.sensor_states = {"thermal_sensor": fake_habitat_sim.SixDOFPose(position, rotation.tolist())}
         agent.set_state(state, infer_sensor_states=False)
+
+
+# -- what the agent loop needs of HabitatEnv ---------------------------------------------------
+def test_render_pose_renders_any_camera_pose_without_moving_the_agent(env: HabitatEnv,
+                                                                      embedded: EmbeddedEnv) -> None:
+    start = _start(embedded)
+    env.reset(start)
+    embedded.reset(start)
+    before = env.agent_pose.matrix.copy()
+    pose = camera_pose_from_yaw_pitch([*(start.translation[:2] + [0.3, -0.2]), 1.1], 2.1, math.radians(-20.0))
+    ours, theirs = env.render_pose(pose), embedded.render_pose(pose)
+    np.testing.assert_allclose(ours.world_T_cam.matrix, pose.matrix, atol=1e-9)
+    np.testing.assert_allclose(ours.depth, theirs.depth, atol=1e-4)
+    assert np.mean(ours.instance_ids == theirs.instance_ids) >= 0.99
+    assert np.abs(ours.rgb.astype(int) - theirs.rgb.astype(int)).mean() < 2.0
+    np.testing.assert_array_equal(env.agent_pose.matrix, before)
+    # the next step's views are the rig's again, not the explicit pose
+    forward = env.observe()[-1]
+    np.testing.assert_allclose(forward.world_T_cam.matrix, embedded.observe()[-1].world_T_cam.matrix, atol=1e-5)
+    with pytest.raises(ConfigError, match="intrinsics"):
+        env.render_pose(pose, RigConfig(width=32, height=24).intrinsics)
+
+
+def test_scene_bounds_cover_the_navigable_floor(env: HabitatEnv, nav: NavGrid) -> None:
+    xmin, ymin, xmax, ymax = env.scene_bounds_xy
+    free = nav.cell_to_world(np.argwhere(nav.free_mask))
+    assert xmin < xmax and ymin < ymax
+    assert (free[:, 0] >= xmin - CELL_M).all() and (free[:, 0] <= xmax + CELL_M).all()
+    assert (free[:, 1] >= ymin - CELL_M).all() and (free[:, 1] <= ymax + CELL_M).all()

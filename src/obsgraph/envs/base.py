@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from obsgraph.core.actions import Action, MoveTo, Stop
 from obsgraph.core.errors import FormatError, NavigationError
-from obsgraph.core.geometry import Pose
+from obsgraph.core.geometry import Intrinsics, Pose
 from obsgraph.core.observation import Observation
 
 __all__ = ["Environment", "StepResult", "parse_action"]
@@ -35,7 +35,15 @@ class StepResult:
 
 @runtime_checkable
 class Environment(Protocol):
-    """A world the agent observes and moves in, in DESIGN §3 conventions."""
+    """A world the agent observes and moves in, in DESIGN §3 conventions.
+
+    What the agent loop and the benchmark runners need of any world (the embedded house,
+    habitat-sim): episodes (:meth:`reset`, :meth:`step`), where the agent is, navigability and
+    geodesics (for moves and for metrics), the extent of the scene (the occupancy map's bounds)
+    and rendering of an arbitrary camera pose (frontier pictures, goal images). Ground truth that
+    only a metric may read (objects, rooms, answers) is not part of it: benchmarks get it from
+    their suite, never through the agent's environment.
+    """
 
     def reset(self, start: Pose | None = None) -> tuple[Observation, ...]:
         """Start an episode at ``start`` (the default start when None); return the first views."""
@@ -50,6 +58,15 @@ class Environment(Protocol):
     @property
     def path_length_m(self) -> float:
         """Total metres walked since :meth:`reset`."""
+
+    @property
+    def scene_bounds_xy(self) -> tuple[float, float, float, float]:
+        """The scene's floor extent ``(xmin, ymin, xmax, ymax)`` in world metres (the agent's maps
+        cover it)."""
+
+    def render_pose(self, world_T_cam: Pose, intrinsics: Intrinsics | None = None) -> Observation:
+        """Render a camera pose (``intrinsics`` None: the rig's) as the next frame of the episode,
+        without moving the agent."""
 
     def is_navigable(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Whether each ``(..., 2)`` world position is navigable."""

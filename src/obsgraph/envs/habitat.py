@@ -60,11 +60,11 @@ from obsgraph.core.errors import (
     TargetNotNavigable,
     TargetUnreachable,
 )
-from obsgraph.core.geometry import Pose, heading_of, is_base_pose
+from obsgraph.core.geometry import Intrinsics, Pose, heading_of, is_base_pose
 from obsgraph.core.observation import Observation
 from obsgraph.envs.base import StepResult, parse_action
 from obsgraph.envs.embedded.env import RigConfig
-from obsgraph.envs.recorded.openeqa import WORLD_R_HABITAT, world_T_cam_from_habitat
+from obsgraph.envs.recorded.openeqa import CV_R_GL, WORLD_R_HABITAT, world_T_cam_from_habitat
 
 __all__ = [
     "HM3D_SCENE_DATASET_CONFIG_NAME",
@@ -418,6 +418,14 @@ class HabitatEnv:
         return self._step_counter
 
     @property
+    def scene_bounds_xy(self) -> tuple[float, float, float, float]:
+        """The navmesh's extent on our floor plane ``(xmin, ymin, xmax, ymax)`` (metres, every
+        floor), from ``pathfinder.get_bounds()``."""
+        lower, upper = (world_from_habitat(np.asarray(b, dtype=np.float64)) for b in self._pathfinder.get_bounds())
+        low, high = np.minimum(lower, upper), np.maximum(lower, upper)
+        return float(low[0]), float(low[1]), float(high[0]), float(high[1])
+
+    @property
     def simulator(self) -> Any:
         """The underlying ``habitat_sim.Simulator`` (Habitat conventions: y up, OpenGL cameras)."""
         return self._sim
@@ -469,11 +477,15 @@ class HabitatEnv:
         habitat_T_glcam = np.eye(4)
         habitat_T_glcam[:3, :3] = Rotation.from_quat(_quaternion_xyzw(sensor.rotation)).as_matrix()
         habitat_T_glcam[:3, 3] = np.asarray(sensor.position, dtype=np.float64)
+        return self._frame(frames, world_T_cam_from_habitat(habitat_T_glcam))
+
+    def _frame(self, frames: dict[str, Any], world_T_cam: Pose) -> Observation:
+        """The sensors' ``frames`` taken at ``world_T_cam`` as the next :class:`Observation`."""
         instance_ids = self._instance_ids(frames[_SEMANTIC_SENSOR]) if self.has_semantic_sensor else None
         observation = Observation(
             rgb=np.ascontiguousarray(np.asarray(frames[_COLOR_SENSOR])[..., :3], dtype=np.uint8),
             depth=np.asarray(frames[_DEPTH_SENSOR], dtype=np.float32),
-            world_T_cam=world_T_cam_from_habitat(habitat_T_glcam),
+            world_T_cam=world_T_cam,
             intrinsics=self.config.rig.intrinsics,
             time_s=self._step_counter * self.config.step_duration_s,
             frame_index=self._frame_counter,
@@ -481,6 +493,32 @@ class HabitatEnv:
         )
         self._frame_counter += 1
         return observation
+
+    def render_pose(self, world_T_cam: Pose, intrinsics: Intrinsics | None = None) -> Observation:
+        """Render the rig's sensors at the camera pose ``world_T_cam`` (ours, DESIGN §3) as the next
+        frame, without moving the agent: the sensors are placed there explicitly
+        (``set_state(..., infer_sensor_states=False)``) and return to the rig at the next view.
+
+        Raises:
+            ConfigError: ``intrinsics`` differ from the rig's (habitat-sim's sensors have one
+                resolution and field of view, set when the simulator is made).
+        """
+        rig_k = self.config.rig.intrinsics
+        if intrinsics is not None and intrinsics != rig_k:
+            raise ConfigError(f"HabitatEnv renders with the rig's intrinsics {rig_k}, not {intrinsics}")
+        habitat_T_world = np.eye(4)
+        habitat_T_world[:3, :3] = WORLD_R_HABITAT.T
+        cvcam_T_glcam = np.eye(4)
+        cvcam_T_glcam[:3, :3] = CV_R_GL.T
+        habitat_T_glcam = habitat_T_world @ world_T_cam.matrix @ cvcam_T_glcam
+        hs = self._habitat_sim
+        state = self._agent_state(self._yaw)
+        rotation = Rotation.from_matrix(habitat_T_glcam[:3, :3]).as_quat().tolist()
+        position = habitat_T_glcam[:3, 3].astype(np.float32)
+        uuids = [_COLOR_SENSOR, _DEPTH_SENSOR] + ([_SEMANTIC_SENSOR] if self.has_semantic_sensor else [])
+        state.sensor_states = {uuid: hs.agent.SixDOFPose(position=position, rotation=rotation) for uuid in uuids}
+        self._agent.set_state(state, reset_sensors=False, infer_sensor_states=False)
+        return self._frame(self._sim.get_sensor_observations(), world_T_cam)
 
     def default_start(self) -> Pose:
         """A deterministic start: the seeded pathfinder's first random navigable point, facing our +x."""

@@ -173,6 +173,12 @@ class EmbeddedEnv:
         """Number of :class:`MoveTo` actions carried out since :meth:`reset`."""
         return self._step_counter
 
+    @property
+    def scene_bounds_xy(self) -> tuple[float, float, float, float]:
+        """The house's outer bounds ``(xmin, ymin, xmax, ymax)`` (metres)."""
+        xmin, ymin, xmax, ymax = (float(v) for v in self.house.bounds_xy)
+        return xmin, ymin, xmax, ymax
+
     def is_navigable(self, xy: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Whether each ``(..., 2)`` world position is navigable."""
         return self.nav.is_navigable(np.asarray(xy, dtype=np.float64))
