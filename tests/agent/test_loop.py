@@ -18,7 +18,7 @@ from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
-from obsgraph.envs.embedded.questions import exact_match, generate_questions
+from obsgraph.envs.embedded.questions import exact_answer_match, exact_match, generate_questions
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.builder import GraphBuilder, GraphBuilderConfig
 from obsgraph.perception.embedders import ColorHistogramEmbedder
@@ -345,7 +345,8 @@ def test_longest_alternation_hand_examples():
 def test_no_frontier_ping_pong_where_it_used_to_happen(method):
     """A-EQA house 1000, "Where is the fridge?": 3D-Mem used to alternate between F0 and F2 for 48
     steps. With one persistence rule for every method no choice alternates for more than 3 steps."""
-    from obsgraph.bench.active import AEQAConfig, ActiveSuiteConfig, aeqa_episodes, aeqa_questions, make_embedded_agent
+    from obsgraph.bench.active import ActiveSuiteConfig, make_agent as make_scene_agent
+    from obsgraph.bench.aeqa import AEQAConfig, aeqa_episodes, aeqa_questions
     from obsgraph.cli.demo import HashedWordEmbedder
     from obsgraph.envs.embedded.navigation import NavGrid
 
@@ -353,18 +354,18 @@ def test_no_frontier_ping_pong_where_it_used_to_happen(method):
     house = generate_house(1000, config.suite.house_config)
     nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy, config.suite.env_config.navigation)
     questions = aeqa_questions(house, config)
-    spec = next(s for s in aeqa_episodes(house, nav, questions, config) if s.question.text == "Where is the fridge?")
+    spec = next(s for s in aeqa_episodes(house, nav, questions, config) if s.text == "Where is the fridge?")
     with EmbeddedEnv(house, config.suite.env_config) as env:
         perception = embedded_perception(house, questions, config.suite.perception_config)
         reasoner = OfflineReasoner(HashedWordEmbedder(), perception.visual_answerer)
-        agent = make_embedded_agent(env, method, 50, reasoner, perception)
-        agent.reset(Task("eqa", spec.question.text), house.bounds_xy, 50)
+        agent = make_scene_agent(env, method, 50, reasoner, perception)
+        agent.reset(Task("eqa", spec.text), house.bounds_xy, 50)
         from obsgraph.bench.episode import continue_episode
 
         result = continue_episode(env, agent, env.reset(spec.start_pose), 50)
     frontiers = [s.choice.option_id for s in result.trace.steps if s.choice is not None and s.choice.kind == "frontier"]
     assert frontiers and _longest_alternation(frontiers) <= 3, frontiers
-    assert result.trace.stopped_by != "budget" and exact_match(result.trace.answer, spec.question)
+    assert result.trace.stopped_by != "budget" and exact_answer_match(result.trace.answer, spec.answer, spec.extra_answers)
 
 
 def test_3dmem_without_frontiers_still_chooses_among_its_snapshots(world):
@@ -388,7 +389,8 @@ def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
     """Adding a method touches one registry line: here "frontiers", ObsGraph's memory and
     retrieval exploring by frontiers only, runs an A-EQA episode like any built-in method."""
     from obsgraph.agent.loop import AGENT_PRESETS, AgentPreset, register_agent_method
-    from obsgraph.bench.active import ActiveSuiteConfig, AEQAConfig, AEQARunner
+    from obsgraph.bench.active import ActiveSuiteConfig
+    from obsgraph.bench.aeqa import AEQAConfig, AEQARunner
     from obsgraph.cli.demo import HashedWordEmbedder
     from obsgraph.reasoning.offline import OfflineReasoner
 

@@ -14,25 +14,24 @@ import pytest
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import EpisodeTrace
 from obsgraph.bench.episode import continue_episode
-from obsgraph.bench.active import (
-    MIN_GOAL_IMAGE_FRACTION,
+from obsgraph.bench.active import ActiveSuiteConfig, goal_view_points, make_agent, nearest_goal_distance_m
+from obsgraph.bench.aeqa import (
     AEQAConfig,
     AEQAResult,
     AEQARunner,
-    ActiveSuiteConfig,
+    aeqa_episodes,
+    aeqa_questions,
+    format_aeqa_table,
+    summarise_aeqa,
+)
+from obsgraph.bench.goat import (
+    MIN_GOAL_IMAGE_FRACTION,
     GOATConfig,
     GOATRunner,
     GOATSubtaskResult,
     GoalOracleAnswerer,
-    aeqa_episodes,
-    aeqa_questions,
-    format_aeqa_table,
     format_goat_table,
-    goal_view_points,
     goat_episode,
-    make_embedded_agent,
-    nearest_goal_distance_m,
-    summarise_aeqa,
     summarise_goat,
 )
 from obsgraph.bench.embedded_oracle import embedded_perception
@@ -98,16 +97,20 @@ def test_aeqa_starts_away_from_the_evidence_with_a_positive_reference(house) -> 
     config = AEQAConfig(suite=SUITE, questions_per_house=4)
     questions = aeqa_questions(house, config)
     specs = aeqa_episodes(house, nav, questions, config)
-    assert specs and specs == aeqa_episodes(house, nav, questions, config)
-    assert [s.question for s in specs] == [q for q in questions if q.evidence]
+    again = aeqa_episodes(house, nav, questions, config)
+    assert specs and [(s.question_id, s.start_xy, s.reference_path_length_m) for s in specs] == [
+        (s.question_id, s.start_xy, s.reference_path_length_m) for s in again]
+    by_id = {q.question_id: q for q in questions}
+    assert [by_id[s.question_id] for s in specs] == [q for q in questions if q.evidence]
     for spec in specs:
-        assert spec.question.evidence
+        question = by_id[spec.question_id]
+        assert (spec.text, spec.answer, spec.scene) == (question.text, question.answer, str(house.seed))
         start = np.array(spec.start_xy)
         assert nav.is_navigable(start)
-        evidence_rooms = {house.get_object(i).room_index for i in spec.question.evidence}
+        evidence_rooms = {house.get_object(i).room_index for i in question.evidence}
         assert house.room_at(start).index not in evidence_rooms
         boxes = np.array([[*house.get_object(i).bbox_min[:2], *house.get_object(i).bbox_max[:2]]
-                          for i in spec.question.evidence])
+                          for i in question.evidence])
         points = goal_view_points(nav, boxes, config.evidence_radius_m)
         # a geodesic is never shorter than the straight line to the nearest evidence point
         assert spec.reference_path_length_m >= np.hypot(*(points - start).T).min() - 1e-6 > 0.0
@@ -168,7 +171,7 @@ def test_the_goal_oracle_names_the_object_whose_crop_shows_a_goal() -> None:
 def test_next_task_keeps_the_memory_and_restarts_the_task(house) -> None:  # noqa: ANN001
     perception = embedded_perception(house, ())
     with EmbeddedEnv(house, SUITE.env_config) as env:
-        agent = make_embedded_agent(env, "obsgraph", 2, _offline(GoalOracleAnswerer({"sofa": (), "lamp": ()})),
+        agent = make_agent(env, "obsgraph", 2, _offline(GoalOracleAnswerer({"sofa": (), "lamp": ()})),
                                     perception)
         with pytest.raises(FormatError):
             agent.next_task(Task("goat_object", "lamp"))

@@ -190,7 +190,8 @@ def test_a_second_benchmark_on_the_same_folder_is_refused(tmp_path: Path) -> Non
     import os
     import socket
 
-    from obsgraph.bench.active import AEQAConfig, AEQARunner, ActiveSuiteConfig
+    from obsgraph.bench.active import ActiveSuiteConfig
+    from obsgraph.bench.aeqa import AEQAConfig, AEQARunner
     from obsgraph.bench.results import LOCK_FILE
 
     folder = tmp_path / "run"

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import StepTrace
-from obsgraph.bench.active import make_embedded_agent
+from obsgraph.bench.active import make_agent
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
 from obsgraph.core.config import config_from_dict
@@ -205,7 +205,7 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
         echo(f"question ({question.kind}): {question.text}")
         perception = embedded_perception(house, questions)
         reasoner = OfflineReasoner(_text_embedder(config.text_embedder), perception.visual_answerer)
-        agent = make_embedded_agent(env, config.method, config.max_steps, reasoner, perception)
+        agent = make_agent(env, config.method, config.max_steps, reasoner, perception)
         result = run_episode(env, agent, Task("eqa", question.text), max_steps=config.max_steps)
     finally:
         env.close()

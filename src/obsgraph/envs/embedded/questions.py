@@ -85,6 +85,7 @@ __all__ = [
     "QuestionMix",
     "generate_questions",
     "question_mix_report",
+    "exact_answer_match",
     "exact_match",
     "normalise_answer",
     "names_category",
@@ -504,11 +505,22 @@ def exact_match(answer: str | None, question: EmbeddedQuestion) -> bool:
     """The exact-answer judge: whether ``answer`` equals the question's answer or one of its
     extra answers after :func:`normalise_answer` (a category answer may also be plural).
     ``None`` (cannot tell) never matches."""
+    return exact_answer_match(answer, question.answer, question.extra_answers)
+
+
+def exact_answer_match(answer: str | None, reference: str, extra_answers: Sequence[str] = ()) -> bool:
+    """Whether ``answer`` equals ``reference`` or one of ``extra_answers`` after
+    :func:`normalise_answer`, each also in the plural; ``None`` never matches (any question's
+    exact judge, e.g. OpenEQA's with an offline reasoner).
+
+    >>> exact_answer_match("Sofas", "sofa"), exact_answer_match(None, "sofa")
+    (True, False)
+    """
     if answer is None:
         return False
     given = normalise_answer(answer)
-    accepted = {normalise_answer(a) for a in (question.answer, *question.extra_answers)}
-    accepted |= {normalise_answer(plural_of(a)) for a in (question.answer, *question.extra_answers)}
+    accepted = {normalise_answer(a) for a in (reference, *extra_answers)}
+    accepted |= {normalise_answer(plural_of(a)) for a in (reference, *extra_answers)}
     return given in accepted
 
 
