@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.util
 from collections.abc import Callable
 from dataclasses import replace
 from functools import partial
@@ -31,18 +32,9 @@ from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
 from obsgraph.agent.loop import AGENT_PRESETS, METHODS
-from obsgraph.bench.active import (
-    AEQAConfig,
-    AEQARunner,
-    ActiveSuiteConfig,
-    GOATConfig,
-    GOATRunner,
-    format_aeqa_table,
-    format_goat_table,
-    summarise_aeqa,
-    summarise_goat,
-    write_active_summary,
-)
+from obsgraph.bench.active import ActiveSuiteConfig, HabitatScenesConfig, write_active_summary
+from obsgraph.bench.aeqa import AEQAConfig, AEQARunner, format_aeqa_table, summarise_aeqa
+from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
 from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
 from obsgraph.bench.em_eqa import (
     EMBEDDED_SUITE,
@@ -65,7 +57,7 @@ from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.parallel import RAY_LOCAL, Workers
 from obsgraph.bench.results import format_table, summarise, write_summary
 from obsgraph.cli.demo import HashedWordEmbedder
-from obsgraph.core.errors import ConfigError
+from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
@@ -89,6 +81,7 @@ __all__ = [
     "em_eqa_runner",
     "goat_runner",
     "graph_runner",
+    "habitat_scenes",
     "make_graph_factory",
     "make_reasoner_factory",
     "parse_agent_methods",
@@ -205,9 +198,28 @@ def _add_house_options(
     parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer)
 
 
-def _add_active_options(parser: argparse.ArgumentParser) -> None:
+#: The real suites of ``a-eqa`` and ``goat`` (run in habitat-sim) and what each reads.
+AEQA_SUITES: dict[str, str] = {"aeqa184": "184", "aeqa41": "41"}
+GOAT_SUITES: tuple[str, ...] = ("goat-val-unseen",)
+
+
+def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str, ...]) -> None:
     defaults = ActiveSuiteConfig()
-    parser.add_argument("--suite", choices=["embedded"], default="embedded", help="the generated houses")
+    parser.add_argument("--suite", choices=[EMBEDDED_SUITE, *real_suites], default=EMBEDDED_SUITE,
+                        help=f"embedded: generated houses (default); {', '.join(real_suites)}: the paper's benchmark on "
+                             "HM3D in habitat-sim (needs --env habitat --scenes --data)")
+    parser.add_argument("--env", choices=["embedded", "habitat"], default=None,
+                        help="the simulator: embedded (the embedded suite's, default) or habitat (the real suites'; "
+                             "habitat-sim installed with conda)")
+    parser.add_argument("--scenes", type=Path, default=None, metavar="HM3D_DIR",
+                        help="habitat: the HM3D v0.2 folder (train/, val/, hm3d_annotated_basis.scene_dataset_config.json)")
+    parser.add_argument("--data", type=Path, default=None, metavar="DATA_DIR",
+                        help="habitat: the benchmark files (open-eqa/..., goat-bench/val_unseen/content/; README)")
+    parser.add_argument("--scene", action="append", default=[], metavar="SCENE",
+                        help="habitat: run only this scene (NNNNN-hash; repeatable)")
+    parser.add_argument("--max-episodes", type=int, default=None, metavar="N",
+                        help="habitat: run at most N episodes (default all)")
+    parser.add_argument("--gpu-device-id", type=int, default=0, help="habitat: habitat-sim's GPU (default 0)")
     parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
                         help="agent methods, or all (default): " + "; ".join(
                             f"{name}: {preset.description}" for name, preset in AGENT_PRESETS.items()))
@@ -221,6 +233,38 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
     add_reasoner_options(parser)
     _add_worker_options(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def habitat_scenes(args: argparse.Namespace) -> HabitatScenesConfig | None:
+    """The Habitat scenes of parsed ``bench a-eqa|goat`` arguments, or None for the embedded suite.
+
+    Raises:
+        ConfigError: a real suite without ``--env habitat``, ``--scenes`` or ``--data`` (or with a
+            folder that does not exist), or habitat options with the embedded suite.
+        BackendUnavailable: a real suite and habitat-sim is not installed (how to get it).
+    """
+    env = args.env or ("embedded" if args.suite == EMBEDDED_SUITE else "habitat")
+    if args.suite == EMBEDDED_SUITE:
+        if env != "embedded" or args.scenes is not None or args.data is not None or args.scene:
+            raise ConfigError("--suite embedded runs in the embedded simulator; --env habitat, --scenes, --data and "
+                              "--scene are for the real suites (--suite " + " or ".join(
+                                  [*AEQA_SUITES, *GOAT_SUITES]) + ")")
+        return None
+    if env != "habitat":
+        raise ConfigError(f"--suite {args.suite} runs on HM3D scenes in habitat-sim: pass --env habitat")
+    for flag, folder, what in (("--scenes", args.scenes, "the HM3D v0.2 scenes folder (https://aihabitat.org/datasets/"
+                                "hm3d-semantics/, with its scene dataset config)"),
+                               ("--data", args.data, "the benchmark files folder (README: 'The paper's benchmarks')")):
+        if folder is None:
+            raise ConfigError(f"--suite {args.suite} needs {flag} DIR: {what}")
+        if not folder.is_dir():
+            raise ConfigError(f"{flag} {folder} is not a folder: {what}")
+    if importlib.util.find_spec("habitat_sim") is None:
+        from obsgraph.envs.habitat import HABITAT_INSTALL_HINT
+
+        raise BackendUnavailable("habitat_sim", "habitat", install=HABITAT_INSTALL_HINT)
+    return HabitatScenesConfig(str(args.scenes.resolve()), str(args.data.resolve()), tuple(args.scene),
+                               args.max_episodes, args.gpu_device_id)
 
 
 def _add_worker_options(parser: argparse.ArgumentParser) -> None:
@@ -280,7 +324,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em.add_argument("--no-progress", action="store_true", help="no progress bar")
     em.set_defaults(handler=_cmd_em_eqa)
     aeqa = tasks.add_parser("a-eqa", help="active EQA: explore a house to answer a question")
-    _add_active_options(aeqa)
+    _add_active_options(aeqa, tuple(AEQA_SUITES))
     aeqa_defaults = AEQAConfig()
     aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house)
     aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed)
@@ -289,13 +333,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                       help="auto: LLM-Match with an LLM, else exact answers")
     aeqa.set_defaults(handler=_cmd_a_eqa)
     goat = tasks.add_parser("goat", help="GOAT: find a sequence of goals (category, description, image)")
-    _add_active_options(goat)
+    _add_active_options(goat, GOAT_SUITES)
     goat_defaults = GOATConfig()
     goat.add_argument("--subtasks", type=int, default=goat_defaults.subtasks_per_episode,
                       help="subtasks per episode (default 3)")
     goat.add_argument("--goal-seed", type=int, default=goat_defaults.goal_seed)
     goat.add_argument("--success-distance", type=float, default=goat_defaults.success_distance_m,
-                      help="success threshold in metres (default 1.0, as 3D-Mem)")
+                      help=f"success threshold in metres (default 1.0, as 3D-Mem; Habitat runs also report "
+                           f"{OFFICIAL_SUCCESS_DISTANCE_M:g} m, GOAT-Bench's)")
+    goat.add_argument("--episodes", choices=["first", "all"], default="first",
+                      help="goat-val-unseen: each scene's first episode (default; 3D-Mem's 1/10 subset, 36 episodes) "
+                           "or all 360")
     goat.set_defaults(handler=_cmd_goat)
     graph = tasks.add_parser("graph", help="graph quality: score the scene graphs against the house's ground truth")
     graph_defaults = GraphQualityConfig()
@@ -349,10 +397,12 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
 def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
     """The A-EQA runner of parsed ``bench a-eqa`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
+    habitat = habitat_scenes(args)
     config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
                         questions_per_house=args.questions_per_house, question_seed=args.question_seed,
                         start_seed=args.start_seed, judge=args.judge, reasoner=description,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, habitat=habitat,
+                        subset=AEQA_SUITES.get(args.suite, "184"))  # type: ignore[arg-type]
     return AEQARunner(config, args.out, make_reasoner, ledger=ledger)
 
 
@@ -362,11 +412,17 @@ def _cmd_a_eqa(args: argparse.Namespace) -> int:
     summaries = summarise_aeqa(runner.results(), seed=config.suite.seed)
     table = format_aeqa_table(summaries)
     write_active_summary(args.out, summaries, table)
-    suite = config.suite
-    print(f"A-EQA (houses {suite.seed}..{suite.seed + suite.houses - 1}; reasoner {description}; judge "
-          f"{runner.judge}); {ran} episodes run now, results in {args.out}")
+    print(f"A-EQA ({_scope(args, runner.scenes())}; reasoner {description}; judge {runner.judge}); {ran} episodes "
+          f"run now, results in {args.out}")
     print(table)
     return 0
+
+
+def _scope(args: argparse.Namespace, scenes: tuple[str, ...]) -> str:
+    """What a run covered, for its first line: the houses, or the suite's scenes."""
+    if args.suite == EMBEDDED_SUITE:
+        return f"houses {args.seed}..{args.seed + args.houses - 1}"
+    return f"{args.suite}: {len(scenes)} HM3D scene(s) in {args.scenes}"
 
 
 def goat_runner(args: argparse.Namespace) -> GOATRunner:
@@ -375,18 +431,23 @@ def goat_runner(args: argparse.Namespace) -> GOATRunner:
     config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
                         subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
                         success_distance_m=args.success_distance, reasoner=description,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, habitat=habitat_scenes(args),
+                        split_index=0 if args.episodes == "first" else None)
     return GOATRunner(config, args.out, make_reasoner, ledger=ledger)
 
 
 def _cmd_goat(args: argparse.Namespace) -> int:
     runner, ran = _run_where_asked(args, goat_runner)
     config, description = runner.config, runner.config.reasoner
-    summaries = summarise_goat(runner.results(), GOATMetricsConfig(config.success_distance_m), seed=config.suite.seed)
+    results = runner.results()
+    summaries = summarise_goat(results, GOATMetricsConfig(config.success_distance_m), seed=config.suite.seed)
     table = format_goat_table(summaries)
+    if config.habitat is not None and config.success_distance_m != OFFICIAL_SUCCESS_DISTANCE_M:
+        official = summarise_goat(results, GOATMetricsConfig(OFFICIAL_SUCCESS_DISTANCE_M), seed=config.suite.seed)
+        table += (f"\n\nsuccess within {OFFICIAL_SUCCESS_DISTANCE_M:g} m (GOAT-Bench's threshold):\n"
+                  + format_goat_table(official))
     write_active_summary(args.out, summaries, table)
-    suite = config.suite
-    print(f"GOAT (houses {suite.seed}..{suite.seed + suite.houses - 1}; reasoner {description}; success within "
+    print(f"GOAT ({_scope(args, runner.scenes())}; reasoner {description}; success within "
           f"{config.success_distance_m:g} m); {ran} subtasks run now, results in {args.out}")
     print(table)
     return 0
