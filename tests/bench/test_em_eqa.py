@@ -17,7 +17,10 @@ from obsgraph.bench.em_eqa import (
     frame_evidence,
 )
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
-from obsgraph.bench.methods import ALL_METHODS, METHODS, parse_methods
+from obsgraph.bench.methods import em_eqa_methods, parse_methods
+
+ALL_METHODS = tuple(em_eqa_methods())
+METHODS = em_eqa_methods()
 from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.core.errors import ConfigError
 from obsgraph.envs.embedded.house import generate_house

@@ -47,8 +47,10 @@ object id. The agent walks to the navigable point nearest that object's box (cho
 
 **Methods are presets.** The loop never compares method names: it reads the knobs of the
 method's :class:`AgentPreset` in :data:`AGENT_PRESETS` (memory, retrieval, which options are
-offered, the decision policy, which crops the evidence carries). ObsGraph, 3D-Mem, E1 and E2 are
-four entries there; a new method is one more (:func:`register_agent_method`).
+offered, the decision policy, which crops the evidence carries). That registry holds every
+method of every benchmark: ObsGraph, 3D-Mem, E1 and E2 run here; ObsGraph, 3D-Mem, multi-frame,
+blind and R1–R3 in EM-EQA (:attr:`AgentPreset.tasks`); a new method is one more entry
+(:func:`register_agent_method`).
 
 **3D-Mem** (``method="3dmem"``: snapshots, prefilter, the snapshot-or-frontier policy, crops
 for searches): the builder should use the snapshot memory
@@ -116,13 +118,14 @@ from obsgraph.reasoning import reasoner as reasoning
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.reasoner import Evidence, QueryTrace, Reasoner, Task, ThreeDMemReasoner
 from obsgraph.retrieval.base import RetrievalResult, Retriever
-from obsgraph.retrieval.baselines import ThreeDMemRetrievalConfig, ThreeDMemRetriever
+from obsgraph.retrieval.baselines import NO_CROPS, VIEW_LAYER_ONLY, ThreeDMemRetrievalConfig, ThreeDMemRetriever
 from obsgraph.retrieval.hierarchical import HierarchicalRetriever, RetrievalConfig
 
 __all__ = [
     "AGENT_PRESETS",
     "RETRIEVERS",
     "METHODS",
+    "MULTIFRAME_FRAMES",
     "AgentPreset",
     "Agent",
     "AgentConfig",
@@ -131,6 +134,7 @@ __all__ = [
     "builder_config_for",
     "make_retriever",
     "method_preset",
+    "methods_for",
     "register_agent_method",
 ]
 
@@ -139,19 +143,33 @@ __all__ = [
 Method = Literal["obsgraph", "3dmem", "E1", "E2"]
 #: The built-in :data:`Method` values, in table order.
 METHODS: tuple[str, ...] = get_args(Method)
+#: OpenEQA's multi-frame GPT-4V baseline gives the model 15 uniformly spaced frames.
+MULTIFRAME_FRAMES = 15
+
+
+#: The benchmarks a method runs in: ``"em-eqa"`` (answer from a recorded tour's memory,
+#: :mod:`obsgraph.bench.em_eqa`) and ``"active"`` (this agent: A-EQA, GOAT, the demo).
+MethodTask = Literal["em-eqa", "active"]
 
 
 @dataclass(frozen=True, slots=True)
 class AgentPreset:
-    """What a method is, as the knobs of one agent (module docstring).
+    """What a method is, as knobs (module docstring): one entry of the one method registry,
+    :data:`AGENT_PRESETS`, read by this agent and by the EM-EQA benchmark.
 
     Attributes:
         description: a few words for ``--help`` (the bench commands list every method with it).
-        memory: ``"views"`` (ObsGraph's view layer) or ``"snapshots"`` (3D-Mem's snapshot
-            memory), the builder's view selector (:func:`builder_config_for`).
+        memory: ``"views"`` (ObsGraph's view layer), ``"snapshots"`` (3D-Mem's snapshot
+            memory), the builder's view selector (:func:`builder_config_for`), or ``"none"`` for
+            a method that reads no scene graph (EM-EQA's multi-frame and blind baselines).
         retrieval: a name in :data:`RETRIEVERS`: ``"hierarchical"`` (rooms → classes → views
             → objects) or ``"prefilter"`` (3D-Mem's class prefilter over snapshots)
             (:func:`make_retriever`).
+        retrieval_config: the hierarchical retrieval's settings for this method (an ablation's,
+            e.g. :data:`~obsgraph.retrieval.baselines.VIEW_LAYER_ONLY`); None: the defaults.
+        evidence: where the answering model's evidence comes from: ``"graph"`` (retrieval over
+            the memory), ``"frames"`` (uniform frames of the tour; EM-EQA only) or ``"blind"``
+            (nothing; EM-EQA only).
         room_exploration: whether room exploration can be offered.
         view_refinement: whether view refinement can be offered.
         policy: ``"options"`` (a termination check, then a choice among the offered options) or
@@ -159,22 +177,36 @@ class AgentPreset:
             a frontier, with a commitment to the chosen snapshot).
         crops: ``"retrieved"`` (the crops retrieval returns, as its config says) or
             ``"searches"`` (crops for search tasks only, as 3D-Mem's GOAT prompt).
+        tasks: the benchmarks the method runs in (:data:`MethodTask`).
     """
 
     description: str
-    memory: Literal["views", "snapshots"] = "views"
+    memory: Literal["views", "snapshots", "none"] = "views"
     retrieval: str = "hierarchical"
+    retrieval_config: RetrievalConfig | None = None
+    evidence: Literal["graph", "frames", "blind"] = "graph"
     room_exploration: bool = True
     view_refinement: bool = True
     policy: Literal["options", "snapshot_or_frontier"] = "options"
     crops: Literal["retrieved", "searches"] = "retrieved"
+    tasks: tuple[MethodTask, ...] = ("em-eqa", "active")
 
     def __post_init__(self) -> None:
-        allowed = {"memory": ("views", "snapshots"), "retrieval": tuple(RETRIEVERS),
-                   "policy": ("options", "snapshot_or_frontier"), "crops": ("retrieved", "searches")}
+        allowed = {"memory": ("views", "snapshots", "none"), "retrieval": tuple(RETRIEVERS),
+                   "evidence": ("graph", "frames", "blind"), "policy": ("options", "snapshot_or_frontier"),
+                   "crops": ("retrieved", "searches")}
         for name, values in allowed.items():
             if getattr(self, name) not in values:
                 raise ConfigError(f"AgentPreset.{name} must be one of {values}, got {getattr(self, name)!r}")
+        if not self.tasks or any(t not in get_args(MethodTask) for t in self.tasks):
+            raise ConfigError(f"AgentPreset.tasks must be a non-empty subset of {get_args(MethodTask)}, got "
+                              f"{self.tasks!r}")
+        if (self.evidence == "graph") != (self.memory != "none"):
+            raise ConfigError("AgentPreset: graph evidence needs a memory, frames and blind evidence take none "
+                              f"(memory {self.memory!r}, evidence {self.evidence!r})")
+        if self.evidence != "graph" and "active" in self.tasks:
+            raise ConfigError("AgentPreset: an active agent explores with a scene graph; frames and blind "
+                              "evidence are EM-EQA methods (tasks=('em-eqa',))")
 
 
 def _prefilter(config: AgentConfig, reasoner: Reasoner) -> Retriever:
@@ -192,16 +224,34 @@ RETRIEVERS: dict[str, Callable[[AgentConfig, Reasoner], Retriever]] = {
 }
 
 
-#: The registry of agent methods: the only place that tells methods apart. Adding a method is
-#: one entry here (or :func:`register_agent_method`).
+#: The registry of methods: the only place that tells methods apart, for this agent and for the
+#: EM-EQA benchmark (:mod:`obsgraph.bench.methods` reads it). Adding a method is one entry here
+#: (or :func:`register_agent_method`).
 AGENT_PRESETS: dict[str, AgentPreset] = {
     "obsgraph": AgentPreset("rooms, views and crops; frontiers, room exploration, view refinement"),
     "3dmem": AgentPreset("3D-Mem's snapshots, prefilter and snapshot-or-frontier choice", memory="snapshots",
                          retrieval="prefilter", room_exploration=False, view_refinement=False,
                          policy="snapshot_or_frontier", crops="searches"),
-    "E1": AgentPreset("ObsGraph without room exploration", room_exploration=False),
-    "E2": AgentPreset("ObsGraph without view refinement", view_refinement=False),
+    "E1": AgentPreset("ObsGraph without room exploration", room_exploration=False, tasks=("active",)),
+    "E2": AgentPreset("ObsGraph without view refinement", view_refinement=False, tasks=("active",)),
+    "multiframe": AgentPreset(f"{MULTIFRAME_FRAMES} uniform frames of the tour", memory="none", evidence="frames",
+                              tasks=("em-eqa",)),
+    "blind": AgentPreset("the question alone", memory="none", evidence="blind", tasks=("em-eqa",)),
+    "R1": AgentPreset("ablation: view layer only (no room hierarchy)", retrieval_config=VIEW_LAYER_ONLY,
+                      tasks=("em-eqa",)),
+    "R2": AgentPreset("ablation: 3D-Mem's view selection in ObsGraph", memory="snapshots", tasks=("em-eqa",)),
+    "R3": AgentPreset("ablation: no object crops", retrieval_config=NO_CROPS, tasks=("em-eqa",)),
 }
+
+
+def methods_for(task: MethodTask) -> tuple[str, ...]:
+    """The registered methods that run in ``task`` (``"em-eqa"`` or ``"active"``), in registry
+    order.
+
+    >>> methods_for("active")[:4]
+    ('obsgraph', '3dmem', 'E1', 'E2')
+    """
+    return tuple(name for name, preset in AGENT_PRESETS.items() if task in preset.tasks)
 
 
 def register_agent_method(name: str, preset: AgentPreset) -> None:
@@ -215,8 +265,8 @@ def register_agent_method(name: str, preset: AgentPreset) -> None:
 
 def _known_method(method: str, what: str) -> AgentPreset:
     preset = AGENT_PRESETS.get(method) if isinstance(method, str) else None
-    if preset is None:
-        raise ConfigError(f"{what} must be one of {tuple(AGENT_PRESETS)}, got {method!r}")
+    if preset is None or "active" not in preset.tasks:
+        raise ConfigError(f"{what} must be one of {methods_for('active')}, got {method!r}")
     return preset
 
 #: Renders the rig camera at a pose (e.g. a frontier's view pose) for the options' pictures.
@@ -284,8 +334,11 @@ class AgentConfig:
 
 
 def method_preset(method: Method, max_steps: int = 50) -> AgentConfig:
-    """The default configuration of ``method`` with a step budget of ``max_steps``."""
-    return AgentConfig(method=method, max_steps=max_steps)
+    """The default configuration of ``method`` with a step budget of ``max_steps`` (and the
+    preset's retrieval settings when it has its own)."""
+    preset = _known_method(method, "method")
+    retrieval = RetrievalConfig() if preset.retrieval_config is None else preset.retrieval_config
+    return AgentConfig(method=method, max_steps=max_steps, retrieval=retrieval)
 
 
 def builder_config_for(method: Method, base: GraphBuilderConfig | None = None) -> GraphBuilderConfig:

@@ -49,7 +49,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.agent.loop import AGENT_PRESETS, Agent, AgentConfig, Method, builder_config_for, make_retriever
+from obsgraph.agent.loop import Agent, Method, builder_config_for, make_retriever, method_preset, methods_for
 from obsgraph.agent.trace import EpisodeTrace
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, NoVisualAnswerer
 from obsgraph.bench.embedded_oracle import (
@@ -202,13 +202,14 @@ class HabitatScenesConfig:
 
 
 def check_methods(methods: Sequence[str]) -> None:
-    """Raise :class:`ConfigError` unless ``methods`` are distinct names of
-    :data:`~obsgraph.agent.loop.AGENT_PRESETS` (at least one)."""
+    """Raise :class:`ConfigError` unless ``methods`` are distinct names of the registered methods
+    that run in the agent (:func:`~obsgraph.agent.loop.methods_for`, at least one)."""
     if not methods:
         raise ConfigError("a run needs at least one method")
-    unknown = [m for m in methods if m not in AGENT_PRESETS]
+    active = methods_for("active")
+    unknown = [m for m in methods if m not in active]
     if unknown or len(set(methods)) != len(methods):
-        raise ConfigError(f"methods must be distinct names among {tuple(AGENT_PRESETS)}, got {tuple(methods)}")
+        raise ConfigError(f"methods must be distinct names among {active}, got {tuple(methods)}")
 
 
 class _ActiveConfig(Protocol):
@@ -224,8 +225,7 @@ def resolved_config(config: _ActiveConfig) -> dict[str, Any]:
     :class:`~obsgraph.agent.loop.AgentConfig`."""
     document = config_to_dict(config)
     document["methods"] = list(config.methods)
-    document["method_configs"] = {m: config_to_dict(AgentConfig(method=m, max_steps=config.suite.max_steps))
-                                  for m in config.methods}
+    document["method_configs"] = {m: config_to_dict(method_preset(m, config.suite.max_steps)) for m in config.methods}
     return document
 
 
@@ -348,7 +348,7 @@ def make_agent(
     """An :class:`Agent` of ``method`` for ``env`` with a fresh graph builder: detector, room
     classifier and segmenter from ``perception``, colour-histogram crop embeddings, the object
     layer at :data:`OBJECT_VOXEL_SIZE_M`, frontier pictures rendered by ``env``."""
-    agent_config = AgentConfig(method=method, max_steps=max_steps)
+    agent_config = method_preset(method, max_steps)
     builder_config = builder_config_for(method)
     builder = GraphBuilder(
         config_from_dict(type(builder_config), {"view_selector": builder_config.view_selector,

@@ -124,7 +124,9 @@ class AEQAConfig:
         progress: show a progress bar.
         habitat: the HM3D scenes and benchmark files of a Habitat run; None: the embedded suite.
         subset: the A-EQA question list of a Habitat run
-            (:data:`~obsgraph.bench.datasets.AEQA_QUESTION_FILES`; ``"184"``, the official one).
+            (:data:`~obsgraph.bench.datasets.AEQA_QUESTION_FILES`); None: ``"184"``, the
+            official one (None, not ``"184"``, so that embedded run folders of earlier versions,
+            which had no such key, still resume).
     """
 
     methods: tuple[Method, ...] = tuple(METHODS)  # type: ignore[assignment]
@@ -137,11 +139,11 @@ class AEQAConfig:
     reasoner: str = "offline"
     progress: bool = True
     habitat: HabitatScenesConfig | None = None
-    subset: AEQASubset = "184"
+    subset: AEQASubset | None = None
 
     def __post_init__(self) -> None:
         check_methods(self.methods)
-        if self.subset not in AEQA_QUESTION_FILES:
+        if self.subset is not None and self.subset not in AEQA_QUESTION_FILES:
             raise ConfigError(f"unknown A-EQA subset {self.subset!r}; known: {sorted(AEQA_QUESTION_FILES)}")
         if self.questions_per_house < 1 or self.question_seed < 0 or self.start_seed < 0:
             raise ConfigError("questions_per_house must be >= 1, question_seed and start_seed >= 0")
@@ -242,7 +244,7 @@ def habitat_aeqa_episodes(config: AEQAConfig) -> tuple[AEQAEpisodeSpec, ...]:
     """
     if config.habitat is None:
         raise ConfigError("habitat_aeqa_episodes needs AEQAConfig.habitat")
-    episodes = load_aeqa(config.habitat.data_root, config.subset)
+    episodes = load_aeqa(config.habitat.data_root, config.subset or "184")
     wanted = set(config.habitat.scenes)
     unknown = wanted - {e.scene_id for e in episodes}
     if unknown:

@@ -148,8 +148,8 @@ class GOATConfig:
         progress: show a progress bar.
         habitat: the HM3D scenes and benchmark files of a Habitat run; None: the embedded suite.
         split_index: a Habitat run's episodes: only the episode at this position of each scene's
-            list (0, the default: 3D-Mem's "1/10" subset, 36 episodes of val_unseen), or None for
-            all 360.
+            list (0: 3D-Mem's "1/10" subset, 36 episodes of val_unseen, what the command line
+            runs by default), or None for all 360.
     """
 
     methods: tuple[Method, ...] = tuple(METHODS)  # type: ignore[assignment]
@@ -162,7 +162,7 @@ class GOATConfig:
     reasoner: str = "offline"
     progress: bool = True
     habitat: HabitatScenesConfig | None = None
-    split_index: int | None = 0
+    split_index: int | None = None
 
     def __post_init__(self) -> None:
         check_methods(self.methods)

@@ -1,7 +1,10 @@
 """The EM-EQA methods as configurations of one code path (DESIGN §1.6, §8).
 
 Every method uses the same reasoner and the same visual answerer; they differ only in the memory
-the evidence comes from and in how it is retrieved:
+the evidence comes from and in how it is retrieved. The methods are not listed here: they are
+the entries of the one method registry, :data:`~obsgraph.agent.loop.AGENT_PRESETS`, that run in
+EM-EQA (``"em-eqa"`` in :attr:`~obsgraph.agent.loop.AgentPreset.tasks`); :meth:`MethodConfig.of`
+reads a preset's knobs as EM-EQA's evidence strategy. The built-in ones:
 
 ==========  ============  ==============================  =============================================
 method      memory        evidence strategy               what it stands for
@@ -27,17 +30,16 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Literal, get_args
 
+from obsgraph.agent.loop import AGENT_PRESETS, MULTIFRAME_FRAMES, AgentPreset, methods_for
 from obsgraph.core.errors import ConfigError
-from obsgraph.retrieval.baselines import NO_CROPS, VIEW_LAYER_ONLY, ThreeDMemRetrievalConfig
+from obsgraph.retrieval.baselines import ThreeDMemRetrievalConfig
 from obsgraph.retrieval.hierarchical import RetrievalConfig
 
 __all__ = [
-    "ALL_METHODS",
-    "METHODS",
-    "MULTIFRAME_FRAMES",
     "EvidenceStrategy",
     "MemoryKind",
     "MethodConfig",
+    "em_eqa_methods",
     "get_method",
     "parse_methods",
 ]
@@ -47,8 +49,6 @@ MemoryKind = Literal["obsgraph", "3dmem"]
 #: How a method turns memory into the answering model's evidence.
 EvidenceStrategy = Literal["hierarchical", "threedmem", "frames", "blind"]
 
-#: OpenEQA's multi-frame GPT-4V baseline gives the model 15 uniformly spaced frames.
-MULTIFRAME_FRAMES = 15
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,31 +86,41 @@ class MethodConfig:
         if isinstance(self.n_frames, bool) or not isinstance(self.n_frames, int) or self.n_frames < 1:
             raise ConfigError(f"method {self.name}: n_frames must be a positive integer, got {self.n_frames!r}")
 
+    @classmethod
+    def of(cls, name: str, preset: AgentPreset) -> MethodConfig:
+        """The EM-EQA configuration of the registry entry ``name``: graph evidence is
+        ``"threedmem"`` with the prefilter retrieval, else ``"hierarchical"`` (with the preset's
+        retrieval settings); ``"views"`` memory is the ``obsgraph`` graph, ``"snapshots"`` the
+        ``3dmem`` one.
 
-#: The methods of the EM-EQA comparison, by name, in table order.
-METHODS: Mapping[str, MethodConfig] = MappingProxyType({
-    m.name: m for m in (
-        MethodConfig("obsgraph", "hierarchical", "obsgraph", description="ObsGraph: rooms, views, object crops"),
-        MethodConfig("3dmem", "threedmem", "3dmem", description="3D-Mem: snapshots, prefilter then choose"),
-        MethodConfig("multiframe", "frames", description=f"{MULTIFRAME_FRAMES} uniform frames of the tour"),
-        MethodConfig("blind", "blind", description="the question alone"),
-        MethodConfig("R1", "hierarchical", "obsgraph", retrieval=VIEW_LAYER_ONLY,
-                     description="ablation: view layer only (no room hierarchy)"),
-        MethodConfig("R2", "hierarchical", "3dmem", description="ablation: 3D-Mem's view selection in ObsGraph"),
-        MethodConfig("R3", "hierarchical", "obsgraph", retrieval=NO_CROPS,
-                     description="ablation: no object crops"),
-    )
-})
-#: Every method name, in table order.
-ALL_METHODS: tuple[str, ...] = tuple(METHODS)
+        Raises:
+            ConfigError: the preset does not run in EM-EQA.
+        """
+        if "em-eqa" not in preset.tasks:
+            raise ConfigError(f"method {name} does not run in EM-EQA (tasks {preset.tasks})")
+        strategy: EvidenceStrategy
+        if preset.evidence == "graph":
+            strategy = "threedmem" if preset.retrieval == "prefilter" else "hierarchical"
+        else:
+            strategy = preset.evidence
+        memory: MemoryKind | None = {"views": "obsgraph", "snapshots": "3dmem", "none": None}[preset.memory]
+        retrieval = RetrievalConfig() if preset.retrieval_config is None else preset.retrieval_config
+        return cls(name, strategy, memory, retrieval=retrieval, description=preset.description)
+
+
+def em_eqa_methods() -> Mapping[str, MethodConfig]:
+    """The methods of the EM-EQA comparison, by name, in registry order: every entry of
+    :data:`~obsgraph.agent.loop.AGENT_PRESETS` that runs in EM-EQA (registered ones included)."""
+    return MappingProxyType({name: MethodConfig.of(name, AGENT_PRESETS[name]) for name in methods_for("em-eqa")})
 
 
 def get_method(name: str) -> MethodConfig:
-    """The method called ``name`` (case-insensitive); raises :class:`ConfigError` when unknown."""
-    for key, method in METHODS.items():
+    """The EM-EQA method called ``name`` (case-insensitive); raises :class:`ConfigError` when unknown."""
+    methods = em_eqa_methods()
+    for key, method in methods.items():
         if key.lower() == name.strip().lower():
             return method
-    raise ConfigError(f"unknown method {name!r}; known: {', '.join(ALL_METHODS)} (or 'all')")
+    raise ConfigError(f"unknown method {name!r}; known: {', '.join(methods)} (or 'all')")
 
 
 def parse_methods(text: str) -> tuple[MethodConfig, ...]:
@@ -127,7 +137,7 @@ def parse_methods(text: str) -> tuple[MethodConfig, ...]:
     if not names:
         raise ConfigError("no method given; pass --method NAME[,NAME...] or --method all")
     if any(n.lower() == "all" for n in names):
-        return tuple(METHODS.values())
+        return tuple(em_eqa_methods().values())
     methods: list[MethodConfig] = []
     for name in names:
         method = get_method(name)

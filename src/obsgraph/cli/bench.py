@@ -31,7 +31,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
-from obsgraph.agent.loop import AGENT_PRESETS, METHODS
+from obsgraph.agent.loop import AGENT_PRESETS, methods_for
 from obsgraph.bench.active import ActiveSuiteConfig, HabitatScenesConfig, write_active_summary
 from obsgraph.bench.aeqa import AEQAConfig, AEQARunner, format_aeqa_table, summarise_aeqa
 from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
@@ -164,8 +164,8 @@ def make_graph_factory(progress: bool = False, perception: BuildConfig = BuildCo
 
 
 def parse_agent_methods(text: str) -> tuple[str, ...]:
-    """Agent methods from a comma-separated list or ``"all"`` (:data:`~obsgraph.agent.loop.METHODS`
-    order), without repeats, in the order given.
+    """Agent methods from a comma-separated list or ``"all"`` (every registered method that runs
+    in the agent, registry order), without repeats, in the order given.
 
     Raises:
         ConfigError: an unknown name, or an empty list.
@@ -173,12 +173,14 @@ def parse_agent_methods(text: str) -> tuple[str, ...]:
     names = [n for n in (part.strip() for part in text.split(",")) if n]
     if not names:
         raise ConfigError("no method given; pass --method NAME[,NAME...] or --method all")
+    active = methods_for("active")
     if any(n.lower() == "all" for n in names):
-        return tuple(METHODS)
-    by_lower = {m.lower(): m for m in AGENT_PRESETS}
+        return active
+    by_lower = {m.lower(): m for m in active}
     unknown = [n for n in names if n.lower() not in by_lower]
     if unknown:
-        raise ConfigError(f"unknown method(s) {unknown}; choose from {', '.join(AGENT_PRESETS)} or all")
+        raise ConfigError(f"unknown agent method(s) {unknown}; choose from {', '.join(active)} or all (methods "
+                          "such as blind or R1 are EM-EQA's: obsgraph bench em-eqa)")
     return tuple(dict.fromkeys(by_lower[n.lower()] for n in names))
 
 
@@ -222,7 +224,7 @@ def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str,
     parser.add_argument("--gpu-device-id", type=int, default=0, help="habitat: habitat-sim's GPU (default 0)")
     parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
                         help="agent methods, or all (default): " + "; ".join(
-                            f"{name}: {preset.description}" for name, preset in AGENT_PRESETS.items()))
+                            f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("active")))
     parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(parser, defaults, "rig")
     parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
@@ -305,7 +307,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
     em.add_argument("--suite", choices=[EMBEDDED_SUITE, OPENEQA_SUITE], default=EMBEDDED_SUITE)
     em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",
-                    help="methods: obsgraph, 3dmem, multiframe, blind, R1, R2, R3, or all")
+                    help="methods (default obsgraph), or all: " + "; ".join(
+                        f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("em-eqa")))
     em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     defaults = EmbeddedSuiteConfig()
     _add_house_options(em, defaults, "embedded: tour")
@@ -402,7 +405,7 @@ def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
                         questions_per_house=args.questions_per_house, question_seed=args.question_seed,
                         start_seed=args.start_seed, judge=args.judge, reasoner=description,
                         progress=not args.no_progress, habitat=habitat,
-                        subset=AEQA_SUITES.get(args.suite, "184"))  # type: ignore[arg-type]
+                        subset=AEQA_SUITES.get(args.suite))  # type: ignore[arg-type]
     return AEQARunner(config, args.out, make_reasoner, ledger=ledger)
 
 
@@ -428,11 +431,12 @@ def _scope(args: argparse.Namespace, scenes: tuple[str, ...]) -> str:
 def goat_runner(args: argparse.Namespace) -> GOATRunner:
     """The GOAT runner of parsed ``bench goat`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
+    habitat = habitat_scenes(args)
     config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
                         subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
                         success_distance_m=args.success_distance, reasoner=description,
-                        progress=not args.no_progress, habitat=habitat_scenes(args),
-                        split_index=0 if args.episodes == "first" else None)
+                        progress=not args.no_progress, habitat=habitat,
+                        split_index=0 if habitat is not None and args.episodes == "first" else None)
     return GOATRunner(config, args.out, make_reasoner, ledger=ledger)
 
 
