@@ -70,6 +70,7 @@ __all__ = [
     "check_room_classifier_kind",
     "embedded_perception",
     "ground_truth_room_classifier",
+    "ground_truth_room_types",
     "house_free_space",
 ]
 
@@ -221,8 +222,14 @@ def ground_truth_room_classifier(
 ) -> OracleRoomClassifier:
     """The ablation's room classifier: each detected instance's ground-truth room type from
     ``table`` (more than the pixels show), with ``config``'s noise."""
+    return OracleRoomClassifier(ground_truth_room_types(table), room_types, config)
+
+
+def ground_truth_room_types(table: GroundTruthTable) -> dict[int, str]:
+    """The room type of each object instance of ``table`` (the ``room_type_of_instance`` of the
+    oracle room classifier)."""
     type_of_room = {room.index: room.room_type for room in table.rooms}
-    return OracleRoomClassifier({o.instance_id: type_of_room[o.room_index] for o in table.objects}, room_types, config)
+    return {o.instance_id: type_of_room[o.room_index] for o in table.objects}
 
 
 def as_room_query_fn(classifier: RoomClassifier) -> RoomClassifierFn:

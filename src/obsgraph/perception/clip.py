@@ -26,11 +26,12 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.core.observation import Detection
 from obsgraph.perception.base import as_rgb_crops, crop_detection
 
-__all__ = ["LOCAL_DIR_PREFIX", "WEIGHTS_HINT", "OpenClipConfig", "OpenClipEmbedder"]
+__all__ = ["LOCAL_DIR_PREFIX", "WEIGHTS_HINT", "OpenClipConfig", "OpenClipEmbedder", "make_clip_embedder"]
 
 #: open_clip's prefix for loading a model (config and weights) from a local folder.
 LOCAL_DIR_PREFIX = "local-dir:"
@@ -182,3 +183,15 @@ class OpenClipEmbedder:
                 features = torch.nn.functional.normalize(features, dim=-1)
                 rows.append(features.cpu().numpy().astype(np.float32))
         return np.concatenate(rows, axis=0)
+
+
+def make_clip_embedder(*, pretrained: str | None = None, **config: Any) -> OpenClipEmbedder:
+    """The ``"clip"`` entry of :data:`~obsgraph.core.registry.CROP_EMBEDDERS`: an
+    :class:`OpenClipEmbedder` from the local weights ``pretrained``, ``config`` being the other
+    fields of :class:`OpenClipConfig` as plain data.
+
+    Raises:
+        ConfigError: no or missing weights (the message says what to download), or a bad option.
+        BackendUnavailable: open_clip or torch is not installed (``pip install 'obsgraph[perception]'``).
+    """
+    return OpenClipEmbedder.from_config(config_from_dict(OpenClipConfig, {"pretrained": pretrained, **config}))

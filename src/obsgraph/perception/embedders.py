@@ -34,13 +34,10 @@ from PIL import Image
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection
+from obsgraph.core.registry import CROP_EMBEDDERS
 from obsgraph.perception.base import Embedder, as_rgb_crops, crop_detection
-from obsgraph.perception.clip import OpenClipConfig, OpenClipEmbedder
 
-__all__ = ["ColorHistogramConfig", "ColorHistogramEmbedder", "EMBEDDER_NAMES", "make_embedder"]
-
-#: The names :func:`make_embedder` knows.
-EMBEDDER_NAMES: tuple[str, ...] = ("histogram", "clip")
+__all__ = ["ColorHistogramConfig", "ColorHistogramEmbedder", "make_embedder", "make_histogram_embedder"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,8 +222,23 @@ class ColorHistogramEmbedder:
         return cell_row[:, None] * self.config.grid_cols + cell_col[None, :]
 
 
+def make_histogram_embedder(**config: Any) -> ColorHistogramEmbedder:
+    """The ``"histogram"`` entry of :data:`~obsgraph.core.registry.CROP_EMBEDDERS`: a
+    :class:`ColorHistogramEmbedder`, ``config`` being :class:`ColorHistogramConfig`'s fields as
+    plain data.
+
+    >>> make_histogram_embedder(grid_rows=1, grid_cols=1, label_weight=0.0).dim
+    256
+
+    Raises:
+        ConfigError: an unknown option or a bad value.
+    """
+    return ColorHistogramEmbedder(config_from_dict(ColorHistogramConfig, config))
+
+
 def make_embedder(name: str, **options: Any) -> Embedder:
-    """Build an embedder by name, options checked strictly against its config.
+    """Build a crop embedder by name, options checked strictly against its config: the entry
+    ``name`` of :data:`~obsgraph.core.registry.CROP_EMBEDDERS`.
 
     ``"histogram"``: :class:`ColorHistogramEmbedder` with :class:`ColorHistogramConfig` options;
     ``"clip"``: :class:`~obsgraph.perception.clip.OpenClipEmbedder` with
@@ -237,9 +249,7 @@ def make_embedder(name: str, **options: Any) -> Embedder:
 
     Raises:
         ConfigError: unknown name or option, or a bad option value.
+        BackendUnavailable: the embedder's extra is not installed.
     """
-    if name == "histogram":
-        return ColorHistogramEmbedder(config_from_dict(ColorHistogramConfig, options))
-    if name == "clip":
-        return OpenClipEmbedder.from_config(config_from_dict(OpenClipConfig, options))
-    raise ConfigError(f"unknown embedder {name!r}; known: {list(EMBEDDER_NAMES)}")
+    embedder: Embedder = CROP_EMBEDDERS.create(name, **options)
+    return embedder

@@ -26,15 +26,17 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
 
-__all__ = ["BACKGROUND_3DMEM", "DEFAULT_BACKGROUND", "OracleConfig", "OracleDetector"]
+__all__ = ["BACKGROUND_3DMEM", "DEFAULT_BACKGROUND", "OracleConfig", "OracleDetector", "make_oracle_detector"]
 
 #: Categories dropped as background by default: the structure of a building (the embedded
 #: simulator's background kinds), which 3D-Mem drops too.
@@ -227,3 +229,23 @@ class OracleDetector:
         if similar and confusion_u < self.config.confusion_rate:
             label = similar[int(choice_u * len(similar))]
         return label, confidence
+
+
+def make_oracle_detector(
+    *,
+    labels: Mapping[int, str],
+    confusions: Mapping[str, Sequence[str]] | None = None,
+    background: Collection[str] = DEFAULT_BACKGROUND,
+    **config: Any,
+) -> OracleDetector:
+    """The ``"oracle"`` entry of :data:`~obsgraph.core.registry.DETECTORS`: an
+    :class:`OracleDetector` over ``labels`` (instance id -> category), ``config`` being
+    :class:`OracleConfig`'s fields as plain data.
+
+    >>> make_oracle_detector(labels={7: "chair"}, miss_rate=0.5).config.miss_rate
+    0.5
+
+    Raises:
+        ConfigError: an unknown or bad config value.
+    """
+    return OracleDetector(labels, config_from_dict(OracleConfig, config), confusions, background)

@@ -23,11 +23,12 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.perception.text import MiniLMConfig, MiniLMTextEmbedder, TextEmbedder
@@ -42,6 +43,8 @@ __all__ = [
     "OracleRoomClassifierConfig",
     "RoomClassifier",
     "RoomPrediction",
+    "make_minilm_room_classifier",
+    "make_oracle_room_classifier",
     "room_description",
 ]
 
@@ -443,3 +446,38 @@ class MiniLMRoomClassifier:
             dict(zip(self._room_types, view_probs.tolist())),
             {key: dict(zip(self._room_types, row.tolist())) for (key, _), row in zip(pairs, likelihoods)},
         )
+
+
+def make_oracle_room_classifier(
+    *, room_type_of_instance: Mapping[int, str], room_types: Sequence[str] = DEFAULT_ROOM_TYPES, **config: Any
+) -> OracleRoomClassifier:
+    """The ``"oracle"`` entry of :data:`~obsgraph.core.registry.ROOM_CLASSIFIERS`: an
+    :class:`OracleRoomClassifier` over the ground truth ``room_type_of_instance``, ``config``
+    being :class:`OracleRoomClassifierConfig`'s fields as plain data.
+
+    >>> make_oracle_room_classifier(room_type_of_instance={3: "kitchen"}, noise=0.1).config.noise
+    0.1
+
+    Raises:
+        ConfigError: bad room types or a bad config value.
+    """
+    return OracleRoomClassifier(room_type_of_instance, room_types, config_from_dict(OracleRoomClassifierConfig, config))
+
+
+def make_minilm_room_classifier(
+    *,
+    room_types: Sequence[str] = DEFAULT_ROOM_TYPES,
+    descriptions: Mapping[str, str] | None = None,
+    embedder: TextEmbedder | None = None,
+    **config: Any,
+) -> MiniLMRoomClassifier:
+    """The ``"minilm"`` entry of :data:`~obsgraph.core.registry.ROOM_CLASSIFIERS`: a
+    :class:`MiniLMRoomClassifier`, ``config`` being :class:`MiniLMRoomClassifierConfig`'s fields
+    as plain data.
+
+    Raises:
+        ConfigError: bad room types, descriptions or config values.
+        BackendUnavailable: no ``embedder`` is given and MiniLM is not installed.
+    """
+    settings = config_from_dict(MiniLMRoomClassifierConfig, config)
+    return MiniLMRoomClassifier(room_types, descriptions, settings, embedder)

@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 from obsgraph.core.segmentation import SegmentationResult, Segmenter
 from obsgraph.core.weights import SAM_WEIGHTS_HINT, WEIGHTS_LOAD_ERRORS, YOLO_WORLD_WEIGHTS_HINT, get_weights_file
@@ -58,6 +59,8 @@ __all__ = [
     "SegmentationResult",
     "Segmenter",
     "description_words",
+    "make_oracle_segmenter",
+    "make_sam_segmenter",
 ]
 
 _WORD = re.compile(r"[a-z0-9]+")
@@ -289,3 +292,28 @@ def _check_description(description: str) -> tuple[str, ...]:
     if not words:
         raise FormatError(f"a region description must contain words, got {description!r}")
     return words
+
+
+def make_oracle_segmenter(
+    *, labels: Mapping[int, str], attributes: Mapping[int, Sequence[str]] | None = None, **config: Any
+) -> OracleSegmenter:
+    """The ``"oracle"`` entry of :data:`~obsgraph.core.registry.SEGMENTERS`: an
+    :class:`OracleSegmenter` over ``labels`` (instance id -> label) and optional ``attributes``,
+    ``config`` being :class:`OracleSegmenterConfig`'s fields as plain data.
+
+    Raises:
+        ConfigError: a bad config value.
+        FormatError: malformed labels or attributes.
+    """
+    return OracleSegmenter(labels, attributes, config_from_dict(OracleSegmenterConfig, config))
+
+
+def make_sam_segmenter(**config: Any) -> SamSegmenter:
+    """The ``"sam"`` entry of :data:`~obsgraph.core.registry.SEGMENTERS`: a :class:`SamSegmenter`,
+    ``config`` being :class:`SamSegmenterConfig`'s fields as plain data (the two weights files).
+
+    Raises:
+        ConfigError: a weights file is not given or missing, or a bad value.
+        BackendUnavailable: ultralytics is not installed (``pip install 'obsgraph[perception]'``).
+    """
+    return SamSegmenter(config_from_dict(SamSegmenterConfig, config))

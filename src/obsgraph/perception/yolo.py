@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
 from obsgraph.core.weights import SAM_WEIGHTS_HINT, WEIGHTS_LOAD_ERRORS, YOLO_WORLD_WEIGHTS_HINT, get_weights_file
@@ -55,6 +56,7 @@ __all__ = [
     "depth_band_mask",
     "detections_from_boxes",
     "frame_masks",
+    "make_yolo_world_detector",
     "pixel_box",
 ]
 
@@ -389,3 +391,19 @@ class YoloWorldDetector:
         return detections_from_boxes(
             xyxy, scores, class_ids, observation.depth, config, frame_index=observation.frame_index, masks=masks
         )
+
+
+def make_yolo_world_detector(
+    *, classes: Sequence[str], weights_path: str | None = None, sam_weights_path: str | None = None, **config: Any
+) -> YoloWorldDetector:
+    """The ``"yolo-world"`` entry of :data:`~obsgraph.core.registry.DETECTORS`: a
+    :class:`YoloWorldDetector` over the vocabulary ``classes``, with local ``weights_path`` (and
+    optionally ``sam_weights_path``), ``config`` being the other fields of
+    :class:`YoloWorldDetectorConfig` as plain data.
+
+    Raises:
+        ConfigError: a bad setting, or missing weights (the message says which file to download).
+        BackendUnavailable: ultralytics is not installed (``pip install 'obsgraph[perception]'``).
+    """
+    settings = {"weights_path": weights_path, "classes": list(classes), "sam_weights_path": sam_weights_path, **config}
+    return YoloWorldDetector(config_from_dict(YoloWorldDetectorConfig, settings))

@@ -83,6 +83,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.reasoning.priors import AnswerPrior
@@ -116,7 +117,7 @@ from obsgraph.reasoning.reasoner import (
     snapshot_images,
 )
 
-__all__ = ["RoomClassifierFn", "TextEmbedder", "OfflineReasoner", "OfflineReasonerConfig"]
+__all__ = ["RoomClassifierFn", "TextEmbedder", "OfflineReasoner", "OfflineReasonerConfig", "make_offline_reasoner"]
 
 #: Maps ``N`` texts to ``(N, D)`` float vectors (normalised by the reasoner).
 TextEmbedder = Callable[[Sequence[str]], NDArray[np.floating[Any]]]
@@ -706,3 +707,22 @@ class OfflineReasoner:
         f1 = 2 * overlap / (len(reference) + len(candidate))
         return 3 if overlap and f1 >= self.config.partial_match_f1 else 1
 
+
+
+def make_offline_reasoner(
+    *,
+    text_embedder: TextEmbedder,
+    visual_answerer: VisualAnswerer | None = None,
+    room_classifier: RoomClassifierFn | None = None,
+    answer_prior: AnswerPrior | None = None,
+    **config: Any,
+) -> OfflineReasoner:
+    """The ``"offline"`` entry of :data:`~obsgraph.core.registry.REASONERS`: an
+    :class:`OfflineReasoner` (its arguments by keyword), ``config`` being
+    :class:`OfflineReasonerConfig`'s fields as plain data (none: the defaults).
+
+    Raises:
+        ConfigError: a bad argument or config value.
+    """
+    settings = config_from_dict(OfflineReasonerConfig, config) if config else None
+    return OfflineReasoner(text_embedder, visual_answerer, room_classifier, settings, answer_prior)

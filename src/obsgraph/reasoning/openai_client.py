@@ -54,9 +54,11 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any, Literal, NoReturn, get_args
 
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, LLMError, LLMReplyError, LLMUnavailable
 from obsgraph.reasoning.images import IMAGE_DETAILS, ImageDetail, encode_jpeg
 from obsgraph.reasoning.llm import Accounting, CallRecord, LLMReply, LLMRequest, LLMUsage
+from obsgraph.reasoning.reasoner import LLMReasoner
 
 __all__ = [
     "OPENAI_BASE_URL",
@@ -67,6 +69,7 @@ __all__ = [
     "redacted_url",
     "ResponseFormatMode",
     "backoff_delays_s",
+    "make_openai_reasoner",
 ]
 
 #: The base URL used when :attr:`OpenAIConfig.base_url` is None.
@@ -605,3 +608,29 @@ def _schema_name(json_schema: dict[str, Any]) -> str:
     title = str(json_schema.get("title") or "reply")
     name = "".join(c if c.isalnum() or c in "_-" else "_" for c in title if c.isascii())[:64]
     return name or "reply"
+
+
+def make_openai_reasoner(
+    *,
+    model: str = "gpt-4o",
+    base_url: str | None = None,
+    deadline_s: float | None = None,
+    ledger: Accounting | None = None,
+    api_key: str | None = None,
+    **config: Any,
+) -> LLMReasoner:
+    """The ``"openai"`` entry of :data:`~obsgraph.core.registry.REASONERS`: an
+    :class:`~obsgraph.reasoning.reasoner.LLMReasoner` on an :class:`OpenAICompatibleClient`
+    recording its calls in ``ledger``. ``model``, ``base_url``, ``deadline_s`` (None: the config's
+    default) and ``config`` are :class:`OpenAIConfig`'s fields as plain data; ``api_key`` None
+    reads the key from the environment.
+
+    Raises:
+        ConfigError: a bad config value, or no API key for OpenAI's own server.
+        BackendUnavailable: the ``openai`` package is not installed.
+    """
+    settings: dict[str, Any] = {"model": model, "base_url": base_url, **config}
+    if deadline_s is not None:
+        settings["deadline_s"] = deadline_s
+    client = OpenAICompatibleClient(config_from_dict(OpenAIConfig, settings), api_key=api_key, ledger=ledger)
+    return LLMReasoner(client)
