@@ -346,7 +346,7 @@ def test_no_frontier_ping_pong_where_it_used_to_happen(method):
     """A-EQA house 1000, "Where is the fridge?": 3D-Mem used to alternate between F0 and F2 for 48
     steps. With one persistence rule for every method no choice alternates for more than 3 steps."""
     from obsgraph.bench.active import AEQAConfig, ActiveSuiteConfig, aeqa_episodes, aeqa_questions, make_embedded_agent
-    from obsgraph.cli.demo import HashedWordEmbedder
+    from obsgraph.perception.text import HashedWordEmbedder
     from obsgraph.envs.embedded.navigation import NavGrid
 
     config = AEQAConfig(suite=ActiveSuiteConfig(houses=1, seed=1000, room_classifier="oracle"))
@@ -389,7 +389,7 @@ def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
     retrieval exploring by frontiers only, runs an A-EQA episode like any built-in method."""
     from obsgraph.agent.loop import AGENT_PRESETS, AgentPreset, register_agent_method
     from obsgraph.bench.active import ActiveSuiteConfig, AEQAConfig, AEQARunner
-    from obsgraph.cli.demo import HashedWordEmbedder
+    from obsgraph.perception.text import HashedWordEmbedder
     from obsgraph.reasoning.offline import OfflineReasoner
 
     register_agent_method("frontiers", AgentPreset("frontiers only", room_exploration=False, view_refinement=False))

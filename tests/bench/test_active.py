@@ -37,7 +37,7 @@ from obsgraph.bench.active import (
 )
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.metrics import GOATMetricsConfig, paired_comparison
-from obsgraph.cli.demo import HashedWordEmbedder
+from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.env import EmbeddedEnv

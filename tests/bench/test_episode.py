@@ -8,7 +8,7 @@ import pytest
 from obsgraph.agent.loop import Agent, method_preset, make_retriever
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer, embedded_perception
 from obsgraph.bench.episode import run_episode
-from obsgraph.cli.demo import HashedWordEmbedder
+from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.core.actions import MoveTo
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, TargetUnreachable

@@ -8,8 +8,9 @@ import numpy as np
 from PIL import Image
 
 from obsgraph.agent.trace import EpisodeTrace
-from obsgraph.cli.demo import HashedWordEmbedder, pick_question
+from obsgraph.cli.demo import pick_question
 from obsgraph.cli.main import main
+from obsgraph.perception.text import HashedWordEmbedder
 
 
 def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):

@@ -9,7 +9,7 @@ import pytest
 
 from obsgraph.bench.answer_prior import development_prior
 from obsgraph.bench.em_eqa import NoVisualAnswerer
-from obsgraph.cli.demo import HashedWordEmbedder
+from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.core import FormatError
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.priors import AnswerPrior, learn_answer_prior, load_answer_prior, question_form

@@ -13,6 +13,10 @@ embedded question generator asks about that house (the oracle reads what the que
 the generator's records; it never reads the answer). Otherwise the offline reasoner has no eyes
 and answers ``unknown`` — honestly "cannot tell"; the retrieval it prints is still real. Use
 ``--reasoner openai`` for free-form questions.
+
+The reasoner is the :data:`~obsgraph.core.registry.REASONERS` entry ``--reasoner`` names
+(:func:`~obsgraph.cli.bench.make_reasoner_factory`); one whose factory takes a
+``visual_answerer`` (the offline one) is given the embedded visual oracle when it can answer.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from obsgraph.bench.em_eqa import NoVisualAnswerer
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
 from obsgraph.cli.bench import add_reasoner_options, make_reasoner_factory
 from obsgraph.cli.graph import HOUSE_FILE
+from obsgraph.core.registry import REASONERS
 from obsgraph.envs.embedded.house import House
 from obsgraph.envs.embedded.questions import generate_questions
 from obsgraph.envs.embedded.visual_oracle import VisualOracle
@@ -63,7 +68,8 @@ def _answerer(graph_dir: Path, question: str) -> OracleVisualAnswerer | None:
 def _cmd_ask(args: argparse.Namespace) -> int:
     graph = SceneGraph.load(args.graph)
     make_reasoner, _ledger, description = make_reasoner_factory(args)
-    answerer = _answerer(args.graph, args.question) if args.reasoner == "offline" else None
+    needs_eyes = REASONERS.takes(args.reasoner, "visual_answerer")
+    answerer = _answerer(args.graph, args.question) if needs_eyes else None
     reasoner = make_reasoner(answerer if answerer is not None else NoVisualAnswerer())
     config = RetrievalConfig(use_rooms=not args.no_rooms, include_crops=not args.no_crops)
     task = Task("eqa", args.question)
@@ -73,8 +79,9 @@ def _cmd_ask(args: argparse.Namespace) -> int:
     print(f"answer: {answer.text}")
     if answer.reason:
         print(f"reason: {answer.reason}")
-    if args.reasoner == "offline" and answerer is None:
-        print("note: the offline reasoner has no visual answerer for this graph and question, so it cannot tell")
+    if needs_eyes and answerer is None:
+        print(f"note: the {args.reasoner} reasoner has no visual answerer for this graph and question, so it cannot "
+              "tell")
     print(f"reasoner: {description}; {retrieval.n_llm_calls + 1} queries")
     for room in evidence.rooms:
         print(f"room {room.room_id}: {room.room_type}")

@@ -64,13 +64,13 @@ from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.parallel import RAY_LOCAL, Workers
 from obsgraph.bench.results import format_table, summarise, write_summary
-from obsgraph.cli.demo import HashedWordEmbedder
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError
+from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
 from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
-from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.openai_client import OpenAIConfig
 from obsgraph.reasoning.priors import load_answer_prior
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
@@ -99,7 +99,7 @@ __all__ = [
 def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
     """The ``--reasoner``, ``--model``, ``--base-url`` and ``--llm-deadline`` options (shared with
     ``obsgraph ask``)."""
-    parser.add_argument("--reasoner", choices=["offline", "openai"], default="offline",
+    parser.add_argument("--reasoner", choices=REASONERS.names(), default="offline",
                         help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server)")
     parser.add_argument("--model", default="gpt-4o", help="model name for --reasoner openai (default gpt-4o)")
     parser.add_argument("--base-url", default=None, metavar="URL",
@@ -129,34 +129,41 @@ def backend_identity(config: OpenAIConfig, reasoner: LLMReasoner) -> str:
 
 
 def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
-    """The reasoner factory of ``args``, its LLM ledger (None offline) and a description; offline
-    text similarity is MiniLM unless ``args.text_embedder`` is ``"words"``, and a blind offline
-    answer comes from the shipped development-house prior (:mod:`obsgraph.reasoning.priors`). For ``openai``,
-    ``args.llm_deadline`` (when set) becomes :attr:`OpenAIConfig.deadline_s`."""
-    if args.reasoner == "openai":
-        from obsgraph.reasoning.openai_client import OpenAICompatibleClient
+    """The reasoner factory of ``args``, its LLM ledger (None offline) and a description.
 
-        ledger = Accounting()
-        config = OpenAIConfig(model=args.model, base_url=args.base_url)
-        deadline_s = getattr(args, "llm_deadline", None)
-        if deadline_s is not None:
-            config = replace(config, deadline_s=deadline_s)
-        client = OpenAICompatibleClient(config, ledger=ledger)
-        reasoner = LLMReasoner(client)
-        return (lambda _answerer: reasoner), ledger, backend_identity(config, reasoner)
-    if getattr(args, "text_embedder", "minilm") == "words":
-        embed_texts = HashedWordEmbedder()
-    else:
-        from obsgraph.perception.text import MiniLMTextEmbedder
+    The reasoner is the :data:`~obsgraph.core.registry.REASONERS` entry ``args.reasoner``; its
+    factory is offered, when it names them, ``text_embedder`` (the
+    :data:`~obsgraph.core.registry.TEXT_EMBEDDERS` entry ``args.text_embedder``, default MiniLM),
+    ``answer_prior`` (the shipped development-house prior, :mod:`obsgraph.reasoning.priors`: what
+    a blind offline answer says), ``ledger`` (a fresh :class:`Accounting`), ``model``,
+    ``base_url`` and ``deadline_s`` (``args.llm_deadline``, when set). A reasoner whose factory
+    names ``visual_answerer`` is made for each answerer the factory is called with (the offline
+    one); any other once. The description is the reasoner's name, for ``openai``
+    :func:`backend_identity`."""
+    name = args.reasoner
+    ledger = Accounting() if REASONERS.takes(name, "ledger") else None
+    offered = {"ledger": ledger, "model": getattr(args, "model", None), "base_url": getattr(args, "base_url", None),
+               "deadline_s": getattr(args, "llm_deadline", None)}
+    settings: dict[str, Any] = {}
+    for key, value in offered.items():
+        if value is not None and REASONERS.takes(name, key):
+            settings[key] = value
+    if REASONERS.takes(name, "text_embedder"):
+        settings["text_embedder"] = TEXT_EMBEDDERS.create(getattr(args, "text_embedder", "minilm"))
+    if REASONERS.takes(name, "answer_prior"):
+        settings["answer_prior"] = load_answer_prior()
+    if REASONERS.takes(name, "visual_answerer"):
+        def per_answerer(answerer: VisualAnswerer) -> Reasoner:
+            reasoner: Reasoner = REASONERS.create(name, visual_answerer=answerer, **settings)
+            return reasoner
 
-        embed_texts = MiniLMTextEmbedder().embed_texts
-
-    prior = load_answer_prior()
-
-    def offline(answerer: VisualAnswerer) -> Reasoner:
-        return OfflineReasoner(embed_texts, visual_answerer=answerer, answer_prior=prior)
-
-    return offline, None, "offline"
+        return per_answerer, ledger, name
+    reasoner = REASONERS.create(name, **settings)
+    description = name
+    if name == "openai":
+        identity = {key: settings[key] for key in ("model", "base_url") if key in settings}
+        description = backend_identity(config_from_dict(OpenAIConfig, identity), reasoner)
+    return (lambda _answerer: reasoner), ledger, description
 
 
 def make_graph_factory(progress: bool = False, perception: BuildConfig = BuildConfig()) -> GraphFactory:
@@ -215,7 +222,7 @@ def _add_active_options(parser: argparse.ArgumentParser) -> None:
     _add_house_options(parser, defaults, "rig")
     parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
                         help="move budget per episode (GOAT: per subtask; default 50)")
-    parser.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
+    parser.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
                         help="the offline reasoner's text similarity (words needs no model)")
     _add_room_classifier_option(parser)
     add_reasoner_options(parser)

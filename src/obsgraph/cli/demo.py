@@ -5,8 +5,11 @@ picks one that has to be explored for (:func:`pick_question`), and runs the ObsG
 (:class:`~obsgraph.agent.loop.Agent`) with oracle perception
 (:func:`~obsgraph.bench.embedded_oracle.embedded_perception`) and the offline reasoner. The
 reasoner's text similarity is MiniLM (:class:`~obsgraph.perception.text.MiniLMTextEmbedder`,
-bundled weights) by default; ``--text-embedder words`` uses :class:`HashedWordEmbedder`
-instead, which needs no model (for tests and machines without torch).
+bundled weights) by default; ``--text-embedder words`` uses
+:class:`~obsgraph.perception.text.HashedWordEmbedder` instead, which needs no model (for tests
+and machines without torch). The text embedder, the reasoner and the environment are made by
+name from :mod:`obsgraph.core.registry` (``--text-embedder`` takes any
+:data:`~obsgraph.core.registry.TEXT_EMBEDDERS` name).
 
 It prints each step (the option chosen and why, the path so far), the answer, whether it matches
 the reference (:func:`~obsgraph.envs.embedded.questions.exact_match`) and the path length, and
@@ -20,14 +23,10 @@ from __future__ import annotations
 import argparse
 import shutil
 import time
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
-
-import numpy as np
-from numpy.typing import NDArray
 
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import StepTrace
@@ -37,19 +36,17 @@ from obsgraph.bench.episode import EpisodeResult, run_episode
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Observation
-from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
+from obsgraph.core.registry import ENVIRONMENTS, REASONERS, TEXT_EMBEDDERS
+from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.envs.embedded.questions import EmbeddedQuestion, exact_match, generate_questions
-from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.io import GRAPH_FILE
-from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.reasoner import Task
 from obsgraph.viz.episode_report import EpisodeOutcome, write_episode_report
 
 __all__ = [
     "EXPLORATION_KINDS_FIRST",
     "DemoConfig",
-    "HashedWordEmbedder",
     "pick_question",
     "register",
     "run_demo",
@@ -62,35 +59,6 @@ EXPLORATION_KINDS_FIRST: tuple[str, ...] = ("colour", "state")
 #: Pixels of an instance in a start view above which it counts as visible from the start (the
 #: visual oracle's presence threshold at 360 px).
 _VISIBLE_PX = 150
-
-
-class HashedWordEmbedder:
-    """Texts as bags of hashed words: ``(N, dim)`` float64 counts of each lower-case word's CRC-32
-    bucket, plus a constant component so no row is zero. Deterministic and model-free: texts that
-    share words are similar, synonyms are not (the offline reasoner's synonym groups still are).
-
-    >>> HashedWordEmbedder(8)(["a lamp", "the lamp"]).shape
-    (2, 9)
-    """
-
-    def __init__(self, dim: int = 512) -> None:
-        if isinstance(dim, bool) or not isinstance(dim, int) or dim < 1:
-            raise ConfigError(f"dim must be a positive integer, got {dim!r}")
-        self.dim = dim
-
-    def __repr__(self) -> str:
-        return f"HashedWordEmbedder(dim={self.dim})"
-
-    def __call__(self, texts: Sequence[str]) -> NDArray[np.float64]:
-        """Embed ``texts`` as ``(N, dim + 1)`` rows (the last column is the constant)."""
-        rows = np.zeros((len(texts), self.dim + 1))
-        rows[:, self.dim] = 0.1
-        for i, text in enumerate(texts):
-            if not isinstance(text, str):
-                raise FormatError(f"texts must be strings, got {type(text).__name__}")
-            for word in text.lower().split():
-                rows[i, zlib.crc32(word.strip("?.,!;:").encode()) % self.dim] += 1.0
-        return rows
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,7 +74,8 @@ class DemoConfig:
         width: rig image width in pixels.
         height: rig image height in pixels.
         renderer: ``"auto"`` (MuJoCo, numpy fallback), ``"mujoco"`` or ``"numpy"``.
-        text_embedder: ``"minilm"`` or ``"words"`` (:class:`HashedWordEmbedder`).
+        text_embedder: a :data:`~obsgraph.core.registry.TEXT_EMBEDDERS` name: ``"minilm"`` or
+            ``"words"`` (:class:`~obsgraph.perception.text.HashedWordEmbedder`).
     """
 
     seed: int = 0
@@ -117,7 +86,7 @@ class DemoConfig:
     width: int = 240
     height: int = 180
     renderer: Literal["auto", "mujoco", "numpy"] = "auto"
-    text_embedder: Literal["minilm", "words"] = "minilm"
+    text_embedder: str = "minilm"
 
     def __post_init__(self) -> None:
         if self.seed < 0:
@@ -128,8 +97,7 @@ class DemoConfig:
             raise ConfigError(f"question_index must be non-negative, got {self.question_index}")
         if self.method not in METHODS:
             raise ConfigError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.text_embedder not in ("minilm", "words"):
-            raise ConfigError(f"text_embedder must be 'minilm' or 'words', got {self.text_embedder!r}")
+        TEXT_EMBEDDERS.get_entry(self.text_embedder)  # an unknown name lists the known ones
 
 
 def _visible_from(observations: Sequence[Observation], instance_id: int | None) -> bool:
@@ -174,14 +142,6 @@ def step_line(step: StepTrace) -> str:
     return f"step {step.step}: {what} — {reason}{offered}; path {step.path_length_m:.1f} m"
 
 
-def _text_embedder(name: str):  # noqa: ANN202 - a callable of texts
-    if name == "words":
-        return HashedWordEmbedder()
-    from obsgraph.perception.text import MiniLMTextEmbedder
-
-    return MiniLMTextEmbedder().embed_texts
-
-
 def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[EpisodeResult, EmbeddedQuestion, House]:  # noqa: ANN001
     """Run the demo episode (module docstring); ``echo`` receives each printed line.
 
@@ -189,8 +149,8 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
         The episode result, the question and the house.
     """
     house = generate_house(config.seed, config_from_dict(HouseConfig, {"n_rooms": config.n_rooms}))
-    rig = RigConfig(width=config.width, height=config.height)
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=config.renderer)))
+    rig = {"width": config.width, "height": config.height}
+    env: EmbeddedEnv = ENVIRONMENTS.create("embedded", house=house, rig=rig, render={"backend": config.renderer})
     try:
         questions = generate_questions(house, seed=config.seed)
         if config.question_index is None:
@@ -204,7 +164,8 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
              f"{len(house.objects)} objects; renderer {config.renderer}")
         echo(f"question ({question.kind}): {question.text}")
         perception = embedded_perception(house, questions)
-        reasoner = OfflineReasoner(_text_embedder(config.text_embedder), perception.visual_answerer)
+        reasoner = REASONERS.create("offline", text_embedder=TEXT_EMBEDDERS.create(config.text_embedder),
+                                    visual_answerer=perception.visual_answerer)
         agent = make_embedded_agent(env, config.method, config.max_steps, reasoner, perception)
         result = run_episode(env, agent, Task("eqa", question.text), max_steps=config.max_steps)
     finally:
@@ -244,8 +205,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--height", type=int, default=DemoConfig().height, help="rig image height (default 180)")
     demo.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto",
                       help="auto: MuJoCo with a numpy fallback (default)")
-    demo.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
-                      help="the offline reasoner's text similarity (default minilm; words needs no model)")
+    demo.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
+                      help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"))
     demo.add_argument("--out", type=Path, default=Path("obsgraph-demo"), help="output folder (default obsgraph-demo)")
     demo.set_defaults(handler=_cmd_demo)
 
