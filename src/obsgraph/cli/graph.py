@@ -30,6 +30,17 @@ update (an embedded tour step takes three views). The voxel size defaults to
 ``graph_plain.json``, ``build.json`` (the episode and the resolved build settings) and, for
 embedded tours, ``house.json``.
 
+**Backends by name.** The detector, the crop embedder and the room classifier are made by name
+from :mod:`obsgraph.core.registry` (:data:`~obsgraph.core.registry.DETECTORS`,
+:data:`~obsgraph.core.registry.CROP_EMBEDDERS`, :data:`~obsgraph.core.registry.ROOM_CLASSIFIERS`;
+the options' choices are their names, ``--room-classifier`` adds ``auto``). Each factory is
+given the settings it names: a detector ``labels`` (instance id -> category, from the label
+table; the episode must then have instance ids), ``classes`` (the vocabulary) and
+``weights_path`` / ``sam_weights_path`` (the flags); a crop embedder ``pretrained``
+(``--embedder-weights``); a room classifier ``room_types`` and ``room_type_of_instance`` (the
+ground truth's). A flag given to a backend whose factory does not name its setting is a usage
+error.
+
 ``obsgraph show GRAPH_DIR`` writes the report of :mod:`obsgraph.viz.graph_report` to
 ``GRAPH_DIR/report`` (or ``--out``), drawn on the house plan when ``house.json`` is there.
 """
@@ -52,11 +63,8 @@ from obsgraph import __version__
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
-from obsgraph.bench.embedded_oracle import (
-    as_room_query_fn,
-    ground_truth_room_classifier,
-    house_free_space,
-)
+from obsgraph.core.registry import CROP_EMBEDDERS, DETECTORS, ROOM_CLASSIFIERS
+from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode
@@ -65,14 +73,12 @@ from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfi
 from obsgraph.graph.io import GRAPH_FILE
 from obsgraph.graph.objects import ObjectLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
-from obsgraph.perception.base import Detector
-from obsgraph.perception.embedders import make_embedder
-from obsgraph.perception.oracle import OracleDetector
-from obsgraph.perception.rooms import MiniLMRoomClassifier, RoomClassifier
-from obsgraph.perception.yolo import YoloWorldDetector, YoloWorldDetectorConfig
+from obsgraph.perception.base import Detector, Embedder
+from obsgraph.perception.rooms import RoomClassifier
 from obsgraph.viz.graph_report import write_graph_report
 
 __all__ = [
+    "AUTO_ROOM_CLASSIFIER",
     "BUILD_FILE",
     "HOUSE_FILE",
     "NO_INSTANCE_IDS_MESSAGE",
@@ -100,6 +106,9 @@ REPORT_DIR = "report"
 _COARSE_VOXEL_MAX_WIDTH_PX = 640
 _COARSE_VOXEL_SIZE_M = 0.025
 
+#: The ``--room-classifier`` choice that picks the oracle or MiniLM by the episode (:func:`resolved_config`).
+AUTO_ROOM_CLASSIFIER = "auto"
+
 #: What ``build`` says about an episode without instance ids and the oracle detector.
 NO_INSTANCE_IDS_MESSAGE = (
     "this episode has no instance ids, which the oracle detector needs; for real RGB-D use the learned "
@@ -113,52 +122,63 @@ class BuildConfig:
     """What :func:`build_scene_graph` builds with (the ``obsgraph build`` options).
 
     Attributes:
-        detector: ``"oracle"`` (instance ids and a label table) or ``"yolo-world"``.
+        detector: a :data:`~obsgraph.core.registry.DETECTORS` name: ``"oracle"`` (instance ids
+            and a label table) or ``"yolo-world"``.
         detector_weights: weights file of the learned detector (YOLO-World).
         detector_classes: a text file with the learned detector's vocabulary, one class per line;
             None: the embedded catalog's categories.
         sam_weights: SAM-family weights for the learned detector's masks (None: depth-band box
             masks, :func:`~obsgraph.perception.yolo.depth_band_mask`).
-        embedder: crop embedder, ``"histogram"`` or ``"clip"``.
+        embedder: a :data:`~obsgraph.core.registry.CROP_EMBEDDERS` name: ``"histogram"`` or
+            ``"clip"``.
         embedder_weights: local open_clip weights (``"clip"`` only).
-        room_classifier: ``"oracle"``, ``"minilm"``, or ``"auto"`` (oracle when the episode has a
-            ground truth, else MiniLM).
+        room_classifier: a :data:`~obsgraph.core.registry.ROOM_CLASSIFIERS` name (``"oracle"``,
+            ``"minilm"``), or ``"auto"`` (oracle when the episode has a ground truth, else MiniLM).
         view_layer: ``"obsgraph"`` (co-visibility view layer) or ``"3dmem"`` (snapshots).
         voxel_size_m: voxel edge of the object layer; None: :func:`default_voxel_size_m`.
         steps_of: frames per builder update.
         floor_z_m: world z of the floor for the occupancy grid (0 in the embedded world).
     """
 
-    detector: Literal["oracle", "yolo-world"] = "oracle"
+    detector: str = "oracle"
     detector_weights: str | None = None
     detector_classes: str | None = None
     sam_weights: str | None = None
-    embedder: Literal["histogram", "clip"] = "histogram"
+    embedder: str = "histogram"
     embedder_weights: str | None = None
-    room_classifier: Literal["auto", "oracle", "minilm"] = "auto"
+    room_classifier: str = "auto"
     view_layer: Literal["obsgraph", "3dmem"] = "obsgraph"
     voxel_size_m: float | None = None
     steps_of: int = 3
     floor_z_m: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.detector not in ("oracle", "yolo-world"):
-            raise ConfigError(f"detector must be 'oracle' or 'yolo-world', got {self.detector!r}")
-        if self.embedder not in ("histogram", "clip"):
-            raise ConfigError(f"embedder must be 'histogram' or 'clip', got {self.embedder!r}")
-        if self.room_classifier not in ("auto", "oracle", "minilm"):
-            raise ConfigError(f"room_classifier must be 'auto', 'oracle' or 'minilm', got {self.room_classifier!r}")
-        if self.detector == "oracle" and (self.detector_weights, self.detector_classes, self.sam_weights) != (None,) * 3:
+        DETECTORS.get_entry(self.detector)  # an unknown name lists the known ones
+        CROP_EMBEDDERS.get_entry(self.embedder)
+        if self.room_classifier != AUTO_ROOM_CLASSIFIER:
+            ROOM_CLASSIFIERS.get_entry(self.room_classifier)
+        flags = self._detector_flags()
+        refused = [flag for flag, setting, value in flags
+                   if value is not None and not DETECTORS.takes(self.detector, setting)]
+        if refused and not any(DETECTORS.takes(self.detector, setting) for _, setting, _ in flags):
             raise ConfigError("--detector-weights, --detector-classes and --sam-weights are for the learned detector "
-                              "(--detector yolo-world), not the oracle")
-        if self.embedder == "histogram" and self.embedder_weights is not None:
-            raise ConfigError("--embedder-weights is for --embedder clip; the histogram embedder has no weights")
+                              f"(--detector yolo-world), not the {self.detector}")
+        if refused:
+            raise ConfigError(f"{', '.join(refused)}: not a setting of --detector {self.detector}")
+        if self.embedder_weights is not None and not CROP_EMBEDDERS.takes(self.embedder, "pretrained"):
+            raise ConfigError(f"--embedder-weights is for --embedder clip; the {self.embedder} embedder has no weights")
         if self.voxel_size_m is not None and not (math.isfinite(self.voxel_size_m) and self.voxel_size_m > 0.0):
             raise ConfigError(f"voxel_size_m must be positive, got {self.voxel_size_m}")
         if self.steps_of < 1:
             raise ConfigError(f"steps_of must be at least 1, got {self.steps_of}")
         if not math.isfinite(self.floor_z_m):
             raise ConfigError(f"floor_z_m must be finite, got {self.floor_z_m}")
+
+    def _detector_flags(self) -> tuple[tuple[str, str, str | None], ...]:
+        """``(flag, the detector setting it gives, its value)`` of the learned-detector flags."""
+        return (("--detector-weights", "weights_path", self.detector_weights),
+                ("--detector-classes", "classes", self.detector_classes),
+                ("--sam-weights", "sam_weights_path", self.sam_weights))
 
 
 # ----------------------------------------------------------------------------- composition
@@ -220,35 +240,56 @@ def detector_vocabulary(path: str | None) -> tuple[str, ...]:
 
 
 def _detector(config: BuildConfig, episode: RecordedEpisode, table: GroundTruthTable | None) -> Detector:
-    if config.detector == "yolo-world":
-        return YoloWorldDetector(YoloWorldDetectorConfig(
-            weights_path=config.detector_weights, classes=detector_vocabulary(config.detector_classes),
-            sam_weights_path=config.sam_weights))
-    if not episode.has_instance_ids:
-        raise ConfigError(NO_INSTANCE_IDS_MESSAGE)
-    if table is None:
-        raise ConfigError(
-            "this episode has instance ids but no label table; the oracle detector reads the labels from the embedded "
-            "house in episode.json's metadata or from a house ground-truth table in ground_truth.json"
-        )
-    labels = {o.instance_id: o.category for o in table.objects}
-    labels.update({b.instance_id: b.kind for b in table.background})
-    return OracleDetector(labels)
+    """The detector of ``config``, given the settings its factory names (module docstring)."""
+    name = config.detector
+    settings: dict[str, Any] = {}
+    if DETECTORS.takes(name, "labels"):
+        if not episode.has_instance_ids:
+            raise ConfigError(NO_INSTANCE_IDS_MESSAGE)
+        if table is None:
+            raise ConfigError(
+                "this episode has instance ids but no label table; the oracle detector reads the labels from the "
+                "embedded house in episode.json's metadata or from a house ground-truth table in ground_truth.json"
+            )
+        labels = {o.instance_id: o.category for o in table.objects}
+        labels.update({b.instance_id: b.kind for b in table.background})
+        settings["labels"] = labels
+    if DETECTORS.takes(name, "classes"):
+        settings["classes"] = detector_vocabulary(config.detector_classes)
+    for setting, value in (("weights_path", config.detector_weights), ("sam_weights_path", config.sam_weights)):
+        if DETECTORS.takes(name, setting):  # BuildConfig refused a flag the detector does not name
+            settings[setting] = value
+    detector: Detector = DETECTORS.create(name, **settings)
+    return detector
+
+
+def _embedder(config: BuildConfig) -> Embedder:
+    """The crop embedder of ``config``, with ``--embedder-weights`` as its ``pretrained``."""
+    settings: dict[str, Any] = {} if config.embedder_weights is None else {"pretrained": config.embedder_weights}
+    embedder: Embedder = CROP_EMBEDDERS.create(config.embedder, **settings)
+    return embedder
 
 
 def _room_classifier(config: BuildConfig, table: GroundTruthTable | None, room_types: tuple[str, ...]) -> RoomClassifier:
-    if config.room_classifier == "minilm":
-        return MiniLMRoomClassifier(room_types)
-    if table is None:
-        raise ConfigError("--room-classifier oracle needs the episode's ground truth (the embedded house or "
-                          "ground_truth.json); use --room-classifier minilm")
-    return ground_truth_room_classifier(table, room_types)
+    """The room classifier of the resolved ``config`` (no longer ``"auto"``), given the settings
+    its factory names: ``room_types`` and the ground truth's ``room_type_of_instance``."""
+    name = config.room_classifier
+    settings: dict[str, Any] = {}
+    if ROOM_CLASSIFIERS.takes(name, "room_types"):
+        settings["room_types"] = room_types
+    if ROOM_CLASSIFIERS.takes(name, "room_type_of_instance"):
+        if table is None:
+            raise ConfigError(f"--room-classifier {name} needs the episode's ground truth (the embedded house or "
+                              "ground_truth.json); use --room-classifier minilm")
+        settings["room_type_of_instance"] = ground_truth_room_types(table)
+    classifier: RoomClassifier = ROOM_CLASSIFIERS.create(name, **settings)
+    return classifier
 
 
 def resolved_config(config: BuildConfig, episode: RecordedEpisode, has_ground_truth: bool) -> BuildConfig:
     """``config`` with the automatic choices made for ``episode``: the room classifier and the voxel size."""
     room_classifier = config.room_classifier
-    if room_classifier == "auto":
+    if room_classifier == AUTO_ROOM_CLASSIFIER:
         room_classifier = "oracle" if has_ground_truth else "minilm"
     voxel = config.voxel_size_m if config.voxel_size_m is not None else default_voxel_size_m(episode.intrinsics.width)
     return replace(config, room_classifier=room_classifier, voxel_size_m=voxel)
@@ -279,8 +320,7 @@ def build_scene_graph(
     table = episode_label_table(episode, house)
     detector = _detector(config, episode, table)
     config = resolved_config(config, episode, table is not None)
-    options: dict[str, Any] = {} if config.embedder_weights is None else {"pretrained": config.embedder_weights}
-    embedder = make_embedder(config.embedder, **options)
+    embedder = _embedder(config)
     builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
                                         view_selector=config.view_layer)
     classifier = _room_classifier(config, table, builder_config.rooms.room_types)
@@ -327,9 +367,8 @@ def _summary_line(graph: SceneGraph) -> str:
 def add_detector_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--detector``, ``--detector-weights``, ``--detector-classes`` and ``--sam-weights``
     (read back by :func:`detector_settings`)."""
-    parser.add_argument("--detector", choices=["oracle", "yolo-world"], default="oracle",
-                        help="oracle: ground-truth instance ids (default); yolo-world: the learned open-vocabulary "
-                             "detector, for frames without instance ids")
+    parser.add_argument("--detector", choices=DETECTORS.names(), default="oracle",
+                        help=DETECTORS.describe(default="oracle"))
     parser.add_argument("--detector-weights", default=None, metavar="FILE",
                         help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
     parser.add_argument("--detector-classes", default=None, metavar="FILE",
@@ -354,12 +393,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default 1)")
     build.add_argument("--max-frames", type=int, default=None, help="use at most this many frames (after --stride)")
     add_detector_options(build)
-    build.add_argument("--embedder", choices=["histogram", "clip"], default="histogram",
-                       help="crop embedder (default histogram; clip needs --embedder-weights)")
+    build.add_argument("--embedder", choices=CROP_EMBEDDERS.names(), default="histogram",
+                       help="crop embedder (clip needs --embedder-weights): "
+                            + CROP_EMBEDDERS.describe(default="histogram"))
     build.add_argument("--embedder-weights", default=None, metavar="FILE",
                        help="local open_clip weights: a checkpoint file or local-dir:FOLDER")
-    build.add_argument("--room-classifier", choices=["auto", "oracle", "minilm"], default="auto",
-                       help="default: oracle when the episode has a ground truth, else minilm")
+    build.add_argument("--room-classifier", choices=[AUTO_ROOM_CLASSIFIER, *ROOM_CLASSIFIERS.names()],
+                       default=AUTO_ROOM_CLASSIFIER,
+                       help="auto (default): oracle when the episode has a ground truth, else minilm; "
+                            + ROOM_CLASSIFIERS.describe())
     build.add_argument("--view-layer", choices=["obsgraph", "3dmem"], default="obsgraph",
                        help="obsgraph: co-visibility view layer (default); 3dmem: 3D-Mem snapshots")
     build.add_argument("--voxel-size-m", type=float, default=None,
