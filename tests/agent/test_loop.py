@@ -347,7 +347,7 @@ def test_no_frontier_ping_pong_where_it_used_to_happen(method):
     steps. With one persistence rule for every method no choice alternates for more than 3 steps."""
     from obsgraph.bench.active import ActiveSuiteConfig, make_agent as make_scene_agent
     from obsgraph.bench.aeqa import AEQAConfig, aeqa_episodes, aeqa_questions
-    from obsgraph.cli.demo import HashedWordEmbedder
+    from obsgraph.perception.text import HashedWordEmbedder
     from obsgraph.envs.embedded.navigation import NavGrid
 
     config = AEQAConfig(suite=ActiveSuiteConfig(houses=1, seed=1000, room_classifier="oracle"))
@@ -391,7 +391,7 @@ def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
     from obsgraph.agent.loop import AGENT_PRESETS, AgentPreset, register_agent_method
     from obsgraph.bench.active import ActiveSuiteConfig
     from obsgraph.bench.aeqa import AEQAConfig, AEQARunner
-    from obsgraph.cli.demo import HashedWordEmbedder
+    from obsgraph.perception.text import HashedWordEmbedder
     from obsgraph.reasoning.offline import OfflineReasoner
 
     register_agent_method("frontiers", AgentPreset("frontiers only", room_exploration=False, view_refinement=False))
