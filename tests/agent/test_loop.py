@@ -412,3 +412,42 @@ def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
         AGENT_PRESETS.pop("frontiers", None)
     with pytest.raises(ConfigError, match="retrieval must be one of"):
         AgentPreset("unknown retrieval", retrieval="flat")
+
+
+class _LatestViews:
+    """A trivial retrieval method: the three most recent views and their objects, no reasoner query."""
+
+    def retrieve(self, task, graph):  # noqa: ANN001, ANN201 - the Retriever protocol
+        from obsgraph.retrieval.hierarchical import Retrieval
+
+        views = tuple(sorted(graph.views, key=lambda v: int(str(v)[1:]))[-3:])
+        objects = tuple(dict.fromkeys(o.id for v in views for o in graph.objects_of_view(v)))
+        return Retrieval(views=views, objects=objects)
+
+
+def test_a_new_retrieval_method_is_one_class_and_one_registry_line(tmp_path) -> None:
+    """Adding a retrieval method is a Retriever (the class above) and one line in RETRIEVERS; a
+    method preset naming it runs an A-EQA episode, and every retrieval of its trace is the
+    latest views (no rooms, at most three views)."""
+    from obsgraph.agent.loop import AGENT_PRESETS, RETRIEVERS, AgentPreset, register_agent_method
+    from obsgraph.bench.active import ActiveSuiteConfig
+    from obsgraph.bench.aeqa import AEQAConfig, AEQARunner
+    from obsgraph.perception.text import HashedWordEmbedder
+    from obsgraph.reasoning.offline import OfflineReasoner
+
+    RETRIEVERS["latest"] = lambda config, reasoner: _LatestViews()
+    try:
+        register_agent_method("latest", AgentPreset("the latest views", retrieval="latest", tasks=("active",)))
+        suite = ActiveSuiteConfig(houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy",
+                                  max_steps=3)
+        embed = HashedWordEmbedder()
+        runner = AEQARunner(AEQAConfig(methods=("latest",), suite=suite, questions_per_house=1, progress=False),
+                            tmp_path, lambda answerer: OfflineReasoner(embed, visual_answerer=answerer))
+        assert runner.run() == 1
+        (result,) = runner.results()["latest"]
+        trace = json.loads((tmp_path / "latest" / "traces" / f"{result.question_id}.json").read_text())
+        retrievals = [step["retrieval"] for step in trace["steps"] if step["retrieval"] is not None]
+        assert retrievals and all(not r["rooms"] and 0 < len(r["views"]) <= 3 for r in retrievals)
+    finally:
+        AGENT_PRESETS.pop("latest", None)
+        RETRIEVERS.pop("latest", None)
