@@ -62,14 +62,14 @@ from obsgraph.bench.results import ResultStore, atomic_write_text
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.base import Environment
-from obsgraph.envs.embedded.env import EmbeddedEnvConfig, RigConfig
-from obsgraph.envs.embedded.house import HouseConfig
+from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
+from obsgraph.envs.embedded.house import House, HouseConfig
 from obsgraph.envs.embedded.navigation import NavGrid
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.builder import GraphBuilder, RoomClassifierFn
 from obsgraph.perception.embedders import ColorHistogramEmbedder
+from obsgraph.core.registry import DETECTORS, ENVIRONMENTS, ROOM_CLASSIFIERS, SEGMENTERS
 from obsgraph.perception.oracle import OracleDetector
-from obsgraph.perception.rooms import MiniLMRoomClassifier
 from obsgraph.perception.segmentation import OracleSegmenter
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.reasoner import Reasoner, VisualAnswerer
@@ -88,6 +88,7 @@ __all__ = [
     "goal_view_points",
     "make_agent",
     "nearest_goal_distance_m",
+    "open_embedded_house",
     "open_habitat_scene",
     "resolved_config",
     "write_active_summary",
@@ -314,9 +315,9 @@ def annotated_scene_perception(labels: Mapping[int, str],
     """
     if config.room_classifier != "minilm":
         raise ConfigError("annotated scenes have no ground-truth rooms: use the minilm room classifier")
-    detector = OracleDetector(labels, config.detector)
-    classifier = as_room_query_fn(MiniLMRoomClassifier(config.room_types))
-    segmenter = OracleSegmenter(labels, {}, config.segmenter)
+    detector = DETECTORS.create("oracle", labels=labels, **config_to_dict(config.detector))
+    classifier = as_room_query_fn(ROOM_CLASSIFIERS.create("minilm", room_types=config.room_types))
+    segmenter = SEGMENTERS.create("oracle", labels=labels, **config_to_dict(config.segmenter))
     return _AnnotatedPerception(detector, classifier, segmenter, NoVisualAnswerer())
 
 
@@ -330,11 +331,18 @@ def open_habitat_scene(scenes: HabitatScenesConfig, scene_id: str,
         BackendUnavailable: habitat-sim is not installed (the message says how to get it).
         FormatError: the scene's files are missing (named).
     """
-    from obsgraph.envs.habitat import HabitatConfig, HabitatEnv
-
-    config = HabitatConfig(scenes.scenes_root, scene_id, rig=suite.rig, gpu_device_id=scenes.gpu_device_id)
-    with HabitatEnv(config) as env:
+    env = ENVIRONMENTS.create("habitat", scene_dataset_root=scenes.scenes_root, scene_id=scene_id,
+                              rig=config_to_dict(suite.rig), gpu_device_id=scenes.gpu_device_id)
+    with env:
         yield env, annotated_scene_perception(env.instance_labels(), suite.perception_config)
+
+
+@contextmanager
+def open_embedded_house(house: House, suite: ActiveSuiteConfig) -> Iterator[EmbeddedEnv]:
+    """``house`` in the embedded simulator with ``suite``'s rig and renderer (made by name:
+    :data:`~obsgraph.core.registry.ENVIRONMENTS`), closed on exit."""
+    with ENVIRONMENTS.create("embedded", house=house, **config_to_dict(suite.env_config)) as env:
+        yield env
 
 
 def make_agent(

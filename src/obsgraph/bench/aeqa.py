@@ -56,6 +56,7 @@ from obsgraph.bench.active import (
     goal_view_points,
     make_agent,
     nearest_goal_distance_m,
+    open_embedded_house,
     open_habitat_scene,
     resolved_config,
 )
@@ -75,7 +76,6 @@ from obsgraph.bench.results import (
 from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import Pose, base_pose
 from obsgraph.envs.base import Environment
-from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.envs.embedded.house import GroundTruthObject, House, generate_house
 from obsgraph.envs.embedded.navigation import NavGrid
 from obsgraph.envs.embedded.questions import (
@@ -440,7 +440,7 @@ class AEQARunner:
                 yield opened
             return
         made = self._house(int(scene))
-        with EmbeddedEnv(made.house, suite.env_config) as env:
+        with open_embedded_house(made.house, suite) as env:
             yield env, embedded_perception(made.house, made.questions, suite.perception_config)
 
     def _episode(self, env: Environment, perception: AgentPerception, reasoner: Reasoner, spec: AEQAEpisodeSpec,

@@ -40,7 +40,9 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.registry import DETECTORS, ROOM_CLASSIFIERS, SEGMENTERS
 from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.house import GroundTruthTable, House
@@ -51,8 +53,6 @@ from obsgraph.graph.builder import FreeSpaceMap, RoomClassifierFn, RoomQuery
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.oracle import OracleConfig, OracleDetector
 from obsgraph.perception.rooms import (
-    MiniLMRoomClassifier,
-    OracleRoomClassifier,
     OracleRoomClassifierConfig,
     RoomClassifier,
     RoomPrediction,
@@ -69,7 +69,6 @@ __all__ = [
     "as_room_query_fn",
     "check_room_classifier_kind",
     "embedded_perception",
-    "ground_truth_room_classifier",
     "ground_truth_room_types",
     "house_free_space",
 ]
@@ -198,14 +197,14 @@ def embedded_perception(
     config = EmbeddedPerceptionConfig() if config is None else config
     table = house.ground_truth()
     confusions = {c.name: c.similar for c in CATEGORIES if c.similar}
-    detector = OracleDetector(house.instance_labels, config.detector, confusions=confusions)
-    classifier: RoomClassifier
-    if config.room_classifier == "minilm":
-        classifier = MiniLMRoomClassifier(config.room_types)
-    else:
-        classifier = ground_truth_room_classifier(table, config.room_types, config.oracle_rooms)
-    segmenter = OracleSegmenter(house.instance_labels, {o.instance_id: (o.colour,) for o in table.objects},
-                                config.segmenter)
+    detector = DETECTORS.create("oracle", labels=house.instance_labels, confusions=confusions,
+                                **config_to_dict(config.detector))
+    context = {"room_types": config.room_types, "room_type_of_instance": ground_truth_room_types(table)}
+    settings = config_to_dict(config.oracle_rooms) if config.room_classifier == "oracle" else {}
+    classifier: RoomClassifier = ROOM_CLASSIFIERS.create_given(config.room_classifier, context, **settings)
+    segmenter = SEGMENTERS.create("oracle", labels=house.instance_labels,
+                                  attributes={o.instance_id: (o.colour,) for o in table.objects},
+                                  **config_to_dict(config.segmenter))
     answerer = OracleVisualAnswerer(VisualOracle(table, config.visual_oracle), questions)
     return EmbeddedPerception(detector, as_room_query_fn(classifier), segmenter, answerer)
 
@@ -215,14 +214,6 @@ def check_room_classifier_kind(kind: object, owner: str) -> None:
     names the config in the message)."""
     if kind not in ROOM_CLASSIFIER_KINDS:
         raise ConfigError(f"{owner}.room_classifier must be one of {ROOM_CLASSIFIER_KINDS}, got {kind!r}")
-
-
-def ground_truth_room_classifier(
-    table: GroundTruthTable, room_types: Sequence[str], config: OracleRoomClassifierConfig = OracleRoomClassifierConfig()
-) -> OracleRoomClassifier:
-    """The ablation's room classifier: each detected instance's ground-truth room type from
-    ``table`` (more than the pixels show), with ``config``'s noise."""
-    return OracleRoomClassifier(ground_truth_room_types(table), room_types, config)
 
 
 def ground_truth_room_types(table: GroundTruthTable) -> dict[int, str]:

@@ -66,6 +66,7 @@ from obsgraph.bench.active import (
     goal_view_points,
     make_agent,
     nearest_goal_distance_m,
+    open_embedded_house,
     open_habitat_scene,
     resolved_config,
 )
@@ -562,7 +563,7 @@ class GOATRunner:
                              geodesic)
             return
         house = generate_house(int(scene), suite.house_config)
-        with EmbeddedEnv(house, suite.env_config) as env:
+        with open_embedded_house(house, suite) as env:
             episode = goat_episode(house, env, self.config)
             table = house.ground_truth()
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
@@ -292,6 +292,18 @@ class Registry(Generic[T]):
         _check_settings(self.kind, name, _signature(factory), settings)
         return factory(**settings)
 
+    def create_given(self, name: str, /, context: Mapping[str, Any], **settings: Any) -> T:
+        """Build the backend ``name`` with ``settings`` and those entries of ``context`` its factory
+        names (:meth:`takes`): what a caller can offer every backend of a kind (the label table,
+        the room types) without knowing which ones read it.
+
+        Raises:
+            ConfigError: as :meth:`create` (e.g. a required setting is in neither).
+            BackendUnavailable: the backend's extra is not installed.
+        """
+        offered = {key: value for key, value in context.items() if key not in settings and self.takes(name, key)}
+        return self.create(name, **offered, **settings)
+
 
 def _signature(factory: Callable[..., Any]) -> inspect.Signature:
     try:
@@ -365,9 +377,9 @@ REASONERS.register("openai", "obsgraph.reasoning.openai_client:make_openai_reaso
 
 #: Environments: where an agent moves and observes.
 ENVIRONMENTS: Registry[Any] = Registry("environment")
-ENVIRONMENTS.register("embedded", "obsgraph.bench.environments:make_embedded_env",
+ENVIRONMENTS.register("embedded", "obsgraph.envs.embedded.env:make_embedded_env",
                       "a generated house, rendered by MuJoCo or numpy")
-ENVIRONMENTS.register("habitat", "obsgraph.bench.environments:make_habitat_env",
+ENVIRONMENTS.register("habitat", "obsgraph.envs.habitat:make_habitat_env",
                       "an HM3D scene rendered by habitat-sim", extra="habitat",
                       install="install habitat-sim with conda or from source (it is not on PyPI): "
                               "conda install habitat-sim headless -c conda-forge -c aihabitat")

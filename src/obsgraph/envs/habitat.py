@@ -64,7 +64,11 @@ from obsgraph.core.geometry import Intrinsics, Pose, heading_of, is_base_pose
 from obsgraph.core.observation import Observation
 from obsgraph.envs.base import StepResult, parse_action
 from obsgraph.envs.embedded.env import RigConfig
-from obsgraph.envs.recorded.openeqa import CV_R_GL, WORLD_R_HABITAT, world_T_cam_from_habitat
+from obsgraph.envs.recorded.openeqa import (
+    CV_R_GL,
+    WORLD_R_HABITAT,
+    world_T_cam_from_habitat,
+)
 
 __all__ = [
     "HM3D_SCENE_DATASET_CONFIG_NAME",
@@ -79,6 +83,7 @@ __all__ = [
     "habitat_rotation_from_yaw",
     "yaw_from_habitat_rotation",
     "base_pose_from_habitat",
+    "make_habitat_env",
 ]
 
 #: The scene dataset config HM3D v0.2 ships at its root (3D-Mem passes a copy from its ``data/``).
@@ -667,3 +672,15 @@ def _as_xy(xy: ArrayLike, name: str) -> NDArray[np.float64]:
     if p.shape != (2,) or not np.isfinite(p).all():
         raise FormatError(f"{name} must be one finite (x, y) position, got {p}")
     return p
+
+
+def make_habitat_env(**config: Any) -> HabitatEnv:
+    """The ``"habitat"`` entry: a :class:`~obsgraph.envs.habitat.HabitatEnv`, ``config`` being
+    :class:`~obsgraph.envs.habitat.HabitatConfig`'s fields as plain data (``scene_dataset_root``
+    and ``scene_id`` are required).
+
+    Raises:
+        ConfigError: an unknown or bad config value.
+        BackendUnavailable: habitat-sim is not installed (the message says how to install it).
+    """
+    return HabitatEnv(config_from_dict(HabitatConfig, config))

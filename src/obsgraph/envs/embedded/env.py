@@ -11,20 +11,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from obsgraph.core.actions import Action
+from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError
-from obsgraph.core.geometry import Intrinsics, Pose, base_pose, camera_pose_from_yaw_pitch, heading_of
+from obsgraph.core.geometry import (
+    Intrinsics,
+    Pose,
+    base_pose,
+    camera_pose_from_yaw_pitch,
+    heading_of,
+)
 from obsgraph.core.observation import Observation
 from obsgraph.envs.base import StepResult, parse_action
 from obsgraph.envs.embedded.house import House
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.render import RenderConfig, Renderer, make_renderer
 
-__all__ = ["RigConfig", "EmbeddedEnvConfig", "EmbeddedEnv"]
+__all__ = ["RigConfig", "EmbeddedEnvConfig", "EmbeddedEnv", "make_embedded_env"]
 
 
 #: The largest rig image side: 3D-Mem's camera is 1280²; a 4096² frame with depth and ids is
@@ -243,3 +251,19 @@ class EmbeddedEnv:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def make_embedded_env(*, house: House, **config: Any) -> EmbeddedEnv:
+    """The ``"embedded"`` entry: an :class:`~obsgraph.envs.embedded.env.EmbeddedEnv` in
+    ``house``, ``config`` being :class:`~obsgraph.envs.embedded.env.EmbeddedEnvConfig`'s fields
+    as plain data (nested mappings override the defaults they name).
+
+    >>> from obsgraph.envs.embedded.house import generate_house
+    >>> env = make_embedded_env(house=generate_house(0), rig={"width": 64, "height": 48}, render={"backend": "numpy"})
+    >>> env.config.rig.width, env.config.rig.hfov_deg
+    (64, 120.0)
+
+    Raises:
+        ConfigError: an unknown or bad config value.
+    """
+    return EmbeddedEnv(house, config_from_dict(EmbeddedEnvConfig, config))
