@@ -1,19 +1,16 @@
-"""What the active benchmarks share (:mod:`obsgraph.bench.active`): goal geometry and the
-configs' checks of methods and settings."""
+"""What the active benchmarks share (:mod:`obsgraph.bench.active`): goal geometry, the agent's
+composition and the configs' checks of methods and settings."""
 
 from __future__ import annotations
-
 
 import numpy as np
 import pytest
 
-from obsgraph.bench.active import ActiveSuiteConfig, goal_view_points, nearest_goal_distance_m
-from obsgraph.bench.aeqa import (
-    AEQAConfig,
-)
-from obsgraph.bench.goat import (
-    GOATConfig,
-)
+from active_cases import SUITE
+from active_cases import offline as _offline
+from obsgraph.bench.active import ActiveSuiteConfig, goal_view_points, make_agent, nearest_goal_distance_m
+from obsgraph.bench.aeqa import AEQAConfig
+from obsgraph.bench.goat import GOATConfig
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.navigation import NavGrid
 
@@ -55,3 +52,17 @@ def test_configs_refuse_bad_methods_and_settings() -> None:
         GOATConfig(success_distance_m=0.0)
     with pytest.raises(ConfigError):
         ActiveSuiteConfig(max_steps=0)
+
+
+def test_the_agent_maps_at_the_floor_it_stands_on(house) -> None:  # noqa: ANN001
+    """HM3D scenes keep their own vertical origin: the occupancy map and the frontier views of an
+    agent made for a floor at z = 1.2 m classify heights from that floor, not from z = 0."""
+    from obsgraph.bench.embedded_oracle import embedded_perception
+    from obsgraph.envs.embedded.env import EmbeddedEnv
+
+    with EmbeddedEnv(house, SUITE.env_config) as env:
+        perception = embedded_perception(house, ())
+        raised = make_agent(env, "obsgraph", 3, _offline(perception.visual_answerer), perception, floor_z_m=1.2)
+        level = make_agent(env, "obsgraph", 3, _offline(perception.visual_answerer), perception)
+    assert raised.config.occupancy.floor_z_m == raised.config.frontiers.floor_z_m == 1.2
+    assert level.config.occupancy.floor_z_m == level.config.frontiers.floor_z_m == 0.0

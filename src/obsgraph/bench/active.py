@@ -42,7 +42,7 @@ import json
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
@@ -352,11 +352,17 @@ def make_agent(
     reasoner: Reasoner,
     perception: AgentPerception,
     accounting: Accounting | None = None,
+    floor_z_m: float = 0.0,
 ) -> Agent:
     """An :class:`Agent` of ``method`` for ``env`` with a fresh graph builder: detector, room
     classifier and segmenter from ``perception``, colour-histogram crop embeddings, the object
-    layer at :data:`OBJECT_VOXEL_SIZE_M`, frontier pictures rendered by ``env``."""
+    layer at :data:`OBJECT_VOXEL_SIZE_M`, frontier pictures rendered by ``env``, its occupancy map
+    and frontier views at the floor height ``floor_z_m`` (world z; the embedded floor is 0, an HM3D
+    scene's is where its episode starts, as 3D-Mem takes it)."""
     agent_config = method_preset(method, max_steps)
+    if floor_z_m != 0.0:
+        agent_config = replace(agent_config, occupancy=replace(agent_config.occupancy, floor_z_m=floor_z_m),
+                               frontiers=replace(agent_config.frontiers, floor_z_m=floor_z_m))
     builder_config = builder_config_for(method)
     builder = GraphBuilder(
         config_from_dict(type(builder_config), {"view_selector": builder_config.view_selector,

@@ -447,10 +447,12 @@ class AEQARunner:
                  method: Method) -> AEQAResult:
         started = time.perf_counter()
         budget = self.config.suite.max_steps
-        agent = make_agent(env, method, budget, reasoner, perception, self._ledger)
+        frames = env.reset(spec.start_pose)
+        agent = make_agent(env, method, budget, reasoner, perception, self._ledger,
+                           floor_z_m=float(env.agent_pose.translation[2]))
         task = Task("eqa", spec.text)
         agent.reset(task, env.scene_bounds_xy, budget)
-        outcome = continue_episode(env, agent, env.reset(spec.start_pose), budget)
+        outcome = continue_episode(env, agent, frames, budget)
         self.store.write_trace(method, spec.question_id, outcome.trace)
         answer = outcome.trace.answer
         scored = answer

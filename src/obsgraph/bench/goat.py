@@ -86,7 +86,6 @@ from obsgraph.bench.metrics import (
 from obsgraph.bench.results import aligned_table, format_vs_reference, paired_against_reference, scores_by_id
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, camera_pose_from_yaw_pitch
-from obsgraph.core.observation import Observation
 from obsgraph.envs.base import Environment
 from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.envs.embedded.house import GroundTruthObject, House, generate_house
@@ -578,13 +577,13 @@ class GOATRunner:
                  method: Method) -> Iterator[GOATSubtaskResult]:
         budget = self.config.suite.max_steps
         env = scene.env
-        agent = make_agent(env, method, budget, reasoner, scene.perception, self._ledger)
-        frames: tuple[Observation, ...] = ()
+        frames = env.reset(episode.start_pose)
+        agent = make_agent(env, method, budget, reasoner, scene.perception, self._ledger,
+                           floor_z_m=float(env.agent_pose.translation[2]))
         for spec in episode.subtasks:
             started = time.perf_counter()
             if spec.index == 0:
                 agent.reset(spec.task, env.scene_bounds_xy, budget)
-                frames = env.reset(episode.start_pose)
             else:
                 agent.next_task(spec.task, budget)
                 frames = ()
