@@ -16,7 +16,6 @@ from obsgraph.core.errors import (
     TargetNotNavigable,
     TargetUnreachable,
 )
-from obsgraph.core.events import ListSink, NullSink, Sink
 from obsgraph.core.geometry import (
     QUATERNION_NORM_TOL,
     RIGID_TOL,
@@ -47,19 +46,16 @@ __all__ = [
     "LLMReplyError",
     "LLMUnavailable",
     "Layer",
-    "ListSink",
     "MoveTo",
     "NavigationError",
     "NodeId",
     "NodeNotFound",
-    "NullSink",
     "ObsGraphError",
     "Observation",
     "Pose",
     "QUATERNION_NORM_TOL",
     "RIGID_TOL",
     "RenderError",
-    "Sink",
     "Stop",
     "TargetNotNavigable",
     "TargetUnreachable",
