@@ -34,6 +34,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from obsgraph.bench.datasets import GOAT_KINDS, GOATKind
@@ -404,13 +405,17 @@ def aggregate_goat(outcomes: Sequence[SubtaskOutcome], config: GOATMetricsConfig
 
 
 def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float = 0.05) -> tuple[float, float]:
-    """Percentile bootstrap confidence interval of the mean.
+    """Percentile bootstrap confidence interval of the mean, by :func:`scipy.stats.bootstrap`.
 
-    Draws ``n`` resamples (with replacement, the sample's size) with ``numpy.random.default_rng(seed)``
-    and returns the ``alpha/2`` and ``1 − alpha/2`` quantiles of their means.
+    ``n`` resamples (with replacement, the sample's size) drawn with
+    ``numpy.random.default_rng(seed)``; the ``alpha/2`` and ``1 − alpha/2`` quantiles of their
+    means. A single value's interval is that value (every resample is it; scipy refuses samples
+    of one).
 
     >>> bootstrap_ci([2.0, 2.0, 2.0])
     (2.0, 2.0)
+    >>> bootstrap_ci([0.0, 100.0, 0.0, 100.0, 100.0, 0.0, 0.0, 100.0])
+    (12.5, 87.5)
 
     Raises:
         FormatError: no values, a non-finite value, or not a 1-D sequence.
@@ -425,16 +430,12 @@ def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float =
         raise ConfigError(f"n must be a positive integer, got {n!r}")
     if not 0.0 < alpha < 1.0:
         raise ConfigError(f"alpha must be in (0, 1), got {alpha}")
-    rng = np.random.default_rng(seed)
-    rows_per_chunk = max(1, _BOOTSTRAP_CHUNK_ELEMENTS // sample.size)
-    means = np.concatenate(
-        [
-            sample[rng.integers(0, sample.size, size=(min(rows_per_chunk, n - start), sample.size))].mean(axis=1)
-            for start in range(0, int(n), rows_per_chunk)
-        ]
-    )
-    low, high = np.quantile(means, [alpha / 2.0, 1.0 - alpha / 2.0])
-    return float(low), float(high)
+    if sample.size == 1:
+        return float(sample[0]), float(sample[0])
+    result = scipy.stats.bootstrap((sample,), np.mean, n_resamples=int(n), confidence_level=1.0 - alpha,
+                                   method="percentile", vectorized=True, random_state=np.random.default_rng(seed),
+                                   batch=max(1, _BOOTSTRAP_CHUNK_ELEMENTS // sample.size))
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 # -- paired comparison ----------------------------------------------------------------------
