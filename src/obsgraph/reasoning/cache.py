@@ -10,6 +10,12 @@ folder or transcript per client configuration.
 - :class:`RecordingClient` passes requests to its inner client and appends each answered call
   to a JSON-lines transcript.
 - :class:`ReplayClient` answers from such a transcript without any network.
+
+The cache is hand-written on purpose: its entries are plain JSON files a person can read and
+diff, one per request digest, parsed by a strict model on the way back (a damaged file is an
+error, never an unpickled object), and safe for parallel writers through atomic renames.
+``joblib.Memory`` pickles results keyed by a function's arguments and ``diskcache`` keeps one
+SQLite file; neither gives readable, strictly validated entries.
 """
 
 from __future__ import annotations
