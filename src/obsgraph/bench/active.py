@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -48,6 +48,7 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from tqdm import tqdm
 
 from obsgraph.agent.loop import Agent, Method, builder_config_for, make_retriever, method_preset, methods_for
 from obsgraph.agent.trace import EpisodeTrace
@@ -58,6 +59,7 @@ from obsgraph.bench.embedded_oracle import (
     as_room_query_fn,
     check_room_classifier_kind,
 )
+from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import ResultStore, atomic_write_text
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
@@ -77,6 +79,7 @@ from obsgraph.reasoning.reasoner import Reasoner, VisualAnswerer
 __all__ = [
     "BUDGET_STOP",
     "OBJECT_VOXEL_SIZE_M",
+    "ActiveRunner",
     "ActiveSuiteConfig",
     "AgentPerception",
     "EpisodeCost",
@@ -475,3 +478,72 @@ def write_active_summary(root: str | Path, summaries: Sequence[object], table: s
     atomic_write_text(md_path, f"```\n{table}\n```\n")
     return json_path, md_path
 
+
+# --- the shared runner ---------------------------------------------------------------------------
+
+
+class ActiveRunner:
+    """What the A-EQA and GOAT runners share: the run folder, the reasoner factory and ledger,
+    the scenes, and a resumable, locked run over them (scenes in parallel where ``workers``
+    says, :mod:`obsgraph.bench.parallel`).
+
+    Subclasses give the progress bar's words (:attr:`progress_desc`, :attr:`progress_unit`), the
+    Habitat scenes (:meth:`_habitat_scenes`), how many items a scene has left
+    (:meth:`_pending_count`, None when only running it tells), :meth:`run_house` and
+    :meth:`results`.
+
+    Args:
+        config: the run (an :class:`~obsgraph.bench.aeqa.AEQAConfig` or
+            :class:`~obsgraph.bench.goat.GOATConfig`).
+        out: the run folder.
+        make_reasoner: builds a scene's reasoner from its visual answerer.
+        ledger: the LLM ledger when the reasoner calls an LLM.
+    """
+
+    progress_desc = "run"
+    progress_unit = "item"
+
+    def __init__(self, config: Any, out: str | Path, make_reasoner: Callable[[VisualAnswerer], Reasoner],
+                 ledger: Accounting | None = None) -> None:
+        self.config = config
+        self.store = RunStore(out)
+        self._make_reasoner = make_reasoner
+        self._ledger = ledger
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.store.results.root}, methods={list(self.config.methods)})"
+
+    def scenes(self) -> tuple[str, ...]:
+        """The run's scenes in run order: the house seeds, or the Habitat suite's HM3D scenes."""
+        if self.config.habitat is None:
+            return tuple(str(seed) for seed in self.config.suite.house_seeds)
+        return self._habitat_scenes()
+
+    def config_document(self) -> dict[str, Any]:
+        """What ``<run>/config.json`` holds (:func:`resolved_config`)."""
+        return resolved_config(self.config)
+
+    def run(self, workers: Workers = Workers(), rebuild: Callable[[], Any] | None = None) -> int:
+        """Run every item not stored yet; returns how many ran now (the folder is claimed while
+        it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`). Scenes run where ``workers``
+        says, a parallel run on the runners ``rebuild`` makes (:mod:`obsgraph.bench.parallel`);
+        scenes known to have nothing left are skipped."""
+        with self.store.results.lock():
+            self.store.results.write_config(self.config_document())
+            left = [(scene, self._pending_count(scene)) for scene in self.scenes()]
+            todo = [(scene, n) for scene, n in left if n is None or n > 0]
+            total = None if any(n is None for _, n in todo) else sum(n for _, n in todo if n is not None)
+            with tqdm(total=total, desc=self.progress_desc, unit=self.progress_unit,
+                      disable=not self.config.progress) as bar:
+                return run_houses([scene for scene, _ in todo], self, workers, rebuild, bar)
+
+    def run_house(self, house: str, bar: tqdm | None = None) -> int:
+        """Run what scene ``house`` has left (the folder must be claimed by this run); returns
+        how many items ran."""
+        raise NotImplementedError
+
+    def _habitat_scenes(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def _pending_count(self, scene: str) -> int | None:
+        return None

@@ -34,11 +34,11 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from tqdm import tqdm
@@ -46,11 +46,11 @@ from tqdm import tqdm
 from obsgraph.agent.loop import METHODS, Method
 from obsgraph.bench.active import (
     BUDGET_STOP,
+    ActiveRunner,
     ActiveSuiteConfig,
     AgentPerception,
     EpisodeCost,
     HabitatScenesConfig,
-    RunStore,
     check_methods,
     cost_rates,
     goal_view_points,
@@ -58,14 +58,12 @@ from obsgraph.bench.active import (
     nearest_goal_distance_m,
     open_embedded_house,
     open_habitat_scene,
-    resolved_config,
 )
 from obsgraph.bench.datasets import AEQA_QUESTION_FILES, AEQASubset, load_aeqa
 from obsgraph.bench.em_eqa import ReasonerFactory
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import continue_episode
 from obsgraph.bench.metrics import AEQAOutcome, PairedComparison, aggregate_aeqa, bootstrap_ci
-from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import (
     JudgeKind,
     aligned_table,
@@ -339,7 +337,7 @@ class _House:
     episodes: tuple[AEQAEpisodeSpec, ...]
 
 
-class AEQARunner:
+class AEQARunner(ActiveRunner):
     """Runs an :class:`AEQAConfig` into a run folder, resumably (module doc).
 
     Args:
@@ -349,17 +347,15 @@ class AEQARunner:
         ledger: the LLM ledger when the reasoner calls an LLM.
     """
 
+    progress_desc = "a-eqa"
+    progress_unit = "episode"
+
     def __init__(self, config: AEQAConfig, out: str | Path, make_reasoner: ReasonerFactory,
                  ledger: Accounting | None = None) -> None:
-        self.config = config
-        self.store = RunStore(out)
-        self._make_reasoner = make_reasoner
-        self._ledger = ledger
+        super().__init__(config, out, make_reasoner, ledger)
+        self.config: AEQAConfig = config
         self._houses: dict[int, _House] = {}
         self._habitat: dict[str, tuple[AEQAEpisodeSpec, ...]] | None = None
-
-    def __repr__(self) -> str:
-        return f"AEQARunner({self.store.results.root}, methods={list(self.config.methods)})"
 
     @property
     def judge(self) -> Literal["exact", "llm-match"]:
@@ -368,28 +364,15 @@ class AEQARunner:
             return self.config.judge
         return "llm-match" if self._ledger is not None else "exact"
 
-    def scenes(self) -> tuple[str, ...]:
-        """The run's scenes in run order: house seeds, or HM3D scenes in the question file's order."""
-        if self.config.habitat is None:
-            return tuple(str(seed) for seed in self.config.suite.house_seeds)
-        return tuple(self._habitat_episodes())
-
     def episodes(self, scene: str) -> tuple[AEQAEpisodeSpec, ...]:
         """The episodes of ``scene`` (made once per runner)."""
         if self.config.habitat is None:
             return self._house(int(scene)).episodes
         return self._habitat_episodes()[scene]
 
-    def run(self, workers: Workers = Workers(), rebuild: Callable[[], AEQARunner] | None = None) -> int:
-        """Run every episode not stored yet; returns how many ran now (the folder is claimed
-        while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`). Scenes run where
-        ``workers`` says, a parallel run on the runners ``rebuild`` makes (:mod:`obsgraph.bench.parallel`)."""
-        with self.store.results.lock():
-            self.store.results.write_config({**resolved_config(self.config), "judge_resolved": self.judge})
-            scenes = [(scene, n) for scene in self.scenes() if (n := len(self._pending(scene)))]
-            with tqdm(total=sum(n for _, n in scenes), desc="a-eqa", unit="episode",
-                      disable=not self.config.progress) as bar:
-                return run_houses([s for s, _ in scenes], self, workers, rebuild, bar)
+    def config_document(self) -> dict[str, Any]:
+        """What ``<run>/config.json`` holds: the resolved config and the resolved judge."""
+        return {**super().config_document(), "judge_resolved": self.judge}
 
     def run_house(self, house: str, bar: tqdm | None = None) -> int:
         """Run the episodes of scene ``house`` (a house seed or an HM3D scene) not stored yet (the
@@ -408,6 +391,13 @@ class AEQARunner:
     def results(self) -> dict[str, tuple[AEQAResult, ...]]:
         """The stored results by method, in table order."""
         return {m: self.store.read_all(m, AEQAResult) for m in self.config.methods}
+
+    def _habitat_scenes(self) -> tuple[str, ...]:
+        """The HM3D scenes in the question file's order."""
+        return tuple(self._habitat_episodes())
+
+    def _pending_count(self, scene: str) -> int:
+        return len(self._pending(scene))
 
     def _pending(self, scene: str) -> list[tuple[AEQAEpisodeSpec, Method]]:
         return [(s, m) for s in self.episodes(scene) for m in self.config.methods

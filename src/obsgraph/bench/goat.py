@@ -56,11 +56,11 @@ from tqdm import tqdm
 from obsgraph.agent.loop import METHODS, Agent, Method
 from obsgraph.bench.active import (
     BUDGET_STOP,
+    ActiveRunner,
     ActiveSuiteConfig,
     AgentPerception,
     EpisodeCost,
     HabitatScenesConfig,
-    RunStore,
     check_methods,
     cost_rates,
     goal_view_points,
@@ -68,13 +68,11 @@ from obsgraph.bench.active import (
     nearest_goal_distance_m,
     open_embedded_house,
     open_habitat_scene,
-    resolved_config,
 )
 from obsgraph.bench.datasets import GOATEpisode, GOATKind, load_goat_episodes
 from obsgraph.bench.em_eqa import ReasonerFactory
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, continue_episode
-from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.metrics import (
     GOATMetricsConfig,
     PairedComparison,
@@ -463,8 +461,10 @@ class _Scene:
     distance_m: Callable[[NDArray[np.float64], NDArray[np.float64], bool], float]
 
 
-class GOATRunner:
-    """Runs a :class:`GOATConfig` into a run folder, resumably by episode (module doc).
+class GOATRunner(ActiveRunner):
+    """Runs a :class:`GOATConfig` into a run folder, resumably by episode (module doc). A
+    scene's subtasks are known only once it is opened (goal images are rendered), so the
+    progress bar counts without a total.
 
     Args:
         config: the run.
@@ -473,33 +473,19 @@ class GOATRunner:
         ledger: the LLM ledger when the reasoner calls an LLM.
     """
 
+    progress_desc = "goat"
+    progress_unit = "subtask"
+
     def __init__(self, config: GOATConfig, out: str | Path, make_reasoner: ReasonerFactory,
                  ledger: Accounting | None = None) -> None:
-        self.config = config
-        self.store = RunStore(out)
-        self._make_reasoner = make_reasoner
-        self._ledger = ledger
+        super().__init__(config, out, make_reasoner, ledger)
+        self.config: GOATConfig = config
         self._metrics = GOATMetricsConfig(config.success_distance_m)
         self._habitat: dict[str, tuple[GOATEpisode, ...]] | None = None
 
-    def __repr__(self) -> str:
-        return f"GOATRunner({self.store.results.root}, methods={list(self.config.methods)})"
-
-    def scenes(self) -> tuple[str, ...]:
-        """The run's scenes in run order: house seeds, or HM3D scenes sorted by name."""
-        if self.config.habitat is None:
-            return tuple(str(seed) for seed in self.config.suite.house_seeds)
+    def _habitat_scenes(self) -> tuple[str, ...]:
+        """The HM3D scenes, sorted by name."""
         return tuple(self._habitat_episodes())
-
-    def run(self, workers: Workers = Workers(), rebuild: Callable[[], GOATRunner] | None = None) -> int:
-        """Run every episode with a subtask not stored yet; returns the subtasks run now (the
-        folder is claimed while it runs: :meth:`~obsgraph.bench.results.ResultStore.lock`). Scenes
-        run where ``workers`` says, a parallel run on the runners ``rebuild`` makes
-        (:mod:`obsgraph.bench.parallel`)."""
-        with self.store.results.lock():
-            self.store.results.write_config(resolved_config(self.config))
-            with tqdm(desc="goat", unit="subtask", disable=not self.config.progress) as bar:
-                return run_houses(list(self.scenes()), self, workers, rebuild, bar)
 
     def run_house(self, house: str, bar: tqdm | None = None) -> int:
         """Run the episodes of scene ``house`` (a house seed or an HM3D scene) for every method
