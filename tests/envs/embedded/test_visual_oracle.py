@@ -12,7 +12,14 @@ import pytest
 from obsgraph.core import ConfigError, FormatError, Intrinsics, Observation, camera_pose_from_yaw_pitch
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import GroundTruthTable, House, generate_house
-from obsgraph.envs.embedded.questions import EmbeddedQuestion, QuestionConfig, QuestionSpec, generate_questions
+from obsgraph.envs.embedded.questions import (
+    EmbeddedQuestion,
+    QuestionConfig,
+    QuestionSpec,
+    exact_match,
+    generate_questions,
+    names_category,
+)
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.envs.embedded.visual_oracle import OracleAnswer, OracleImage, VisualOracle, VisualOracleConfig
 
@@ -50,7 +57,10 @@ def _instance(house: House, category: str, room_name: str) -> int:
 
 def _question(questions: tuple[EmbeddedQuestion, ...], kind: str, category: str | None, room: str | None,
               reference: str | None = None) -> EmbeddedQuestion:
-    return next(q for q in questions if q.kind == kind and q.spec.category == category and q.spec.room == room
+    """The question of ``kind`` about ``category`` (or ``reference``) in the room the house names
+    ``room`` (the question itself says it by type and description: ``room_index`` tells)."""
+    index = None if room is None else next(r.index for r in generate_house(SEED).rooms if r.name == room)
+    return next(q for q in questions if q.kind == kind and q.spec.category == category and q.room_index == index
                 and q.spec.reference == reference)
 
 
@@ -170,13 +180,17 @@ def test_spatial_answers_need_both_objects_in_one_image(env, house, oracle, ques
 def test_counts_distinct_instances_across_views(env, house, oracle, questions) -> None:
     count = _question(questions, "count", "table lamp", "bedroom 2")
     first, second = count.evidence
-    assert count.answer == "two"
+    assert count.answer == "two" and count.text == "How many table lamps are in the bedroom with the mirror?"
     view_a = view(look_at(env, house, first, 1.0))
     view_b = view(look_at(env, house, second, 1.0))
-    seen_a = {i for i in (first, second) if (oracle.model_instance_ids(view_a) == i).sum() >= 150}
-    both = oracle.answer(count, [view_a, view_b, view_a])
+    mirror = view(look_at(env, house, _instance(house, "mirror", "bedroom 2"), 1.5))
+    # Which bedroom is "the bedroom with the mirror"? Only a view showing the mirror tells.
+    assert (oracle.model_instance_ids(view_a) == _instance(house, "mirror", "bedroom 2")).sum() < 150
+    assert oracle.answer(count, [view_a, view_b]).answer is None
+    seen_a = {i for v in (view_a, mirror) for i in (first, second) if (oracle.model_instance_ids(v) == i).sum() >= 150}
+    both = oracle.answer(count, [view_a, view_b, mirror])
     assert both.answer == "two" and both.confidence == pytest.approx(0.6)  # 3 views of bedroom 2 x 0.2
-    assert oracle.answer(count, [view_a]).answer == ("one", "two")[len(seen_a) - 1]
+    assert oracle.answer(count, [view_a, mirror]).answer == ("one", "two")[len(seen_a) - 1]
     no_room = oracle.answer(count, [view(look_at(env, house, _instance(house, "fridge", "kitchen"), 1.5))])
     assert no_room.answer is None
 
@@ -236,3 +250,76 @@ def test_plain_triples_and_bad_input(env, house, oracle, questions) -> None:
         VisualOracleConfig(presence_px=500, colour_px=400)
     with pytest.raises(ConfigError):
         VisualOracleConfig(view_max_side_px=4)
+
+
+# -- perfect evidence: synthetic id buffers ------------------------------------------------------
+
+BLOCK = 40  # side of an object's square in a synthetic view: 1,600 px, above every threshold
+
+
+def _perfect_views(house: House, question: EmbeddedQuestion) -> list[OracleImage]:
+    """One synthetic 240 × 320 view per room involved: the room's floor everywhere but for a square
+    per evidence object of that room and, in the named room, the object its description names
+    (``("with", category)``): what a VLM that looked at exactly the right things would be given."""
+    floors = {b.room_index: b.instance_id for b in house.background if b.kind == "floor"}
+    shown: dict[int, list[int]] = {}
+    for i in question.evidence:
+        shown.setdefault(house.get_object(i).room_index, []).append(i)
+    if question.room_index is not None:
+        named = shown.setdefault(question.room_index, [])
+        described = question.spec.room_described_by
+        if described is not None and described[0] == "with":
+            named.append(next(o.instance_id for o in house.objects if o.room_index == question.room_index
+                              and names_category(described[1], o.category)))
+    views = []
+    for room_index, instances in sorted(shown.items()):
+        ids = np.full((240, 320), floors[room_index], np.int32)
+        for k, instance in enumerate(dict.fromkeys(instances)):
+            row, col = divmod(k, 320 // BLOCK)
+            ids[row * BLOCK:(row + 1) * BLOCK, col * BLOCK:(col + 1) * BLOCK] = instance
+        views.append(OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view"))
+    return views
+
+
+@pytest.mark.parametrize("seed", [7, 1000, 1001, 1002, 3000, 3001, 3002, 3003])
+def test_perfect_evidence_answers_every_generated_question(seed: int) -> None:
+    """Given views that show exactly a question's evidence (and what names its room), the oracle
+    reads the right answer for every question of the house: the spec, room descriptions
+    included, is enough to find the objects meant."""
+    house = generate_house(seed)
+    oracle = VisualOracle.from_house(house)
+    questions = generate_questions(house, seed=0)
+    assert len(questions) >= 40
+    for q in questions:
+        got = oracle.answer(q, _perfect_views(house, q))
+        assert exact_match(got.answer, q), (q.text, q.answer, got)
+
+
+def test_a_described_room_is_found_by_what_the_views_show() -> None:
+    """"The bedroom with the mirror": a view of the other bedroom, or of this one without the
+    mirror, does not say which bedroom it is; the views with the mirror do."""
+    house = generate_house(SEED)
+    questions = generate_questions(house, seed=0, config=QuestionConfig(max_per_kind=1000))
+    oracle = VisualOracle.from_house(house)
+    count = next(q for q in questions if q.kind == "count" and q.spec.room_described_by == ("with", "mirror"))
+    right = _perfect_views(house, count)
+    assert oracle.answer(count, right).answer == count.answer
+    mirror = next(o.instance_id for o in house.objects if o.category == "mirror" and o.room_index == count.room_index)
+    assert oracle.answer(count, [without(v, mirror) for v in right]).answer is None
+    other = next(r.index for r in house.rooms if r.room_type == "bedroom" and r.index != count.room_index)
+    floors = {b.room_index: b.instance_id for b in house.background if b.kind == "floor"}
+    # The other bedroom with its own nightstands: it shows no mirror, so it is not the bedroom meant.
+    ids = np.full((240, 320), floors[other], np.int32)
+    for k, o in enumerate(o for o in house.objects if o.room_index == other and o.category == count.spec.category):
+        ids[:BLOCK, k * BLOCK:(k + 1) * BLOCK] = o.instance_id
+    assert (ids != floors[other]).any()
+    elsewhere = oracle.answer(count, [OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view")])
+    assert (elsewhere.answer, elsewhere.reason) == (None, "cannot tell: no view shows the bedroom with the mirror")
+    sized = QuestionSpec("presence", "bed", "bedroom", room_described_by=("size", "large"))
+    largest = max((r for r in house.rooms if r.room_type == "bedroom"), key=lambda r: r.area_m2)
+    bed = next(o.instance_id for o in house.objects if o.category == "bed" and o.room_index == largest.index)
+    ids = np.full((240, 320), floors[largest.index], np.int32)
+    ids[:BLOCK, :BLOCK] = bed
+    assert oracle.answer(sized, [OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view")]).answer == "yes"
+    smaller = dataclasses.replace(sized, room_described_by=("size", "small"))
+    assert oracle.answer(smaller, [OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view")]).answer is None

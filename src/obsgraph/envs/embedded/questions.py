@@ -1,48 +1,85 @@
-"""Questions about an embedded house, with answers, covering the OpenEQA categories (DESIGN §8).
+"""Questions about an embedded house, with answers, in OpenEQA's categories and mix (DESIGN §8).
 
 :func:`generate_questions` reads a :class:`~obsgraph.envs.embedded.house.House`'s ground truth
 and writes :class:`EmbeddedQuestion` records. Each question is built from a *template* (its
 :attr:`~EmbeddedQuestion.kind`) and kept only when its answer is unambiguous in that house:
 
-========================  ===========================  ==================================================
+========================  ===========================  ==============================================================
 kind                      OpenEQA category             example
-========================  ===========================  ==================================================
-``colour``                attribute recognition        What colour is the lamp in bedroom 2?
+========================  ===========================  ==============================================================
+``colour``                attribute recognition        What colour is the lamp in the bedroom with the desk?
 ``state``                 object state recognition     Is the fridge open or closed?
-``what_on``               object recognition           What is on the nightstand in bedroom 1?
+``what_on``               object recognition           What is on the nightstand in the bedroom next to the kitchen?
 ``above``                 object recognition           What is hanging above the sofa?
 ``count``                 object recognition           How many chairs are in the dining room?
-``presence``              object recognition           Is there a piano in the living room?
+``presence``              object recognition           Is there a piano in the small bedroom?
 ``room_of``               object localization          Which room is the washing machine in?
-``next_to``               spatial understanding        What is next to the bed in bedroom 1?
+``next_to``               spatial understanding        What is next to the bed in the largest bedroom?
 ``on_which``              spatial understanding        What is the kettle in the kitchen standing on?
 ``function_object``       functional reasoning         What can I use to heat up food in the kitchen?
 ``function_room``         functional reasoning         Where could I take a shower?
 ``knowledge``             world knowledge              Which appliance in the kitchen keeps food cold?
-========================  ===========================  ==================================================
+========================  ===========================  ==============================================================
+
+**The mix.** The categories follow OpenEQA's proportions (:data:`OPENEQA_CATEGORY_COUNTS`, all
+1,636 questions of ``open-eqa-v0.json``). Every template lists its valid questions in the house
+and shuffles them (the seed's draw), keeping at most :attr:`QuestionConfig.max_per_kind`. Then
+each question's category is drawn with OpenEQA's weights: the ``j``-th draw takes the category
+whose slice of ``[0, 1)`` (slices as wide as the category's share, in
+:data:`OPENEQA_CATEGORIES` order) holds ``(u + j·φ) mod 1``, ``u`` drawn from the seed and
+``φ = (√5 − 1)/2``. Each draw on its own is a draw with OpenEQA's weights; successive draws spread
+over the categories more evenly than independent ones, so a house's few questions already come
+close to the mix. A draw whose category has no question left in the house is skipped (so the mix
+follows OpenEQA's as long as every category has questions left); a drawn category gives its next
+question from one of its templates that has some left, drawn with the seed.
+:func:`question_mix_report` reports the realised mix beside OpenEQA's.
 
 **Naming an object.** A question names its object by category and, where needed, by room
-("the lamp in the bedroom"): a category found in several rooms is always qualified by the
+("the lamp in the kitchen"): a category found in several rooms is always qualified by the
 room, and only when that room holds exactly one instance of it; a category unique in the house
 is qualified with probability :attr:`QuestionConfig.optional_room_probability`. Instances count
 under their *head noun* too: a table lamp is a lamp, an alarm clock is a clock, an office chair
-is a chair (:func:`names_category`), so "the lamp in the bedroom" is rejected when the bedroom
+is a chair (:func:`names_category`), so "the lamp in the kitchen" is rejected when the kitchen
 holds a lamp and a table lamp.
+
+**Naming a room** as a person would, never by the generator's numbering ("bedroom 2" is a name
+only the generator knows). A room whose type is the only one in the house is named by its type
+("the kitchen"). Otherwise by one description that holds for it and for no other room of its
+type (:data:`RoomDescription`, drawn with the seed among those that hold):
+
+- ``("with", category)``: "the bedroom with the desk": the room holds exactly one instance the
+  category names, no other room of the type holds any; the category is a piece of furniture or
+  a landmark (a tv, a mirror, a whiteboard) and is none of the question's own objects or
+  answers (no "the lamp in the bedroom with the lamp", no "what is next to the bed in the
+  bedroom with the desk" answered "desk");
+- ``("next to", room type)``: "the bathroom next to the kitchen": the other type is the only
+  one of its kind in the house, the room shares at least :data:`NEXT_TO_WALL_M` of wall with it
+  (:func:`shared_wall_m`, from the rooms' outlines), and no other room of the type shares any
+  wall with it;
+- ``("size", "small" | "large")`` with two rooms of the type, the larger at least
+  :attr:`QuestionConfig.room_size_ratio` times the smaller's floor area; ``("size", "smallest" |
+  "largest")`` with three or more, by that ratio to the next one in size: "the small bedroom".
+
+A question that needs a room no description singles out is not asked. :func:`room_phrase`
+writes a description ("the bedroom next to the kitchen"); :attr:`QuestionSpec.room` holds the
+room type and :attr:`QuestionSpec.room_described_by` the description's parts, while
+:attr:`EmbeddedQuestion.room_index` keeps which room is meant (for the oracle's checks and tests,
+never shown).
 
 **Answers** are canonical short strings, lower case: a colour name, ``open``/``closed``,
 ``on``/``off``, ``up``/``down``, a category, a room type, ``yes``/``no`` or a number word.
-:attr:`EmbeddedQuestion.extra_answers` lists accepted synonyms (``gray``, ``television``, the
-room's name ``bedroom 2`` for the room type ``bedroom``); :func:`exact_match` is the
-exact-answer judge.
+:attr:`EmbeddedQuestion.extra_answers` lists accepted synonyms (``gray``, ``television``) and, for
+a room answer, the room's descriptions as above ("the bedroom with the desk" for the room type
+``bedroom``); :func:`exact_match` is the exact-answer judge.
 
 **What a question says** is also kept machine-readable in :attr:`EmbeddedQuestion.spec`
-(a :class:`QuestionSpec`: kind, named category, named room, reference object, function or fact
-phrase), the part of a question a VLM reads from its text. The visual oracle
-(:mod:`obsgraph.envs.embedded.visual_oracle`) answers from a spec and images only; it never sees
-the answer, the evidence ids or the target.
+(a :class:`QuestionSpec`: kind, named category, named room and its description, reference
+object, function or fact phrase), the part of a question a VLM reads from its text. The visual
+oracle (:mod:`obsgraph.envs.embedded.visual_oracle`) answers from a spec and images only; it never
+sees the answer, the evidence ids, the target or the room index.
 
 >>> from obsgraph.envs.embedded.house import generate_house
->>> questions = generate_questions(generate_house(0), n=7, seed=0)
+>>> questions = generate_questions(generate_house(0), n=20, seed=0)
 >>> sorted({q.category for q in questions}) == sorted(OPENEQA_CATEGORIES)
 True
 >>> questions[0].question_id
@@ -51,6 +88,9 @@ True
 
 from __future__ import annotations
 
+import bisect
+import itertools
+import math
 import re
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
@@ -66,6 +106,7 @@ from obsgraph.envs.embedded.house import GroundTruthObject, House
 
 __all__ = [
     "OPENEQA_CATEGORIES",
+    "OPENEQA_CATEGORY_COUNTS",
     "QUESTION_KINDS",
     "CATEGORY_OF_KIND",
     "NEEDS_TAGS",
@@ -76,9 +117,16 @@ __all__ = [
     "NEXT_TO_RADIUS_M",
     "ABOVE_MARGIN_M",
     "ABOVE_MAX_GAP_M",
+    "ROOM_RELATIONS",
+    "ROOM_SIZES",
+    "NEXT_TO_WALL_M",
+    "ROOM_SIZE_RATIO",
+    "LANDMARK_CATEGORIES",
     "OpenEQACategory",
     "QuestionKind",
     "NeedsTag",
+    "RoomRelation",
+    "RoomDescription",
     "QuestionSpec",
     "EmbeddedQuestion",
     "QuestionConfig",
@@ -95,6 +143,9 @@ __all__ = [
     "hangs_above",
     "is_furniture",
     "is_wall_item",
+    "is_landmark",
+    "room_phrase",
+    "shared_wall_m",
 ]
 
 #: The seven OpenEQA question categories, spelled as in ``open-eqa-v0.json``.
@@ -109,14 +160,26 @@ OpenEQACategory = Literal[
 ]
 #: The accepted :data:`OpenEQACategory` values, in OpenEQA's order.
 OPENEQA_CATEGORIES: tuple[str, ...] = get_args(OpenEQACategory)
+#: How many of the 1,636 questions of ``open-eqa-v0.json`` (HM3D and ScanNet) fall in each
+#: category, in :data:`OPENEQA_CATEGORIES` order: the mix :func:`generate_questions` draws.
+OPENEQA_CATEGORY_COUNTS: Mapping[str, int] = MappingProxyType(
+    {
+        "object recognition": 231,
+        "attribute recognition": 240,
+        "object state recognition": 252,
+        "object localization": 263,
+        "spatial understanding": 220,
+        "functional reasoning": 217,
+        "world knowledge": 213,
+    }
+)
 
 #: The question templates (see the module table).
 QuestionKind = Literal[
     "colour", "state", "what_on", "room_of", "next_to", "function_object", "knowledge",
     "count", "on_which", "function_room", "above", "presence",
 ]
-#: The accepted :data:`QuestionKind` values. Their order is the default round-robin order of
-#: :func:`generate_questions`: the first seven cover all seven OpenEQA categories.
+#: The accepted :data:`QuestionKind` values; the first seven cover all seven OpenEQA categories.
 QUESTION_KINDS: tuple[str, ...] = get_args(QuestionKind)
 
 #: The OpenEQA category of each template.
@@ -246,6 +309,27 @@ ABOVE_MARGIN_M = 0.15
 #: Default largest height (metres) of a wall item's bottom above the furniture it hangs over.
 ABOVE_MAX_GAP_M = 1.0
 
+#: How a question tells a room from the others of its type (module doc): by something it holds,
+#: by the room type next door, or by its size.
+RoomRelation = Literal["with", "next to", "size"]
+#: The accepted :data:`RoomRelation` values.
+ROOM_RELATIONS: tuple[str, ...] = get_args(RoomRelation)
+#: The sizes a ``("size", …)`` description says: ``small``/``large`` of two rooms of a type,
+#: ``smallest``/``largest`` of three or more.
+ROOM_SIZES: tuple[str, ...] = ("small", "large", "smallest", "largest")
+#: A room description's parts: ``("with", "desk")``, ``("next to", "kitchen")``,
+#: ``("size", "small")`` (module doc; :func:`room_phrase` writes it out).
+RoomDescription = tuple[str, str]
+#: Least length (metres) of wall a room shares with the room it is described as "next to".
+NEXT_TO_WALL_M = 1.0
+#: Default least ratio of floor areas that makes one room of a type clearly smaller or larger.
+ROOM_SIZE_RATIO = 1.5
+#: Categories that are not furniture (:func:`is_furniture`) but still tell a room apart ("the
+#: bedroom with the tv").
+LANDMARK_CATEGORIES: tuple[str, ...] = ("tv", "mirror", "whiteboard")
+#: Two rooms' outlines closer than this (metres) along a wall line share that wall.
+_WALL_TOLERANCE_M = 0.01
+
 #: Categories no template asks about by default (a door belongs to the two rooms it joins).
 _DEFAULT_EXCLUDED = ("door",)
 #: How colour questions name a category whose colour is that of one part (a window's frame).
@@ -265,13 +349,15 @@ class QuestionSpec:
         category: the object category the question names as its subject (``"lamp"`` in
             "Is the lamp in the bedroom on or off?"), or None when the subject is what is asked
             (``what_on``, ``next_to``, ``above``, ``function_*``, ``knowledge``).
-        room: the room the question names, as it names it (a room name: ``"kitchen"``,
-            ``"bedroom 2"``), or None.
+        room: the type of the room the question names (``"kitchen"``, ``"bedroom"``), or None.
         reference: the category of the reference object of a relation (the support of
             ``what_on``, the neighbour of ``next_to``, the furniture under ``above``), or None.
         phrase: the function phrase (a key of :data:`FUNCTION_PHRASES`) of ``function_*``, or
             the fact (a value's second item in :data:`KNOWLEDGE_FACTS`) of ``knowledge``; else
             None.
+        room_described_by: how the question tells the named room from the others of its type
+            (a :data:`RoomDescription`: ``("with", "desk")`` for "the bedroom with the desk"), or
+            None when it names the room by its type alone ("the kitchen").
     """
 
     kind: QuestionKind
@@ -279,14 +365,29 @@ class QuestionSpec:
     room: str | None = None
     reference: str | None = None
     phrase: str | None = None
+    room_described_by: RoomDescription | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in QUESTION_KINDS:
             raise FormatError(f"question kind must be one of {QUESTION_KINDS}, got {self.kind!r}")
+        described = self.room_described_by
+        if described is not None:
+            if self.room is None:
+                raise FormatError("a room description needs the room type it describes (room)")
+            if (not isinstance(described, tuple) or len(described) != 2 or described[0] not in ROOM_RELATIONS
+                    or not isinstance(described[1], str) or not described[1]
+                    or (described[0] == "size" and described[1] not in ROOM_SIZES)):
+                raise FormatError(f"room_described_by must be (relation, value) with a relation of {ROOM_RELATIONS} "
+                                  f"(a size of {ROOM_SIZES} for 'size'), got {described!r}")
         if self.kind in ("function_object", "function_room") and self.phrase not in FUNCTION_PHRASES:
             raise FormatError(f"a {self.kind} question needs a phrase of FUNCTION_PHRASES, got {self.phrase!r}")
         if self.kind == "knowledge" and self.phrase not in {fact for _, fact in KNOWLEDGE_FACTS.values()}:
             raise FormatError(f"a knowledge question needs a fact of KNOWLEDGE_FACTS, got {self.phrase!r}")
+
+    @property
+    def room_words(self) -> str | None:
+        """The named room as the question says it ("the bedroom with the desk"), or None."""
+        return None if self.room is None else room_phrase(self.room, self.room_described_by)
 
     @property
     def phrase_categories(self) -> tuple[str, ...]:
@@ -314,9 +415,10 @@ class EmbeddedQuestion:
             of a relation; every counted instance of a count; ``()`` for a "no".
         target_instance_id: the instance the question is about or whose category is the answer,
             or None (counts, "no" answers).
-        room_index: the index of the room the question names, or None.
+        room_index: the index of the room the question names, or None (never in the text: the
+            question names the room by type and description, :attr:`QuestionSpec.room_words`).
         needs: the mechanisms it needs (:data:`NEEDS_TAGS`).
-        extra_answers: other accepted answers (synonyms, room names).
+        extra_answers: other accepted answers (synonyms, a room answer's descriptions).
     """
 
     question_id: str
@@ -350,7 +452,8 @@ class QuestionConfig:
     """Knobs of :func:`generate_questions`.
 
     Attributes:
-        kinds: the templates to use, in round-robin order (a subset of :data:`QUESTION_KINDS`).
+        kinds: the templates to use (a subset of :data:`QUESTION_KINDS`); the categories without
+            a template among them are never drawn.
         max_per_kind: at most this many questions of one template per house.
         min_attribute_size_m: colour and state questions only about objects whose largest
             bounding-box side is at least this (metres).
@@ -368,10 +471,13 @@ class QuestionConfig:
         max_count: … and at most this many.
         absent_fraction: the share of ``presence`` questions whose answer is "no".
         excluded_categories: categories no template asks about or answers with.
+        room_size_ratio: a room is described by its size ("the small bedroom") only when its
+            floor area and that of the next room of its type in size differ at least this much
+            (module doc).
     """
 
     kinds: tuple[str, ...] = QUESTION_KINDS
-    max_per_kind: int = 4
+    max_per_kind: int = 6
     min_attribute_size_m: float = 0.15
     small_object_size_m: float = 0.35
     optional_room_probability: float = 0.5
@@ -382,6 +488,7 @@ class QuestionConfig:
     max_count: int = 8
     absent_fraction: float = 0.5
     excluded_categories: tuple[str, ...] = _DEFAULT_EXCLUDED
+    room_size_ratio: float = ROOM_SIZE_RATIO
 
     def __post_init__(self) -> None:
         unknown = [k for k in self.kinds if k not in QUESTION_KINDS]
@@ -402,11 +509,13 @@ class QuestionConfig:
         unknown_categories = [c for c in self.excluded_categories if c not in {s.name for s in CATEGORIES}]
         if unknown_categories:
             raise ConfigError(f"excluded_categories names unknown categories {unknown_categories}")
+        if not 1.0 < self.room_size_ratio <= 10.0:
+            raise ConfigError(f"room_size_ratio must be in (1, 10], got {self.room_size_ratio}")
 
 
 @dataclass(frozen=True, slots=True)
 class QuestionMix:
-    """How many questions of each OpenEQA category and template a list holds.
+    """How many questions of each OpenEQA category and template a list holds, beside OpenEQA's mix.
 
     Attributes:
         by_category: count per OpenEQA category, every category listed (zeros included).
@@ -418,10 +527,31 @@ class QuestionMix:
     by_kind: Mapping[str, int]
     total: int
 
+    @property
+    def shares(self) -> Mapping[str, float]:
+        """Each category's share of the questions (0 to 1; all 0 for no questions)."""
+        return MappingProxyType({c: n / self.total if self.total else 0.0 for c, n in self.by_category.items()})
+
+    @property
+    def openeqa_shares(self) -> Mapping[str, float]:
+        """Each category's share of OpenEQA's 1,636 questions (:data:`OPENEQA_CATEGORY_COUNTS`)."""
+        total = sum(OPENEQA_CATEGORY_COUNTS.values())
+        return MappingProxyType({c: OPENEQA_CATEGORY_COUNTS[c] / total for c in self.by_category})
+
+    @property
+    def largest_deviation_points(self) -> float:
+        """The largest difference, in percentage points, between a category's share and OpenEQA's."""
+        openeqa = self.openeqa_shares
+        return max(100.0 * abs(share - openeqa[c]) for c, share in self.shares.items())
+
     def format(self) -> str:
-        """A plain-text table, one category per line, then the templates."""
-        lines = [f"{name:26s} {count:4d}" for name, count in self.by_category.items()]
-        lines.append(f"{'total':26s} {self.total:4d}")
+        """A plain-text table, one category per line (count, share, OpenEQA's count and share), then
+        the templates."""
+        openeqa = self.openeqa_shares
+        lines = [f"{'category':26s} {'n':>5s} {'share':>6s} {'OpenEQA':>8s} {'share':>6s}"]
+        lines += [f"{name:26s} {count:5d} {100 * self.shares[name]:5.1f}% {OPENEQA_CATEGORY_COUNTS[name]:8d} "
+                  f"{100 * openeqa[name]:5.1f}%" for name, count in self.by_category.items()]
+        lines.append(f"{'total':26s} {self.total:5d} {'':6s} {sum(OPENEQA_CATEGORY_COUNTS.values()):8d}")
         lines.append("kinds: " + ", ".join(f"{k}={n}" for k, n in self.by_kind.items()))
         return "\n".join(lines)
 
@@ -486,6 +616,44 @@ def is_wall_item(category: str) -> bool:
     return get_category(category).placement is Placement.WALL
 
 
+def is_landmark(category: str) -> bool:
+    """Whether ``category`` can tell a room apart ("the bedroom with the desk"): a piece of
+    furniture or one of :data:`LANDMARK_CATEGORIES`."""
+    return category in LANDMARK_CATEGORIES or is_furniture(category)
+
+
+def room_phrase(room_type: str, described_by: RoomDescription | None = None) -> str:
+    """How a question says a room: ``"the kitchen"``, ``"the bedroom with the desk"``, ``"the
+    bathroom next to the kitchen"``, ``"the small bedroom"`` (module doc).
+
+    >>> room_phrase("bedroom", ("with", "desk")), room_phrase("bedroom", ("size", "largest"))
+    ('the bedroom with the desk', 'the largest bedroom')
+    """
+    if described_by is None:
+        return f"the {room_type}"
+    relation, value = described_by
+    if relation == "size":
+        return f"the {value} {room_type}"
+    return f"the {room_type} {relation} the {value}"
+
+
+def shared_wall_m(a: Sequence[tuple[float, float]], b: Sequence[tuple[float, float]]) -> float:
+    """Length (metres) of wall two rectangular rooms share: how far their outlines (corners
+    ``(x, y)`` on the wall centre lines, as :attr:`RoomSpec.polygon_xy
+    <obsgraph.envs.embedded.house.RoomSpec.polygon_xy>`) run along one line; 0 for rooms that
+    touch at a corner or not at all."""
+    ax0, ax1 = min(p[0] for p in a), max(p[0] for p in a)
+    ay0, ay1 = min(p[1] for p in a), max(p[1] for p in a)
+    bx0, bx1 = min(p[0] for p in b), max(p[0] for p in b)
+    by0, by1 = min(p[1] for p in b), max(p[1] for p in b)
+    length = 0.0
+    if abs(ax1 - bx0) <= _WALL_TOLERANCE_M or abs(bx1 - ax0) <= _WALL_TOLERANCE_M:
+        length = max(length, min(ay1, by1) - max(ay0, by0))
+    if abs(ay1 - by0) <= _WALL_TOLERANCE_M or abs(by1 - ay0) <= _WALL_TOLERANCE_M:
+        length = max(length, min(ax1, bx1) - max(ax0, bx0))
+    return length if length > _WALL_TOLERANCE_M else 0.0
+
+
 _ARTICLES = frozenset({"a", "an", "the"})
 _LEADING_PREPOSITIONS = frozenset({"in", "on", "at", "inside"})
 _NUMBER_INDEX = {word: str(i) for i, word in enumerate(NUMBER_WORDS)}
@@ -527,6 +695,9 @@ def exact_answer_match(answer: str | None, reference: str, extra_answers: Sequen
 # --------------------------------------------------------------------------------------------
 # Generation.
 
+#: The golden ratio's fractional part: the step of the category draw (module doc).
+_GOLDEN_STEP = (math.sqrt(5.0) - 1.0) / 2.0
+
 
 @dataclass(frozen=True, slots=True)
 class _Draft:
@@ -541,9 +712,33 @@ class _Draft:
     extra_answers: tuple[str, ...] = ()
 
 
+@dataclass(frozen=True, slots=True)
+class _RoomRef:
+    """A room as a question names it: its index (never said), its type and its description."""
+
+    index: int
+    room_type: str
+    described_by: RoomDescription | None
+
+    @property
+    def words(self) -> str:
+        return room_phrase(self.room_type, self.described_by)
+
+
+def _related(a: str, b: str) -> bool:
+    """Whether one of two category names names the other (``"lamp"`` and ``"table lamp"``)."""
+    return names_category(a, b) or names_category(b, a)
+
+
+def _area_m2(polygon: Sequence[tuple[float, float]]) -> float:
+    xs, ys = [p[0] for p in polygon], [p[1] for p in polygon]
+    return (max(xs) - min(xs)) * (max(ys) - min(ys))
+
+
 @dataclass(slots=True)
 class _Context:
-    """The house as the builders read it: rows by room, the rng and the config."""
+    """The house as the builders read it: rows by room, the rooms' descriptions, the rng and the
+    config."""
 
     house: House
     config: QuestionConfig
@@ -551,6 +746,8 @@ class _Context:
     objects: tuple[GroundTruthObject, ...] = field(init=False)
     by_id: dict[int, GroundTruthObject] = field(init=False)
     by_room: dict[int, list[GroundTruthObject]] = field(init=False)
+    rooms_of_type: dict[str, list[int]] = field(init=False)
+    descriptions: dict[int, tuple[RoomDescription, ...]] = field(init=False)
 
     def __post_init__(self) -> None:
         excluded = set(self.config.excluded_categories)
@@ -559,6 +756,41 @@ class _Context:
         self.by_room = {r.index: [] for r in self.house.rooms}
         for o in self.objects:
             self.by_room[o.room_index].append(o)
+        self.rooms_of_type = {}
+        for room in self.house.rooms:
+            self.rooms_of_type.setdefault(room.room_type, []).append(room.index)
+        self.descriptions = {room.index: self._descriptions_of(room.index) for room in self.house.rooms}
+
+    def _descriptions_of(self, room_index: int) -> tuple[RoomDescription, ...]:
+        """Every description that tells room ``room_index`` from the other rooms of its type
+        (module doc); ``()`` for a room alone of its type (its type names it)."""
+        rooms = self.house.rooms
+        room = rooms[room_index]
+        others = [i for i in self.rooms_of_type[room.room_type] if i != room_index]
+        if not others:
+            return ()
+        found: list[RoomDescription] = []
+        for category in sorted({o.category for o in self.by_room[room_index]}):
+            if (is_landmark(category) and len(self.named(category, room_index)) == 1
+                    and not any(self.named(category, i) for i in others)):
+                found.append(("with", category))
+        for other_type in sorted(self.rooms_of_type):
+            members = self.rooms_of_type[other_type]
+            if other_type == room.room_type or len(members) != 1:
+                continue
+            neighbour = rooms[members[0]].polygon_xy
+            if (shared_wall_m(room.polygon_xy, neighbour) >= NEXT_TO_WALL_M
+                    and not any(shared_wall_m(rooms[i].polygon_xy, neighbour) > 0.0 for i in others)):
+                found.append(("next to", other_type))
+        by_area = sorted(self.rooms_of_type[room.room_type], key=lambda i: (_area_m2(rooms[i].polygon_xy), i))
+        areas = [_area_m2(rooms[i].polygon_xy) for i in by_area]
+        ratio = self.config.room_size_ratio
+        small, large = ("small", "large") if len(by_area) == 2 else ("smallest", "largest")
+        if by_area[0] == room_index and areas[1] >= ratio * areas[0]:
+            found.append(("size", small))
+        if by_area[-1] == room_index and areas[-1] >= ratio * areas[-2]:
+            found.append(("size", large))
+        return tuple(found)
 
     def pick(self, options: Sequence[str]) -> str:
         """One of ``options``, drawn with the rng."""
@@ -569,23 +801,59 @@ class _Context:
         rows = self.objects if room_index is None else self.by_room[room_index]
         return [o for o in rows if names_category(name, o.category)]
 
-    def room_name(self, room_index: int) -> str:
-        return self.house.rooms[room_index].name
-
     def room_type(self, room_index: int) -> str:
         return self.house.rooms[room_index].room_type
 
-    def naming(self, row: GroundTruthObject) -> tuple[int | None, str | None, tuple[NeedsTag, ...]] | None:
-        """How a question names ``row`` by category: ``(index of the room named, its name, needs)``
-        (both None when no room is named), or None when its category cannot name it unambiguously
-        (module doc)."""
+    def is_alone(self, room_index: int) -> bool:
+        """Whether the room is the only one of its type (its type names it)."""
+        return len(self.rooms_of_type[self.room_type(room_index)]) == 1
+
+    def usable(self, room_index: int, avoid: Sequence[str]) -> list[RoomDescription]:
+        """The room's descriptions that mention none of the question's categories ``avoid``."""
+        return [d for d in self.descriptions[room_index]
+                if d[0] != "with" or not any(_related(d[1], a) for a in avoid)]
+
+    def can_name(self, room_index: int, avoid: Sequence[str] = ()) -> bool:
+        """Whether a question avoiding ``avoid`` can name the room unambiguously."""
+        return self.is_alone(room_index) or bool(self.usable(room_index, avoid))
+
+    def room_ref(self, room_index: int, avoid: Sequence[str] = ()) -> _RoomRef | None:
+        """How a question about categories ``avoid`` names the room: by its type when it is
+        alone of its type, else by one usable description (a relation, then one of its
+        descriptions, drawn with the rng); None when none is usable."""
+        room_type = self.room_type(room_index)
+        if self.is_alone(room_index):
+            return _RoomRef(room_index, room_type, None)
+        usable = self.usable(room_index, avoid)
+        if not usable:
+            return None
+        relations = [r for r in ROOM_RELATIONS if any(d[0] == r for d in usable)]
+        relation = self.pick(relations)
+        values = [d[1] for d in usable if d[0] == relation]
+        return _RoomRef(room_index, room_type, (relation, self.pick(values)))
+
+    def naming(self, row: GroundTruthObject,
+               avoid: Sequence[str] = ()) -> tuple[_RoomRef | None, tuple[NeedsTag, ...]] | None:
+        """How a question names ``row`` by category: ``(the room named, needs)`` (the room None
+        when none is named), or None when it cannot be named unambiguously (module doc). A room
+        description mentions neither ``row``'s category nor ``avoid``."""
         if len(self.named(row.category, row.room_index)) != 1:
             return None
+        avoid = (row.category, *avoid)
         if len(self.named(row.category)) > 1:
-            return row.room_index, self.room_name(row.room_index), ("room_context",)
+            ref = self.room_ref(row.room_index, avoid)
+            return None if ref is None else (ref, ("room_context",))
         if self.rng.random() < self.config.optional_room_probability:
-            return row.room_index, self.room_name(row.room_index), ()
-        return None, None, ()
+            ref = self.room_ref(row.room_index, avoid)
+            if ref is not None:
+                return ref, ()
+        return None, ()
+
+    def room_answers(self, rooms: set[int], answer: str) -> tuple[str, ...]:
+        """Accepted answers beside the room type ``answer``: its synonyms, and every
+        description of each room in ``rooms`` that has one ("the bedroom with the desk")."""
+        phrases = [room_phrase(self.room_type(r), d) for r in sorted(rooms) for d in self.descriptions[r]]
+        return tuple(dict.fromkeys((*SYNONYMS.get(answer, ()), *phrases)))
 
     def is_small(self, row: GroundTruthObject) -> bool:
         return _size_m(row) < self.config.small_object_size_m
@@ -595,28 +863,28 @@ def _size_m(row: GroundTruthObject) -> float:
     return float(max(hi - lo for lo, hi in zip(row.bbox_min, row.bbox_max)))
 
 
-def _the_room(name: str) -> str:
-    """``"the kitchen"``, or ``"bedroom 2"`` for a numbered room name."""
-    return name if name[-1].isdigit() else f"the {name}"
+def _in_room(ref: _RoomRef) -> str:
+    """``"in the kitchen"``, ``"in the bedroom with the desk"``."""
+    return f"in {ref.words}"
 
 
-def _in_room(name: str) -> str:
-    """``"in the kitchen"``, or ``"in bedroom 2"`` for a numbered room name."""
-    return f"in {_the_room(name)}"
+def _qualified(category: str, ref: _RoomRef | None) -> str:
+    """``"lamp in the bedroom with the desk"`` or ``"lamp"``."""
+    return f"{category} {_in_room(ref)}" if ref is not None else category
 
 
-def _qualified(category: str, room: str | None) -> str:
-    """``"lamp in bedroom 2"`` or ``"lamp"``."""
-    return f"{category} {_in_room(room)}" if room is not None else category
+def _spec(kind: QuestionKind, category: str | None, ref: _RoomRef | None, reference: str | None = None,
+          phrase: str | None = None) -> QuestionSpec:
+    return QuestionSpec(kind, category, None if ref is None else ref.room_type, reference, phrase,
+                        None if ref is None else ref.described_by)
+
+
+def _index(ref: _RoomRef | None) -> int | None:
+    return None if ref is None else ref.index
 
 
 def _article(noun: str) -> str:
     return ("an " if noun[0] in "aeiou" else "a ") + noun
-
-
-def _room_answer_extras(ctx: _Context, rooms: set[int], answer: str) -> tuple[str, ...]:
-    names = sorted({ctx.room_name(r) for r in rooms} - {answer})
-    return tuple(SYNONYMS.get(answer, ())) + tuple(names)
 
 
 def _colour(ctx: _Context) -> list[_Draft]:
@@ -629,11 +897,11 @@ def _colour(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(row)
         if naming is None:
             continue
-        room_index, room, needs = naming
-        text = ctx.pick(templates).format(x=_qualified(_COLOUR_NOUNS.get(row.category, row.category), room))
+        ref, needs = naming
+        text = ctx.pick(templates).format(x=_qualified(_COLOUR_NOUNS.get(row.category, row.category), ref))
         needs = needs + (("crop",) if ctx.is_small(row) else ())
-        drafts.append(_Draft("colour", text, row.colour, QuestionSpec("colour", row.category, room),
-                             (row.instance_id,), row.instance_id, room_index, needs,
+        drafts.append(_Draft("colour", text, row.colour, _spec("colour", row.category, ref),
+                             (row.instance_id,), row.instance_id, _index(ref), needs,
                              SYNONYMS.get(row.colour, ())))
     return drafts
 
@@ -655,11 +923,11 @@ def _state(ctx: _Context) -> list[_Draft]:
         naming = ctx.naming(row)
         if naming is None:
             continue
-        room_index, room, needs = naming
-        suffix = f" {_in_room(room)}" if room is not None else ""
+        ref, needs = naming
+        suffix = f" {_in_room(ref)}" if ref is not None else ""
         text = ctx.pick(templates[spec.values[0]]).format(c=row.category, r=suffix)
-        drafts.append(_Draft("state", text, row.state, QuestionSpec("state", row.category, room),
-                             (row.instance_id,), row.instance_id, room_index, ("crop",) + needs,
+        drafts.append(_Draft("state", text, row.state, _spec("state", row.category, ref),
+                             (row.instance_id,), row.instance_id, _index(ref), ("crop",) + needs,
                              SYNONYMS.get(row.state, ())))
     return drafts
 
@@ -675,15 +943,15 @@ def _what_on(ctx: _Context) -> list[_Draft]:
         items = _supported_by(ctx, support)
         if not items or len({o.category for o in items}) != 1:
             continue
-        naming = ctx.naming(support)
+        answer = items[0].category
+        naming = ctx.naming(support, (answer,))
         if naming is None:
             continue
-        room_index, room, needs = naming
-        answer = items[0].category
-        text = ctx.pick(templates).format(x=_qualified(support.category, room))
+        ref, needs = naming
+        text = ctx.pick(templates).format(x=_qualified(support.category, ref))
         needs = ("covisibility",) + needs + (("crop",) if all(ctx.is_small(o) for o in items) else ())
-        drafts.append(_Draft("what_on", text, answer, QuestionSpec("what_on", None, room, support.category),
-                             (items[0].instance_id, support.instance_id), items[0].instance_id, room_index, needs,
+        drafts.append(_Draft("what_on", text, answer, _spec("what_on", None, ref, support.category),
+                             (items[0].instance_id, support.instance_id), items[0].instance_id, _index(ref), needs,
                              SYNONYMS.get(answer, ())))
     return drafts
 
@@ -699,14 +967,14 @@ def _above(ctx: _Context) -> list[_Draft]:
                  and hangs_above(o, furniture, ctx.config.above_margin_m, ctx.config.above_max_gap_m)]
         if not items or len({o.category for o in items}) != 1:
             continue
-        naming = ctx.naming(furniture)
+        answer = items[0].category
+        naming = ctx.naming(furniture, (answer,))
         if naming is None:
             continue
-        room_index, room, needs = naming
-        answer = items[0].category
-        text = ctx.pick(templates).format(x=_qualified(furniture.category, room))
-        drafts.append(_Draft("above", text, answer, QuestionSpec("above", None, room, furniture.category),
-                             (items[0].instance_id, furniture.instance_id), items[0].instance_id, room_index,
+        ref, needs = naming
+        text = ctx.pick(templates).format(x=_qualified(furniture.category, ref))
+        drafts.append(_Draft("above", text, answer, _spec("above", None, ref, furniture.category),
+                             (items[0].instance_id, furniture.instance_id), items[0].instance_id, _index(ref),
                              ("covisibility",) + needs, SYNONYMS.get(answer, ())))
     return drafts
 
@@ -720,11 +988,14 @@ def _count(ctx: _Context) -> list[_Draft]:
             rows = ctx.named(category, room.index)
             if len(rows) != counts[category] or not ctx.config.min_count <= len(rows) <= ctx.config.max_count:
                 continue
-            text = ctx.pick(templates).format(p=plural_of(category), r=_in_room(room.name))
+            ref = ctx.room_ref(room.index, (category,))
+            if ref is None:
+                continue
+            text = ctx.pick(templates).format(p=plural_of(category), r=_in_room(ref))
             needs: tuple[NeedsTag, ...] = ("room_exploration",)
             if len(ctx.named(category)) > len(rows):
                 needs = ("room_context",) + needs
-            drafts.append(_Draft("count", text, number_word(len(rows)), QuestionSpec("count", category, room.name),
+            drafts.append(_Draft("count", text, number_word(len(rows)), _spec("count", category, ref),
                                  tuple(o.instance_id for o in rows), None, room.index, needs, (str(len(rows)),)))
     return drafts
 
@@ -736,7 +1007,7 @@ def _presence(ctx: _Context) -> list[_Draft]:
     for room in ctx.house.rooms:
         here = {o.category for o in ctx.by_room[room.index]}
         for spec in CATEGORIES:
-            if spec.name in ctx.config.excluded_categories:
+            if spec.name in ctx.config.excluded_categories or not ctx.can_name(room.index, (spec.name,)):
                 continue
             rows = ctx.named(spec.name, room.index)
             if spec.name in here and all(o.category == spec.name for o in rows):
@@ -749,13 +1020,15 @@ def _presence(ctx: _Context) -> list[_Draft]:
     chosen += [(r, c, False) for r, c in _sample(ctx, absent, n_absent)]
     drafts = []
     for room_index, category, is_there in chosen:
-        room = ctx.room_name(room_index)
-        text = ctx.pick(templates).format(a=_article(category), r=_in_room(room), n=_the_room(room),
-                                          p=plural_of(category))
+        ref = ctx.room_ref(room_index, (category,))
+        if ref is None:  # not reached: can_name above
+            continue
+        words = ref.words
+        text = ctx.pick(templates).format(a=_article(category), r=_in_room(ref), n=words, p=plural_of(category))
         rows = ctx.named(category, room_index)
         needs: tuple[NeedsTag, ...] = ("room_exploration", "termination") if not is_there else (
             ("room_context",) if len(ctx.named(category)) > len(rows) else ())
-        drafts.append(_Draft("presence", text, "yes" if is_there else "no", QuestionSpec("presence", category, room),
+        drafts.append(_Draft("presence", text, "yes" if is_there else "no", _spec("presence", category, ref),
                              tuple(o.instance_id for o in rows), rows[0].instance_id if rows else None, room_index,
                              needs))
     return drafts
@@ -784,7 +1057,7 @@ def _room_of(ctx: _Context) -> list[_Draft]:
         answer = ctx.room_type(row.room_index)
         text = ctx.pick(templates).format(x=category)
         drafts.append(_Draft("room_of", text, answer, QuestionSpec("room_of", category), (row.instance_id,),
-                             row.instance_id, None, (), _room_answer_extras(ctx, {row.room_index}, answer)))
+                             row.instance_id, None, (), ctx.room_answers({row.room_index}, answer)))
     return drafts
 
 
@@ -804,13 +1077,13 @@ def _next_to(ctx: _Context) -> list[_Draft]:
         if len(categories) != 1:
             continue
         nearest = ctx.by_id[near[0][1]]
-        naming = ctx.naming(reference)
+        naming = ctx.naming(reference, (nearest.category,))
         if naming is None:
             continue
-        room_index, room, needs = naming
-        text = ctx.pick(templates).format(x=_qualified(reference.category, room))
-        drafts.append(_Draft("next_to", text, nearest.category, QuestionSpec("next_to", None, room, reference.category),
-                             tuple(i for _, i in near) + (reference.instance_id,), nearest.instance_id, room_index,
+        ref, needs = naming
+        text = ctx.pick(templates).format(x=_qualified(reference.category, ref))
+        drafts.append(_Draft("next_to", text, nearest.category, _spec("next_to", None, ref, reference.category),
+                             tuple(i for _, i in near) + (reference.instance_id,), nearest.instance_id, _index(ref),
                              ("covisibility",) + needs, SYNONYMS.get(nearest.category, ())))
     return drafts
 
@@ -823,14 +1096,14 @@ def _on_which(ctx: _Context) -> list[_Draft]:
         support = ctx.by_id.get(row.support_id) if row.support_id is not None else None
         if support is None:
             continue
-        naming = ctx.naming(row)
+        naming = ctx.naming(row, (support.category,))
         if naming is None:
             continue
-        room_index, room, needs = naming
-        text = ctx.pick(templates).format(x=_qualified(row.category, room))
+        ref, needs = naming
+        text = ctx.pick(templates).format(x=_qualified(row.category, ref))
         needs = ("covisibility",) + needs + (("crop",) if ctx.is_small(row) else ())
-        drafts.append(_Draft("on_which", text, support.category, QuestionSpec("on_which", row.category, room),
-                             (row.instance_id, support.instance_id), support.instance_id, room_index, needs,
+        drafts.append(_Draft("on_which", text, support.category, _spec("on_which", row.category, ref),
+                             (row.instance_id, support.instance_id), support.instance_id, _index(ref), needs,
                              SYNONYMS.get(support.category, ())))
     return drafts
 
@@ -843,14 +1116,16 @@ def _function_object(ctx: _Context) -> list[_Draft]:
         for phrase, categories in FUNCTION_PHRASES.items():
             rows = [o for c in categories for o in ctx.named(c, room.index)]
             found = {o.category for o in rows}
-            if len(found) != 1 or found - set(categories):
+            if len(found) != 1 or found - set(categories) or not ctx.can_name(room.index, categories):
                 continue
             answer = found.pop()
-            text = ctx.pick(templates).format(f=phrase, r=_in_room(room.name))
+            ref = ctx.room_ref(room.index, categories)
+            if ref is None:  # not reached: can_name above
+                continue
+            text = ctx.pick(templates).format(f=phrase, r=_in_room(ref))
             needs: tuple[NeedsTag, ...] = ("room_context",) if any(
                 o.room_index != room.index for c in categories for o in ctx.named(c)) else ()
-            drafts.append(_Draft("function_object", text, answer,
-                                 QuestionSpec("function_object", None, room.name, None, phrase),
+            drafts.append(_Draft("function_object", text, answer, _spec("function_object", None, ref, None, phrase),
                                  tuple(o.instance_id for o in rows), rows[0].instance_id, room.index, needs,
                                  SYNONYMS.get(answer, ())))
     return drafts
@@ -868,7 +1143,7 @@ def _function_room(ctx: _Context) -> list[_Draft]:
         text = ctx.pick(templates).format(f=phrase)
         drafts.append(_Draft("function_room", text, answer, QuestionSpec("function_room", None, None, None, phrase),
                              tuple(o.instance_id for o in rows), rows[0].instance_id, None, (),
-                             _room_answer_extras(ctx, {o.room_index for o in rows}, answer)))
+                             ctx.room_answers({o.room_index for o in rows}, answer)))
     return drafts
 
 
@@ -878,12 +1153,15 @@ def _knowledge(ctx: _Context) -> list[_Draft]:
     for room in ctx.house.rooms:
         for category, (kind_noun, fact) in KNOWLEDGE_FACTS.items():
             rows = ctx.named(category, room.index)
-            if not rows or any(o.category != category for o in rows):
+            if not rows or any(o.category != category for o in rows) or not ctx.can_name(room.index, (category,)):
                 continue
-            in_room = _in_room(room.name)
+            ref = ctx.room_ref(room.index, (category,))
+            if ref is None:  # not reached: can_name above
+                continue
+            in_room = _in_room(ref)
             text = ctx.pick(templates).format(k=kind_noun, r=in_room, f=fact, R=in_room[0].upper() + in_room[1:])
             needs: tuple[NeedsTag, ...] = ("room_context",) if len(ctx.named(category)) > len(rows) else ()
-            drafts.append(_Draft("knowledge", text, category, QuestionSpec("knowledge", None, room.name, None, fact),
+            drafts.append(_Draft("knowledge", text, category, _spec("knowledge", None, ref, None, fact),
                                  tuple(o.instance_id for o in rows), rows[0].instance_id, room.index, needs,
                                  SYNONYMS.get(category, ())))
     return drafts
@@ -910,13 +1188,17 @@ _BUILDERS: Mapping[str, Callable[[_Context], list[_Draft]]] = MappingProxyType(
 def generate_questions(
     house: House, n: int | None = None, seed: int = 0, config: QuestionConfig | None = None
 ) -> list[EmbeddedQuestion]:
-    """Questions about ``house`` with unambiguous answers (module doc), deterministic in ``seed``.
+    """Questions about ``house`` with unambiguous answers, in OpenEQA's mix (module doc),
+    deterministic in ``seed``.
 
-    Every template of ``config.kinds`` lists its valid questions in the house (phrasing and
-    optional room names drawn with the seed), shuffles them and keeps ``config.max_per_kind``;
-    the questions are then interleaved round-robin over the templates in ``config.kinds``
-    order, and the first ``n`` kept (all when ``n`` is None; fewer when the house offers fewer).
-    A shorter ``n`` gives a prefix of a longer one. Question texts are unique.
+    Every template of ``config.kinds`` lists its valid questions in the house (phrasing, room
+    descriptions and optional room names drawn with the seed), shuffles them and keeps
+    ``config.max_per_kind`` whose texts no earlier template took. The questions are then drawn
+    category by category with OpenEQA's weights (:data:`OPENEQA_CATEGORY_COUNTS`; a category
+    with nothing left is skipped), each from one of the category's templates that has some left
+    (drawn with the seed), and the first ``n`` kept (all when ``n`` is None; fewer when the
+    house offers fewer). A shorter ``n`` gives a prefix of a longer one. Question texts are
+    unique.
 
     Raises:
         ConfigError: ``n`` is negative, or ``seed`` is not a non-negative integer.
@@ -927,7 +1209,7 @@ def generate_questions(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     ctx = _Context(house, config, np.random.default_rng([seed, house.seed]))
-    per_kind: list[list[_Draft]] = []
+    pools: dict[str, list[_Draft]] = {}
     texts: set[str] = set()
     for kind in config.kinds:
         drafts = _BUILDERS[kind](ctx)
@@ -937,10 +1219,8 @@ def generate_questions(
             if draft.text not in texts and len(kept) < config.max_per_kind:
                 texts.add(draft.text)
                 kept.append(draft)
-        per_kind.append(kept)
-    ordered = [drafts[i] for i in range(config.max_per_kind) for drafts in per_kind if i < len(drafts)]
-    if n is not None:
-        ordered = ordered[:n]
+        pools[kind] = kept[::-1]  # popped from the end
+    ordered = _draw(pools, config.kinds, float(ctx.rng.random()), ctx.rng, n)
     return [
         EmbeddedQuestion(
             question_id=f"{house.seed}-{index:03d}",
@@ -960,8 +1240,31 @@ def generate_questions(
     ]
 
 
+def _draw(pools: dict[str, list[_Draft]], kinds: Sequence[str], offset: float, rng: np.random.Generator,
+          n: int | None) -> list[_Draft]:
+    """The drafts of ``pools`` (each a stack, next draft last) in the order of the category draw
+    (module doc): the ``j``-th draw's category holds ``(offset + j·φ) mod 1`` in the slices of
+    OpenEQA's shares; a category with nothing left is skipped; up to ``n`` drafts (all when None)."""
+    total = sum(OPENEQA_CATEGORY_COUNTS.values())
+    bounds = list(itertools.accumulate(OPENEQA_CATEGORY_COUNTS[c] / total for c in OPENEQA_CATEGORIES))
+    templates = {c: [k for k in kinds if CATEGORY_OF_KIND[k] == c] for c in OPENEQA_CATEGORIES}
+    left = sum(len(p) for p in pools.values())
+    wanted = left if n is None else min(n, left)
+    ordered: list[_Draft] = []
+    j = 0
+    while len(ordered) < wanted:
+        point = (offset + j * _GOLDEN_STEP) % 1.0
+        j += 1
+        category = OPENEQA_CATEGORIES[min(bisect.bisect_right(bounds, point), len(bounds) - 1)]
+        open_kinds = [k for k in templates[category] if pools[k]]
+        if open_kinds:
+            ordered.append(pools[open_kinds[int(rng.integers(len(open_kinds)))]].pop())
+    return ordered
+
+
 def question_mix_report(questions: Sequence[EmbeddedQuestion]) -> QuestionMix:
-    """Count ``questions`` per OpenEQA category and per template (every one listed, zeros included)."""
+    """Count ``questions`` per OpenEQA category and per template (every one listed, zeros
+    included); the :class:`QuestionMix` also gives the shares beside OpenEQA's."""
     by_category = Counter(q.category for q in questions)
     by_kind = Counter(q.kind for q in questions)
     return QuestionMix(

@@ -34,6 +34,16 @@ one object up close and never decides a room by itself, but the object it shows 
 the views given with it. Candidates that disagree (a lamp of the next room, seen only through a
 doorway) are resolved by the largest, with a lower confidence.
 
+**Which room the question means.** A question names a room by its type (``"the kitchen"``) or,
+when the house has several of that type, by its type and a description
+(:attr:`~obsgraph.envs.embedded.questions.QuestionSpec.room_described_by`), which the oracle
+checks as a VLM reading the words would: ``("with", "desk")`` fits a room of the type in which
+the images show a desk (an object the category names, recognised in a view of that room: no view
+showing the desk, no telling which bedroom is meant); ``("next to", "kitchen")`` fits one that
+shares a wall with a kitchen and ``("size", "small")`` the smallest of its type, both read from
+the rooms' outlines in the ground-truth table (the floor plan, never an object row). A room name
+without a description (``"bedroom 2"``, a spec written by hand) still names that room.
+
 **Relations** (``what_on``, ``on_which``, ``next_to``, ``above``) need one image in which both
 objects are visible above the presence threshold (and, for ``next_to``, placed in the same
 room). **Counts** are the number of distinct instances of the category placed in the room (each
@@ -71,11 +81,13 @@ from obsgraph.envs.embedded.questions import (
     NUMBER_WORDS,
     EmbeddedQuestion,
     QuestionSpec,
+    RoomDescription,
     hangs_above,
     is_furniture,
     is_wall_item,
     names_category,
     number_word,
+    shared_wall_m,
     xy_gap_m,
 )
 
@@ -226,9 +238,18 @@ def _category_is(category: str) -> Callable[[str], bool]:
     return lambda other: other == category
 
 
-def _room_words(room: str) -> str:
-    """``"the kitchen"`` or ``"bedroom 2"`` (a numbered room name takes no article)."""
-    return room if room[-1].isdigit() else f"the {room}"
+def _room_words(spec: QuestionSpec) -> str:
+    """The named room as the question says it (``"the bedroom with the desk"``); a numbered room
+    name (``"bedroom 2"``, a spec written by hand) takes no article."""
+    room = spec.room or ""
+    if spec.room_described_by is None and room[-1:].isdigit():
+        return room
+    return spec.room_words or "the room"
+
+
+def _area_m2(polygon: Sequence[tuple[float, float]]) -> float:
+    xs, ys = [p[0] for p in polygon], [p[1] for p in polygon]
+    return (max(xs) - min(xs)) * (max(ys) - min(ys))
 
 
 @dataclass(frozen=True, slots=True)
@@ -255,10 +276,24 @@ class _Tables:
             return None
         return min(votes, key=lambda r: (-votes[r], r))
 
-    def room_matches(self, room_index: int, room: str) -> bool:
-        """Whether a question's room phrase (a room name or type) names room ``room_index``."""
+    def room_fits_plan(self, room_index: int, room: str, described_by: RoomDescription | None) -> bool:
+        """Whether room ``room_index`` is of the named type (or name, without a description) and
+        fits a description that the floor plan decides: ``("next to", type)`` (it shares a wall
+        with a room of that type) or ``("size", …)`` (it is the smallest or largest of its type).
+        A ``("with", …)`` description passes here; :meth:`_Look.fits` checks it."""
         r = self.rooms[room_index]
-        return room in (r.name, r.room_type)
+        if described_by is None:
+            return room in (r.name, r.room_type)
+        if r.room_type != room:
+            return False
+        relation, value = described_by
+        if relation == "next to":
+            return any(o.room_type == value and o.index != room_index and shared_wall_m(r.polygon_xy, o.polygon_xy) > 0
+                       for o in self.rooms.values())
+        if relation == "size":
+            same = sorted((_area_m2(o.polygon_xy), o.index) for o in self.rooms.values() if o.room_type == room)
+            return same[0][1] == room_index if value in ("small", "smallest") else same[-1][1] == room_index
+        return True
 
 
 class _Look:
@@ -312,16 +347,28 @@ class _Look:
         """The images showing ``instance_id`` with at least ``least_px`` pixels."""
         return tuple(i for i, p in enumerate(self.pixels) if p.get(instance_id, 0) >= least_px)
 
-    def room_views(self, room: str) -> list[int]:
-        """The views whose room is the one a question names."""
-        return [i for i, r in enumerate(self.rooms) if r is not None and self._tables.room_matches(r, room)]
+    def fits(self, room_index: int, spec: QuestionSpec) -> bool:
+        """Whether room ``room_index`` is the room ``spec`` names (module doc): of its type (or
+        name) and fitting its description; ``("with", category)`` holds when an object the
+        category names is recognised in that room in these images."""
+        if spec.room is None or not self._tables.room_fits_plan(room_index, spec.room, spec.room_described_by):
+            return False
+        if spec.room_described_by is None or spec.room_described_by[0] != "with":
+            return True
+        name = spec.room_described_by[1]
+        return any(room == room_index and names_category(name, self.row(i).category)
+                   for i, room in self.instance_rooms.items())
 
-    def seen_in(self, instance_id: int, room: str | None) -> bool:
-        """Whether the object is seen in the named room (always true when no room is named)."""
-        if room is None:
+    def room_views(self, spec: QuestionSpec) -> list[int]:
+        """The views whose room is the one ``spec`` names."""
+        return [i for i, r in enumerate(self.rooms) if r is not None and self.fits(r, spec)]
+
+    def seen_in(self, instance_id: int, spec: QuestionSpec) -> bool:
+        """Whether the object is seen in the room ``spec`` names (always true when it names none)."""
+        if spec.room is None:
             return True
         found = self.instance_rooms.get(instance_id)
-        return found is not None and self._tables.room_matches(found, room)
+        return found is not None and self.fits(found, spec)
 
 
 class VisualOracle:
@@ -427,12 +474,13 @@ class VisualOracle:
     def _coverage(self, n_views: int) -> float:
         return min(self.config.coverage_max, self.config.coverage_per_view * n_views)
 
-    def _unseen(self, what: str, look: _Look, matches: Callable[[str], bool], room: str | None) -> OracleAnswer:
+    def _unseen(self, what: str, look: _Look, matches: Callable[[str], bool],
+                spec: QuestionSpec | None) -> OracleAnswer:
         """No candidate in the named room: 'needs_context' when one was seen elsewhere."""
         elsewhere = [i for i in look.visible(matches) if look.best(i)[0] >= self.config.presence_px]
-        if room is not None and elsewhere:
+        if spec is not None and spec.room is not None and elsewhere:
             seen = tuple(sorted({look.best(i)[1] for i in elsewhere}))
-            return OracleAnswer(None, 0.0, f"cannot tell: saw a {what} but in no view that shows {_room_words(room)}",
+            return OracleAnswer(None, 0.0, f"cannot tell: saw a {what} but in no view that shows {_room_words(spec)}",
                                 seen, max(look.best(i)[0] for i in elsewhere), "needs_context")
         small = look.visible(matches)
         if small:
@@ -444,9 +492,9 @@ class VisualOracle:
                    read: Callable[[GroundTruthObject], str | None]) -> OracleAnswer:
         category = spec.category or ""
         matches = _category_is(category)
-        candidates = [i for i in look.visible(matches) if look.seen_in(i, spec.room)]
+        candidates = [i for i in look.visible(matches) if look.seen_in(i, spec)]
         if not candidates:
-            return self._unseen(category, look, matches, spec.room)
+            return self._unseen(category, look, matches, spec)
         sized = sorted(((look.best(i)[0], i) for i in candidates), reverse=True)
         qualified = [(px, i) for px, i in sized if px >= least_px]
         if not qualified:
@@ -487,9 +535,9 @@ class VisualOracle:
         wanted = spec.phrase_categories
         what = f"thing to {spec.phrase}" if spec.kind == "function_object" else f"thing that {spec.phrase}"
         least = self.config.presence_px
-        candidates = [i for i in look.visible(lambda c: c in wanted) if look.seen_in(i, spec.room)]
+        candidates = [i for i in look.visible(lambda c: c in wanted) if look.seen_in(i, spec)]
         if not candidates:
-            return self._unseen(what, look, lambda c: c in wanted, spec.room)
+            return self._unseen(what, look, lambda c: c in wanted, spec)
         sized = sorted(((look.best(i)[0], i) for i in candidates), reverse=True)
         px, chosen = sized[0]
         if px < least:
@@ -501,29 +549,29 @@ class VisualOracle:
                             look.images_with(chosen, least), px)
 
     def _presence(self, spec: QuestionSpec, look: _Look) -> OracleAnswer:
-        category, room = spec.category or "", spec.room or ""
-        views = look.room_views(room)
+        category, room = spec.category or "", _room_words(spec)
+        views = look.room_views(spec)
         if not views:
-            return OracleAnswer(None, 0.0, f"cannot tell: no view shows {_room_words(room)}")
+            return OracleAnswer(None, 0.0, f"cannot tell: no view shows {room}")
         named = look.visible(lambda c: names_category(category, c))
-        seen = [i for i in named if look.seen_in(i, room)]
+        seen = [i for i in named if look.seen_in(i, spec)]
         if seen:
             px, image = max(look.best(i) for i in seen)
-            return OracleAnswer("yes", self.config.confident, f"a {category} is seen in a view of {_room_words(room)}",
+            return OracleAnswer("yes", self.config.confident, f"a {category} is seen in a view of {room}",
                                 (image,), px)
         small = self._too_small_in(look, named, views)
         if small is not None:
             return small
         return OracleAnswer("no", self._coverage(len(views)),
-                            f"no {category} in {len(views)} view(s) of {_room_words(room)}", tuple(views))
+                            f"no {category} in {len(views)} view(s) of {room}", tuple(views))
 
     def _count(self, spec: QuestionSpec, look: _Look) -> OracleAnswer:
-        category, room = spec.category or "", spec.room or ""
-        views = look.room_views(room)
+        category, room = spec.category or "", _room_words(spec)
+        views = look.room_views(spec)
         if not views:
-            return OracleAnswer(None, 0.0, f"cannot tell: no view shows {_room_words(room)}")
+            return OracleAnswer(None, 0.0, f"cannot tell: no view shows {room}")
         named = look.visible(lambda c: names_category(category, c))
-        counted = [i for i in named if look.seen_in(i, room)]
+        counted = [i for i in named if look.seen_in(i, spec)]
         small = self._too_small_in(look, [i for i in named if i not in counted], views)
         if small is not None:
             return small
@@ -532,7 +580,7 @@ class VisualOracle:
         px = min((look.best(i)[0] for i in counted), default=0)
         shown = tuple(v for v in views if any(look.pixels[v].get(i, 0) >= self.config.presence_px for i in counted))
         return OracleAnswer(number_word(len(counted)), self._coverage(len(views)),
-                            f"{len(counted)} distinct {category}(s) in {len(views)} view(s) of {_room_words(room)}",
+                            f"{len(counted)} distinct {category}(s) in {len(views)} view(s) of {room}",
                             shown or tuple(views), px)
 
     def _too_small_in(self, look: _Look, instances: Sequence[int], views: Sequence[int]) -> OracleAnswer | None:
@@ -550,9 +598,9 @@ class VisualOracle:
         least = self.config.presence_px
         anchor_category = spec.category if spec.kind == "on_which" else spec.reference
         anchor_category = anchor_category or ""
-        anchors = [i for i in look.visible(_category_is(anchor_category)) if look.seen_in(i, spec.room)]
+        anchors = [i for i in look.visible(_category_is(anchor_category)) if look.seen_in(i, spec)]
         if not anchors:
-            return self._unseen(anchor_category, look, _category_is(anchor_category), spec.room)
+            return self._unseen(anchor_category, look, _category_is(anchor_category), spec)
         partners_of = self._partner_rule(spec, look)
         found: list[tuple[float, int, int, int, int]] = []  # (closeness, -pixels, image, anchor, partner)
         too_small: list[tuple[int, int]] = []  # (partner pixels, image) of partners below the threshold
