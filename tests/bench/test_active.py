@@ -66,3 +66,17 @@ def test_the_agent_maps_at_the_floor_it_stands_on(house) -> None:  # noqa: ANN00
         level = make_agent(env, "obsgraph", 3, _offline(perception.visual_answerer), perception)
     assert raised.config.occupancy.floor_z_m == raised.config.frontiers.floor_z_m == 1.2
     assert level.config.occupancy.floor_z_m == level.config.frontiers.floor_z_m == 0.0
+
+
+def test_view_points_of_an_object_stay_in_its_room(house) -> None:  # noqa: ANN001
+    """An object by a wall has cells within the radius on the wall's other side; none of them is
+    a view point (the points come from the object's own room), and each object has some."""
+    from obsgraph.bench.active import object_view_points
+
+    nav = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy, SUITE.env_config.navigation)
+    objects = [o for o in house.ground_truth().objects if o.category != "window"][:12]
+    for obj in objects:
+        points = object_view_points(nav, house, [obj], 1.5)
+        assert len(points) >= 1 and house.rooms[obj.room_index].contains(points).all() or len(points) == 1
+    both = object_view_points(nav, house, objects[:2], 1.5)
+    assert len(both) == len(np.unique(both, axis=0))

@@ -12,7 +12,7 @@ import pytest
 
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import EpisodeTrace
-from obsgraph.bench.active import goal_view_points
+from obsgraph.bench.active import object_view_points
 from obsgraph.bench.aeqa import (
     AEQAConfig,
     AEQAResult,
@@ -46,9 +46,9 @@ def test_aeqa_starts_away_from_the_evidence_with_a_positive_reference(house) -> 
         assert nav.is_navigable(start)
         evidence_rooms = {house.get_object(i).room_index for i in question.evidence}
         assert house.room_at(start).index not in evidence_rooms
-        boxes = np.array([[*house.get_object(i).bbox_min[:2], *house.get_object(i).bbox_max[:2]]
-                          for i in question.evidence])
-        points = goal_view_points(nav, boxes, config.evidence_radius_m)
+        evidence = [house.get_object(i) for i in question.evidence]
+        points = object_view_points(nav, house, evidence, config.evidence_radius_m)
+        assert all(any(house.rooms[o.room_index].contains(p) for o in evidence) for p in points)
         # a geodesic is never shorter than the straight line to the nearest evidence point
         assert spec.reference_path_length_m >= np.hypot(*(points - start).T).min() - 1e-6 > 0.0
 

@@ -65,7 +65,7 @@ from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.base import Environment
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
-from obsgraph.envs.embedded.house import House, HouseConfig
+from obsgraph.envs.embedded.house import GroundTruthObject, House, HouseConfig
 from obsgraph.envs.embedded.navigation import NavGrid
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.builder import GraphBuilder, RoomClassifierFn
@@ -91,6 +91,7 @@ __all__ = [
     "goal_view_points",
     "make_agent",
     "nearest_goal_distance_m",
+    "object_view_points",
     "open_embedded_house",
     "open_habitat_scene",
     "resolved_config",
@@ -236,10 +237,12 @@ def resolved_config(config: _ActiveConfig) -> dict[str, Any]:
 # --- geometry of goals ---------------------------------------------------------------------------
 
 
-def goal_view_points(nav: NavGrid, boxes_xy: NDArray[np.float64], radius_m: float) -> NDArray[np.float64]:
+def goal_view_points(nav: NavGrid, boxes_xy: NDArray[np.float64], radius_m: float,
+                     within: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None) -> NDArray[np.float64]:
     """The cell centres of ``nav``'s largest connected region within ``radius_m`` of any of the
-    ``(M, 4)`` boxes ``(xmin, ymin, xmax, ymax)`` (world metres), ``(N, 2)``; when none is that
-    close, the one cell of the region nearest the first box's centre.
+    ``(M, 4)`` boxes ``(xmin, ymin, xmax, ymax)`` (world metres), ``(N, 2)``, and, when given,
+    where ``within`` holds (e.g. inside the object's room, so that no view point lies behind a
+    wall); when none is left, the one cell of the region nearest the first box's centre.
 
     Raises:
         FormatError: ``boxes_xy`` is not a non-empty ``(M, 4)`` array.
@@ -252,10 +255,21 @@ def goal_view_points(nav: NavGrid, boxes_xy: NDArray[np.float64], radius_m: floa
     dx = np.maximum(np.maximum(boxes[None, :, 0] - x, x - boxes[None, :, 2]), 0.0)
     dy = np.maximum(np.maximum(boxes[None, :, 1] - y, y - boxes[None, :, 3]), 0.0)
     near = (np.hypot(dx, dy) <= radius_m).any(axis=1)
+    if within is not None:
+        near &= np.asarray(within(centres), dtype=bool)
     if near.any():
         return centres[near]
     centre = (boxes[0, :2] + boxes[0, 2:]) / 2.0
     return nav.snap_to_largest_component(centre)[None, :]
+
+
+def object_view_points(nav: NavGrid, house: House, objects: Sequence[GroundTruthObject],
+                       radius_m: float) -> NDArray[np.float64]:
+    """The view points of ``objects`` (:func:`goal_view_points`): for each, the cells within
+    ``radius_m`` of its box inside its own room, together, ``(N, 2)`` without repeats."""
+    points = [goal_view_points(nav, np.array([[o.bbox_min[0], o.bbox_min[1], o.bbox_max[0], o.bbox_max[1]]]),
+                               radius_m, house.rooms[o.room_index].contains) for o in objects]
+    return np.unique(np.concatenate(points, axis=0), axis=0)
 
 
 def nearest_goal_distance_m(

@@ -12,8 +12,9 @@ embedded suite's generated houses, or HM3D scenes in habitat-sim for the paper's
   ``(start_seed, house seed, question position)``. A house with one room draws from every cell.
 - *Reference path length* ``l``: the geodesic (smoothed shortest path) from the start to the
   nearest *evidence point*: a navigable cell of the largest region whose centre lies within
-  ``evidence_radius_m`` (1.5 m) of an evidence object's box
-  (:func:`~obsgraph.bench.active.goal_view_points`), at least one navigation cell.
+  ``evidence_radius_m`` (1.5 m) of an evidence object's box and inside that object's room (no
+  point behind a wall; :func:`~obsgraph.bench.active.object_view_points`), at least one
+  navigation cell.
 
 **Habitat suite** (``habitat`` set; ``obsgraph bench a-eqa --suite aeqa184 --env habitat``). The
 episodes are :func:`~obsgraph.bench.datasets.load_aeqa`'s (``subset``, default the official
@@ -53,9 +54,9 @@ from obsgraph.bench.active import (
     HabitatScenesConfig,
     check_methods,
     cost_rates,
-    goal_view_points,
     make_agent,
     nearest_goal_distance_m,
+    object_view_points,
     open_embedded_house,
     open_habitat_scene,
 )
@@ -74,7 +75,7 @@ from obsgraph.bench.results import (
 from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import Pose, base_pose
 from obsgraph.envs.base import Environment
-from obsgraph.envs.embedded.house import GroundTruthObject, House, generate_house
+from obsgraph.envs.embedded.house import House, generate_house
 from obsgraph.envs.embedded.navigation import NavGrid
 from obsgraph.envs.embedded.questions import (
     EmbeddedQuestion,
@@ -195,10 +196,6 @@ def aeqa_questions(house: House, config: AEQAConfig) -> tuple[EmbeddedQuestion, 
                                     config=QuestionConfig()))
 
 
-def _boxes_of(objects: Sequence[GroundTruthObject]) -> np.ndarray:
-    return np.array([[o.bbox_min[0], o.bbox_min[1], o.bbox_max[0], o.bbox_max[1]] for o in objects])
-
-
 def aeqa_episodes(house: House, nav: NavGrid, questions: Sequence[EmbeddedQuestion],
                   config: AEQAConfig) -> tuple[AEQAEpisodeSpec, ...]:
     """The A-EQA episodes of ``house`` (module doc): of ``questions`` (:func:`aeqa_questions`)
@@ -219,7 +216,7 @@ def aeqa_episodes(house: House, nav: NavGrid, questions: Sequence[EmbeddedQuesti
         rng = np.random.default_rng((config.start_seed, house.seed, position))
         start = candidates[int(rng.integers(len(candidates)))]
         yaw = float(rng.uniform(-math.pi, math.pi))
-        points = goal_view_points(nav, _boxes_of(evidence), config.evidence_radius_m)
+        points = object_view_points(nav, house, evidence, config.evidence_radius_m)
         length, _ = nearest_goal_distance_m(nav, start, points, smooth=True)
         if not math.isfinite(length):
             continue

@@ -15,8 +15,9 @@ drawn with ``(goal_seed, house seed)`` from objects at least ``min_goal_size_m``
   :data:`MIN_GOAL_IMAGE_FRACTION` of the image (task kind ``goat_image`` with ``goal_image``).
 
 The episode starts at the env's default start. *View points* of a goal:
-:func:`~obsgraph.bench.active.goal_view_points` with ``view_radius_m`` (1 m); distances are grid
-geodesics on the house's nav grid.
+:func:`~obsgraph.bench.active.object_view_points` with ``view_radius_m`` (1 m): cells that
+close to the goal's box inside its room (none behind a wall); distances are grid geodesics on
+the house's nav grid.
 
 **Habitat suite** (``habitat`` set; ``obsgraph bench goat --suite goat-val-unseen --env
 habitat``). The episodes are GOAT-Bench's (:func:`~obsgraph.bench.datasets.load_goat_episodes`
@@ -63,7 +64,7 @@ from obsgraph.bench.active import (
     HabitatScenesConfig,
     check_methods,
     cost_rates,
-    goal_view_points,
+    object_view_points,
     make_agent,
     nearest_goal_distance_m,
     open_embedded_house,
@@ -227,10 +228,6 @@ class GOATEpisodeSpec:
         return f"{self.id_prefix or self.scene}-s{index}"
 
 
-def _boxes_of(objects: Sequence[GroundTruthObject]) -> NDArray[np.float64]:
-    return np.array([[o.bbox_min[0], o.bbox_min[1], o.bbox_max[0], o.bbox_max[1]] for o in objects])
-
-
 def _goal_image(env: EmbeddedEnv, target: GroundTruthObject, points: NDArray[np.float64],
                 rng: np.random.Generator) -> NDArray[np.uint8] | None:
     centre = (np.asarray(target.bbox_min) + np.asarray(target.bbox_max)) / 2.0
@@ -272,9 +269,9 @@ def _subtask(index: int, kind: GOATKind, target: GroundTruthObject, objects: Seq
              env: EmbeddedEnv, config: GOATConfig, rng: np.random.Generator) -> GOATSubtaskSpec | None:
     if kind == "object":
         goals = [o for o in objects if o.category == target.category]
-        points = goal_view_points(env.nav, _boxes_of(goals), config.view_radius_m)
+        points = object_view_points(env.nav, env.house, goals, config.view_radius_m)
         return GOATSubtaskSpec(index, kind, target.category, tuple(o.instance_id for o in goals), points)
-    points = goal_view_points(env.nav, _boxes_of([target]), config.view_radius_m)
+    points = object_view_points(env.nav, env.house, [target], config.view_radius_m)
     if kind == "description":
         twins = [o for o in objects if (o.category, o.colour, o.room_index)
                  == (target.category, target.colour, target.room_index)]

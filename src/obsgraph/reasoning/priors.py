@@ -36,8 +36,15 @@ __all__ = ["AnswerPrior", "PRIOR_FORMAT", "learn_answer_prior", "load_answer_pri
 PRIOR_FORMAT = "obsgraph-answer-prior"
 
 _ROOMS = "|".join(sorted((re.escape(t) for t in DEFAULT_ROOM_TYPES), key=len, reverse=True))
-#: A room phrase: "in the kitchen", "of bedroom 2", "the bathroom", "bedroom 2".
-_ROOM_PHRASE = re.compile(rf"\b(?:(?:in|of|from|to)\s+)?(?:the\s+)?(?:{_ROOMS})(?:\s+\d+)?\b")
+#: The second words of two-word object names a room description may hold ("with the coffee table").
+_SECOND_WORDS = "table|stand|chair|cabinet|can|machine|basket|board|rack|box|lamp|pot|clock|dispenser"
+#: A room phrase: "in the kitchen", "of bedroom 2", "the bathroom", "bedroom 2", and the rooms a
+#: person describes: "the small bedroom", "the bedroom with the desk", "the bathroom next to the
+#: kitchen".
+_ROOM_PHRASE = re.compile(
+    rf"\b(?:(?:in|of|from|to)\s+)?(?:the\s+)?(?:(?:small|large|smallest|largest)\s+)?(?:{_ROOMS})(?:\s+\d+)?"
+    rf"(?:\s+with\s+(?:the\s+|a\s+|an\s+)?[a-z]+(?:\s+(?:{_SECOND_WORDS}))?"
+    rf"|\s+next\s+to\s+(?:the\s+)?(?:{_ROOMS}))?\b")
 
 
 def question_form(text: str) -> str:
@@ -47,6 +54,10 @@ def question_form(text: str) -> str:
     'what colour is the lamp'
     >>> question_form("In the bedroom, which object warms the room when hot water runs through it?")
     'which object warms the room when hot water runs through it'
+    >>> question_form("Is the seat of the toilet in the bathroom next to the kitchen up or down?")
+    'is the seat of the toilet up or down'
+    >>> question_form("What colour is the bed in the small bedroom with the coffee table?")
+    'what colour is the bed'
     """
     lowered = _ROOM_PHRASE.sub(" ", text.lower())
     return " ".join(re.findall(r"[a-z]+", lowered))
