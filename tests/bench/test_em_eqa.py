@@ -115,8 +115,9 @@ def test_a_missing_result_is_redone_from_the_cached_graph(run) -> None:
 def test_a_run_folder_of_other_settings_is_refused(run) -> None:
     out, config, counting, _ = run
     other = EMEQAConfig(methods=config.methods, embedded=EmbeddedSuiteConfig(houses=2, seed=5), progress=False)
-    with pytest.raises(ConfigError, match="other settings"):
+    with pytest.raises(ConfigError, match="other settings") as refused:
         EMEQARunner(other, out, counting.make_reasoner, counting.build_graph).run()
+    assert "embedded.houses: 1 in the folder, 2 now" in str(refused.value)
 
 
 def test_frame_evidence_takes_uniform_frames_with_instance_ids(run) -> None:

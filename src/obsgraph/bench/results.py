@@ -387,8 +387,9 @@ class ResultStore:
             changed = sorted(k for k in set(previous) | set(document)
                              if k not in _RESUMABLE_KEYS and previous.get(k) != document.get(k))
             if changed:
-                raise ConfigError(f"{self.root} holds a run with other settings ({', '.join(changed)} differ); "
-                                  f"use another --out folder")
+                differences = [d for k in changed for d in _setting_differences(k, previous.get(k), document.get(k))]
+                raise ConfigError(f"{self.root} holds a run with other settings: {'; '.join(differences)}; "
+                                  f"use another --out folder, or the same settings to resume it")
             methods = list(previous.get("methods", []))
             methods += [m for m in document.get("methods", []) if m not in methods]
             document["methods"] = methods
@@ -396,6 +397,19 @@ class ResultStore:
                 document["method_configs"] = {**previous.get("method_configs", {}), **document.get("method_configs", {})}
         atomic_write_text(path, json.dumps(document, indent=1))
         return path
+
+
+def _setting_differences(key: str, stored: Any, given: Any) -> list[str]:
+    """How the setting ``key`` differs between a stored and a given config, leaf by leaf:
+    ``"embedded.questions_per_house: 8 in the folder, 5 now"``.
+
+    >>> _setting_differences("embedded", {"houses": 10, "seed": 3000}, {"houses": 5, "seed": 3000})
+    ['embedded.houses: 10 in the folder, 5 now']
+    """
+    if isinstance(stored, dict) and isinstance(given, dict):
+        return [d for k in sorted(set(stored) | set(given)) if stored.get(k) != given.get(k)
+                for d in _setting_differences(f"{key}.{k}", stored.get(k), given.get(k))]
+    return [f"{key}: {json.dumps(stored)} in the folder, {json.dumps(given)} now"]
 
 
 def _lock_holder(path: Path) -> dict[str, Any] | None:

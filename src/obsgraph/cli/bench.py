@@ -196,15 +196,20 @@ def _add_house_options(
 ) -> None:
     """The generated houses and the camera: ``--houses --seed --rooms --object-density --width
     --height --renderer`` with ``defaults``' values (``camera`` names the images in the help)."""
-    parser.add_argument("--houses", type=int, default=defaults.houses, help="number of houses")
+    parser.add_argument("--houses", type=int, default=defaults.houses,
+                        help=f"number of generated houses (default {defaults.houses})")
     parser.add_argument("--seed", type=int, default=defaults.seed,
                         help=f"first house seed (default {defaults.seed}: development houses; the README's tables use "
                              f"{REPORTING_SEED})")
     parser.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
-    parser.add_argument("--object-density", type=float, default=defaults.object_density)
-    parser.add_argument("--width", type=int, default=defaults.rig_width, help=f"{camera} image width")
-    parser.add_argument("--height", type=int, default=defaults.rig_height, help=f"{camera} image height")
-    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer)
+    parser.add_argument("--object-density", type=float, default=defaults.object_density,
+                        help=f"scales the generator's objects per room (default {defaults.object_density:g})")
+    parser.add_argument("--width", type=int, default=defaults.rig_width,
+                        help=f"{camera} image width in pixels (default {defaults.rig_width})")
+    parser.add_argument("--height", type=int, default=defaults.rig_height,
+                        help=f"{camera} image height in pixels (default {defaults.rig_height})")
+    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer,
+                        help="auto (MuJoCo through EGL, else the numpy ray caster; default), mujoco or numpy")
 
 
 #: The real suites of ``a-eqa`` and ``goat`` (run in habitat-sim) and what each reads.
@@ -212,7 +217,7 @@ AEQA_SUITES: dict[str, str] = {"aeqa184": "184", "aeqa41": "41"}
 GOAT_SUITES: tuple[str, ...] = ("goat-val-unseen",)
 
 
-def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str, ...]) -> None:
+def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str, ...], budget_of: str) -> None:
     defaults = ActiveSuiteConfig()
     parser.add_argument("--suite", choices=[EMBEDDED_SUITE, *real_suites], default=EMBEDDED_SUITE,
                         help=f"embedded: generated houses (default); {', '.join(real_suites)}: the paper's benchmark on "
@@ -235,7 +240,7 @@ def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str,
     parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(parser, defaults, "rig")
     parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
-                        help="move budget per episode (GOAT: per subtask; default 50)")
+                        help=f"move budget {budget_of} (default {defaults.max_steps})")
     parser.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
                         help="the offline reasoner's text similarity (words needs no model)")
     _add_room_classifier_option(parser)
@@ -312,16 +317,21 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     bench = subparsers.add_parser("bench", help="run a benchmark")
     tasks = bench.add_subparsers(dest="bench_task", metavar="TASK", required=True)
     em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
-    em.add_argument("--suite", choices=[EMBEDDED_SUITE, OPENEQA_SUITE], default=EMBEDDED_SUITE)
+    em.add_argument("--suite", choices=[EMBEDDED_SUITE, OPENEQA_SUITE], default=EMBEDDED_SUITE,
+                    help="embedded: tours of generated houses (default); openeqa: OpenEQA's recorded histories "
+                         "(--openeqa-root)")
     em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",
                     help="methods (default obsgraph), or all: " + "; ".join(
                         f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("em-eqa")))
     em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     defaults = EmbeddedSuiteConfig()
     _add_house_options(em, defaults, "embedded: tour")
-    em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house)
-    em.add_argument("--question-seed", type=int, default=defaults.question_seed)
-    em.add_argument("--look-around-views", type=int, default=defaults.look_around_views)
+    em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house,
+                    help=f"questions generated per house (default {defaults.questions_per_house})")
+    em.add_argument("--question-seed", type=int, default=defaults.question_seed,
+                    help=f"seed of the question draw (default {defaults.question_seed})")
+    em.add_argument("--look-around-views", type=int, default=defaults.look_around_views,
+                    help=f"views the tour takes turning in place in each room (default {defaults.look_around_views})")
     em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
                     help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
     em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
@@ -334,20 +344,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     em.add_argument("--no-progress", action="store_true", help="no progress bar")
     em.set_defaults(handler=_cmd_em_eqa)
     aeqa = tasks.add_parser("a-eqa", help="active EQA: explore a house to answer a question")
-    _add_active_options(aeqa, tuple(AEQA_SUITES))
+    _add_active_options(aeqa, tuple(AEQA_SUITES), "per episode")
     aeqa_defaults = AEQAConfig()
-    aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house)
-    aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed)
-    aeqa.add_argument("--start-seed", type=int, default=aeqa_defaults.start_seed)
+    aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house,
+                      help=f"embedded: questions generated per house; those without evidence are dropped "
+                           f"(default {aeqa_defaults.questions_per_house})")
+    aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed,
+                      help=f"embedded: seed of the question draw (default {aeqa_defaults.question_seed})")
+    aeqa.add_argument("--start-seed", type=int, default=aeqa_defaults.start_seed,
+                      help=f"embedded: seed of the start poses (default {aeqa_defaults.start_seed})")
     aeqa.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
                       help="auto: LLM-Match with an LLM, else exact answers")
     aeqa.set_defaults(handler=_cmd_a_eqa)
     goat = tasks.add_parser("goat", help="GOAT: find a sequence of goals (category, description, image)")
-    _add_active_options(goat, GOAT_SUITES)
+    _add_active_options(goat, GOAT_SUITES, "per subtask")
     goat_defaults = GOATConfig()
     goat.add_argument("--subtasks", type=int, default=goat_defaults.subtasks_per_episode,
                       help="subtasks per episode (default 3)")
-    goat.add_argument("--goal-seed", type=int, default=goat_defaults.goal_seed)
+    goat.add_argument("--goal-seed", type=int, default=goat_defaults.goal_seed,
+                      help=f"embedded: seed of the goal draw (default {goat_defaults.goal_seed})")
     goat.add_argument("--success-distance", type=float, default=goat_defaults.success_distance_m,
                       help=f"success threshold in metres (default 1.0, as 3D-Mem; Habitat runs also report "
                            f"{OFFICIAL_SUCCESS_DISTANCE_M:g} m, GOAT-Bench's)")
@@ -360,7 +375,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     graph.add_argument("--suite", choices=[EMBEDDED_SUITE], default=EMBEDDED_SUITE, help="the generated houses")
     graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(graph, graph_defaults, "tour")
-    graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views)
+    graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views,
+                       help=f"views the tour takes turning in place in each room (default "
+                            f"{graph_defaults.look_around_views})")
     graph.add_argument("--min-pixels", type=int, default=graph_defaults.min_pixels,
                        help=f"pixels in a tour frame for an object to count as seen (default "
                             f"{graph_defaults.min_pixels})")
