@@ -32,3 +32,19 @@ def fake_habitat_sim(monkeypatch: pytest.MonkeyPatch) -> Iterator[ModuleType]:
     yield module
     for name in _habitat_sim_modules():
         sys.modules.pop(name, None)
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    """``--runslow``: also run the tests marked ``slow`` (the long fuzz, parallel and whole-house
+    tests; CI runs them)."""
+    parser.addoption("--runslow", action="store_true", default=False, help="also run the tests marked slow")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Skip the ``slow`` tests unless ``--runslow`` is given."""
+    if config.getoption("--runslow"):
+        return
+    skip = pytest.mark.skip(reason="slow: run with --runslow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)

@@ -255,6 +255,7 @@ def test_the_strip_outside_the_outer_walls_is_not_floor() -> None:
     assert len(segmentation.regions) <= len(house.rooms)
 
 
+@pytest.mark.slow
 def test_rooms_of_house_0_take_the_house_names() -> None:
     """The issue's house 0: the graph numbered same-type rooms in the order it found them ("R7
     bathroom 2" for the house's bathroom 1). With one numbering rule for both, every graph room

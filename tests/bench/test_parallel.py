@@ -53,6 +53,7 @@ def test_workers_are_checked() -> None:
             Workers(**bad)
 
 
+@pytest.mark.slow
 def test_two_local_workers_write_the_records_of_a_sequential_run(sequential, tmp_path: Path) -> None:
     assert main(["bench", "a-eqa", *CLI, "--workers", "2", "--out", str(tmp_path)]) == 0
     assert records(tmp_path) == sequential
@@ -60,6 +61,7 @@ def test_two_local_workers_write_the_records_of_a_sequential_run(sequential, tmp
     assert records(tmp_path) == sequential
 
 
+@pytest.mark.slow
 def test_a_parallel_run_resumes_a_run_stopped_half_way(sequential, tmp_path: Path) -> None:
     assert main(["bench", "a-eqa", *CLI, "--out", str(tmp_path)]) == 0
     for path in tmp_path.glob("*/1-*.json"):  # house 1 never ran
@@ -68,6 +70,7 @@ def test_a_parallel_run_resumes_a_run_stopped_half_way(sequential, tmp_path: Pat
     assert records(tmp_path) == sequential
 
 
+@pytest.mark.slow
 def test_ray_tasks_write_the_records_of_a_sequential_run(sequential, tmp_path: Path) -> None:
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)

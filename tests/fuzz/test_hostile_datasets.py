@@ -392,6 +392,7 @@ def _tum_edits(folder: Path, sandbox: Path, damage: tuple[Any, ...]) -> None:
         path.write_bytes(("\n".join(lines) + "\n").encode("utf-8", "surrogateescape"))
 
 
+@pytest.mark.slow
 def test_a_damaged_tum_sequence_reads_or_is_a_typed_error_and_stays_inside(tum_sandbox: Path) -> None:
     files, folders = _relative_files(tum_sandbox / "template" / TUM_NAME)
     images = [f for f in files if f.endswith(".png")]
@@ -458,6 +459,7 @@ def _seven_edits(folder: Path, sandbox: Path, damage: tuple[Any, ...]) -> None:
         path.write_bytes(_image_bytes(("I;16", "PNG"), (W, H), 0) if value == "depth" else b"")
 
 
+@pytest.mark.slow
 def test_a_damaged_7scenes_sequence_reads_or_is_a_typed_error_and_stays_inside(seven_sandbox: Path) -> None:
     files, folders = _relative_files(seven_sandbox / "template" / SEVEN_NAME)
     images = [f for f in files if f.endswith((".png", ".jpg"))]
@@ -537,6 +539,7 @@ def _openeqa_file(folder: Path, case: tuple[Any, ...]) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_a_damaged_openeqa_question_file_loads_or_is_a_typed_error(tmp_path_factory: pytest.TempPathFactory) -> None:
     sandbox = tmp_path_factory.mktemp("hostile-openeqa")
     folder = sandbox / "open-eqa"

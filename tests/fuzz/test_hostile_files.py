@@ -51,6 +51,7 @@ def _variant_folder(source: Path, name: str, text: str) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_a_damaged_graph_json_loads_or_is_a_typed_error(saved: tuple[Path, Path]) -> None:
     _, graph = saved
     original = (graph / GRAPH_FILE).read_text()
@@ -69,6 +70,7 @@ def test_a_damaged_graph_json_loads_or_is_a_typed_error(saved: tuple[Path, Path]
     check()
 
 
+@pytest.mark.slow
 def test_a_damaged_episode_reads_or_is_a_typed_error(saved: tuple[Path, Path]) -> None:
     tour, _ = saved
     original = (tour / "episode.json").read_text()

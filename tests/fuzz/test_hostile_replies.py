@@ -5,6 +5,8 @@ re-ask stays bounded."""
 
 from __future__ import annotations
 
+import pytest
+
 import json
 from dataclasses import dataclass, field
 
@@ -50,6 +52,7 @@ REPLIES = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(REPLIES)
 def test_any_reply_is_a_validated_choice_or_a_typed_error(text: str) -> None:

@@ -33,6 +33,7 @@ def test_the_most_frequent_answer_per_form_then_per_opening_ties_alphabetical() 
     assert AnswerPrior.from_json_dict(json.loads(json.dumps(prior.to_json_dict()))) == prior
 
 
+@pytest.mark.slow
 def test_the_shipped_prior_is_the_development_houses_and_nothing_else() -> None:
     shipped = load_answer_prior()
     assert shipped == development_prior()
