@@ -1,5 +1,5 @@
 """Shared test configuration: this folder is on the import path, so test modules can share
-helpers such as :mod:`rigid_cases`; the fake ``habitat_sim`` package (tests/envs/fake_habitat_sim/,
+the helpers package (:mod:`helpers`); the fake ``habitat_sim`` package (tests/envs/fake_habitat_sim/,
 a stand-in that also serves embedded houses) as a fixture for the environment and benchmark tests."""
 
 from __future__ import annotations

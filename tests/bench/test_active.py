@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from active_cases import SUITE
-from active_cases import offline as _offline
+from helpers.active_cases import SUITE
+from helpers.active_cases import offline as _offline
 from obsgraph.bench.active import ActiveSuiteConfig, goal_view_points, make_agent, nearest_goal_distance_m
 from obsgraph.bench.aeqa import AEQAConfig
 from obsgraph.bench.goat import GOATConfig

@@ -26,7 +26,7 @@ from obsgraph.bench.metrics import paired_comparison
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError
 from obsgraph.envs.embedded.navigation import NavGrid
-from active_cases import SUITE, TINY_CLI, offline as _offline
+from helpers.active_cases import SUITE, TINY_CLI, offline as _offline
 
 
 def test_aeqa_starts_away_from_the_evidence_with_a_positive_reference(house) -> None:  # noqa: ANN001

@@ -192,7 +192,7 @@ def test_a_damaged_cached_graph_is_rebuilt_not_fatal(tmp_path) -> None:
 def test_an_openeqa_episode_history_linked_out_of_frames_is_refused_unread(tmp_path: Path) -> None:
     """An episode-history folder that is a symbolic link out of ``<root>/frames`` was opened as
     it was, and its frames read."""
-    from opened_files import recording_opens
+    from helpers.opened_files import recording_opens
     from PIL import Image
 
     from obsgraph.core import camera_pose_from_yaw_pitch

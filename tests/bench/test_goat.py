@@ -30,7 +30,7 @@ from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.reasoning.reasoner import Evidence, ObjectCandidate, Task
-from active_cases import SUITE, TINY_CLI, offline as _offline
+from helpers.active_cases import SUITE, TINY_CLI, offline as _offline
 
 
 def test_goat_episode_cycles_kinds_over_distinct_ground_truth_goals(house) -> None:  # noqa: ANN001

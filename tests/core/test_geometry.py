@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from rigid_cases import NOT_RIGID as READER_CASES, with_rotation
+from helpers.rigid_cases import NOT_RIGID as READER_CASES, with_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

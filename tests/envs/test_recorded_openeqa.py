@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rigid_cases import NOT_RIGID
+from helpers.rigid_cases import NOT_RIGID
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rigid_cases import NOT_RIGID
+from helpers.rigid_cases import NOT_RIGID
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
@@ -179,7 +179,7 @@ def test_frame_files_linked_out_of_the_folder_are_refused(tmp_path: Path) -> Non
 def test_a_frames_folder_linked_out_of_the_sequence_is_refused_unlisted(tmp_path: Path) -> None:
     """``frames/`` as a link to a valid sequence elsewhere: the reader listed that outside folder
     before refusing its files."""
-    from opened_files import paths_outside, recording_opens
+    from helpers.opened_files import paths_outside, recording_opens
 
     elsewhere = _write_sequence(tmp_path / "elsewhere")
     root = tmp_path / "seq"

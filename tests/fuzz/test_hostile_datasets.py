@@ -32,10 +32,10 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from json_damage import JSON_VALUES, damaged
-from opened_files import paths_outside, recording_opens
+from helpers.json_damage import JSON_VALUES, damaged
+from helpers.opened_files import paths_outside, recording_opens
 from PIL import Image
-from rigid_cases import NOT_RIGID
+from helpers.rigid_cases import NOT_RIGID
 from scipy.spatial.transform import Rotation
 
 from obsgraph.bench.datasets import EQA_CATEGORIES, load_openeqa_questions

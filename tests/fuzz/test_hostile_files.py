@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from json_damage import damaged
+from helpers.json_damage import damaged
 
 from obsgraph.bench.results import CHECKSUM_KEY, QueryRecord, QuestionResult, ResultStore
 from obsgraph.core.errors import ObsGraphError

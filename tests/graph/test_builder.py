@@ -41,7 +41,7 @@ from obsgraph.graph.rooms import RoomLayerConfig, RoomSegmentationConfig, ViewRo
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig, SnapshotMemory
 from obsgraph.graph.views import IncrementalViewLayer
-from patch_scene import Patch, cast
+from helpers.patch_scene import Patch, cast
 
 INTRINSICS = Intrinsics.from_hfov(160, 120, 90.0)
 ROOM_TYPES = ("kitchen", "bedroom")

@@ -25,7 +25,7 @@ from obsgraph.graph.rooms import RoomLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig
 from obsgraph.graph.views import SelectedView, ViewSelection, ViewSelectorState, visibility_matrix
-from patch_scene import Patch, cast
+from helpers.patch_scene import Patch, cast
 
 INTRINSICS = Intrinsics.from_hfov(120, 90, 90.0)
 ROOM_TYPES = ("kitchen", "bedroom")

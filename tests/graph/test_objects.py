@@ -37,7 +37,7 @@ from obsgraph.graph.objects import (
     dbscan_labels,
     voxel_downsample,
 )
-from patch_scene import cast
+from helpers.patch_scene import cast
 
 INTRINSICS = Intrinsics.from_hfov(320, 240, 90.0)  # fx = fy = 160, principal point (160, 120)
 
