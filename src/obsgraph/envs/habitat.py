@@ -94,8 +94,8 @@ HABITAT_INSTALL_HINT = (
     "habitat-sim is not on PyPI and no pip extra installs it; install it with conda, headless: "
     "`conda install habitat-sim headless -c conda-forge -c aihabitat` (its builds target older Pythons, "
     "so a source build from https://github.com/facebookresearch/habitat-sim may be needed for this "
-    "one), then download the HM3D v0.2 scenes (glb, navmesh, semantics) and point "
-    "HabitatConfig.scene_dataset_root at them"
+    "one), then download the HM3D v0.2 scenes (glb, navmesh, semantics) and pass their folder: "
+    "--scenes HM3D_DIR on the command line, HabitatConfig.scene_dataset_root in code"
 )
 
 #: HM3D scene folder names: a five-digit scene number, a dash, the scene hash.
