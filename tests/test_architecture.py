@@ -23,7 +23,7 @@ ALLOWED: dict[str, set[str]] = {
     "exploration": {"core", "graph"},
     "agent": {"core", "graph", "perception", "reasoning", "retrieval", "exploration"},
     "bench": {"core", "graph", "perception", "reasoning", "envs", "retrieval", "exploration", "agent"},
-    "viz": {"core", "graph", "perception", "reasoning", "envs", "retrieval", "exploration", "agent"},
+    "viz": {"core", "graph", "perception", "reasoning", "retrieval", "exploration", "agent"},  # not the simulator
     "cli": {"core", "graph", "perception", "reasoning", "envs", "retrieval", "exploration", "agent", "bench", "viz"},
 }
 

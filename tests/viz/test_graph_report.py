@@ -21,7 +21,9 @@ from PIL import Image
 
 from obsgraph.core import ConfigError, Intrinsics, camera_pose_from_yaw_pitch
 from obsgraph.core.ids import object_id, room_id, view_id
+from obsgraph.core.plan import FloorPlan, PlanRoom
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
+from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.graph.objects import ClassVote, ObjectCrop
 from obsgraph.graph.rooms import DEFAULT_ROOM_TYPES, RoomSegmentation
 from obsgraph.graph.scene_graph import (
@@ -169,7 +171,7 @@ def test_map_without_house_fills_regions_and_draws_views(graph: SceneGraph) -> N
 
 
 def test_map_on_the_house_plan_has_the_plan_size_and_the_arrows() -> None:
-    house = generate_house(3, HouseConfig(n_rooms=2))
+    house = floor_plan(generate_house(3, HouseConfig(n_rooms=2)))
     graph = make_graph()
     config = GraphReportConfig(pixels_per_m=40.0, margin_px=20)
     plain = np.asarray(draw_house_top_down(house, 40.0, margin_px=20, label_size_px=config.label_size_px))
@@ -212,26 +214,16 @@ def test_empty_graph_and_bad_config() -> None:
         GraphReportConfig(jpeg_quality=100)
 
 
-class _HouseRoom:
-    """A house room as :func:`house_room_of` reads it: a name and a rectangle."""
-
-    def __init__(self, name: str, x0: float, x1: float) -> None:
-        self.name, self._x = name, (x0, x1)
-
-    def contains(self, xy: np.ndarray) -> np.ndarray:
-        return (xy[..., 0] >= self._x[0]) & (xy[..., 0] <= self._x[1]) & (xy[..., 1] >= 0.0) & (xy[..., 1] <= 2.0)
-
-
 def test_the_page_names_each_room_as_the_house_does_and_says_where_they_disagree(graph: SceneGraph) -> None:
-    from types import SimpleNamespace
-
     from obsgraph.viz.graph_report import house_room_of
 
     # the graph's kitchen lies in the house's kitchen; its bedroom is the house's "bedroom 2"
-    house = SimpleNamespace(rooms=(_HouseRoom("kitchen", 0.0, 2.0), _HouseRoom("bedroom 2", 2.0, 4.0)))
+    house = FloorPlan((0.0, 0.0, 4.0, 2.0), rooms=(
+        PlanRoom("kitchen", "kitchen", ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))),
+        PlanRoom("bedroom 2", "bedroom", ((2.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0)))))
     assert house_room_of(graph, graph.get_room("R0"), house) == "kitchen"
     assert house_room_of(graph, graph.get_room("R1"), house) == "bedroom 2"
-    page = graph_report_html(graph, draw_graph_top_down(graph), house=house)
+    page = graph_report_html(graph, draw_graph_top_down(graph), plan=house)
     assert "R0 kitchen (the house's kitchen too)" in page
     assert 'R1 bedroom <span class="disagree">(the house calls it bedroom 2)</span>' in page
     assert "the house" not in graph_report_html(graph, draw_graph_top_down(graph))

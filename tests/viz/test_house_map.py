@@ -1,4 +1,4 @@
-"""Top-down plans of embedded houses."""
+"""Top-down maps of floor plans (an embedded house's, from :func:`~obsgraph.envs.embedded.plan.floor_plan`)."""
 
 from __future__ import annotations
 
@@ -9,16 +9,18 @@ import numpy as np
 import pytest
 
 from obsgraph.core import ConfigError, camera_pose_from_yaw_pitch
-from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
+from obsgraph.core.plan import FloorPlan
+from obsgraph.envs.embedded.house import HouseConfig, generate_house
+from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
 
 
 @lru_cache(maxsize=None)
-def _house() -> House:
-    return generate_house(5, HouseConfig(n_rooms=6))
+def _house() -> FloorPlan:
+    return floor_plan(generate_house(5, HouseConfig(n_rooms=6)))
 
 
-def _pixel(house: House, xy: tuple[float, float], pixels_per_m: float, margin_px: int) -> tuple[int, int]:
+def _pixel(house: FloorPlan, xy: tuple[float, float], pixels_per_m: float, margin_px: int) -> tuple[int, int]:
     x0, _, _, y1 = house.bounds_xy
     return int(margin_px + (xy[0] - x0) * pixels_per_m), int(margin_px + (y1 - xy[1]) * pixels_per_m)
 
@@ -33,9 +35,9 @@ def test_plan_has_the_documented_size_and_content() -> None:
     assert len(np.unique(pixels.reshape(-1, 3), axis=0)) > 50  # rooms, objects, text: not blank
     # a full-height wall box is drawn dark at its middle
     unlabelled = np.asarray(draw_house_top_down(house, pixels_per_m=30, margin_px=20, show_labels=False))
-    full = [p for w in house.walls for p in w.parts if p.min_corner[2] == 0.0 and p.max_corner[2] == 2.7]
-    wall = max(full, key=lambda p: max(p.half_extents[:2]))
-    u, v = _pixel(house, wall.center[:2], 30, 20)
+    full = [p for p in house.walls if p.top_z == 2.7]
+    wall = max(full, key=lambda p: max(p.max_xy[0] - p.min_xy[0], p.max_xy[1] - p.min_xy[1]))
+    u, v = _pixel(house, ((wall.min_xy[0] + wall.max_xy[0]) / 2, (wall.min_xy[1] + wall.max_xy[1]) / 2), 30, 20)
     assert unlabelled[v, u].max() < 80
     # every room type colour shows somewhere
     for room in house.rooms:

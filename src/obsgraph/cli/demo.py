@@ -39,6 +39,7 @@ from obsgraph.core.observation import Observation
 from obsgraph.core.registry import ENVIRONMENTS, REASONERS, TEXT_EMBEDDERS
 from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
+from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.envs.embedded.questions import EmbeddedQuestion, exact_match, generate_questions
 from obsgraph.graph.io import GRAPH_FILE
 from obsgraph.reasoning.reasoner import Task
@@ -186,7 +187,7 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
         agent.builder.save(graph_dir)
         house.save(out / "house.json")
         result.trace.write(out / "trace.json")
-        page = write_episode_report(out, result.trace, agent.graph, house,
+        page = write_episode_report(out, result.trace, agent.graph, floor_plan(house),
                                     EpisodeOutcome(question.answer, correct), title=f"ObsGraph demo: {question.text}")
         echo(f"report: {page}")
     return result, question, house

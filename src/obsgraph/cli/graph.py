@@ -67,6 +67,7 @@ from obsgraph.core.registry import CROP_EMBEDDERS, DETECTORS, ROOM_CLASSIFIERS
 from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.house import GroundTruthTable, House
+from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode
 from obsgraph.exploration.occupancy import CellState, OccupancyConfig, OccupancyGrid
 from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfig
@@ -471,7 +472,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
     house_file = args.graph / HOUSE_FILE
     house = House.load(house_file) if house_file.is_file() else None
     out = args.out if args.out is not None else args.graph / REPORT_DIR
-    report = write_graph_report(graph, out, house=house, title=f"ObsGraph scene graph: {args.graph.name}")
+    plan = floor_plan(house) if house is not None else None
+    report = write_graph_report(graph, out, plan=plan, title=f"ObsGraph scene graph: {args.graph.name}")
     print(report.index_html)
     return 0
 

@@ -12,6 +12,7 @@ from PIL import Image
 from obsgraph.core.config import config_from_dict
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
+from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.envs.embedded.tour import TourConfig, record_tour
 from obsgraph.viz.frames import depth_to_rgb, ids_to_rgb
@@ -92,7 +93,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
             Image.fromarray(depth_to_rgb(obs.depth)).save(args.out / f"{stem}-depth.png")
             Image.fromarray(ids_to_rgb(obs.instance_ids)).save(args.out / f"{stem}-ids.png")
             print(f"{stem}: camera at ({xy[0]:.2f}, {xy[1]:.2f}) m, yaw {math.degrees(yaw):.0f} deg")
-    draw_house_top_down(house, camera_poses=poses).save(args.out / "top_down.png")
+    draw_house_top_down(floor_plan(house), camera_poses=poses).save(args.out / "top_down.png")
     print(f"wrote {len(poses)} views and top_down.png to {args.out}")
     return 0
 

@@ -4,7 +4,7 @@ The page is self-contained (images inline as base64 data URIs) and shows:
 
 - the task, the answer, the reference answer and whether it matched, the path length and why the
   episode ended;
-- the **top-down map** (:func:`draw_episode_map`): the house plan of
+- the **top-down map** (:func:`draw_episode_map`): the floor plan's map of
   :func:`~obsgraph.viz.house_map.draw_house_top_down` with the trajectory as a polyline (a dot
   per step position, numbered), every option target offered at any step as a small ring in its
   kind's colour, and each step's chosen target as a filled dot joined to where the agent stood;
@@ -28,7 +28,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from obsgraph.agent.trace import EpisodeTrace, StepTrace
 from obsgraph.core.errors import ConfigError, NodeNotFound
-from obsgraph.envs.embedded.house import House
+from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.viz.house_map import draw_house_top_down
 
@@ -69,14 +69,14 @@ class EpisodeOutcome:
     correct: bool | None = None
 
 
-def draw_episode_map(house: House, trace: EpisodeTrace, pixels_per_m: float = 40.0, margin_px: int = 40) -> Image.Image:
-    """The house plan with the trajectory, the offered option targets and the chosen targets
+def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float = 40.0, margin_px: int = 40) -> Image.Image:
+    """The map of ``plan`` with the trajectory, the offered option targets and the chosen targets
     (module docstring), as an RGB image of :func:`draw_house_top_down`'s size."""
     if not pixels_per_m > 0:
         raise ConfigError(f"pixels_per_m must be positive, got {pixels_per_m}")
-    image = draw_house_top_down(house, pixels_per_m=pixels_per_m, margin_px=margin_px)
+    image = draw_house_top_down(plan, pixels_per_m=pixels_per_m, margin_px=margin_px)
     draw = ImageDraw.Draw(image)
-    x0, _, _, y1 = house.bounds_xy
+    x0, _, _, y1 = plan.bounds_xy
     font = ImageFont.load_default()
 
     def px(xy: Sequence[float]) -> tuple[float, float]:
@@ -194,11 +194,11 @@ def _graph_summary(graph: SceneGraph) -> str:
 def episode_report_html(
     trace: EpisodeTrace,
     graph: SceneGraph,
-    house: House | None = None,
+    plan: FloorPlan | None = None,
     outcome: EpisodeOutcome = EpisodeOutcome(),
     title: str = "ObsGraph episode",
 ) -> str:
-    """The report page of an episode (module docstring); without a house there is no map."""
+    """The report page of an episode (module docstring); without a floor plan there is no map."""
     verdict = ""
     if outcome.correct is not None:
         css, word = ("right", "correct") if outcome.correct else ("wrong", "wrong")
@@ -209,10 +209,10 @@ def episode_report_html(
               f"{reference}<br>Method {_e(trace.method)}, {len(trace.steps)} steps, path {trace.path_length_m:.1f} m, "
               f"stopped by {_e(trace.stopped_by)}, {queries} reasoner queries, {trace.ledger_calls} LLM calls.</p>")
     picture = ""
-    if house is not None:
+    if plan is not None:
         picture = (f"<h2>Top-down map</h2><p class='muted'>red: trajectory (numbered steps); rings: option targets "
                    f"(blue frontier, orange room exploration); dots: chosen targets (purple: view refinement).</p>"
-                   f"<img class='map' src='{_data_uri(draw_episode_map(house, trace))}'>")
+                   f"<img class='map' src='{_data_uri(draw_episode_map(plan, trace))}'>")
     rows = "".join(_step_row(step) for step in trace.steps)
     table = (f"<h2>Steps</h2><table><tr><th>step</th><th>where</th><th>retrieved</th><th>termination</th>"
              f"<th>options</th><th>choice</th><th>queries [images]</th><th>notes</th></tr>{rows}</table>")
@@ -227,16 +227,16 @@ def write_episode_report(
     out_dir: str | Path,
     trace: EpisodeTrace,
     graph: SceneGraph,
-    house: House | None = None,
+    plan: FloorPlan | None = None,
     outcome: EpisodeOutcome = EpisodeOutcome(),
     title: str = "ObsGraph episode",
 ) -> Path:
-    """Write ``report.html`` (and, with a house, ``episode_map.png``) to ``out_dir``; returns the
+    """Write ``report.html`` (and, with a floor plan, ``episode_map.png``) to ``out_dir``; returns the
     page's path."""
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    if house is not None:
-        draw_episode_map(house, trace).save(folder / EPISODE_MAP_FILE)
+    if plan is not None:
+        draw_episode_map(plan, trace).save(folder / EPISODE_MAP_FILE)
     page = folder / REPORT_FILE
-    page.write_text(episode_report_html(trace, graph, house, outcome, title))
+    page.write_text(episode_report_html(trace, graph, plan, outcome, title))
     return page

@@ -3,13 +3,14 @@
 :func:`write_graph_report` writes three files to a folder:
 
 - ``top_down.png`` (:func:`draw_graph_top_down`): the map seen from above, world +x to the right
-  and +y up. With the embedded house the graph was built in, it is the house plan of
+  and +y up. With the floor plan of the place the graph was built in (a
+  :class:`~obsgraph.core.plan.FloorPlan`), it is the map of
   :func:`~obsgraph.viz.house_map.draw_house_top_down` with the selected views' camera poses as
   arrows; without one, the graph's room regions filled by room-type colour
   (:data:`~obsgraph.viz.house_map.ROOM_TYPE_COLOURS`), the objects' footprints with their ids and
   labels, and the camera arrows. Either way the graph's room regions are outlined and named
   ``R3 kitchen`` at their centroids, each arrow is labelled with its view id (``V12``) and, on the
-  house plan, the fused objects' centres are dots.
+  floor plan, the fused objects' centres are dots.
 - ``hierarchy.png`` (:func:`draw_graph_hierarchy`): rooms -> views -> objects as a contact
   sheet: per room a title, then per view its thumbnail and the crops of the objects it sees with
   their ids and labels (at most :attr:`GraphReportConfig.max_views_per_room_png` views per room,
@@ -40,7 +41,7 @@ from scipy import ndimage
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Pose
 from obsgraph.core.ids import NodeId
-from obsgraph.envs.embedded.house import House
+from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import ObjectNode, RoomNode, SceneGraph, ViewNode
 from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
 
@@ -69,7 +70,7 @@ _OBJECT: RGB255 = (40, 40, 40)
 _TEXT: RGB255 = (20, 20, 20)
 _PLACEHOLDER: RGB255 = (200, 200, 200)
 _WHITE: RGB255 = (255, 255, 255)
-#: Blank metres around the graph's extent on a map drawn without a house.
+#: Blank metres around the graph's extent on a map drawn without a floor plan.
 _MAP_PADDING_M = 0.5
 #: Display width of thumbnails in the page (CSS pixels).
 _THUMB_CSS_PX = 240
@@ -83,7 +84,7 @@ class GraphReportConfig:
         pixels_per_m: map scale, pixels per metre.
         margin_px: blank border around the map.
         label_size_px: font size of the map's labels (room names are 1.4x larger).
-        arrow_length_m: length of a camera arrow on the map (at least 12 pixels); the house
+        arrow_length_m: length of a camera arrow on the map (at least 12 pixels); the floor
             plan draws its arrows 0.5 m long, where the view ids are written as well.
         thumbnail_width_px: width of a view thumbnail (the height keeps the aspect ratio).
         crop_size_px: crops are scaled to fit a square of this side.
@@ -224,36 +225,36 @@ def _view_label_xy(canvas: _Canvas, pose: Pose, length_m: float) -> tuple[float,
 
 
 def draw_graph_top_down(
-    graph: SceneGraph, house: House | None = None, config: GraphReportConfig = GraphReportConfig()
+    graph: SceneGraph, plan: FloorPlan | None = None, config: GraphReportConfig = GraphReportConfig()
 ) -> Image.Image:
     """The top-down map of ``graph`` (module docstring), as an RGB image.
 
     Args:
         graph: the scene graph.
-        house: the embedded house the graph was built in, if any: its plan is the background.
+        plan: the floor plan of the place the graph was built in, if any: the background.
         config: scale and sizes.
 
     Returns:
-        With a house, an image the size of ``draw_house_top_down(house, config.pixels_per_m,
+        With a plan, an image the size of ``draw_house_top_down(plan, config.pixels_per_m,
         margin_px=config.margin_px)``; without one, ``ceil(extent · pixels_per_m) + 2 ·
         margin_px`` pixels a side, where the extent covers the room regions, the objects'
         boxes and the cameras, padded by 0.5 m.
     """
     views = list(graph.views.values())
     length_m = max(config.arrow_length_m, 12.0 / config.pixels_per_m)
-    if house is not None:
-        canvas = _Canvas(house.bounds_xy, config.pixels_per_m, config.margin_px)
-        image = draw_house_top_down(house, config.pixels_per_m, camera_poses=[v.world_T_cam for v in views],
+    if plan is not None:
+        canvas = _Canvas(plan.bounds_xy, config.pixels_per_m, config.margin_px)
+        image = draw_house_top_down(plan, config.pixels_per_m, camera_poses=[v.world_T_cam for v in views],
                                     margin_px=config.margin_px, label_size_px=config.label_size_px)
     else:
         canvas = _Canvas(_graph_bounds(graph), config.pixels_per_m, config.margin_px)
         image = Image.new("RGB", canvas.size, _WHITE)
-    regions = _segmentation_layer(graph, canvas, fill=house is None, edge_alpha=255 if house is None else 160)
+    regions = _segmentation_layer(graph, canvas, fill=plan is None, edge_alpha=255 if plan is None else 160)
     if regions is not None:
         image = Image.alpha_composite(image.convert("RGBA"), regions).convert("RGB")
     draw = ImageDraw.Draw(image)
     font = ImageFont.load_default(size=config.label_size_px)
-    if house is None:
+    if plan is None:
         for obj in graph.objects.values():
             left, top = canvas.px(obj.bbox_min[0], obj.bbox_max[1])
             right, bottom = canvas.px(obj.bbox_max[0], obj.bbox_min[1])
@@ -271,7 +272,7 @@ def draw_graph_top_down(
         draw.text(_view_label_xy(canvas, view.world_T_cam, length_m), str(view.id), fill=_VIEW, font=font,
                   anchor="mm", stroke_width=1, stroke_fill=_WHITE)
     room_font = ImageFont.load_default(size=round(1.4 * config.label_size_px))
-    offset_px = 1.5 * config.label_size_px if house is not None else 0.0
+    offset_px = 1.5 * config.label_size_px if plan is not None else 0.0
     for room in graph.rooms.values():
         cx, cy = canvas.px(*room.centroid_xy)
         draw.text((cx, cy + offset_px), f"{room.id} {room.name}", fill=_ROOM_TEXT, font=room_font, anchor="mm",
@@ -424,11 +425,11 @@ def _view_card(graph: SceneGraph, view: ViewNode, thumbnail_uri: str, crop_uris:
     )
 
 
-def house_room_of(graph: SceneGraph, room: RoomNode, house: House) -> str | None:
-    """The name of the house's room that holds most of ``room``'s floor region (the room of
-    each region cell's centre), or None when the graph has no segmentation or no cell lies in a
-    room of the house. The graph numbers same-type rooms in the order it found them, the house
-    in its own order: a page that shows both names lets a person follow either."""
+def house_room_of(graph: SceneGraph, room: RoomNode, plan: FloorPlan) -> str | None:
+    """The name of the plan's room whose polygon holds most of ``room``'s floor region (the room
+    of each region cell's centre), or None when the graph has no segmentation or no cell lies in
+    a room of the plan. The graph numbers same-type rooms in the order it found them, the plan
+    (the house) in its own order: a page that shows both names lets a person follow either."""
     segmentation = graph.room_segmentation
     if segmentation is None:
         return None
@@ -436,17 +437,17 @@ def house_room_of(graph: SceneGraph, room: RoomNode, house: House) -> str | None
     if len(rows) == 0:
         return None
     centres = segmentation.cell_centers_xy(rows, cols)
-    counts = [int(np.count_nonzero(spec.contains(centres))) for spec in house.rooms]
+    counts = [int(np.count_nonzero(spec.contains(centres))) for spec in plan.rooms]
     best = int(np.argmax(counts))
-    return house.rooms[best].name if counts[best] > 0 else None
+    return plan.rooms[best].name if counts[best] > 0 else None
 
 
-def _room_section(graph: SceneGraph, room: RoomNode, cards: Mapping[NodeId, str], house: House | None) -> str:
+def _room_section(graph: SceneGraph, room: RoomNode, cards: Mapping[NodeId, str], plan: FloorPlan | None) -> str:
     scores = sorted(room.type_scores.items(), key=lambda item: -item[1])[:3]
     evidence = ", ".join(f"{html.escape(t)} {s:.2f}" for t, s in scores if s > 0) or "none"
     objects = ", ".join(html.escape(f"{o} {graph.objects[o].label}") for o in room.object_ids) or "none"
     views = "".join(cards[v] for v in room.view_ids)
-    truth = None if house is None else house_room_of(graph, room, house)
+    truth = None if plan is None else house_room_of(graph, room, plan)
     if truth is None:
         named = ""
     elif truth == room.name:
@@ -467,10 +468,10 @@ def graph_report_html(
     top_down: Image.Image,
     title: str = "ObsGraph scene graph",
     config: GraphReportConfig = GraphReportConfig(),
-    house: House | None = None,
+    plan: FloorPlan | None = None,
 ) -> str:
     """The self-contained page of ``graph`` (module docstring) with ``top_down`` as its map; with
-    the ``house`` it was built in, each room also shows the house's name for it
+    the ``plan`` of the house it was built in, each room also shows the house's name for it
     (:func:`house_room_of`), marked where the two disagree."""
     crop_uris = {o.id: _data_uri(_crop_picture(o, config), "JPEG", config.jpeg_quality) for o in graph.objects.values()}
     cards = {
@@ -478,7 +479,7 @@ def graph_report_html(
         for v in graph.views.values()
     }
     summary = graph.summary()
-    sections = [_room_section(graph, room, cards, house) for room in graph.rooms.values()]
+    sections = [_room_section(graph, room, cards, plan) for room in graph.rooms.values()]
     unassigned = [cards[v.id] for v in graph.views.values() if not v.room_ids]
     if unassigned:
         sections.append(f'<details open><summary>views in no room ({len(unassigned)})</summary>'
@@ -504,7 +505,7 @@ def graph_report_html(
 def write_graph_report(
     graph: SceneGraph,
     out_dir: str | Path,
-    house: House | None = None,
+    plan: FloorPlan | None = None,
     title: str = "ObsGraph scene graph",
     config: GraphReportConfig = GraphReportConfig(),
 ) -> GraphReport:
@@ -522,8 +523,8 @@ def write_graph_report(
                           "give --out a new or empty folder")
     folder.mkdir(parents=True, exist_ok=True)
     report = GraphReport(folder / INDEX_FILE, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE)
-    top_down = draw_graph_top_down(graph, house, config)
+    top_down = draw_graph_top_down(graph, plan, config)
     top_down.save(report.top_down_png)
     draw_graph_hierarchy(graph, config).save(report.hierarchy_png)
-    report.index_html.write_text(graph_report_html(graph, top_down, title, config, house), encoding="utf-8")
+    report.index_html.write_text(graph_report_html(graph, top_down, title, config, plan), encoding="utf-8")
     return report
