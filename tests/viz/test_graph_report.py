@@ -38,10 +38,12 @@ from obsgraph.viz.graph_report import (
     GraphReportConfig,
     draw_graph_hierarchy,
     draw_graph_top_down,
+    graph_map_legend,
     graph_report_html,
     write_graph_report,
 )
 from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
+from obsgraph.viz.labels import legend_height
 
 K = Intrinsics.from_hfov(32, 24, 90.0)
 RED, GREEN = (220, 20, 20), (20, 200, 20)
@@ -153,8 +155,9 @@ def test_thumbnails_and_crops_show_the_views_and_objects(graph: SceneGraph) -> N
 def test_map_without_house_fills_regions_and_draws_views(graph: SceneGraph) -> None:
     config = GraphReportConfig()
     image = draw_graph_top_down(graph, config=config)
-    # extent: the segmentation [0, 4] x [0, 2] m padded by 0.5 m, at 80 px/m with a 40 px margin
-    assert image.size == (5 * 80 + 80, 3 * 80 + 80)
+    # extent: the segmentation [0, 4] x [0, 2] m padded by 0.5 m, at 80 px/m with a 40 px margin,
+    # then the legend band
+    assert image.size == (5 * 80 + 80, 3 * 80 + 80 + legend_height(graph_map_legend(False), 480))
     pixels = np.asarray(image)
 
     def row(y: float) -> int:
@@ -176,7 +179,8 @@ def test_map_on_the_house_plan_has_the_plan_size_and_the_arrows() -> None:
     config = GraphReportConfig(pixels_per_m=40.0, margin_px=20)
     plain = np.asarray(draw_house_top_down(house, 40.0, margin_px=20, label_size_px=config.label_size_px))
     image = np.asarray(draw_graph_top_down(graph, house, config))
-    assert image.shape == plain.shape
+    band = legend_height(graph_map_legend(True), plain.shape[1])
+    assert image.shape == (plain.shape[0] + band, *plain.shape[1:]) and band > 0
     x0, _, _, y1 = house.bounds_xy
     u, v = round(20 + (1.8 + 0.25 - x0) * 40), round(20 + (y1 - 0.3) * 40)  # on V1's arrow, 0.25 m ahead
     assert tuple(image[v, u]) == (220, 30, 30) and tuple(plain[v, u]) != (220, 30, 30)

@@ -30,10 +30,12 @@ from obsgraph.agent.trace import EpisodeTrace, StepTrace
 from obsgraph.core.errors import ConfigError, NodeNotFound
 from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import SceneGraph
-from obsgraph.viz.house_map import draw_house_top_down
+from obsgraph.viz.house_map import draw_house_top_down, plan_labels, scale_bar_box
+from obsgraph.viz.labels import Box, LegendEntry, MapLabel, append_legend, draw_labels
 
 __all__ = [
     "EPISODE_MAP_FILE",
+    "EPISODE_MAP_LEGEND",
     "KIND_COLOURS",
     "REPORT_FILE",
     "EpisodeOutcome",
@@ -54,6 +56,7 @@ KIND_COLOURS: dict[str, tuple[int, int, int]] = {
     "goal": (0, 150, 60),
 }
 _TRAJECTORY = (220, 30, 30)
+_NEUTRAL = (90, 90, 90)
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,44 +72,71 @@ class EpisodeOutcome:
     correct: bool | None = None
 
 
-def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float = 40.0, margin_px: int = 40) -> Image.Image:
+#: The marker kinds of :func:`draw_episode_map`, as drawn in its legend band.
+EPISODE_MAP_LEGEND: tuple[LegendEntry, ...] = (
+    LegendEntry("trajectory (numbered steps)", _TRAJECTORY, "line"),
+    LegendEntry("option offered (target)", _NEUTRAL, "ring"),
+    LegendEntry("option chosen (target)", _NEUTRAL, "dot"),
+    *(LegendEntry(kind.replace("_", " "), colour, "box") for kind, colour in KIND_COLOURS.items()),
+    LegendEntry("heading at the end", (0, 0, 0), "line"),
+)
+
+
+def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float = 60.0, margin_px: int = 40,
+                     label_size_px: int = 10) -> Image.Image:
     """The map of ``plan`` with the trajectory, the offered option targets and the chosen targets
-    (module docstring), as an RGB image of :func:`draw_house_top_down`'s size."""
+    (module docstring), with a legend band of the marker kinds (:data:`EPISODE_MAP_LEGEND`) below.
+
+    Labels are written most important first where they overlap no other label and no marker
+    (:func:`~obsgraph.viz.labels.draw_labels`): the room names, the step numbers (beside their
+    dots), then the furniture's labels; one that finds no free place is left out.
+
+    Returns:
+        An RGB image as wide as ``draw_house_top_down(plan, pixels_per_m, margin_px=margin_px)``
+        and as high plus the legend band.
+    """
     if not pixels_per_m > 0:
         raise ConfigError(f"pixels_per_m must be positive, got {pixels_per_m}")
-    image = draw_house_top_down(plan, pixels_per_m=pixels_per_m, margin_px=margin_px)
+    image = draw_house_top_down(plan, pixels_per_m=pixels_per_m, margin_px=margin_px, show_labels=False,
+                                label_size_px=label_size_px)
     draw = ImageDraw.Draw(image)
-    x0, _, _, y1 = plan.bounds_xy
-    font = ImageFont.load_default()
+    x0, _, x1, y1 = plan.bounds_xy
 
-    def px(xy: Sequence[float]) -> tuple[float, float]:
-        return margin_px + (xy[0] - x0) * pixels_per_m, margin_px + (y1 - xy[1]) * pixels_per_m
+    def px(x: float, y: float) -> tuple[float, float]:
+        return margin_px + (x - x0) * pixels_per_m, margin_px + (y1 - y) * pixels_per_m
 
+    obstacles: list[Box] = [scale_bar_box(image.height, margin_px, pixels_per_m, x1 - x0)]
     ring = max(2.0, 0.08 * pixels_per_m)
     for step in trace.steps:
         for option in step.options:
             if option.target_xy is not None:
-                cx, cy = px(option.target_xy)
+                cx, cy = px(*option.target_xy)
                 draw.ellipse([cx - ring, cy - ring, cx + ring, cy + ring], outline=KIND_COLOURS[option.kind])
     for step in trace.steps:
         if step.choice is not None:
             colour = KIND_COLOURS.get(step.choice.kind, _TRAJECTORY)
-            start, end = px(step.agent_xy), px(step.choice.target_xy)
+            start, end = px(*step.agent_xy), px(*step.choice.target_xy)
             draw.line([start, end], fill=colour, width=1)
             dot = 1.6 * ring
             draw.ellipse([end[0] - dot, end[1] - dot, end[0] + dot, end[1] + dot], fill=colour)
-    points = [px(step.agent_xy) for step in trace.steps]
+            obstacles.append((end[0] - dot, end[1] - dot, end[0] + dot, end[1] + dot))
+    points = [px(*step.agent_xy) for step in trace.steps]
     if len(points) > 1:
         draw.line(points, fill=_TRAJECTORY, width=max(2, round(0.06 * pixels_per_m)), joint="curve")
-    for step, (cx, cy) in zip(trace.steps, points):
-        radius = 1.4 * ring
+    radius = 1.4 * ring
+    for cx, cy in points:
         draw.ellipse([cx - radius, cy - radius, cx + radius, cy + radius], fill=_TRAJECTORY, outline=(255, 255, 255))
-        draw.text((cx + radius + 1, cy - radius - 8), str(step.step), fill=(0, 0, 0), font=font)
+        obstacles.append((cx - radius, cy - radius, cx + radius, cy + radius))
     if points:
         last = trace.steps[-1]
         heading = (last.agent_xy[0] + 0.5 * math.cos(last.agent_yaw), last.agent_xy[1] + 0.5 * math.sin(last.agent_yaw))
-        draw.line([points[-1], px(heading)], fill=(0, 0, 0), width=2)
-    return image
+        draw.line([points[-1], px(*heading)], fill=(0, 0, 0), width=2)
+    labels = plan_labels(plan, px, label_size_px)
+    steps = [MapLabel(str(step.step), xy, label_size_px + 1, (0, 0, 0), 2, centred=False)
+             for step, xy in zip(trace.steps, points)]
+    n_rooms = len(plan.rooms)
+    draw_labels(image, [*labels[:n_rooms], *steps, *labels[n_rooms:]], obstacles)
+    return append_legend(image, EPISODE_MAP_LEGEND)
 
 
 def _data_uri(image: Image.Image) -> str:

@@ -43,13 +43,15 @@ from obsgraph.core.geometry import Pose
 from obsgraph.core.ids import NodeId
 from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import ObjectNode, RoomNode, SceneGraph, ViewNode
-from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
+from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down, draw_scale_bar, plan_labels, scale_bar_box
+from obsgraph.viz.labels import Box, LegendEntry, MapLabel, append_legend, draw_labels
 
 __all__ = [
     "GraphReport",
     "GraphReportConfig",
     "draw_graph_hierarchy",
     "draw_graph_top_down",
+    "graph_map_legend",
     "graph_report_html",
     "house_room_of",
     "write_graph_report",
@@ -224,10 +226,24 @@ def _view_label_xy(canvas: _Canvas, pose: Pose, length_m: float) -> tuple[float,
     return canvas.px(x + reach * math.cos(pose.yaw), y + reach * math.sin(pose.yaw))
 
 
+def graph_map_legend(with_plan: bool) -> tuple[LegendEntry, ...]:
+    """The marker kinds of :func:`draw_graph_top_down`'s map, as drawn in its legend band."""
+    objects = (LegendEntry("object (centre)", _OBJECT, "dot") if with_plan
+               else LegendEntry("object (footprint, id and label)", _WHITE, "box"))
+    return (LegendEntry("view: camera and heading, id", _VIEW, "arrow"), objects,
+            LegendEntry("graph room region (id and name)", _REGION_EDGE, "line"))
+
+
 def draw_graph_top_down(
     graph: SceneGraph, plan: FloorPlan | None = None, config: GraphReportConfig = GraphReportConfig()
 ) -> Image.Image:
-    """The top-down map of ``graph`` (module docstring), as an RGB image.
+    """The top-down map of ``graph`` (module docstring), as an RGB image, with a scale bar and a
+    legend band of its marker kinds (:func:`graph_map_legend`) below it.
+
+    Labels are written most important first where they overlap no other label, no camera and
+    no object dot (:func:`~obsgraph.viz.labels.draw_labels`): the plan's room names, the graph's
+    room names, the view ids, then the objects' or the furniture's labels; one that finds no
+    free place is left out.
 
     Args:
         graph: the scene graph.
@@ -235,17 +251,18 @@ def draw_graph_top_down(
         config: scale and sizes.
 
     Returns:
-        With a plan, an image the size of ``draw_house_top_down(plan, config.pixels_per_m,
-        margin_px=config.margin_px)``; without one, ``ceil(extent · pixels_per_m) + 2 ·
-        margin_px`` pixels a side, where the extent covers the room regions, the objects'
-        boxes and the cameras, padded by 0.5 m.
+        With a plan, an image as wide as ``draw_house_top_down(plan, config.pixels_per_m,
+        margin_px=config.margin_px)`` and as high plus the legend band; without one,
+        ``ceil(extent · pixels_per_m) + 2 · margin_px`` pixels a side (plus the band), where the
+        extent covers the room regions, the objects' boxes and the cameras, padded by 0.5 m.
     """
     views = list(graph.views.values())
     length_m = max(config.arrow_length_m, 12.0 / config.pixels_per_m)
+    size = config.label_size_px
     if plan is not None:
         canvas = _Canvas(plan.bounds_xy, config.pixels_per_m, config.margin_px)
         image = draw_house_top_down(plan, config.pixels_per_m, camera_poses=[v.world_T_cam for v in views],
-                                    margin_px=config.margin_px, label_size_px=config.label_size_px)
+                                    show_labels=False, margin_px=config.margin_px, label_size_px=size)
     else:
         canvas = _Canvas(_graph_bounds(graph), config.pixels_per_m, config.margin_px)
         image = Image.new("RGB", canvas.size, _WHITE)
@@ -253,31 +270,38 @@ def draw_graph_top_down(
     if regions is not None:
         image = Image.alpha_composite(image.convert("RGBA"), regions).convert("RGB")
     draw = ImageDraw.Draw(image)
-    font = ImageFont.load_default(size=config.label_size_px)
+    width_m = canvas.bounds_xy[2] - canvas.bounds_xy[0]
+    obstacles: list[Box] = [scale_bar_box(image.height, config.margin_px, config.pixels_per_m, width_m)]
     if plan is None:
+        draw_scale_bar(draw, image.height, config.margin_px, config.pixels_per_m, width_m)
         for obj in graph.objects.values():
             left, top = canvas.px(obj.bbox_min[0], obj.bbox_max[1])
             right, bottom = canvas.px(obj.bbox_max[0], obj.bbox_min[1])
             draw.rectangle([left, top, max(left, right), max(top, bottom)], outline=_OBJECT, width=1)
         for view in views:
             _draw_view_arrow(draw, canvas, view.world_T_cam, length_m)
-        for obj in graph.objects.values():
-            draw.text(canvas.px(*obj.center[:2]), f"{obj.id} {obj.label}", fill=_TEXT, font=font, anchor="mm",
-                      stroke_width=1, stroke_fill=_WHITE)
     else:
         for obj in graph.objects.values():
             cx, cy = canvas.px(*obj.center[:2])
             draw.ellipse([cx - 2, cy - 2, cx + 2, cy + 2], fill=_OBJECT)
+            obstacles.append((cx - 2, cy - 2, cx + 2, cy + 2))
     for view in views:
-        draw.text(_view_label_xy(canvas, view.world_T_cam, length_m), str(view.id), fill=_VIEW, font=font,
-                  anchor="mm", stroke_width=1, stroke_fill=_WHITE)
-    room_font = ImageFont.load_default(size=round(1.4 * config.label_size_px))
-    offset_px = 1.5 * config.label_size_px if plan is not None else 0.0
+        cx, cy = canvas.px(*view.camera_position[:2])
+        obstacles.append((cx - 3, cy - 3, cx + 3, cy + 3))
+    labels: list[MapLabel] = []
+    room_labels = [] if plan is None else plan_labels(plan, canvas.px, size)
+    n_plan_rooms = 0 if plan is None else len(plan.rooms)
+    labels += room_labels[:n_plan_rooms]
+    offset_px = 1.5 * size if plan is not None else 0.0
     for room in graph.rooms.values():
         cx, cy = canvas.px(*room.centroid_xy)
-        draw.text((cx, cy + offset_px), f"{room.id} {room.name}", fill=_ROOM_TEXT, font=room_font, anchor="mm",
-                  stroke_width=2, stroke_fill=_WHITE)
-    return image
+        labels.append(MapLabel(f"{room.id} {room.name}", (cx, cy + offset_px), round(1.4 * size), _ROOM_TEXT, 2))
+    labels += [MapLabel(str(v.id), _view_label_xy(canvas, v.world_T_cam, length_m), size, _VIEW) for v in views]
+    if plan is None:
+        labels += [MapLabel(f"{o.id} {o.label}", canvas.px(*o.center[:2]), size) for o in graph.objects.values()]
+    labels += room_labels[n_plan_rooms:]
+    draw_labels(image, labels, obstacles)
+    return append_legend(image, graph_map_legend(plan is not None))
 
 
 # ------------------------------------------------------------------------------- hierarchy

@@ -4,8 +4,9 @@ The picture is drawn from a :class:`~obsgraph.core.plan.FloorPlan` (an embedded 
 from :func:`obsgraph.envs.embedded.plan.floor_plan`), as an orthographic view from above, world +x
 to the right and +y up: room floors filled by room type, every furniture part drawn in its own
 colour in order of its top height (so things on tables cover the tables), walls dark, doorways as
-gaps with their doors, windows light blue, category labels, room names at room centres, a scale
-bar and optional camera arrows.
+gaps with their doors, windows light blue, room names near room centres and category labels
+(placed so that no two overlap: :func:`~obsgraph.viz.labels.draw_labels`, a label with no free
+place is left out), a scale bar and optional camera arrows.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ from PIL import Image, ImageDraw, ImageFont
 from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import Pose
 from obsgraph.core.plan import FloorPlan, PlanBox
+from obsgraph.viz.labels import Box, MapLabel, draw_labels
 
-__all__ = ["ROOM_TYPE_COLOURS", "draw_house_top_down"]
+__all__ = ["ROOM_TYPE_COLOURS", "draw_house_top_down", "draw_scale_bar", "plan_labels", "scale_bar_box"]
 
 RGB255 = tuple[int, int, int]
 
@@ -44,6 +46,8 @@ _WALL: RGB255 = (45, 45, 50)
 _WINDOW: RGB255 = (120, 190, 250)
 _CAMERA: RGB255 = (220, 30, 30)
 _TEXT: RGB255 = (20, 20, 20)
+_ROOM_NAME: RGB255 = (0, 0, 120)
+_SCALE_TEXT_PX = 11
 
 
 def _rgb255(rgb: tuple[float, float, float], factor: float = 1.0) -> RGB255:
@@ -64,7 +68,8 @@ def draw_house_top_down(
         plan: the floor plan to draw.
         pixels_per_m: scale (pixels per metre).
         camera_poses: ``world_T_cam`` poses drawn as red arrows along their optical axis.
-        show_labels: write the labels of the furniture (those marked ``labelled``) and the room names.
+        show_labels: write the room names and the labels of the furniture (:func:`plan_labels`),
+            each where it overlaps no other label and not the scale bar (or not at all).
         margin_px: blank border around the plan; the scale bar sits in the bottom margin.
         label_size_px: font size of the object labels (room names are 1.5× larger).
 
@@ -110,37 +115,52 @@ def draw_house_top_down(
     for part in plan.windows:
         fill_box(part, _WINDOW)
 
+    draw_scale_bar(draw, height, margin_px, pixels_per_m, x1 - x0)
     if show_labels:
-        font = ImageFont.load_default(size=label_size_px)
-        for item in plan.furniture:
-            if not item.labelled:
-                continue
-            cx, cy = px(*item.centre_xy)
-            draw.text((cx, cy), item.label, fill=_TEXT, font=font, anchor="mm", stroke_width=1,
-                      stroke_fill=(255, 255, 255))
-        room_font = ImageFont.load_default(size=round(1.5 * label_size_px))
-        for room in plan.rooms:
-            cx, cy = px(*room.centre_xy)
-            draw.text((cx, cy - 1.5 * label_size_px), room.name, fill=(0, 0, 120), font=room_font, anchor="mm",
-                      stroke_width=2, stroke_fill=(255, 255, 255))
-
-    _draw_scale_bar(draw, width, height, margin_px, pixels_per_m, x1 - x0)
+        draw_labels(image, plan_labels(plan, px, label_size_px), obstacles=[scale_bar_box(height, margin_px, pixels_per_m, x1 - x0)])
     for pose in camera_poses:
         _draw_camera(draw, px, pose, pixels_per_m)
     return image
 
 
-def _draw_scale_bar(draw: ImageDraw.ImageDraw, width: int, height: int, margin_px: int, pixels_per_m: float,
-                    plan_width_m: float) -> None:
-    """A bar of 1, 2, 5 or 10 m (the largest not longer than a fifth of the plan) in the bottom margin."""
+def plan_labels(plan: FloorPlan, to_px: Callable[[float, float], tuple[float, float]], label_size_px: int = 9,
+                ) -> list[MapLabel]:
+    """The labels of a map of ``plan``, most important first: the room names (1.5× larger, a
+    little above the room's centre), then the furniture's labels (those marked ``labelled``) at
+    their centres; ``to_px`` maps world ``(x, y)`` to pixels."""
+    labels = []
+    for room in plan.rooms:
+        cx, cy = to_px(*room.centre_xy)
+        labels.append(MapLabel(room.name, (cx, cy - 1.5 * label_size_px), round(1.5 * label_size_px), _ROOM_NAME, 2))
+    labels += [MapLabel(item.label, to_px(*item.centre_xy), label_size_px) for item in plan.furniture if item.labelled]
+    return labels
+
+
+def _scale_bar(height: int, margin_px: int, pixels_per_m: float, plan_width_m: float) -> tuple[float, float, float, float]:
+    """``(left, base, length_px, length_m)`` of the scale bar: 1, 2, 5 or 10 m (the largest not
+    longer than a fifth of the plan) in the bottom margin."""
     length_m = max([1.0] + [v for v in (2.0, 5.0, 10.0) if v <= plan_width_m / 5.0])
-    length_px = length_m * pixels_per_m
-    left = max(4, margin_px)
-    base = height - max(6, margin_px // 3)
+    return max(4, margin_px), height - max(6, margin_px // 3), length_m * pixels_per_m, length_m
+
+
+def scale_bar_box(height: int, margin_px: int, pixels_per_m: float, plan_width_m: float) -> Box:
+    """The box (pixels, text included) that :func:`draw_scale_bar` covers with these arguments:
+    labels drawn on the map later keep out of it."""
+    left, base, length_px, length_m = _scale_bar(height, margin_px, pixels_per_m, plan_width_m)
+    text = ImageFont.load_default(size=_SCALE_TEXT_PX).getlength(f"{length_m:g} m")
+    return (left - 1, base - 7, left + length_px + 8 + text, base + 7)
+
+
+def draw_scale_bar(draw: ImageDraw.ImageDraw, height: int, margin_px: int, pixels_per_m: float,
+                   plan_width_m: float) -> None:
+    """Draw a scale bar in the bottom margin of a map ``height`` pixels high that shows
+    ``plan_width_m`` metres across: 1, 2, 5 or 10 m (the largest not longer than a fifth of the
+    width), its ends ticked and its length written after it."""
+    left, base, length_px, length_m = _scale_bar(height, margin_px, pixels_per_m, plan_width_m)
     draw.line([(left, base), (left + length_px, base)], fill=_TEXT, width=3)
     for x in (left, left + length_px):
         draw.line([(x, base - 6), (x, base + 2)], fill=_TEXT, width=2)
-    font = ImageFont.load_default(size=11)
+    font = ImageFont.load_default(size=_SCALE_TEXT_PX)
     draw.text((left + length_px + 6, base), f"{length_m:g} m", fill=_TEXT, font=font, anchor="lm")
 
 
