@@ -87,6 +87,11 @@ def test_build_prints_the_summary_and_saves_everything(tour: Path, house: House,
     for name in ("top_down.png", "hierarchy.png"):
         with Image.open(index.parent / name) as picture:
             assert picture.width > 100 and picture.height > 100
+    # the pictures are files beside the page, each one there; the page itself is small
+    sources = re.findall(r'<img [^>]*src="([^"]*)"', page)
+    assert "data:image" not in page and len(sources) > len(graph.views)
+    assert all((index.parent / src).is_file() for src in sources)
+    assert len(page.encode()) < 3_000 * (len(graph.views) + len(graph.objects)) + 10_000 < 2_000_000
 
 
 def test_build_refuses_an_existing_folder_unless_overwrite(tour: Path, tmp_path: Path, capsys) -> None:

@@ -9,8 +9,6 @@ O2, no room). Every crop is a solid colour of its own.
 
 from __future__ import annotations
 
-import base64
-import io
 import math
 import re
 from pathlib import Path
@@ -112,10 +110,10 @@ def graph() -> SceneGraph:
     return make_graph()
 
 
-def _decode(uri: str) -> np.ndarray:
-    header, payload = uri.split(",", 1)
-    assert header in ("data:image/jpeg;base64", "data:image/png;base64")
-    return np.asarray(Image.open(io.BytesIO(base64.b64decode(payload))).convert("RGB"), np.float64)
+def _decode(report: Path, src: str) -> np.ndarray:
+    assert not src.startswith("data:") and (src.startswith("images/") or src == "top_down.png"), src
+    with Image.open(report / src) as picture:
+        return np.asarray(picture.convert("RGB"), np.float64)
 
 
 def _card(page: str, view: str) -> str:
@@ -124,14 +122,23 @@ def _card(page: str, view: str) -> str:
     return match.group(0)
 
 
-def test_page_is_self_contained_with_every_node(graph: SceneGraph) -> None:
+IMG = re.compile(r"<img [^>]*>")
+
+
+def _attributes(tag: str) -> dict[str, str]:
+    return dict(re.findall(r'(\w+)="([^"]*)"', tag))
+
+
+def test_page_names_image_files_for_every_node(graph: SceneGraph) -> None:
     page = graph_report_html(graph, draw_graph_top_down(graph))
-    sources = re.findall(r'<img [^>]*src="([^"]*)"', page)
+    tags = [_attributes(t) for t in IMG.findall(page)]
     # thumbnails: V0 and V1 under the kitchen, V1 under the bedroom, V2 without room; crops: 2+2+2+1
     # in those cards and O3 among the objects no view shows; one map
-    assert len(sources) == 4 + 8 + 1
-    assert all(s.startswith("data:image/") for s in sources)
-    assert sum(s.startswith("data:image/png") for s in sources) == 1
+    assert len(tags) == 4 + 8 + 1
+    assert "data:image" not in page and "base64" not in page
+    assert all(t["loading"] == "lazy" and int(t["width"]) > 0 and int(t["height"]) > 0 and t["alt"] for t in tags)
+    assert sorted({t["src"] for t in tags}) == ["images/O0.jpg", "images/O1.jpg", "images/O2.jpg", "images/O3.jpg",
+                                                "images/V0.jpg", "images/V1.jpg", "images/no_image.png", "top_down.png"]
     assert "<script" not in page and "http://" not in page and "https://" not in page and "<link" not in page
     for text in ("R0 kitchen", "R1 bedroom", "V0", "V1", "V2", "O0 stove", "O2 bed", "O3 lamp",
                  "O1 salt &amp; pepper", "views in no room (1)", "objects no selected view shows (1)"):
@@ -139,15 +146,21 @@ def test_page_is_self_contained_with_every_node(graph: SceneGraph) -> None:
     assert "salt & pepper" not in page
     order = [page.index(s) for s in ('id="R0"', 'id="R1"', "views in no room", "objects no selected view shows")]
     assert order == sorted(order)
+    assert page.count('<details class="room"') == 4 and "<details open" not in page  # collapsed rooms
 
 
-def test_thumbnails_and_crops_show_the_views_and_objects(graph: SceneGraph) -> None:
-    page = graph_report_html(graph, draw_graph_top_down(graph))
+def test_thumbnails_and_crops_show_the_views_and_objects(graph: SceneGraph, tmp_path: Path) -> None:
+    report = write_graph_report(graph, tmp_path / "report")
+    page = report.index_html.read_text(encoding="utf-8")
     card = _card(page, "V0")
     thumbnail, *crops = re.findall(r'src="([^"]*)"', card)
-    assert np.abs(_decode(thumbnail).mean(axis=(0, 1)) - RED).max() < 8
-    assert [np.abs(_decode(c).mean(axis=(0, 1)) - CROP_COLOURS[k]).max() < 8 for k, c in enumerate(crops)] == [True, True]
-    missing = _decode(re.findall(r'src="([^"]*)"', _card(page, "V2"))[0])
+    folder = report.index_html.parent
+    assert np.abs(_decode(folder, thumbnail).mean(axis=(0, 1)) - RED).max() < 8
+    assert [np.abs(_decode(folder, c).mean(axis=(0, 1)) - CROP_COLOURS[k]).max() < 8
+            for k, c in enumerate(crops)] == [True, True]
+    # crops at a readable size: the stored 16 x 14 crop upscaled to 128 px on its longer side
+    assert _decode(folder, crops[0]).shape[:2] == (112, 128)
+    missing = _decode(folder, re.findall(r'src="([^"]*)"', _card(page, "V2"))[0])
     assert np.abs(missing.mean(axis=(0, 1)) - 200).max() < 3  # the grey placeholder: frame 2 kept no image
     assert "rooms: R0 R1" in _card(page, "V1") and "rooms: no room" in _card(page, "V2")
 
@@ -200,12 +213,25 @@ def test_hierarchy_sheet_shows_thumbnails_crops_and_placeholder(graph: SceneGrap
     assert one_view.height < all_views.height
 
 
-def test_write_graph_report_writes_the_three_files(graph: SceneGraph, tmp_path: Path) -> None:
+def test_write_graph_report_writes_the_page_and_every_picture_it_names(graph: SceneGraph, tmp_path: Path) -> None:
     report = write_graph_report(graph, tmp_path / "report", title="test <graph>")
-    assert report.index_html.read_text(encoding="utf-8").count("<title>test &lt;graph&gt;</title>") == 1
+    page = report.index_html.read_text(encoding="utf-8")
+    assert page.count("<title>test &lt;graph&gt;</title>") == 1
     with Image.open(report.top_down_png) as top_down, Image.open(report.hierarchy_png) as hierarchy:
         assert top_down.size == draw_graph_top_down(graph).size
         assert hierarchy.size == draw_graph_hierarchy(graph).size
+    for tag in IMG.findall(page):
+        attributes = _attributes(tag)
+        with Image.open(report.index_html.parent / attributes["src"]) as picture:
+            assert picture.size == (int(attributes["width"]), int(attributes["height"])), attributes["src"]
+    assert sorted(p.name for p in report.images) == sorted(p.name for p in (tmp_path / "report" / "images").iterdir())
+    assert len(page.encode()) < 20_000  # 3 views, 4 objects: the page is text only
+    # a second report in the same folder replaces the pictures of the first
+    (tmp_path / "report" / "images" / "V99.jpg").write_bytes(b"stale")
+    (tmp_path / "report" / "images" / "mine.txt").write_text("kept")
+    write_graph_report(graph, tmp_path / "report")
+    names = {p.name for p in (tmp_path / "report" / "images").iterdir()}
+    assert "V99.jpg" not in names and "mine.txt" in names
 
 
 def test_empty_graph_and_bad_config() -> None:

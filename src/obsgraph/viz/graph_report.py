@@ -1,6 +1,6 @@
-"""Pictures and a self-contained HTML page of a :class:`~obsgraph.graph.scene_graph.SceneGraph`.
+"""Pictures and an HTML page of a :class:`~obsgraph.graph.scene_graph.SceneGraph`.
 
-:func:`write_graph_report` writes three files to a folder:
+:func:`write_graph_report` writes to a folder:
 
 - ``top_down.png`` (:func:`draw_graph_top_down`): the map seen from above, world +x to the right
   and +y up. With the floor plan of the place the graph was built in (a
@@ -15,24 +15,25 @@
   sheet: per room a title, then per view its thumbnail and the crops of the objects it sees with
   their ids and labels (at most :attr:`GraphReportConfig.max_views_per_room_png` views per room,
   the ones representing the most objects; the page has them all).
-- ``index.html`` (:func:`graph_report_html`): the same map and hierarchy as a page that needs no
-  other file and no script: images are embedded as base64 ``data:`` URIs, the style sheet is
-  inline, rooms are ``<details>`` elements. Views assigned to no room and objects that no
-  selected view shows get sections of their own.
-
-Thumbnails and crops are JPEG in the page (small), the map is PNG (sharp lines). A view whose
-frame image was not kept by the frame store is drawn as a grey placeholder.
+- ``index.html`` (:func:`graph_report_html`, from the template ``graph_report.html.j2``): the
+  map and, per room, a collapsed ``<details>`` element with the room's views, each with its
+  picture and the crops of the objects it sees. Views assigned to no room and objects that no
+  selected view shows get sections of their own. The page needs no script and no other site;
+  the style sheet is inline and the pictures are files beside it (:mod:`obsgraph.viz.pages`).
+- ``images/``: the page's pictures, one JPEG per view (``V3.jpg``,
+  :attr:`GraphReportConfig.page_thumbnail_width_px` wide) and per object (``O7.jpg``, its best
+  crop with the longer side :attr:`GraphReportConfig.page_crop_px`), and ``no_image.png``, the
+  grey placeholder of views whose frame image the frame store did not keep.
 """
 
 from __future__ import annotations
 
-import base64
-import html
-import io
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -45,6 +46,16 @@ from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import ObjectNode, RoomNode, SceneGraph, ViewNode
 from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down, draw_scale_bar, plan_labels, scale_bar_box
 from obsgraph.viz.labels import Box, LegendEntry, MapLabel, append_legend, draw_labels
+from obsgraph.viz.pages import (
+    IMAGES_DIR,
+    PageFile,
+    PageImage,
+    clear_page_images,
+    fit_size,
+    fitted,
+    render_page,
+    write_page_files,
+)
 
 __all__ = [
     "GraphReport",
@@ -74,8 +85,6 @@ _PLACEHOLDER: RGB255 = (200, 200, 200)
 _WHITE: RGB255 = (255, 255, 255)
 #: Blank metres around the graph's extent on a map drawn without a floor plan.
 _MAP_PADDING_M = 0.5
-#: Display width of thumbnails in the page (CSS pixels).
-_THUMB_CSS_PX = 240
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,11 +97,15 @@ class GraphReportConfig:
         label_size_px: font size of the map's labels (room names are 1.4x larger).
         arrow_length_m: length of a camera arrow on the map (at least 12 pixels); the floor
             plan draws its arrows 0.5 m long, where the view ids are written as well.
-        thumbnail_width_px: width of a view thumbnail (the height keeps the aspect ratio).
-        crop_size_px: crops are scaled to fit a square of this side.
+        thumbnail_width_px: width of a view thumbnail in ``hierarchy.png`` (the height keeps
+            the aspect ratio).
+        crop_size_px: crops in ``hierarchy.png`` are scaled to fit a square of this side.
         crops_per_row: object crops per row of a view in ``hierarchy.png``.
         max_views_per_room_png: views drawn per room in ``hierarchy.png`` (0: all).
-        jpeg_quality: JPEG quality of the thumbnails and crops embedded in the page, in [1, 95].
+        jpeg_quality: JPEG quality of the page's thumbnails and crops, in [1, 95].
+        page_thumbnail_width_px: width of a view's picture in the page.
+        page_crop_px: the longer side of an object's crop in the page (small crops are upscaled:
+            :func:`~obsgraph.viz.pages.fitted`).
     """
 
     pixels_per_m: float = 80.0
@@ -104,13 +117,16 @@ class GraphReportConfig:
     crops_per_row: int = 8
     max_views_per_room_png: int = 4
     jpeg_quality: int = 85
+    page_thumbnail_width_px: int = 240
+    page_crop_px: int = 128
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.pixels_per_m) and self.pixels_per_m > 0.0):
             raise ConfigError(f"GraphReportConfig.pixels_per_m must be positive, got {self.pixels_per_m}")
         if not (math.isfinite(self.arrow_length_m) and self.arrow_length_m > 0.0):
             raise ConfigError(f"GraphReportConfig.arrow_length_m must be positive, got {self.arrow_length_m}")
-        for name in ("label_size_px", "thumbnail_width_px", "crop_size_px", "crops_per_row"):
+        for name in ("label_size_px", "thumbnail_width_px", "crop_size_px", "crops_per_row", "page_thumbnail_width_px",
+                     "page_crop_px"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"GraphReportConfig.{name} must be at least 1, got {getattr(self, name)}")
         for name in ("margin_px", "max_views_per_room_png"):
@@ -125,14 +141,16 @@ class GraphReport:
     """The files :func:`write_graph_report` wrote.
 
     Attributes:
-        index_html: the self-contained page.
+        index_html: the page.
         top_down_png: the map.
         hierarchy_png: the rooms -> views -> objects contact sheet.
+        images: the page's other pictures (``images/``: thumbnails, crops, the placeholder).
     """
 
     index_html: Path
     top_down_png: Path
     hierarchy_png: Path
+    images: tuple[Path, ...] = ()
 
 
 # ----------------------------------------------------------------------------------------- map
@@ -399,54 +417,48 @@ def draw_graph_hierarchy(graph: SceneGraph, config: GraphReportConfig = GraphRep
 # ------------------------------------------------------------------------------------- page
 
 
-def _data_uri(image: Image.Image, image_format: str, jpeg_quality: int = 85) -> str:
-    buffer = io.BytesIO()
-    if image_format == "JPEG":
-        image.convert("RGB").save(buffer, format="JPEG", quality=jpeg_quality)
-        mime = "image/jpeg"
-    else:
-        image.save(buffer, format="PNG")
-        mime = "image/png"
-    return f"data:{mime};base64,{base64.b64encode(buffer.getvalue()).decode('ascii')}"
+def _page_thumbnail_size(view: ViewNode, config: GraphReportConfig) -> tuple[int, int]:
+    """The size of a view's picture in the page: ``page_thumbnail_width_px`` wide, 4:3 without image."""
+    width = config.page_thumbnail_width_px
+    if view.image is None:
+        return width, max(1, width * 3 // 4)
+    return width, max(1, round(view.image.height * width / view.image.width))
 
 
-_STYLE = """
-body { font-family: system-ui, sans-serif; margin: 1.5em; color: #141414; }
-h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.5em; }
-summary { font-weight: 600; cursor: pointer; padding: 0.3em 0; color: #781478; }
-.disagree { color: #b03000; }
-.map { max-width: 100%; border: 1px solid #ccc; }
-.views { display: flex; flex-wrap: wrap; gap: 0.8em; margin: 0.5em 0 1em 1em; }
-.view { border: 1px solid #ddd; border-radius: 4px; padding: 0.4em; max-width: 34em; }
-.view h3 { font-size: 0.95em; margin: 0.2em 0; color: #dc1e1e; }
-.crops { display: flex; flex-wrap: wrap; gap: 0.3em; }
-figure { margin: 0; width: 6.5em; text-align: center; font-size: 0.75em; overflow-wrap: anywhere; }
-figure img { display: block; margin: 0 auto; max-width: 6.5em; }
-.represented figcaption { font-weight: 700; }
-.muted { color: #666; font-size: 0.85em; }
-"""
+def _page_thumbnail(view: ViewNode, config: GraphReportConfig) -> Image.Image:
+    size = _page_thumbnail_size(view, config)
+    if view.image is None:
+        return Image.new("RGB", size, _PLACEHOLDER)
+    return Image.fromarray(np.ascontiguousarray(view.image.rgb)).resize(size, Image.Resampling.BILINEAR)
 
 
-def _object_figure(obj: ObjectNode, crop_uri: str, represented: bool) -> str:
-    label = html.escape(f"{obj.id} {obj.label}")
-    kind = ' class="represented"' if represented else ""
-    return f'<figure{kind}><img src="{crop_uri}" alt="{label}"><figcaption>{label}</figcaption></figure>'
+def _page_files(graph: SceneGraph, top_down: Image.Image | tuple[int, int], config: GraphReportConfig,
+                ) -> tuple[PageFile, dict[NodeId, PageFile], dict[NodeId, PageFile]]:
+    """The page's map, thumbnails (by view id) and crops (by object id) as :class:`PageFile` records."""
+    size = top_down.size if isinstance(top_down, Image.Image) else top_down
+    drawn = top_down if isinstance(top_down, Image.Image) else None
 
+    def draw_map() -> Image.Image:
+        if drawn is None:
+            raise FormatError("the map was given by its size only; write_graph_report draws it")
+        return drawn
 
-def _view_card(graph: SceneGraph, view: ViewNode, thumbnail_uri: str, crop_uris: Mapping[NodeId, str]) -> str:
-    represented = set(view.represented_object_ids)
-    objects = graph.objects_of_view(view.id)
-    labels = ", ".join(html.escape(f"{o.id} {o.label}") for o in objects) or "no objects"
-    rooms = " ".join(str(r) for r in view.room_ids) or "no room"
-    position = ", ".join(f"{v:.2f}" for v in view.camera_position)
-    figures = "".join(_object_figure(o, crop_uris[o.id], o.id in represented) for o in objects)
-    return (
-        f'<div class="view" id="{view.id}"><h3>{view.id}</h3>'
-        f'<img src="{thumbnail_uri}" alt="{view.id}" width="{_THUMB_CSS_PX}">'
-        f'<p class="muted">frame {view.frame_index}, t = {view.time_s:.1f} s, camera ({position}) m, '
-        f"heading {math.degrees(view.world_T_cam.yaw):.0f}°, rooms: {rooms}<br>sees: {labels}</p>"
-        f'<div class="crops">{figures}</div></div>'
-    )
+    top = PageFile(PageImage(TOP_DOWN_FILE, size[0], size[1], "top-down map"), draw_map)
+    thumbnails = {}
+    for view in graph.views.values():
+        name = f"{view.id}.jpg" if view.image is not None else "no_image.png"
+        width, height = _page_thumbnail_size(view, config)
+        alt = str(view.id) if view.image is not None else f"{view.id}: no image kept"
+        thumbnails[view.id] = PageFile(PageImage(f"{IMAGES_DIR}/{name}", width, height, alt),
+                                       functools.partial(_page_thumbnail, view, config), config.jpeg_quality)
+    crops = {}
+    for obj in graph.objects.values():
+        crop_h, crop_w = obj.best_crop.pixels.shape[:2]
+        width, height = fit_size(crop_w, crop_h, config.page_crop_px)
+        crops[obj.id] = PageFile(PageImage(f"{IMAGES_DIR}/{obj.id}.jpg", width, height, f"{obj.id} {obj.label}"),
+                                 functools.partial(fitted, obj.best_crop.pixels, config.page_crop_px),
+                                 config.jpeg_quality)
+    return top, thumbnails, crops
 
 
 def house_room_of(graph: SceneGraph, room: RoomNode, plan: FloorPlan) -> str | None:
@@ -466,63 +478,70 @@ def house_room_of(graph: SceneGraph, room: RoomNode, plan: FloorPlan) -> str | N
     return plan.rooms[best].name if counts[best] > 0 else None
 
 
-def _room_section(graph: SceneGraph, room: RoomNode, cards: Mapping[NodeId, str], plan: FloorPlan | None) -> str:
+def _view_context(graph: SceneGraph, view: ViewNode, thumbnails: Mapping[NodeId, PageFile],
+                  crops: Mapping[NodeId, PageFile]) -> dict[str, Any]:
+    represented = set(view.represented_object_ids)
+    objects = graph.objects_of_view(view.id)
+    return {
+        "id": str(view.id),
+        "image": thumbnails[view.id].image,
+        "frame_index": view.frame_index,
+        "time_s": view.time_s,
+        "position": ", ".join(f"{v:.2f}" for v in view.camera_position),
+        "heading_deg": math.degrees(view.world_T_cam.yaw),
+        "rooms": " ".join(str(r) for r in view.room_ids) or "no room",
+        "objects": [{"id": str(o.id), "label": o.label, "image": crops[o.id].image, "represented": o.id in represented}
+                    for o in objects],
+    }
+
+
+def _room_context(graph: SceneGraph, room: RoomNode, views: Mapping[NodeId, dict[str, Any]],
+                  plan: FloorPlan | None) -> dict[str, Any]:
     scores = sorted(room.type_scores.items(), key=lambda item: -item[1])[:3]
-    evidence = ", ".join(f"{html.escape(t)} {s:.2f}" for t, s in scores if s > 0) or "none"
-    objects = ", ".join(html.escape(f"{o} {graph.objects[o].label}") for o in room.object_ids) or "none"
-    views = "".join(cards[v] for v in room.view_ids)
-    truth = None if plan is None else house_room_of(graph, room, plan)
-    if truth is None:
-        named = ""
-    elif truth == room.name:
-        named = f" (the house's {html.escape(truth)} too)"
-    else:
-        named = f' <span class="disagree">(the house calls it {html.escape(truth)})</span>'
-    return (
-        f'<details open id="{room.id}"><summary>{room.id} {html.escape(room.name)}{named} — '
-        f"{html.escape(room.room_type or 'untyped')}, {room.area_m2:.1f} m², {len(room.object_ids)} objects, "
-        f"{len(room.view_ids)} views</summary>"
-        f'<p class="muted">type evidence: {evidence}<br>objects: {objects}</p>'
-        f'<div class="views">{views}</div></details>'
-    )
+    return {
+        "id": str(room.id),
+        "name": room.name,
+        "room_type": room.room_type or "untyped",
+        "area_m2": room.area_m2,
+        "n_objects": len(room.object_ids),
+        "n_views": len(room.view_ids),
+        "evidence": ", ".join(f"{t} {s:.2f}" for t, s in scores if s > 0) or "none",
+        "objects": ", ".join(f"{o} {graph.objects[o].label}" for o in room.object_ids) or "none",
+        "house_name": None if plan is None else house_room_of(graph, room, plan),
+        "views": [views[v] for v in room.view_ids],
+    }
 
 
 def graph_report_html(
     graph: SceneGraph,
-    top_down: Image.Image,
+    top_down: Image.Image | tuple[int, int],
     title: str = "ObsGraph scene graph",
     config: GraphReportConfig = GraphReportConfig(),
     plan: FloorPlan | None = None,
 ) -> str:
-    """The self-contained page of ``graph`` (module docstring) with ``top_down`` as its map; with
-    the ``plan`` of the house it was built in, each room also shows the house's name for it
-    (:func:`house_room_of`), marked where the two disagree."""
-    crop_uris = {o.id: _data_uri(_crop_picture(o, config), "JPEG", config.jpeg_quality) for o in graph.objects.values()}
-    cards = {
-        v.id: _view_card(graph, v, _data_uri(_thumbnail(v, config), "JPEG", config.jpeg_quality), crop_uris)
-        for v in graph.views.values()
-    }
+    """The page of ``graph`` (module docstring), from the template ``graph_report.html.j2``.
+
+    The page names its pictures as :func:`write_graph_report` writes them next to it: the map
+    ``top_down.png`` (``top_down`` is the map or its size), ``images/V3.jpg`` per view,
+    ``images/no_image.png`` for views without a kept image and ``images/O7.jpg`` per object. With
+    the ``plan`` of the house the graph was built in, each room also shows the house's name for
+    it (:func:`house_room_of`), marked where the two disagree.
+    """
+    top, thumbnails, crops = _page_files(graph, top_down, config)
+    views = {v.id: _view_context(graph, v, thumbnails, crops) for v in graph.views.values()}
     summary = graph.summary()
-    sections = [_room_section(graph, room, cards, plan) for room in graph.rooms.values()]
-    unassigned = [cards[v.id] for v in graph.views.values() if not v.room_ids]
-    if unassigned:
-        sections.append(f'<details open><summary>views in no room ({len(unassigned)})</summary>'
-                        f'<div class="views">{"".join(unassigned)}</div></details>')
     unshown = [o for o in graph.objects.values() if not graph.views_of_object(o.id)]
-    if unshown:
-        figures = "".join(_object_figure(o, crop_uris[o.id], False) for o in unshown)
-        sections.append(f'<details open><summary>objects no selected view shows ({len(unshown)})</summary>'
-                        f'<div class="crops">{figures}</div></details>')
-    return (
-        "<!DOCTYPE html>\n"
-        f'<html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
-        f"<style>{_STYLE}</style></head><body>"
-        f"<h1>{html.escape(title)}</h1>"
-        f"<p>{summary.rooms} rooms, {summary.views} views kept of {summary.frames_seen} frames seen, "
-        f"{summary.objects} objects. Bold object captions: objects the view represents in the view layer.</p>"
-        f'<h2>Top-down map</h2><img class="map" src="{_data_uri(top_down, "PNG")}" alt="top-down map">'
-        f"<h2>Rooms → views → objects</h2>{''.join(sections)}"
-        "</body></html>\n"
+    return render_page(
+        "graph_report.html.j2",
+        title=title,
+        crop_px=config.page_crop_px,
+        summary=summary,
+        map=top.image,
+        hierarchy_png=HIERARCHY_FILE,
+        rooms=[_room_context(graph, room, views, plan) for room in graph.rooms.values()],
+        unassigned=[views[v.id] for v in graph.views.values() if not v.room_ids],
+        unshown=[{"id": str(o.id), "label": o.label, "image": crops[o.id].image, "represented": False}
+                 for o in unshown],
     )
 
 
@@ -533,8 +552,9 @@ def write_graph_report(
     title: str = "ObsGraph scene graph",
     config: GraphReportConfig = GraphReportConfig(),
 ) -> GraphReport:
-    """Write ``index.html``, ``top_down.png`` and ``hierarchy.png`` of ``graph`` to ``out_dir``
-    (created; a previous report there is replaced).
+    """Write ``index.html``, ``top_down.png``, ``hierarchy.png`` and the page's pictures in
+    ``images/`` to ``out_dir`` (created; a previous report there is replaced, its pictures
+    removed first).
 
     Raises:
         FormatError: ``out_dir`` holds files but not a previous report (it would overwrite a
@@ -546,9 +566,12 @@ def write_graph_report(
         raise FormatError(f"{folder} holds files but no obsgraph report ({', '.join(report_files)}); "
                           "give --out a new or empty folder")
     folder.mkdir(parents=True, exist_ok=True)
-    report = GraphReport(folder / INDEX_FILE, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE)
+    clear_page_images(folder)
     top_down = draw_graph_top_down(graph, plan, config)
-    top_down.save(report.top_down_png)
-    draw_graph_hierarchy(graph, config).save(report.hierarchy_png)
-    report.index_html.write_text(graph_report_html(graph, top_down, title, config, plan), encoding="utf-8")
-    return report
+    top, thumbnails, crops = _page_files(graph, top_down, config)
+    written = write_page_files(folder, [top, *thumbnails.values(), *crops.values()])
+    draw_graph_hierarchy(graph, config).save(folder / HIERARCHY_FILE)
+    page = folder / INDEX_FILE
+    page.write_text(graph_report_html(graph, top_down, title, config, plan), encoding="utf-8")
+    return GraphReport(page, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE,
+                       tuple(p for p in written if p.name != TOP_DOWN_FILE))
