@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
+from markupsafe import escape
 from PIL import Image
 
 from obsgraph.agent.trace import EpisodeTrace
@@ -21,9 +23,20 @@ def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):
     assert status == 0
     assert "step 0: " in printed and "answer: " in printed and "path length" in printed
     page = (out / "report.html").read_text()
-    assert page.startswith("<!DOCTYPE html>") and "data:image/png;base64," in page and "Top-down map" in page
+    assert page.startswith("<!DOCTYPE html>") and "Top-down map" in page
     trace = EpisodeTrace.from_json((out / "trace.json").read_text())
     assert 1 <= len(trace.steps) <= 6 and trace.answer is not None
+    # pictures are files beside the page, sized and lazy; the map is one of them
+    tags = re.findall(r"<img [^>]*>", page)
+    sources = [re.search(r'src="([^"]*)"', t).group(1) for t in tags]
+    assert "data:image" not in page and "episode_map.png" in sources
+    assert all((out / src).is_file() for src in sources)
+    assert all('loading="lazy"' in t and re.search(r'width="\d+" height="\d+"', t) for t in tags)
+    # the steps table: one collapsed <details> per step; each option's text written once
+    assert page.count('<details class="step"') == len(trace.steps) and "<details class=\"step\" open" not in page
+    texts = {o.description for step in trace.steps for o in step.options}
+    assert texts and all(page.count(str(escape(text))) == 1 for text in texts)
+    assert "<td></td>" not in page  # no empty cells, hence no empty column
     assert sum(line.startswith("step ") for line in printed.splitlines()) == len(trace.steps)
     assert (out / "graph" / "graph.json").is_file() and json.loads((out / "house.json").read_text())["seed"] == 0
     picture = np.asarray(Image.open(out / "episode_map.png").convert("RGB"))

@@ -1,6 +1,7 @@
 """The HTML report of one episode: a read-only view of an :class:`~obsgraph.agent.trace.EpisodeTrace`.
 
-The page is self-contained (images inline as base64 data URIs) and shows:
+The page (from the template ``episode_report.html.j2``; its pictures are files beside it,
+:mod:`obsgraph.viz.pages`) shows:
 
 - the task, the answer, the reference answer and whether it matched, the path length and why the
   episode ended;
@@ -8,23 +9,26 @@ The page is self-contained (images inline as base64 data URIs) and shows:
   :func:`~obsgraph.viz.house_map.draw_house_top_down` with the trajectory as a polyline (a dot
   per step position, numbered), every option target offered at any step as a small ring in its
   kind's colour, and each step's chosen target as a filled dot joined to where the agent stood;
-- the **per-step table**: position, options offered, the choice and why, the termination
-  decision, the reasoner queries and images, the ledger's calls and tokens, notes;
-- the **final evidence**: the views and object crops retrieved at the last step;
+- the **steps table**: one collapsed ``<details>`` per step whose summary line says where the
+  agent stood, how far it had walked, what it chose (or answered) and the termination decision;
+  opened, it shows only what the step has: what was retrieved, the termination's reason, the
+  options offered (each option's text once: an option offered again with the same text points
+  to the step that showed it), the choice's reason and target, the reasoner queries, the
+  ledger's calls and tokens (when a real model was called) and the notes;
+- the **final evidence**: the views and object crops (:data:`EVIDENCE_CROP_PX` on their longer
+  side) retrieved at the last retrieval;
 - the **graph summary**: layer sizes and, per room, its type, objects and views.
 """
 
 from __future__ import annotations
 
-import base64
-import html
-import io
+import functools
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image, ImageDraw
 
 from obsgraph.agent.trace import EpisodeTrace, StepTrace
 from obsgraph.core.errors import ConfigError, NodeNotFound
@@ -32,9 +36,20 @@ from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.viz.house_map import draw_house_top_down, plan_labels, scale_bar_box
 from obsgraph.viz.labels import Box, LegendEntry, MapLabel, append_legend, draw_labels
+from obsgraph.viz.pages import (
+    IMAGES_DIR,
+    PageFile,
+    PageImage,
+    clear_page_images,
+    fit_size,
+    fitted,
+    render_page,
+    write_page_files,
+)
 
 __all__ = [
     "EPISODE_MAP_FILE",
+    "EVIDENCE_CROP_PX",
     "EPISODE_MAP_LEGEND",
     "KIND_COLOURS",
     "REPORT_FILE",
@@ -47,6 +62,8 @@ __all__ = [
 #: File names written by :func:`write_episode_report`.
 REPORT_FILE = "report.html"
 EPISODE_MAP_FILE = "episode_map.png"
+#: The longer side of an object crop among the retrieved pictures (small crops are upscaled).
+EVIDENCE_CROP_PX = 128
 
 #: Colour of each option kind on the map (and of the goal walk of a search).
 KIND_COLOURS: dict[str, tuple[int, int, int]] = {
@@ -139,55 +156,60 @@ def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float =
     return append_legend(image, EPISODE_MAP_LEGEND)
 
 
-def _data_uri(image: Image.Image) -> str:
-    buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
-    return f"data:image/png;base64,{base64.b64encode(buffer.getvalue()).decode('ascii')}"
+def _option_rows(trace: EpisodeTrace) -> list[list[dict[str, Any]]]:
+    """Per step its options, each with its text the first time that text is offered under that
+    id and, when the same id offers the same text again, the step where it was shown instead."""
+    shown: dict[str, tuple[str, int]] = {}
+    rows = []
+    for step in trace.steps:
+        options = []
+        for option in step.options:
+            earlier = shown.get(option.option_id)
+            same = earlier is not None and earlier[0] == option.description
+            if not same:
+                shown[option.option_id] = (option.description, step.step)
+            options.append({"id": option.option_id, "kind": option.kind.replace("_", " "),
+                            "text": None if same else option.description, "same_as": earlier[1] if same else None,
+                            "n_images": option.n_images})
+        rows.append(options)
+    return rows
 
 
-_STYLE = """
-body { font-family: system-ui, sans-serif; margin: 1.5em; color: #141414; }
-h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.5em; }
-table { border-collapse: collapse; font-size: 0.85em; }
-td, th { border: 1px solid #ccc; padding: 0.25em 0.5em; vertical-align: top; text-align: left; }
-.map { max-width: 100%; border: 1px solid #ccc; }
-.right { color: #0a7a2a; font-weight: 700; } .wrong { color: #c21a1a; font-weight: 700; }
-.images { display: flex; flex-wrap: wrap; gap: 0.6em; }
-figure { margin: 0; text-align: center; font-size: 0.8em; }
-.muted { color: #666; }
-"""
-
-
-def _e(text: object) -> str:
-    return html.escape(str(text))
-
-
-def _step_row(step: StepTrace) -> str:
-    options = "<br>".join(f"<b>{_e(o.option_id)}</b> {_e(o.description)}" for o in step.options) or "—"
-    if step.choice is not None:
-        c = step.choice
-        choice = f"<b>{_e(c.option_id)}</b> ({_e(c.kind)}{', continued' if c.continued else ''}): {_e(c.reason)}"
-        choice += f"<br><span class='muted'>{_e(c.target_reason)}</span>"
-    else:
-        choice = f"stop: {_e(step.action.answer)} ({_e(step.stop_reason)})"
-    term = "—"
-    if step.termination is not None:
-        t = step.termination
-        term = f"{'stop' if t.stop else 'continue'} ({t.confidence:.2f}): {_e(t.reason)}"
-    queries = ", ".join(f"{_e(q.query)}[{q.n_images}]" for q in step.queries) or "—"
-    ledger = f"{step.ledger.calls} calls, {step.ledger.input_tokens}+{step.ledger.output_tokens} tokens"
+def _step_context(step: StepTrace, options: list[dict[str, Any]]) -> dict[str, Any]:
+    """What the steps table shows of one step: a summary line, then only the parts it has."""
     found = step.retrieval
-    retrieved = "—" if found is None else " ".join(found.rooms + found.views + found.objects) or "—"
-    notes = "<br>".join(_e(n) for n in step.notes)
-    return (f"<tr><td>{step.step}</td><td>({step.agent_xy[0]:.2f}, {step.agent_xy[1]:.2f})<br>"
-            f"{step.path_length_m:.1f} m</td><td>{_e(retrieved)}</td><td>{term}</td><td>{options}</td>"
-            f"<td>{choice}</td><td>{queries}<br>{ledger}</td><td>{notes}</td></tr>")
+    retrieved = None if found is None else " ".join((*found.rooms, *found.views, *found.objects)) or "nothing"
+    queries: dict[str, int] = {}
+    for query in step.queries:
+        queries[query.query] = queries.get(query.query, 0) + 1
+    return {
+        "step": step.step,
+        "where": f"({step.agent_xy[0]:.2f}, {step.agent_xy[1]:.2f})",
+        "path_m": step.path_length_m,
+        "choice": step.choice,
+        "choice_kind": None if step.choice is None else step.choice.kind.replace("_", " "),
+        "answer": step.action.answer,
+        "stop_reason": step.stop_reason,
+        "termination": step.termination,
+        "retrieved": retrieved,
+        "classes": ", ".join(found.classes) if found is not None else "",
+        "retrieval_notes": list(found.notes) if found is not None else [],
+        "options": options,
+        "queries": [f"{name} ×{n}" if n > 1 else name for name, n in queries.items()],
+        "n_queries": step.n_queries,
+        "n_query_images": step.n_query_images,
+        "violations": sorted({v for q in step.queries for v in q.violations}),
+        "ledger": step.ledger if step.ledger.calls else None,
+        "notes": list(step.notes),
+    }
 
 
-def _final_evidence(graph: SceneGraph, step: StepTrace | None) -> str:
+def _evidence_files(graph: SceneGraph, step: StepTrace | None) -> list[tuple[PageFile, str, str]]:
+    """The pictures retrieved at ``step``: ``(file, id, caption)`` per view with a kept image and
+    per object (its best crop, :data:`EVIDENCE_CROP_PX` on its longer side)."""
     if step is None or step.retrieval is None:
-        return "<p class='muted'>no retrieval</p>"
-    figures = []
+        return []
+    files = []
     for view_text in step.retrieval.views:
         try:
             view = graph.get_view(view_text)
@@ -195,30 +217,52 @@ def _final_evidence(graph: SceneGraph, step: StepTrace | None) -> str:
             continue
         if view.image is not None:
             labels = ", ".join(graph.get_object(o).label for o in view.object_ids)
-            uri = _data_uri(Image.fromarray(view.image.rgb))
-            figures.append(f"<figure><img src='{uri}' width='{min(view.image.width, 360)}'>"
-                           f"<figcaption><b>{_e(view.id)}</b> {_e(labels)}</figcaption></figure>")
+            image = PageImage(f"{IMAGES_DIR}/{view.id}.jpg", view.image.width, view.image.height, str(view.id))
+            rgb = view.image.rgb
+            files.append((PageFile(image, functools.partial(Image.fromarray, rgb)), str(view.id), labels))
     for object_text in step.retrieval.objects:
         try:
             obj = graph.get_object(object_text)
         except NodeNotFound:
             continue
-        uri = _data_uri(Image.fromarray(obj.best_crop.pixels))
-        figures.append(f"<figure><img src='{uri}'><figcaption><b>{_e(obj.id)}</b> {_e(obj.label)}</figcaption></figure>")
-    return f"<div class='images'>{''.join(figures)}</div>" if figures else "<p class='muted'>nothing retrieved</p>"
+        crop_h, crop_w = obj.best_crop.pixels.shape[:2]
+        width, height = fit_size(crop_w, crop_h, EVIDENCE_CROP_PX)
+        image = PageImage(f"{IMAGES_DIR}/{obj.id}.jpg", width, height, f"{obj.id} {obj.label}")
+        files.append((PageFile(image, functools.partial(fitted, obj.best_crop.pixels, EVIDENCE_CROP_PX)), str(obj.id),
+                      obj.label))
+    return files
 
 
-def _graph_summary(graph: SceneGraph) -> str:
+def _map_file(picture: Image.Image) -> PageFile:
+    return PageFile(PageImage(EPISODE_MAP_FILE, picture.width, picture.height, "top-down map of the episode"),
+                    lambda: picture)
+
+
+def _page(trace: EpisodeTrace, graph: SceneGraph, map_file: PageFile | None,
+          evidence: list[tuple[PageFile, str, str]], outcome: EpisodeOutcome, title: str) -> str:
     summary = graph.summary()
-    rows = "".join(
-        f"<tr><td>{_e(room.id)}</td><td>{_e(room.name)}</td><td>{_e(room.room_type or 'unknown')}</td>"
-        f"<td>{room.area_m2:.1f}</td><td>{_e(', '.join(graph.get_object(o).label for o in room.object_ids))}</td>"
-        f"<td>{_e(' '.join(str(v) for v in room.view_ids))}</td></tr>"
-        for room in graph.rooms.values()
+    rooms = [{"id": str(room.id), "name": room.name, "room_type": room.room_type or "unknown", "area_m2": room.area_m2,
+              "objects": ", ".join(graph.get_object(o).label for o in room.object_ids),
+              "views": " ".join(str(v) for v in room.view_ids)} for room in graph.rooms.values()]
+    return render_page(
+        "episode_report.html.j2",
+        title=title,
+        crop_px=EVIDENCE_CROP_PX,
+        trace=trace,
+        outcome=outcome,
+        map=None if map_file is None else map_file.image,
+        steps=[_step_context(step, options) for step, options in zip(trace.steps, _option_rows(trace))],
+        evidence=[{"image": f.image, "id": node, "caption": caption} for f, node, caption in evidence],
+        retrieved_any=any(s.retrieval is not None for s in trace.steps),
+        summary=summary,
+        rooms=rooms,
+        room_columns={"objects": any(r["objects"] for r in rooms), "views": any(r["views"] for r in rooms)},
     )
-    return (f"<p>{summary.rooms} rooms, {summary.views} views kept of {summary.frames_seen} frames, "
-            f"{summary.objects} objects.</p><table><tr><th>room</th><th>name</th><th>type</th><th>m²</th>"
-            f"<th>objects</th><th>views</th></tr>{rows}</table>")
+
+
+def _last_retrieval(trace: EpisodeTrace) -> StepTrace | None:
+    retrieving = [s for s in trace.steps if s.retrieval is not None]
+    return retrieving[-1] if retrieving else None
 
 
 def episode_report_html(
@@ -228,29 +272,11 @@ def episode_report_html(
     outcome: EpisodeOutcome = EpisodeOutcome(),
     title: str = "ObsGraph episode",
 ) -> str:
-    """The report page of an episode (module docstring); without a floor plan there is no map."""
-    verdict = ""
-    if outcome.correct is not None:
-        css, word = ("right", "correct") if outcome.correct else ("wrong", "wrong")
-        verdict = f" — <span class='{css}'>{word}</span>"
-    reference = "" if outcome.reference_answer is None else f"<br>Reference: {_e(outcome.reference_answer)}"
-    queries = trace.n_queries
-    header = (f"<p><b>{_e(trace.task_kind)}</b>: {_e(trace.task_text)}<br>Answer: <b>{_e(trace.answer)}</b>{verdict}"
-              f"{reference}<br>Method {_e(trace.method)}, {len(trace.steps)} steps, path {trace.path_length_m:.1f} m, "
-              f"stopped by {_e(trace.stopped_by)}, {queries} reasoner queries, {trace.ledger_calls} LLM calls.</p>")
-    picture = ""
-    if plan is not None:
-        picture = (f"<h2>Top-down map</h2><p class='muted'>red: trajectory (numbered steps); rings: option targets "
-                   f"(blue frontier, orange room exploration); dots: chosen targets (purple: view refinement).</p>"
-                   f"<img class='map' src='{_data_uri(draw_episode_map(plan, trace))}'>")
-    rows = "".join(_step_row(step) for step in trace.steps)
-    table = (f"<h2>Steps</h2><table><tr><th>step</th><th>where</th><th>retrieved</th><th>termination</th>"
-             f"<th>options</th><th>choice</th><th>queries [images]</th><th>notes</th></tr>{rows}</table>")
-    retrieving = [s for s in trace.steps if s.retrieval is not None]
-    final = f"<h2>Retrieved at the last retrieval</h2>{_final_evidence(graph, retrieving[-1] if retrieving else None)}"
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{_e(title)}</title><style>{_STYLE}</style>"
-            f"</head><body><h1>{_e(title)}</h1>{header}{picture}{table}{final}<h2>Scene graph</h2>"
-            f"{_graph_summary(graph)}</body></html>")
+    """The report page of an episode (module docstring), from the template
+    ``episode_report.html.j2``; it names its pictures as :func:`write_episode_report` writes them
+    next to it. Without a floor plan there is no map."""
+    map_file = None if plan is None else _map_file(draw_episode_map(plan, trace))
+    return _page(trace, graph, map_file, _evidence_files(graph, _last_retrieval(trace)), outcome, title)
 
 
 def write_episode_report(
@@ -261,12 +287,15 @@ def write_episode_report(
     outcome: EpisodeOutcome = EpisodeOutcome(),
     title: str = "ObsGraph episode",
 ) -> Path:
-    """Write ``report.html`` (and, with a floor plan, ``episode_map.png``) to ``out_dir``; returns the
-    page's path."""
+    """Write ``report.html``, ``episode_map.png`` (with a floor plan) and the retrieved pictures
+    (``images/``; those of an earlier report there are removed first) to ``out_dir``; returns
+    the page's path."""
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
-    if plan is not None:
-        draw_episode_map(plan, trace).save(folder / EPISODE_MAP_FILE)
+    clear_page_images(folder)
+    map_file = None if plan is None else _map_file(draw_episode_map(plan, trace))
+    evidence = _evidence_files(graph, _last_retrieval(trace))
+    write_page_files(folder, [f for f, _, _ in evidence] + ([] if map_file is None else [map_file]))
     page = folder / REPORT_FILE
-    page.write_text(episode_report_html(trace, graph, plan, outcome, title))
+    page.write_text(_page(trace, graph, map_file, evidence, outcome, title), encoding="utf-8")
     return page
