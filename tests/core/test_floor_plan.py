@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-
 from json_damage import damaged
+
 from obsgraph.core.errors import FormatError
 from obsgraph.core.plan import FloorPlan, PlanBox, PlanItem, PlanRoom
 

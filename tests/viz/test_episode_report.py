@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+from test_graph_report import make_graph
 
 from obsgraph.agent.trace import (
     ActionRecord,
@@ -29,7 +30,6 @@ from obsgraph.viz.episode_report import (
 )
 from obsgraph.viz.house_map import draw_house_top_down
 from obsgraph.viz.labels import legend_height
-from test_graph_report import make_graph
 
 PLAN = FloorPlan((0.0, 0.0, 4.0, 2.0), rooms=(
     PlanRoom("kitchen", "kitchen", ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))),

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
-from obsgraph.envs.embedded.house import HouseConfig, generate_house
+from obsgraph.envs.embedded.house import generate_house
 from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.viz.house_map import plan_labels
 from obsgraph.viz.labels import (

@@ -49,8 +49,8 @@ from obsgraph.viz.pages import (
 
 __all__ = [
     "EPISODE_MAP_FILE",
-    "EVIDENCE_CROP_PX",
     "EPISODE_MAP_LEGEND",
+    "EVIDENCE_CROP_PX",
     "KIND_COLOURS",
     "REPORT_FILE",
     "EpisodeOutcome",

@@ -44,7 +44,13 @@ from obsgraph.core.geometry import Pose
 from obsgraph.core.ids import NodeId
 from obsgraph.core.plan import FloorPlan
 from obsgraph.graph.scene_graph import ObjectNode, RoomNode, SceneGraph, ViewNode
-from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down, draw_scale_bar, plan_labels, scale_bar_box
+from obsgraph.viz.house_map import (
+    ROOM_TYPE_COLOURS,
+    draw_house_top_down,
+    draw_scale_bar,
+    plan_labels,
+    scale_bar_box,
+)
 from obsgraph.viz.labels import Box, LegendEntry, MapLabel, append_legend, draw_labels
 from obsgraph.viz.pages import (
     IMAGES_DIR,
