@@ -541,3 +541,27 @@ def test_room_types_have_floor_colours() -> None:
         assert b.room_index is not None
         assert b.parts[0].rgb == get_room_type(h.rooms[b.room_index].room_type).floor_rgb
         assert b.parts[0].max_corner[2] == pytest.approx(0.0)
+
+
+# The default generator is pinned -------------------------------------------------------------
+
+#: sha256 of ``json.dumps(generate_house(seed).ground_truth().to_json_dict(), sort_keys=True)`` and
+#: of the house document without its ``config`` entry, computed before the dense preset existed:
+#: new HouseConfig fields must leave every default house byte-identical.
+_PINNED_DEFAULT_HOUSES = {
+    0: ("b60a68d3c5877bdbf46810205c3b16d31afa781ad9e6ed843b2c413723e3238d",
+        "6f5eefdd49e6defc29d9cafd47b012c812923c3b46260bce528627b4474b1f0c"),
+    1003: ("e4159ac33abbf1060764037d291204183eed965520cca260544c14ef709086d4",
+           "589a50027128d72d0d59cff367938580c4ae0b2a3bef56e314c952ca842686ad"),
+}
+
+
+@pytest.mark.parametrize("seed", sorted(_PINNED_DEFAULT_HOUSES))
+def test_default_houses_are_pinned(seed: int) -> None:
+    h = generate_house(seed) if seed else house(0)
+    truth = json.dumps(h.ground_truth().to_json_dict(), sort_keys=True)
+    document = h.to_json_dict()
+    document.pop("config")
+    geometry = json.dumps(document, sort_keys=True)
+    assert (hashlib.sha256(truth.encode()).hexdigest(), hashlib.sha256(geometry.encode()).hexdigest()) \
+        == _PINNED_DEFAULT_HOUSES[seed]
