@@ -29,6 +29,7 @@ True
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -59,6 +60,13 @@ __all__ = [
     "has_room_type",
     "get_room_type",
     "build_parts",
+    "SupportSurface",
+    "MAX_SURFACE_Z_M",
+    "support_surfaces",
+    "open_shelf_levels",
+    "build_ajar_door",
+    "DENSE_ANCHORS",
+    "dense_anchors",
 ]
 
 #: An RGB colour, components in ``[0, 1]``.
@@ -260,6 +268,28 @@ class Shape(str, Enum):
     TOASTER = "toaster"
     POT = "pot"
     CANDLE = "candle"
+    OPEN_SHELVES = "open_shelves"
+    ISLAND = "island"
+    OTTOMAN = "ottoman"
+    FRAME = "frame"
+    TISSUE_BOX = "tissue_box"
+    PHONE = "phone"
+    DESK_LAMP = "desk_lamp"
+    COFFEE_MAKER = "coffee_maker"
+    ROUTER = "router"
+    TOOTHBRUSH = "toothbrush"
+    JAR = "jar"
+    ROLL = "roll"
+    HEADPHONES = "headphones"
+    PEN_HOLDER = "pen_holder"
+    CLOTHES = "clothes"
+    TOY = "toy"
+    FIGURINE = "figurine"
+    KNIFE_BLOCK = "knife_block"
+    DISH_RACK = "dish_rack"
+    BLENDER = "blender"
+    CAN = "can"
+    HAIRBRUSH = "hairbrush"
 
 
 @dataclass(frozen=True, slots=True)
@@ -282,6 +312,14 @@ class CategorySpec:
         blocks_walking: False for flat things the agent walks over (rugs).
         similar: categories a detector may confuse it with (filled from
             :data:`CONFUSION_GROUPS`).
+        dense_room_weights: ``(room type, weight)`` pairs added to ``room_weights`` in dense
+            houses only (:attr:`~obsgraph.envs.embedded.house.HouseConfig.long_tail`). The
+            long-tail categories have *only* these, so the default generator (and every question
+            template that reads :meth:`weight_in` without ``dense``) never sees them.
+        dense_supports: for ``SUPPORT`` placement, categories it may also stand on (or in) in dense
+            houses, beyond ``supports``.
+        dense_max_per_room: at most this many instances in one room of a dense house; None keeps
+            ``max_per_room``.
     """
 
     name: str
@@ -296,6 +334,9 @@ class CategorySpec:
     max_per_room: int = 3
     blocks_walking: bool = True
     similar: tuple[str, ...] = ()
+    dense_room_weights: tuple[tuple[str, float], ...] = ()
+    dense_supports: tuple[str, ...] = ()
+    dense_max_per_room: int | None = None
 
     def __post_init__(self) -> None:
         unknown = [c for c in self.palette if c not in COLOURS]
@@ -303,10 +344,38 @@ class CategorySpec:
             raise ConfigError(f"{self.name}: palette must name known colours, unknown: {unknown}")
         if (self.placement is Placement.SUPPORT) != bool(self.supports):
             raise ConfigError(f"{self.name}: exactly the SUPPORT placement lists supports")
+        if self.dense_supports and self.placement is not Placement.SUPPORT:
+            raise ConfigError(f"{self.name}: only the SUPPORT placement lists dense_supports")
+        if self.dense_max_per_room is not None and self.dense_max_per_room < 1:
+            raise ConfigError(f"{self.name}: dense_max_per_room must be >= 1 or None")
 
-    def weight_in(self, room_type: str) -> float:
-        """The weight of this category among the extras of ``room_type`` (0 when absent)."""
-        return sum(w for t, w in self.room_weights if t == room_type)
+    def weight_in(self, room_type: str, dense: bool = False) -> float:
+        """The weight of this category among the extras of ``room_type`` (0 when absent).
+
+        Args:
+            room_type: a room type name.
+            dense: also count :attr:`dense_room_weights` (the weight in a dense house).
+        """
+        weight = sum(w for t, w in self.room_weights if t == room_type)
+        if dense:
+            weight += sum(w for t, w in self.dense_room_weights if t == room_type)
+        return weight
+
+    def supports_in(self, dense: bool = False) -> tuple[str, ...]:
+        """The categories it may stand on: :attr:`supports`, plus :attr:`dense_supports` when ``dense``."""
+        return self.supports + self.dense_supports if dense else self.supports
+
+    def max_in_room(self, dense: bool = False) -> int:
+        """The most instances one room holds: :attr:`max_per_room`, or :attr:`dense_max_per_room`
+        in a dense house when it is set."""
+        if dense and self.dense_max_per_room is not None:
+            return self.dense_max_per_room
+        return self.max_per_room
+
+    @property
+    def is_long_tail(self) -> bool:
+        """Whether only dense houses hold it (it has :attr:`dense_room_weights` and no ``room_weights``)."""
+        return not self.room_weights and bool(self.dense_room_weights)
 
 
 @dataclass(frozen=True, slots=True)
@@ -1069,6 +1138,200 @@ def _candle(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) 
         p.add(0.45 * d, 0.55 * d, -0.05 * w, 0.05 * w, body_h, body_h + 0.25 * (h - body_h), _DARK)
 
 
+# Builders of the dense houses' shapes (HouseConfig.long_tail).
+
+#: Board thickness of open shelving.
+_SHELF_BOARD_M = 0.02
+#: Height of the plinth (bottom board) of shelving.
+_SHELF_PLINTH_M = 0.05
+_PHOTO: RGB = (0.78, 0.70, 0.58)
+_BULB_ON: RGB = (1.00, 0.93, 0.70)
+_BULB_OFF: RGB = (0.85, 0.85, 0.82)
+_LED_RED: RGB = (1.00, 0.20, 0.10)
+_LED_GREEN: RGB = (0.20, 1.00, 0.30)
+_LED_OFF: RGB = (0.14, 0.15, 0.14)
+_HOLDER: RGB = (0.93, 0.93, 0.92)
+
+
+def open_shelf_levels(height_m: float) -> tuple[int, float]:
+    """``(levels, pitch)`` of an open shelving unit ``height_m`` tall (:class:`Shape` ``OPEN_SHELVES``).
+
+    Level ``k`` (0 at the bottom) is the top of a board at ``0.05 + k * pitch`` metres; the free
+    height above a level is ``pitch - 0.02`` (the board above).
+    """
+    n = max(3, int((height_m - 0.07) / 0.34))
+    return n, (height_m - _SHELF_PLINTH_M - _SHELF_BOARD_M) / n
+
+
+def _open_shelves(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    t = _SHELF_BOARD_M
+    p.add(0, 0.01, -w / 2 + t, w / 2 - t, _SHELF_PLINTH_M, h - t, _shade(c, 0.8))
+    p.add(0, d, -w / 2, -w / 2 + t, 0, h, c)
+    p.add(0, d, w / 2 - t, w / 2, 0, h, c)
+    p.add(0, d, -w / 2 + t, w / 2 - t, h - t, h, c)
+    p.add(0, d, -w / 2 + t, w / 2 - t, 0, _SHELF_PLINTH_M, c)
+    n, pitch = open_shelf_levels(h)
+    for k in range(1, n):
+        z0 = _SHELF_PLINTH_M + k * pitch
+        p.add(0.01, d, -w / 2 + t, w / 2 - t, z0 - t, z0, c)
+
+
+def _island(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    overhang = min(0.3, 0.3 * d)
+    p.add(0.02, d - overhang, -w / 2 + 0.02, w / 2 - 0.02, 0, h - 0.04, c)
+    p.add(0.04, d - overhang, -w / 2 + 0.04, w / 2 - 0.04, 0, 0.1, _shade(c, 0.5))
+    n = max(1, round(w / 0.5))
+    span = (w - 0.04) / n
+    for i in range(n):
+        y0 = -w / 2 + 0.02 + i * span
+        p.add(0.0, 0.02, y0 + 0.005, y0 + span - 0.005, 0.11, h - 0.06, _tint(c, 0.08))
+    p.add(0, d, -w / 2, w / 2, h - 0.04, h, _STONE_DARK if sum(c) > 1.8 else _STONE_LIGHT)
+
+
+def _ottoman(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0.05, h - 0.05, c)
+    p.add(0.02, d - 0.02, -w / 2 + 0.02, w / 2 - 0.02, h - 0.05, h, _tint(c, 0.15))
+    _legs(p, d, w, 0.05, _DARK, 0.04, 0.03)
+
+
+def _frame(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    plate = min(0.02, 0.4 * d)
+    p.add(d - plate, d, -w / 2, w / 2, 0, h, c)
+    p.add(d, d + 0.003, -w / 2 + 0.015, w / 2 - 0.015, 0.015, h - 0.015, _PHOTO)
+    p.add(d + 0.003, d + 0.005, -0.2 * w, 0.15 * w, 0.2 * h, 0.7 * h, _shade(_PHOTO, 0.55))
+    p.add(0, d - plate, -0.02, 0.02, 0, 0.3 * h, _shade(c, 0.8))
+
+
+def _tissue_box(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, h, c)
+    p.add(0.35 * d, 0.65 * d, -0.2 * w, 0.2 * w, h, h + 0.03, _LINEN)
+
+
+def _phone(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    on = state == "on"
+    p.add(0, d, -w / 2, w / 2, 0, h, c)
+    p.add(0.06 * d, 0.94 * d, -0.45 * w, 0.45 * w, h, h + 0.001, _SCREEN_ON if on else _SCREEN_OFF, on)
+
+
+def _desk_lamp(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    on = state == "on"
+    p.add(0, 0.55 * d, -w / 2, w / 2, 0, 0.03, c)
+    p.add(0.2 * d, 0.2 * d + 0.02, -0.01, 0.01, 0.03, h - 0.05, _METAL)
+    p.add(0.2 * d, d, -0.35 * w, 0.35 * w, h - 0.05, h, c)
+    p.add(0.55 * d, 0.9 * d, -0.25 * w, 0.25 * w, h - 0.075, h - 0.05, _BULB_ON if on else _BULB_OFF, on)
+
+
+def _coffee_maker(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    on = state == "on"
+    p.add(0, 0.45 * d, -w / 2, w / 2, 0, h, c)
+    p.add(0.45 * d, d, -w / 2, w / 2, 0, 0.04, c)
+    p.add(0.45 * d, d, -w / 2, w / 2, 0.78 * h, h, c)
+    p.add(0.5 * d, 0.92 * d, -0.32 * w, 0.32 * w, 0.04, 0.5 * h, _GLASS)
+    p.add(d, d + 0.003, 0.2 * w, 0.32 * w, 0.84 * h, 0.9 * h, _LED_RED if on else _LED_OFF, on)
+
+
+def _router(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    on = state == "on"
+    p.add(0, d, -w / 2, w / 2, 0, h, c)
+    for y0 in (-0.42 * w, 0.36 * w):
+        p.add(0, 0.015, y0, y0 + 0.015, h, h + 0.1, _shade(c, 0.8))
+    for i in range(4):
+        y0 = -0.3 * w + i * 0.16 * w
+        p.add(d, d + 0.002, y0, y0 + 0.05 * w, 0.35 * h, 0.65 * h, _LED_GREEN if on else _LED_OFF, on)
+
+
+def _toothbrush(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, 0.55 * h, _HOLDER)
+    p.add(0.4 * d, 0.55 * d, -0.08 * w, 0.08 * w, 0.55 * h, h, c)
+    p.add(0.55 * d, 0.7 * d, -0.08 * w, 0.08 * w, 0.82 * h, 0.97 * h, _LINEN)
+
+
+def _jar(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0.05 * d, 0.95 * d, -0.45 * w, 0.45 * w, 0, 0.82 * h, _GLASS)
+    p.add(0, d, -w / 2, w / 2, 0.82 * h, h, c)
+
+
+def _roll(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, h, c)
+    p.add(0.35 * d, 0.65 * d, -0.15 * w, 0.15 * w, h, h + 0.002, _CAVITY)
+
+
+def _headphones(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    cup = min(0.045, 0.3 * w)
+    for y0 in (-w / 2, w / 2 - cup):
+        p.add(0.1 * d, 0.9 * d, y0, y0 + cup, 0, 0.45 * h, c)
+    band = _shade(c, 0.6)
+    for y0 in (-w / 2 + 0.01, w / 2 - 0.03):
+        p.add(0.4 * d, 0.6 * d, y0, y0 + 0.02, 0.45 * h, h - 0.02, band)
+    p.add(0.4 * d, 0.6 * d, -w / 2 + 0.01, w / 2 - 0.01, h - 0.02, h, band)
+
+
+def _pen_holder(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, 0.7 * h, _DARK)
+    for i, (x, y) in enumerate(((0.25, -0.2), (0.55, 0.05), (0.35, 0.22))):
+        p.add(x * d, x * d + 0.01, y * w, y * w + 0.01, 0.7 * h, h - 0.01 * i, c if i != 1 else _METAL)
+
+
+def _clothes(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    n = max(2, int(h / 0.03))
+    layer = h / n
+    for i in range(n):
+        inset = 0.01 * (i % 2)
+        p.add(inset, d - inset, -w / 2 + inset, w / 2 - inset, i * layer, (i + 1) * layer,
+              c if i % 2 == 0 else _tint(c, 0.25))
+
+
+def _toy(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0.15 * d, 0.85 * d, -0.35 * w, 0.35 * w, 0, 0.55 * h, c)
+    p.add(0.3 * d, 0.7 * d, -w / 2, -0.35 * w, 0.25 * h, 0.5 * h, c)
+    p.add(0.3 * d, 0.7 * d, 0.35 * w, w / 2, 0.25 * h, 0.5 * h, c)
+    p.add(0.2 * d, 0.8 * d, -0.28 * w, 0.28 * w, 0.55 * h, 0.92 * h, c)
+    p.add(0.8 * d, d, -0.1 * w, 0.1 * w, 0.62 * h, 0.76 * h, _tint(c, 0.45))
+    for y0 in (-0.3 * w, 0.15 * w):
+        p.add(0.4 * d, 0.6 * d, y0, y0 + 0.15 * w, 0.92 * h, h, c)
+
+
+def _figurine(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, 0.12 * h, _shade(c, 0.7))
+    p.add(0.25 * d, 0.75 * d, -0.25 * w, 0.25 * w, 0.12 * h, 0.75 * h, c)
+    p.add(0.3 * d, 0.7 * d, -0.2 * w, 0.2 * w, 0.75 * h, h, c)
+
+
+def _knife_block(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, 0.75 * h, c)
+    for i in range(3):
+        y0 = -0.3 * w + 0.25 * w * i
+        p.add(0.15 * d, 0.5 * d, y0, y0 + 0.1 * w, 0.75 * h, h, _DARK)
+
+
+def _dish_rack(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, 0.02, c)
+    for x0 in (0.0, d - 0.01):
+        p.add(x0, x0 + 0.01, -w / 2, w / 2, 0.02, h, c)
+    for i in range(3):
+        y0 = -0.3 * w + 0.2 * w * i
+        p.add(0.1 * d, 0.9 * d, y0, y0 + 0.01, 0.02, 0.9 * h, _PORCELAIN)
+
+
+def _blender(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, 0.3 * h, c)
+    p.add(0.15 * d, 0.85 * d, -0.35 * w, 0.35 * w, 0.3 * h, 0.92 * h, _GLASS)
+    p.add(0.12 * d, 0.88 * d, -0.38 * w, 0.38 * w, 0.92 * h, h, _DARK)
+    p.add(d, d + 0.004, -0.1 * w, 0.1 * w, 0.12 * h, 0.2 * h, _METAL)
+
+
+def _can(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, d, -w / 2, w / 2, 0, h, _METAL)
+    p.add(d, d + 0.002, -0.4 * w, 0.4 * w, 0.2 * h, 0.8 * h, c)
+    p.add(0.3 * d, 0.6 * d, -0.2 * w, 0.1 * w, h, h + 0.002, c)
+
+
+def _hairbrush(p: _Parts, d: float, w: float, h: float, c: RGB, state: str | None) -> None:
+    p.add(0, 0.55 * d, -0.25 * w, 0.25 * w, 0, 0.7 * h, c)
+    p.add(0.55 * d, d, -w / 2, w / 2, 0, h, c)
+    p.add(0.6 * d, 0.95 * d, -0.4 * w, 0.4 * w, h, h + 0.01, _DARK)
+
+
 _BUILDERS: Mapping[Shape, _Builder] = MappingProxyType(
     {
         Shape.TABLE: _table, Shape.DESK: _desk, Shape.WORKBENCH: _workbench, Shape.BENCH: _bench,
@@ -1089,6 +1352,12 @@ _BUILDERS: Mapping[Shape, _Builder] = MappingProxyType(
         Shape.BOTTLE: _bottle, Shape.DISPENSER: _dispenser, Shape.JUG: _jug, Shape.BOOK: _book,
         Shape.REMOTE: _remote, Shape.KEYBOARD: _keyboard, Shape.TOWER: _tower, Shape.PRINTER: _printer,
         Shape.KETTLE: _kettle, Shape.TOASTER: _toaster, Shape.POT: _pot, Shape.CANDLE: _candle,
+        Shape.OPEN_SHELVES: _open_shelves, Shape.ISLAND: _island, Shape.OTTOMAN: _ottoman, Shape.FRAME: _frame,
+        Shape.TISSUE_BOX: _tissue_box, Shape.PHONE: _phone, Shape.DESK_LAMP: _desk_lamp,
+        Shape.COFFEE_MAKER: _coffee_maker, Shape.ROUTER: _router, Shape.TOOTHBRUSH: _toothbrush, Shape.JAR: _jar,
+        Shape.ROLL: _roll, Shape.HEADPHONES: _headphones, Shape.PEN_HOLDER: _pen_holder, Shape.CLOTHES: _clothes,
+        Shape.TOY: _toy, Shape.FIGURINE: _figurine, Shape.KNIFE_BLOCK: _knife_block, Shape.DISH_RACK: _dish_rack,
+        Shape.BLENDER: _blender, Shape.CAN: _can, Shape.HAIRBRUSH: _hairbrush,
     }
 )
 
@@ -1117,6 +1386,150 @@ def build_parts(category: CategorySpec, size_m: tuple[float, float, float], colo
     parts = _Parts(depth)
     _BUILDERS[category.shape](parts, depth, width, height, get_colour_rgb(colour), state)
     return tuple(parts.boxes)
+
+
+@dataclass(frozen=True, slots=True)
+class SupportSurface:
+    """A horizontal surface of an object that small things stand on, in its local frame (module doc).
+
+    Attributes:
+        min_xy: smallest corner ``(x, y)`` of the surface (metres, local frame).
+        max_xy: largest corner ``(x, y)``.
+        z: height of the surface above the object's bottom (metres).
+        clear_m: free height above it (to the board of the next shelf level), or None when it is
+            open above (a top: the ceiling bounds it).
+        is_level: True for a shelf level inside the object (things stand *in* it), False for a
+            top, a seat or a counter strip (things stand *on* it).
+    """
+
+    min_xy: tuple[float, float]
+    max_xy: tuple[float, float]
+    z: float
+    clear_m: float | None = None
+    is_level: bool = False
+
+    @property
+    def area_m2(self) -> float:
+        """Area of the surface (metres²)."""
+        return (self.max_xy[0] - self.min_xy[0]) * (self.max_xy[1] - self.min_xy[1])
+
+
+#: Tops higher than this (metres) hold nothing (the top of a wardrobe).
+MAX_SURFACE_Z_M = 1.6
+
+
+def _bookshelf_free_spans(d: float, w: float, h: float) -> list[tuple[float, float, float, float]]:
+    """``(z, y_lo, y_hi, clear)`` of the free end of each bookshelf level, as :func:`_bookshelf` fills it."""
+    t = 0.02
+    n = max(2, int(h / 0.38))
+    pitch = (h - 0.05 - t) / n
+    inner = w - 2 * t
+    out = []
+    for k in range(n):
+        z0 = 0.05 + k * pitch
+        y = -w / 2 + t + 0.02 * (k % 2)
+        for j in range(3):
+            block = inner * (0.18 + 0.06 * ((j + k) % 3))
+            if y + block > w / 2 - t - 0.01:
+                break
+            y += block + 0.01
+        out.append((z0, y, w / 2 - t, pitch - t))
+    return out
+
+
+def support_surfaces(category: CategorySpec, size_m: tuple[float, float, float]) -> tuple[SupportSurface, ...]:
+    """The surfaces an instance of ``category`` of nominal size ``size_m`` offers to small things.
+
+    Tops (tables, counters, cabinets up to :data:`MAX_SURFACE_Z_M`), the free strips beside a
+    sink's basin, a bed's blanket, a sofa's seat, the levels of open shelving and the free end of
+    each bookshelf level (:func:`build_parts` fills the rest with books). Every surface is the top
+    face of one of the instance's parts, inside that part's footprint. Empty for categories that
+    hold nothing.
+
+    Args:
+        category: the support's category.
+        size_m: its nominal ``(depth, width, height)`` in metres.
+
+    Returns:
+        Surfaces in the local frame (x from ``-depth/2`` at the back to ``depth/2`` at the front),
+        tops first, then shelf levels from the bottom.
+    """
+    d, w, h = size_m
+    shift = d / 2.0
+    shape = category.shape
+
+    def surface(x0: float, x1: float, y0: float, y1: float, z: float, clear: float | None = None,
+                level: bool = False) -> SupportSurface:
+        return SupportSurface((x0 - shift, y0), (x1 - shift, y1), z, clear, level)
+
+    out: list[SupportSurface] = []
+    top_ok = h <= MAX_SURFACE_Z_M
+    if shape in (Shape.TABLE, Shape.DESK, Shape.WORKBENCH, Shape.COUNTER, Shape.ISLAND, Shape.CONSOLE, Shape.SHELF,
+                 Shape.SHOE_RACK, Shape.WASHER, Shape.DRYER):
+        if top_ok:
+            out.append(surface(0.0, d, -w / 2, w / 2, h))
+    elif shape in (Shape.DRAWERS, Shape.CABINET):
+        if top_ok:
+            out.append(surface(0.0, d - 0.02, -w / 2, w / 2, h))
+    elif shape is Shape.OTTOMAN:
+        out.append(surface(0.02, d - 0.02, -w / 2 + 0.02, w / 2 - 0.02, h))
+    elif shape is Shape.STOVE:
+        out.append(surface(0.0, d, -w / 2, w / 2, h + 0.008))
+    elif shape is Shape.SINK:
+        edge = 0.34 * w + 0.01
+        if w / 2 - edge >= 0.06:
+            out.append(surface(0.0, d, edge, w / 2, h))
+            out.append(surface(0.0, d, -w / 2, -edge, h))
+    elif shape is Shape.BED:
+        out.append(surface(0.42 * d, d - 0.01, -w / 2 + 0.01, w / 2 - 0.01, 0.53))
+    elif shape is Shape.SOFA:
+        arm = min(0.18, 0.15 * w)
+        out.append(surface(0.22, d - 0.02, -w / 2 + arm, w / 2 - arm, 0.47))
+    elif shape is Shape.BOOKSHELF:
+        if top_ok:
+            out.append(surface(0.0, d, -w / 2, w / 2, h))
+        for k, (z0, y_lo, y_hi, clear) in enumerate(_bookshelf_free_spans(d, w, h)):
+            if y_hi - y_lo >= 0.06:
+                out.append(surface(0.01 if k else 0.0, d, y_lo, y_hi, z0, clear, True))
+    elif shape is Shape.OPEN_SHELVES:
+        if top_ok:
+            out.append(surface(0.0, d, -w / 2, w / 2, h))
+        n, pitch = open_shelf_levels(h)
+        t = _SHELF_BOARD_M
+        for k in range(n):
+            out.append(surface(0.01, d, -w / 2 + t, w / 2 - t, _SHELF_PLINTH_M + k * pitch, pitch - t, True))
+    return tuple(out)
+
+
+def build_ajar_door(size_m: tuple[float, float, float], colour: str, opening_deg: float = 45.0,
+                    steps: int = 8) -> tuple[PartBox, ...]:
+    """The boxes of a door standing ajar: its panel turned ``opening_deg`` out of the wall plane.
+
+    A panel at an angle is not an axis-aligned box, so it is a staircase of ``steps`` boxes along
+    the diagonal, from the hinge (local ``y = -width/2`` at the front face, as for ``"open"``)
+    towards the room (+x); 90° would be the fully open door of :func:`build_parts`.
+
+    Args:
+        size_m: the door's nominal ``(depth, width, height)`` (metres).
+        colour: a key of :data:`COLOURS`.
+        opening_deg: angle between the panel and the closed position, in ``(0, 90)``.
+        steps: boxes of the staircase.
+
+    Raises:
+        ConfigError: an unknown colour, an angle outside ``(0, 90)`` or fewer than 2 steps.
+    """
+    if not 0.0 < opening_deg < 90.0 or steps < 2:
+        raise ConfigError(f"an ajar door needs 0 < opening_deg < 90 and steps >= 2, got {opening_deg}, {steps}")
+    d, w, h = size_m
+    c = get_colour_rgb(colour)
+    p = _Parts(d)
+    sx, sy = math.sin(math.radians(opening_deg)) * w / steps, math.cos(math.radians(opening_deg)) * w / steps
+    for i in range(steps):
+        x0, y0 = d + i * sx, -w / 2 + i * sy
+        p.add(x0, x0 + sx, y0, y0 + sy + d, 0.01, h, c)
+    x_end, y_end = d + (steps - 1) * sx, -w / 2 + (steps - 1) * sy
+    p.add(x_end, x_end + sx, y_end + sy + d, y_end + sy + d + 0.02, 0.98, 1.02, _METAL)
+    return tuple(p.boxes)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1168,6 +1581,15 @@ CONFUSION_GROUPS: tuple[tuple[str, ...], ...] = (
     ("coat rack", "lamp"),
     ("door", "wardrobe"),
     ("plant", "vase"),
+    # Among the long tail only, so that no default category's ``similar`` changes.
+    ("toilet paper", "paper towel"),
+    ("shampoo", "spray bottle"),
+    ("shoe box", "storage basket", "tissue box"),
+    ("notebook", "magazine"),
+    ("coffee maker", "blender"),
+    ("pen holder", "toothbrush"),
+    ("stuffed toy", "figurine"),
+    ("jar", "salt shaker"),
 )
 
 
@@ -1315,33 +1737,44 @@ _RAW_CATEGORIES: tuple[CategorySpec, ...] = (
     # On supports.
     _c("table lamp", Shape.LAMP, _SU, ((0.2, 0.35), (0.2, 0.35), (0.35, 0.6)), _BRIGHT,
        (("bedroom", 1.0), ("living room", 0.5), ("office", 0.5)),
-       supports=("nightstand", "desk", "side table", "dresser"), state=_ON_OFF, max_per_room=2),
+       supports=("nightstand", "desk", "side table", "dresser"), state=_ON_OFF, max_per_room=2,
+       dense_supports=("console table", "shelving unit")),
     _c("cup", Shape.CUP, _SU, ((0.07, 0.09), (0.07, 0.09), (0.08, 0.11)), _BRIGHT,
        (("kitchen", 1.0), ("dining room", 0.8), ("living room", 0.5), ("office", 0.4), ("bedroom", 0.2)),
-       supports=_SMALL_SUPPORTS, max_per_room=6),
+       supports=_SMALL_SUPPORTS, max_per_room=6,
+       dense_supports=("shelving unit", "kitchen island", "console table", "tv stand", "dresser", "sink"),
+       dense_max_per_room=10),
     _c("mug", Shape.MUG, _SU, ((0.1, 0.12), (0.08, 0.09), (0.09, 0.11)), _BRIGHT,
        (("kitchen", 1.0), ("dining room", 0.5), ("living room", 0.4), ("office", 0.6), ("bedroom", 0.2)),
-       supports=_SMALL_SUPPORTS, max_per_room=6),
+       supports=_SMALL_SUPPORTS, max_per_room=6,
+       dense_supports=("shelving unit", "kitchen island", "tv stand", "dresser"), dense_max_per_room=10),
     _c("bowl", Shape.BOWL, _SU, ((0.14, 0.22), (0.14, 0.22), (0.06, 0.1)), _BRIGHT,
        (("kitchen", 1.0), ("dining room", 0.8), ("living room", 0.2)),
-       supports=("dining table", "coffee table", "counter", "shelf", "side table"), max_per_room=4),
+       supports=("dining table", "coffee table", "counter", "shelf", "side table"), max_per_room=4,
+       dense_supports=("kitchen island", "shelving unit", "console table", "cabinet"), dense_max_per_room=8),
     _c("plate", Shape.SLAB, _SU, ((0.2, 0.27), (0.2, 0.27), (0.015, 0.025)), ("white", "blue", "beige", "grey",
        "green", "red", "black"), (("dining room", 1.0), ("kitchen", 0.8)),
-       supports=("dining table", "counter", "coffee table"), max_per_room=8),
+       supports=("dining table", "counter", "coffee table"), max_per_room=8,
+       dense_supports=("kitchen island", "shelving unit", "cabinet"), dense_max_per_room=12),
     _c("vase", Shape.VASE, _SU, ((0.1, 0.18), (0.1, 0.18), (0.2, 0.4)), _BRIGHT,
        (("living room", 1.0), ("dining room", 0.6), ("bedroom", 0.3), ("hallway", 0.3)),
        supports=("dining table", "coffee table", "side table", "shelf", "dresser", "cabinet", "bookshelf",
-                 "tv stand"), max_per_room=3),
+                 "tv stand"), max_per_room=3,
+       dense_supports=("shelving unit", "console table", "kitchen island", "nightstand", "desk"), dense_max_per_room=5),
     _c("book", Shape.BOOK, _SU, ((0.15, 0.2), (0.2, 0.28), (0.02, 0.05)), _BRIGHT,
        (("living room", 0.8), ("bedroom", 0.8), ("office", 1.0)),
        supports=("desk", "nightstand", "coffee table", "shelf", "bookshelf", "side table", "dining table"),
-       max_per_room=6),
+       max_per_room=6,
+       dense_supports=("shelving unit", "dresser", "console table", "tv stand", "cabinet", "bed", "sofa", "ottoman"),
+       dense_max_per_room=20,
+       dense_room_weights=(("hallway", 0.2), ("dining room", 0.2), ("kitchen", 0.1))),
     _c("laptop", Shape.LAPTOP, _SU, ((0.22, 0.26), (0.3, 0.36), (0.018, 0.025)), ("grey", "black", "white",
        "blue", "pink"), (("office", 1.0), ("living room", 0.4), ("bedroom", 0.3)),
-       supports=("desk", "coffee table", "dining table"), state=_LID, max_per_room=2),
+       supports=("desk", "coffee table", "dining table"), state=_LID, max_per_room=2,
+       dense_supports=("side table", "kitchen island", "bed", "sofa")),
     _c("remote", Shape.REMOTE, _SU, ((0.16, 0.2), (0.04, 0.06), (0.015, 0.025)), ("black", "grey", "white"),
        (("living room", 1.0), ("bedroom", 0.3)), supports=("coffee table", "side table", "tv stand", "nightstand"),
-       max_per_room=2),
+       max_per_room=2, dense_supports=("sofa", "ottoman", "console table", "shelving unit"), dense_max_per_room=3),
     _c("monitor", Shape.SCREEN, _SU, ((0.18, 0.22), (0.5, 0.7), (0.4, 0.55)), ("black", "grey", "white"),
        (("office", 0.6), ("bedroom", 0.1)), supports=("desk",), state=_ON_OFF, max_per_room=3),
     _c("keyboard", Shape.KEYBOARD, _SU, ((0.13, 0.16), (0.4, 0.46), (0.02, 0.03)), ("black", "grey", "white"),
@@ -1351,36 +1784,168 @@ _RAW_CATEGORIES: tuple[CategorySpec, ...] = (
     _c("printer", Shape.PRINTER, _SU, ((0.35, 0.42), (0.4, 0.5), (0.15, 0.25)), ("white", "black", "grey"),
        (("office", 0.6),), supports=("desk", "cabinet", "filing cabinet"), max_per_room=1),
     _c("microwave", Shape.MICROWAVE, _SU, ((0.35, 0.4), (0.45, 0.55), (0.26, 0.32)), _APPLIANCES + ("red",),
-       (("kitchen", 0.5),), supports=("counter", "cabinet"), state=_OPEN_CLOSED_SWING, max_per_room=1),
+       (("kitchen", 0.5),), supports=("counter", "cabinet"), state=_OPEN_CLOSED_SWING, max_per_room=1,
+       dense_supports=("kitchen island",)),
     _c("kettle", Shape.KETTLE, _SU, ((0.18, 0.24), (0.14, 0.18), (0.2, 0.26)), _APPLIANCES + ("red", "blue",
-       "green"), (("kitchen", 0.8),), supports=("counter", "stove", "dining table"), max_per_room=1),
+       "green"), (("kitchen", 0.8),), supports=("counter", "stove", "dining table"), max_per_room=1,
+       dense_supports=("kitchen island",)),
     _c("toaster", Shape.TOASTER, _SU, ((0.18, 0.22), (0.25, 0.3), (0.18, 0.22)), _APPLIANCES + ("red",),
-       (("kitchen", 0.8),), supports=("counter",), max_per_room=1),
+       (("kitchen", 0.8),), supports=("counter",), max_per_room=1, dense_supports=("kitchen island",)),
     _c("bottle", Shape.BOTTLE, _SU, ((0.06, 0.09), (0.06, 0.09), (0.2, 0.32)),
        ("green", "brown", "white", "blue", "red", "yellow", "grey"),
        (("kitchen", 0.8), ("dining room", 0.5), ("living room", 0.3), ("office", 0.1)),
-       supports=_SMALL_SUPPORTS, max_per_room=4),
+       supports=_SMALL_SUPPORTS, max_per_room=4,
+       dense_supports=("shelving unit", "kitchen island", "tv stand", "cabinet", "console table"),
+       dense_max_per_room=10),
     _c("cooking pot", Shape.POT, _SU, ((0.22, 0.3), (0.3, 0.4), (0.15, 0.22)), ("grey", "black", "red",
-       "blue"), (("kitchen", 0.7),), supports=("stove", "counter"), max_per_room=2),
+       "blue"), (("kitchen", 0.7),), supports=("stove", "counter"), max_per_room=2,
+       dense_supports=("kitchen island", "shelving unit")),
     _c("cutting board", Shape.SLAB, _SU, ((0.25, 0.3), (0.35, 0.45), (0.015, 0.025)), ("brown", "beige",
-       "white", "green"), (("kitchen", 0.5),), supports=("counter",), max_per_room=1),
+       "white", "green"), (("kitchen", 0.5),), supports=("counter",), max_per_room=1,
+       dense_supports=("kitchen island",)),
     _c("candle", Shape.CANDLE, _SU, ((0.06, 0.09), (0.06, 0.09), (0.12, 0.25)),
        ("white", "red", "beige", "yellow", "purple", "pink"),
        (("living room", 0.5), ("dining room", 0.5), ("bedroom", 0.3), ("bathroom", 0.2)),
        supports=("dining table", "coffee table", "side table", "shelf", "dresser", "nightstand", "bookshelf",
-                 "cabinet"), state=_ON_OFF, max_per_room=3),
+                 "cabinet"), state=_ON_OFF, max_per_room=3,
+       dense_supports=("shelving unit", "console table", "tv stand", "sink"), dense_max_per_room=5,
+       dense_room_weights=(("hallway", 0.2),)),
     _c("alarm clock", Shape.CLOCK, _SU, ((0.06, 0.08), (0.1, 0.14), (0.08, 0.12)), ("black", "white", "red",
        "blue"), (("bedroom", 1.0), ("office", 0.1)), supports=("nightstand", "desk", "dresser", "shelf"),
-       max_per_room=1),
+       max_per_room=1, dense_supports=("shelving unit",)),
     _c("toolbox", Shape.TOOLBOX, _SU, ((0.2, 0.25), (0.4, 0.5), (0.2, 0.26)), ("red", "blue", "black",
-       "yellow", "orange"), (("garage", 1.0),), supports=("workbench", "shelf"), max_per_room=2),
+       "yellow", "orange"), (("garage", 1.0),), supports=("workbench", "shelf"), max_per_room=2,
+       dense_supports=("shelving unit",)),
     _c("soap dispenser", Shape.DISPENSER, _SU, ((0.07, 0.09), (0.07, 0.09), (0.15, 0.2)),
        ("white", "pink", "blue", "green", "yellow", "purple"),
        (("bathroom", 1.0), ("kitchen", 0.3), ("laundry room", 0.2)), supports=("cabinet", "shelf", "counter"),
-       max_per_room=2),
+       max_per_room=2, dense_supports=("sink", "shelving unit", "kitchen island")),
     _c("detergent", Shape.JUG, _SU, ((0.12, 0.16), (0.18, 0.25), (0.25, 0.32)), ("orange", "blue", "white",
        "green", "red"), (("laundry room", 1.0),), supports=("washing machine", "dryer", "shelf", "cabinet"),
-       max_per_room=2),
+       max_per_room=2, dense_supports=("shelving unit",)),
+    # The long tail of dense houses (HouseConfig.long_tail): no room_weights, so the default
+    # generator never draws them. Furniture first.
+    _c("shelving unit", Shape.OPEN_SHELVES, _FW, ((0.3, 0.42), (0.7, 1.4), (1.2, 1.9)), _WOODS + ("blue", "green"),
+       (), max_per_room=2,
+       dense_room_weights=(("living room", 0.8), ("office", 0.8), ("garage", 0.8), ("closet", 0.8),
+                           ("laundry room", 0.6), ("bedroom", 0.4), ("dining room", 0.4), ("kitchen", 0.3),
+                           ("hallway", 0.2), ("bathroom", 0.2))),
+    _c("kitchen island", Shape.ISLAND, _FF, ((0.8, 1.0), (1.2, 2.0), (0.88, 0.92)),
+       ("white", "grey", "brown", "beige", "blue", "green", "black"), (), max_per_room=1,
+       dense_room_weights=(("kitchen", 0.05),)),
+    _c("console table", Shape.TABLE, _FW, ((0.3, 0.4), (0.8, 1.4), (0.72, 0.85)), _WOODS, (), max_per_room=1,
+       dense_room_weights=(("hallway", 1.0), ("living room", 0.4), ("dining room", 0.3), ("bedroom", 0.1))),
+    _c("ottoman", Shape.OTTOMAN, _FF, ((0.4, 0.6), (0.4, 0.8), (0.38, 0.45)), _FABRICS, (), max_per_room=1,
+       dense_room_weights=(("living room", 0.4), ("bedroom", 0.2))),
+    # Small things on and in furniture.
+    _c("picture frame", Shape.FRAME, _SU, ((0.06, 0.1), (0.12, 0.25), (0.15, 0.3)), _WOODS + ("red", "blue", "green"),
+       (), supports=("dresser", "nightstand", "desk", "shelf", "bookshelf", "shelving unit", "tv stand",
+                     "console table", "side table", "cabinet"), max_per_room=4,
+       dense_room_weights=(("living room", 1.0), ("bedroom", 1.0), ("hallway", 0.6), ("office", 0.5),
+                           ("dining room", 0.3))),
+    _c("potted plant", Shape.PLANT, _SU, ((0.12, 0.25), (0.12, 0.25), (0.2, 0.45)),
+       ("white", "grey", "brown", "orange", "black", "blue", "red"), (),
+       supports=("dining table", "coffee table", "side table", "console table", "desk", "counter", "shelf",
+                 "shelving unit", "bookshelf", "dresser", "cabinet", "kitchen island", "tv stand", "nightstand"),
+       max_per_room=4,
+       dense_room_weights=(("living room", 0.8), ("kitchen", 0.5), ("office", 0.5), ("bedroom", 0.4),
+                           ("bathroom", 0.4), ("dining room", 0.4), ("hallway", 0.4))),
+    _c("tissue box", Shape.TISSUE_BOX, _SU, ((0.12, 0.14), (0.22, 0.26), (0.08, 0.12)),
+       ("white", "blue", "pink", "green", "yellow", "beige"), (),
+       supports=("nightstand", "side table", "coffee table", "cabinet", "shelf", "desk", "dresser", "sink",
+                 "shelving unit"), max_per_room=2,
+       dense_room_weights=(("bathroom", 0.6), ("bedroom", 0.5), ("living room", 0.4), ("office", 0.3))),
+    _c("phone", Shape.PHONE, _SU, ((0.07, 0.08), (0.14, 0.16), (0.008, 0.01)),
+       ("black", "white", "grey", "blue", "pink", "red"), (),
+       supports=("nightstand", "side table", "coffee table", "desk", "dining table", "counter", "kitchen island",
+                 "sofa", "bed", "dresser", "console table"), state=_ON_OFF, max_per_room=2,
+       dense_room_weights=(("bedroom", 0.8), ("living room", 0.6), ("office", 0.6), ("kitchen", 0.3),
+                           ("dining room", 0.2))),
+    _c("desk lamp", Shape.DESK_LAMP, _SU, ((0.15, 0.22), (0.12, 0.18), (0.3, 0.45)), _BRIGHT, (),
+       supports=("desk", "nightstand", "side table", "dresser", "shelving unit", "console table"), state=_ON_OFF,
+       max_per_room=2, dense_room_weights=(("office", 1.0), ("bedroom", 0.6), ("living room", 0.2))),
+    _c("coffee maker", Shape.COFFEE_MAKER, _SU, ((0.2, 0.26), (0.16, 0.22), (0.3, 0.38)), _APPLIANCES + ("red",),
+       (), supports=("counter", "kitchen island"), state=_ON_OFF, max_per_room=1,
+       dense_room_weights=(("kitchen", 0.7),)),
+    _c("router", Shape.ROUTER, _SU, ((0.12, 0.16), (0.18, 0.24), (0.03, 0.045)), ("black", "white", "grey"), (),
+       supports=("tv stand", "shelf", "desk", "shelving unit", "console table", "side table", "cabinet",
+                 "bookshelf"), state=_ON_OFF, max_per_room=1,
+       dense_room_weights=(("living room", 0.4), ("office", 0.6), ("hallway", 0.2))),
+    _c("toothbrush", Shape.TOOTHBRUSH, _SU, ((0.06, 0.08), (0.06, 0.08), (0.16, 0.2)),
+       ("red", "blue", "green", "yellow", "pink", "purple", "orange"), (),
+       supports=("sink", "shelf", "cabinet", "shelving unit"), max_per_room=2,
+       dense_room_weights=(("bathroom", 1.0),)),
+    _c("jar", Shape.JAR, _SU, ((0.08, 0.12), (0.08, 0.12), (0.1, 0.2)),
+       ("red", "white", "black", "green", "blue", "yellow", "grey"), (),
+       supports=("counter", "shelf", "kitchen island", "shelving unit", "dining table", "cabinet"), max_per_room=6,
+       dense_room_weights=(("kitchen", 1.0), ("dining room", 0.2), ("laundry room", 0.1))),
+    _c("shampoo", Shape.BOTTLE, _SU, ((0.05, 0.07), (0.07, 0.1), (0.18, 0.25)),
+       ("white", "blue", "green", "yellow", "pink", "purple", "orange"), (),
+       supports=("shelf", "cabinet", "sink", "shelving unit"), max_per_room=3,
+       dense_room_weights=(("bathroom", 0.9),)),
+    _c("toilet paper", Shape.ROLL, _SU, ((0.1, 0.12), (0.1, 0.12), (0.1, 0.11)), ("white", "beige", "pink"), (),
+       supports=("shelf", "cabinet", "shelving unit", "sink"), max_per_room=4,
+       dense_room_weights=(("bathroom", 0.6), ("closet", 0.1))),
+    _c("paper towel", Shape.ROLL, _SU, ((0.12, 0.14), (0.12, 0.14), (0.26, 0.3)), ("white", "beige"), (),
+       supports=("counter", "kitchen island"), max_per_room=1, dense_room_weights=(("kitchen", 0.6),)),
+    _c("headphones", Shape.HEADPHONES, _SU, ((0.08, 0.1), (0.16, 0.2), (0.16, 0.2)),
+       ("black", "white", "grey", "red", "blue"), (),
+       supports=("desk", "nightstand", "side table", "shelving unit", "dresser", "coffee table"), max_per_room=1,
+       dense_room_weights=(("office", 0.5), ("bedroom", 0.4), ("living room", 0.2))),
+    _c("notebook", Shape.SLAB, _SU, ((0.18, 0.22), (0.14, 0.17), (0.008, 0.015)), _BRIGHT, (),
+       supports=("desk", "nightstand", "coffee table", "side table", "dining table", "shelving unit", "bed",
+                 "kitchen island"), max_per_room=4,
+       dense_room_weights=(("office", 0.8), ("bedroom", 0.4), ("living room", 0.2), ("kitchen", 0.1))),
+    _c("magazine", Shape.SLAB, _SU, ((0.2, 0.23), (0.27, 0.3), (0.004, 0.008)), _BRIGHT, (),
+       supports=("coffee table", "side table", "ottoman", "sofa", "console table", "nightstand", "bed",
+                 "shelving unit"), max_per_room=4,
+       dense_room_weights=(("living room", 0.6), ("bedroom", 0.2), ("hallway", 0.1))),
+    _c("pen holder", Shape.PEN_HOLDER, _SU, ((0.07, 0.09), (0.07, 0.09), (0.1, 0.16)),
+       ("red", "blue", "green", "black", "yellow", "orange", "purple"), (),
+       supports=("desk", "shelving unit", "shelf"), max_per_room=2,
+       dense_room_weights=(("office", 0.8), ("bedroom", 0.2))),
+    _c("storage basket", Shape.BASKET, _SU, ((0.25, 0.35), (0.3, 0.4), (0.15, 0.25)),
+       ("white", "brown", "beige", "grey", "blue", "green"), (),
+       supports=("shelving unit", "shelf", "bookshelf", "cabinet", "dresser", "washing machine", "dryer"),
+       max_per_room=4,
+       dense_room_weights=(("closet", 1.0), ("laundry room", 0.6), ("bathroom", 0.4), ("bedroom", 0.4),
+                           ("living room", 0.3), ("garage", 0.2))),
+    _c("shoe box", Shape.CARTON, _SU, ((0.18, 0.22), (0.3, 0.36), (0.11, 0.14)), ("white", "brown", "black",
+       "orange", "blue", "red"), (), supports=("shelving unit", "shelf", "shoe rack", "dresser"), max_per_room=6,
+       dense_room_weights=(("closet", 1.0), ("bedroom", 0.3), ("hallway", 0.2))),
+    _c("folded clothes", Shape.CLOTHES, _SU, ((0.25, 0.32), (0.28, 0.36), (0.06, 0.15)), _FABRICS, (),
+       supports=("shelving unit", "shelf", "bed", "dresser", "washing machine", "dryer"), max_per_room=6,
+       dense_room_weights=(("closet", 1.0), ("laundry room", 0.8), ("bedroom", 0.6))),
+    _c("stuffed toy", Shape.TOY, _SU, ((0.15, 0.25), (0.15, 0.25), (0.2, 0.35)),
+       ("brown", "beige", "white", "pink", "blue", "yellow", "grey"), (),
+       supports=("bed", "shelving unit", "shelf", "dresser", "nightstand", "sofa", "bookshelf"), max_per_room=3,
+       dense_room_weights=(("bedroom", 0.5), ("living room", 0.2))),
+    _c("figurine", Shape.FIGURINE, _SU, ((0.06, 0.12), (0.06, 0.12), (0.1, 0.25)), _BRIGHT + ("brown", "beige"), (),
+       supports=("shelving unit", "shelf", "bookshelf", "tv stand", "console table", "dresser", "side table",
+                 "cabinet", "desk"), max_per_room=4,
+       dense_room_weights=(("living room", 0.6), ("bedroom", 0.3), ("hallway", 0.3), ("dining room", 0.3),
+                           ("office", 0.2))),
+    _c("knife block", Shape.KNIFE_BLOCK, _SU, ((0.1, 0.14), (0.12, 0.16), (0.2, 0.26)), ("brown", "black", "beige",
+       "white"), (), supports=("counter", "kitchen island"), max_per_room=1, dense_room_weights=(("kitchen", 0.6),)),
+    _c("dish rack", Shape.DISH_RACK, _SU, ((0.3, 0.36), (0.4, 0.48), (0.12, 0.18)), ("grey", "white", "black",
+       "blue", "green"), (), supports=("counter", "kitchen island"), max_per_room=1,
+       dense_room_weights=(("kitchen", 0.5),)),
+    _c("blender", Shape.BLENDER, _SU, ((0.15, 0.2), (0.15, 0.2), (0.35, 0.42)), _APPLIANCES + ("red",), (),
+       supports=("counter", "kitchen island"), max_per_room=1, dense_room_weights=(("kitchen", 0.4),)),
+    _c("salt shaker", Shape.BOTTLE, _SU, ((0.04, 0.05), (0.04, 0.05), (0.08, 0.1)), ("white", "grey", "black"), (),
+       supports=("dining table", "counter", "kitchen island", "shelf", "shelving unit"), max_per_room=2,
+       dense_room_weights=(("dining room", 0.8), ("kitchen", 0.5))),
+    _c("paint can", Shape.CAN, _SU, ((0.16, 0.2), (0.16, 0.2), (0.18, 0.22)), _BRIGHT, (),
+       supports=("workbench", "shelf", "shelving unit"), max_per_room=6, dense_room_weights=(("garage", 1.0),)),
+    _c("spray bottle", Shape.DISPENSER, _SU, ((0.06, 0.08), (0.09, 0.11), (0.24, 0.3)),
+       ("blue", "green", "yellow", "white", "orange", "red"), (),
+       supports=("shelf", "shelving unit", "workbench", "counter", "washing machine", "dryer", "cabinet"),
+       max_per_room=3,
+       dense_room_weights=(("garage", 0.6), ("laundry room", 0.6), ("kitchen", 0.2), ("bathroom", 0.2))),
+    _c("hairbrush", Shape.HAIRBRUSH, _SU, ((0.22, 0.25), (0.06, 0.08), (0.03, 0.04)),
+       ("black", "pink", "brown", "purple", "blue", "white"), (),
+       supports=("sink", "shelf", "cabinet", "dresser", "nightstand"), max_per_room=1,
+       dense_room_weights=(("bathroom", 0.4), ("bedroom", 0.4))),
 )
 
 
@@ -1496,6 +2061,41 @@ ROOM_TYPES: tuple[RoomTypeSpec, ...] = (
     ),
 )
 _ROOMS_BY_NAME: Mapping[str, RoomTypeSpec] = MappingProxyType({r.name: r for r in ROOM_TYPES})
+
+#: Furniture dense houses (:attr:`~obsgraph.envs.embedded.house.HouseConfig.long_tail`) add to a
+#: room after its type's :attr:`RoomTypeSpec.anchors`: the shelving, side and console tables that
+#: real homes fill with small things.
+DENSE_ANCHORS: Mapping[str, tuple[AnchorSpec, ...]] = MappingProxyType(
+    {
+        "living room": (_A(("shelving unit",), probability=0.8),
+                        _A(("side table",), _R.BESIDE, "sofa", probability=0.7, gap_m=(0.03, 0.1)),
+                        _A(("bookshelf",), probability=0.5), _A(("console table",), probability=0.4),
+                        _A(("plant",), probability=0.6), _A(("ottoman",), probability=0.3)),
+        "kitchen": (_A(("counter",), count=(1, 2), probability=0.7), _A(("shelving unit",), probability=0.4),
+                    _A(("shelf",), probability=0.6)),
+        "bedroom": (_A(("desk",), probability=0.4),
+                    _A(("chair",), _R.IN_FRONT_OF, "desk", probability=0.8, gap_m=(0.0, 0.1)),
+                    _A(("shelving unit", "bookshelf"), probability=0.6), _A(("dresser",), probability=0.5),
+                    _A(("shelf",), probability=0.4)),
+        "bathroom": (_A(("cabinet",), probability=0.7), _A(("shelf",), count=(1, 2)),
+                     _A(("shelving unit",), probability=0.3)),
+        "dining room": (_A(("cabinet",), probability=0.6), _A(("shelving unit",), probability=0.5),
+                        _A(("console table",), probability=0.3)),
+        "office": (_A(("shelving unit",), probability=0.7), _A(("side table",), probability=0.4),
+                   _A(("shelf",), probability=0.6)),
+        "hallway": (_A(("console table",), probability=0.8), _A(("shelving unit",), probability=0.3),
+                    _A(("bench",), probability=0.4)),
+        "laundry room": (_A(("shelving unit",), probability=0.8), _A(("shelf",), probability=0.6),
+                         _A(("cabinet",), probability=0.5)),
+        "garage": (_A(("shelving unit",), count=(1, 2)), _A(("cabinet",), probability=0.5)),
+        "closet": (_A(("shelving unit",), count=(1, 2)),),
+    }
+)
+
+
+def dense_anchors(room_type: str) -> tuple[AnchorSpec, ...]:
+    """The extra anchors of ``room_type`` in a dense house (:data:`DENSE_ANCHORS`; empty when none)."""
+    return DENSE_ANCHORS.get(room_type, ())
 
 
 def has_room_type(name: str) -> bool:
