@@ -1488,9 +1488,9 @@ def support_surfaces(category: CategorySpec, size_m: tuple[float, float, float])
     elif shape is Shape.BOOKSHELF:
         if top_ok:
             out.append(surface(0.0, d, -w / 2, w / 2, h))
-        for k, (z0, y_lo, y_hi, clear) in enumerate(_bookshelf_free_spans(d, w, h)):
+        for z0, y_lo, y_hi, clear in _bookshelf_free_spans(d, w, h):
             if y_hi - y_lo >= 0.06:
-                out.append(surface(0.01 if k else 0.0, d, y_lo, y_hi, z0, clear, True))
+                out.append(surface(0.01, d, y_lo, y_hi, z0, clear, True))  # in front of the back panel
     elif shape is Shape.OPEN_SHELVES:
         if top_ok:
             out.append(surface(0.0, d, -w / 2, w / 2, h))
@@ -2077,18 +2077,20 @@ DENSE_ANCHORS: Mapping[str, tuple[AnchorSpec, ...]] = MappingProxyType(
                     _A(("chair",), _R.IN_FRONT_OF, "desk", probability=0.8, gap_m=(0.0, 0.1)),
                     _A(("shelving unit", "bookshelf"), probability=0.6), _A(("dresser",), probability=0.5),
                     _A(("shelf",), probability=0.4)),
-        "bathroom": (_A(("cabinet",), probability=0.7), _A(("shelf",), count=(1, 2)),
-                     _A(("shelving unit",), probability=0.3)),
+        "bathroom": (_A(("cabinet",), probability=0.8), _A(("shelf",), count=(1, 3)),
+                     _A(("shelving unit",), probability=0.4), _A(("towel",), probability=0.6),
+                     _A(("laundry basket",), probability=0.3)),
         "dining room": (_A(("cabinet",), probability=0.6), _A(("shelving unit",), probability=0.5),
                         _A(("console table",), probability=0.3)),
         "office": (_A(("shelving unit",), probability=0.7), _A(("side table",), probability=0.4),
                    _A(("shelf",), probability=0.6)),
-        "hallway": (_A(("console table",), probability=0.8), _A(("shelving unit",), probability=0.3),
-                    _A(("bench",), probability=0.4)),
-        "laundry room": (_A(("shelving unit",), probability=0.8), _A(("shelf",), probability=0.6),
-                         _A(("cabinet",), probability=0.5)),
+        "hallway": (_A(("console table",), probability=0.8), _A(("shelving unit",), probability=0.4),
+                    _A(("bench",), probability=0.4), _A(("shoe rack",), probability=0.5),
+                    _A(("shelf",), count=(0, 2)), _A(("picture",), count=(1, 2))),
+        "laundry room": (_A(("shelving unit",), probability=0.8), _A(("shelf",), count=(1, 2)),
+                         _A(("cabinet",), probability=0.6)),
         "garage": (_A(("shelving unit",), count=(1, 2)), _A(("cabinet",), probability=0.5)),
-        "closet": (_A(("shelving unit",), count=(1, 2)),),
+        "closet": (_A(("shelving unit",), count=(1, 2)), _A(("shelf",), count=(1, 2))),
     }
 )
 
