@@ -95,10 +95,10 @@ def draw_house_top_down(
                        outline=outline if right - left >= 4 and bottom - top >= 4 else None)
 
     for room in house.rooms:
-        (rx0, ry0), (rx1, ry1) = room.min_xy, room.max_xy
-        left, top = px(rx0, ry1)
-        right, bottom = px(rx1, ry0)
-        draw.rectangle([left, top, right, bottom], fill=ROOM_TYPE_COLOURS.get(room.room_type, _UNKNOWN_ROOM))
+        for rx0, ry0, rx1, ry1 in room.pieces_xy:  # one rectangle, two for an L-shaped room
+            left, top = px(rx0, ry1)
+            right, bottom = px(rx1, ry0)
+            draw.rectangle([left, top, right, bottom], fill=ROOM_TYPE_COLOURS.get(room.room_type, _UNKNOWN_ROOM))
 
     windows = {o.instance_id for o in house.objects if o.category == "window"}
     parts = [p for o in house.objects if o.instance_id not in windows for p in o.parts]

@@ -227,7 +227,7 @@ class EmbeddedEnv:
         """A deterministic start: the navigable cell nearest the centre of the first room,
         facing the middle of the house."""
         room = self.house.rooms[0]
-        centre = np.asarray(room.polygon_xy, dtype=np.float64).mean(axis=0)
+        centre = np.asarray(room.interior_point_xy, dtype=np.float64)
         xy = self.nav.snap_to_largest_component(centre)
         xmin, ymin, xmax, ymax = self.house.bounds_xy
         towards = np.array([(xmin + xmax) / 2.0, (ymin + ymax) / 2.0]) - xy

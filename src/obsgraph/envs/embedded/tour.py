@@ -60,7 +60,7 @@ def plan_room_order(env: EmbeddedEnv) -> list[tuple[int, np.ndarray]]:
     """
     targets = {}
     for room in env.house.rooms:
-        centre = np.asarray(room.polygon_xy, dtype=np.float64).mean(axis=0)
+        centre = np.asarray(room.interior_point_xy, dtype=np.float64)
         targets[room.index] = env.nav.snap_to_largest_component(centre)
     order = []
     current = env.position_xy
