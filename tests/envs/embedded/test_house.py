@@ -565,3 +565,291 @@ def test_default_houses_are_pinned(seed: int) -> None:
     geometry = json.dumps(document, sort_keys=True)
     assert (hashlib.sha256(truth.encode()).hexdigest(), hashlib.sha256(geometry.encode()).hexdigest()) \
         == _PINNED_DEFAULT_HOUSES[seed]
+
+
+# The dense preset (HouseConfig.hm3d) ------------------------------------------------------------
+
+DENSE_SEEDS = (3000, 3001, 3002)
+
+
+@lru_cache(maxsize=None)
+def dense(seed: int) -> House:
+    return generate_house(seed, HouseConfig.hm3d())
+
+
+def _support_top_parts(o: ObjectSpec, support: ObjectSpec) -> list[SceneBox]:
+    """The support's parts whose top lies within 1 cm of the bottom of ``o``."""
+    return [p for p in support.parts if abs(p.max_corner[2] - o.bbox_min[2]) <= 0.01]
+
+
+def test_the_hm3d_preset_switches_on_only_new_fields() -> None:
+    default, hm3d = HouseConfig(), HouseConfig.hm3d()
+    assert not default.is_dense and hm3d.is_dense
+    assert HouseConfig.preset("default") == default and HouseConfig.preset("hm3d") == hm3d
+    assert hm3d.n_rooms_range == (8, 20) and hm3d.open_plan and hm3d.long_tail and hm3d.clutter_per_m2 > 0
+    with pytest.raises(ConfigError):
+        HouseConfig.preset("palace")
+    for bad in ({"clutter_per_m2": 5.0}, {"l_shape_probability": 1.5}, {"long_tail": True, "clutter_per_m2": 99.0},
+                {"half_open_door_probability": -0.1}):
+        with pytest.raises(ConfigError):
+            HouseConfig(**bad)  # type: ignore[arg-type]
+    # A default house's document leaves the dense fields out (byte-identical to the first generator's).
+    assert "open_plan" not in house(0).to_json_dict()["config"]
+    assert dense(DENSE_SEEDS[0]).to_json_dict()["config"]["open_plan"] is True
+
+
+def test_long_tail_categories_stay_out_of_default_houses_and_their_questions() -> None:
+    long_tail = [c for c in CATEGORIES if c.is_long_tail]
+    assert len(long_tail) >= 25
+    for c in long_tail:
+        assert all(c.weight_in(r.name) == 0 for r in ROOM_TYPES), c.name  # what the default generator reads
+        assert any(c.weight_in(r.name, dense=True) > 0 for r in ROOM_TYPES), c.name
+    names = {c.name for c in long_tail}
+    for seed in SEEDS[:4]:
+        assert not {o.category for o in house(seed).objects} & names
+    for c in CATEGORIES:  # no default category's confusions changed
+        if not c.is_long_tail:
+            assert not set(c.similar) & names, c.name
+
+
+def test_dense_houses_meet_the_ranges() -> None:
+    per_room = []
+    for seed in DENSE_SEEDS:
+        h = dense(seed)
+        assert 8 <= len(h.rooms) <= 20
+        per_room.append(len(h.objects) / len(h.rooms))
+        assert len({o.category for o in h.objects}) >= 60
+    assert 25 <= float(np.mean(per_room)) <= 60, per_room
+
+
+def test_dense_generation_is_deterministic_and_round_trips() -> None:
+    h = dense(DENSE_SEEDS[0])
+    again = generate_house(DENSE_SEEDS[0], HouseConfig.hm3d())
+    assert again.to_json() == h.to_json()
+    assert House.from_json(h.to_json()) == h
+    assert generate_house(DENSE_SEEDS[0] + 7, HouseConfig.hm3d()).to_json() != h.to_json()
+
+
+@pytest.mark.parametrize("seed", DENSE_SEEDS)
+def test_small_objects_rest_on_their_support_surfaces(seed: int) -> None:
+    h = dense(seed)
+    on_support = [o for o in h.objects if o.support_id is not None]
+    assert len(on_support) >= 10 * len(h.rooms)
+    for o in on_support:
+        category = get_category(o.category)
+        support = h.get_object(o.support_id)
+        assert category.placement is Placement.SUPPORT and support.category in category.supports_in(dense=True)
+        assert support.room_index == o.room_index
+        tops = _support_top_parts(o, support)
+        assert tops, (o.category, support.category)  # its bottom is the top of a support part, within 1 cm
+        x0, y0 = min(p.min_corner[0] for p in tops), min(p.min_corner[1] for p in tops)
+        x1, y1 = max(p.max_corner[0] for p in tops), max(p.max_corner[1] for p in tops)
+        assert x0 - 1e-6 <= o.bbox_min[0] and o.bbox_max[0] <= x1 + 1e-6, (o.category, support.category)
+        assert y0 - 1e-6 <= o.bbox_min[1] and o.bbox_max[1] <= y1 + 1e-6, (o.category, support.category)
+        assert o.position[2] == pytest.approx(o.bbox_min[2], abs=1e-9)
+    assert all(get_category(o.category).placement is not Placement.SUPPORT for o in h.objects if o.support_id is None)
+
+
+def test_things_on_shelf_levels_are_inside_the_shelf() -> None:
+    inside = 0
+    for seed in DENSE_SEEDS:
+        h = dense(seed)
+        for o in h.objects:
+            if o.support_id is None:
+                continue
+            support = h.get_object(o.support_id)
+            if support.category not in ("shelving unit", "bookshelf") or o.bbox_min[2] >= support.bbox_max[2] - 1e-6:
+                continue  # on something else, or on the shelf's top
+            inside += 1
+            for axis in range(3):
+                assert support.bbox_min[axis] - 1e-6 <= o.bbox_min[axis], (o.category, axis)
+                assert o.bbox_max[axis] <= support.bbox_max[axis] + 1e-6, (o.category, axis)
+            # below the board of the next level: no part of the shelf cuts through it
+            for p in support.parts:
+                overlap = [min(p.max_corner[a], o.bbox_max[a]) - max(p.min_corner[a], o.bbox_min[a]) for a in range(3)]
+                assert min(overlap) <= 1e-6, (o.category, support.category)
+    assert inside >= 30
+
+
+@pytest.mark.parametrize("seed", DENSE_SEEDS)
+def test_no_two_objects_interpenetrate(seed: int) -> None:
+    h = dense(seed)
+    lo = np.array([p.min_corner for o in h.objects for p in o.parts])
+    hi = np.array([p.max_corner for o in h.objects for p in o.parts])
+    owner = np.array([o.instance_id for o in h.objects for p in o.parts])
+    tolerance = 0.01
+    for i in range(len(owner)):
+        depth = np.minimum(hi[i], hi[i + 1:]) - np.maximum(lo[i], lo[i + 1:])
+        bad = (depth > tolerance).all(axis=1) & (owner[i + 1:] != owner[i])
+        assert not bad.any(), (h.get_object(int(owner[i])).category,
+                               [h.get_object(int(j)).category for j in owner[i + 1:][bad]])
+
+
+def test_open_plan_rooms_share_a_boundary_without_a_wall() -> None:
+    open_plan = ("kitchen", "dining room", "living room")
+    for seed in DENSE_SEEDS:
+        h = dense(seed)
+        openings = [d for d in h.doorways if d.is_open_plan]
+        assert openings, seed
+        wall_boxes = [p for w in h.walls for p in w.parts]
+        floors = {b.room_index: b for b in h.background if b.kind is BackgroundKind.FLOOR}
+        for d in openings:
+            a, b = h.rooms[d.room_a], h.rooms[d.room_b]
+            assert {a.room_type, b.room_type} <= set(open_plan) and d.door_id is None
+            assert d.width_m >= 1.2 and d.height_m == pytest.approx(h.config.wall_height_m)
+            along = 0 if d.wall_axis == "x" else 1
+            ends = []
+            for k in (-1, 1):  # both rooms reach the opening's ends from their own side
+                point = list(d.center_xy)
+                point[along] += k * (d.width_m / 2 - 0.01)
+                ends.append(point)
+                for shift in (-0.05, 0.05):
+                    probe = list(point)
+                    probe[1 - along] += shift
+                    assert bool(a.contains(probe)) or bool(b.contains(probe))
+                assert bool(a.contains(point)) and bool(b.contains(point))
+            for p in wall_boxes:  # no wall box anywhere in the opening, at any height
+                lo_, hi_ = p.min_corner, p.max_corner
+                in_span = lo_[along] < d.center_xy[along] + d.width_m / 2 - 1e-6 and \
+                    hi_[along] > d.center_xy[along] - d.width_m / 2 + 1e-6
+                on_line = lo_[1 - along] < d.center_xy[1 - along] + 1e-6 and hi_[1 - along] > d.center_xy[1 - along] - 1e-6
+                assert not (in_span and on_line), (seed, d.index)
+            # two room areas: each room has its own floor instance, covering its own polygon only
+            assert floors[a.index].instance_id != floors[b.index].instance_id
+            for room in (a, b):
+                area = sum(2 * q.half_extents[0] * 2 * q.half_extents[1] for q in floors[room.index].parts)
+                assert area == pytest.approx(room.area_m2)
+                for q in floors[room.index].parts:
+                    assert bool(room.contains(q.center[:2]))
+
+
+def test_l_shaped_rooms_have_polygon_walls_floors_and_lookups() -> None:
+    l_rooms = [(h, r) for h in map(dense, DENSE_SEEDS) for r in h.rooms if not r.is_rectangle]
+    assert len(l_rooms) >= 3
+    for h, r in l_rooms:
+        assert len(r.polygon_xy) == 6 and r.polygon_array.shape == (6, 2)
+        pieces = r.pieces_xy
+        assert len(pieces) == 2 and sum((c - a) * (d - b) for a, b, c, d in pieces) == pytest.approx(r.area_m2)
+        (x0, y0), (x1, y1) = r.min_xy, r.max_xy
+        assert r.area_m2 < (x1 - x0) * (y1 - y0) - 1.0  # a notch of more than 1 m²
+        assert h.room_at(r.centre_xy) is r and bool(r.contains(r.interior_point_xy))
+        # the notch belongs to a neighbour
+        xs = np.linspace(x0 + 0.05, x1 - 0.05, 25)
+        ys = np.linspace(y0 + 0.05, y1 - 0.05, 25)
+        grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+        outside = ~r.contains(grid)
+        assert outside.any()
+        for point in grid[outside][::7]:
+            assert h.room_at(point) is not None and h.room_at(point) is not r
+        for o in h.objects_in_room(r.index):  # furniture stays out of the notch
+            if o.support_id is None and o.category not in ("door", "window"):
+                centre = ((o.bbox_min[0] + o.bbox_max[0]) / 2, (o.bbox_min[1] + o.bbox_max[1]) / 2)
+                assert bool(r.contains(centre)), o.category
+    with pytest.raises(FormatError):
+        h.rooms[0].__class__(0, "bedroom", "b", ((0, 0), (2, 0), (2, 2), (1, 3), (0, 2), (0, 1)))  # a slanted edge
+
+
+def test_rectilinear_room_polygons() -> None:
+    from obsgraph.envs.embedded.house import RoomSpec
+
+    room = RoomSpec(0, "bedroom", "bedroom", ((0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0), (2.0, 4.0), (0.0, 4.0)))
+    assert not room.is_rectangle and room.area_m2 == pytest.approx(12.0)
+    assert set(room.pieces_xy) == {(0.0, 0.0, 2.0, 4.0), (2.0, 0.0, 4.0, 2.0)}
+    assert room.contains([[1.0, 3.0], [3.0, 1.0], [3.0, 3.0], [4.0, 2.0]]).tolist() == [True, True, False, True]
+    assert bool(room.contains(room.centre_xy)) and room.min_xy == (0.0, 0.0) and room.max_xy == (4.0, 4.0)
+    with pytest.raises(FormatError):
+        RoomSpec(0, "bedroom", "b", ((0.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0), (2.0, 4.0)))
+    with pytest.raises(FormatError):  # clockwise
+        RoomSpec(0, "bedroom", "b", ((0.0, 4.0), (2.0, 4.0), (2.0, 2.0), (4.0, 2.0), (4.0, 0.0), (0.0, 0.0)))
+
+
+def test_dense_houses_have_occluders() -> None:
+    islands = sofas_free = ajar = 0
+    for seed in DENSE_SEEDS + (3003, 3004):
+        h = generate_house(seed, HouseConfig.hm3d()) if seed not in DENSE_SEEDS else dense(seed)
+        islands += sum(o.category == "kitchen island" for o in h.objects)
+        for o in h.objects:
+            if o.category == "door" and o.attributes.state == "open" and len(o.parts) > 4:
+                ajar += 1  # a staircase panel, neither closed nor fully open
+                sx = o.bbox_max[0] - o.bbox_min[0]
+                sy = o.bbox_max[1] - o.bbox_min[1]
+                assert 0.3 < min(sx, sy) and max(sx, sy) < 0.85
+            if o.category == "sofa":
+                room = h.rooms[o.room_index]
+                (x0, y0), (x1, y1) = room.min_xy, room.max_xy
+                behind = (o.bbox_min[0] - x0, o.bbox_min[1] - y0, x1 - o.bbox_max[0], y1 - o.bbox_max[1])
+                sofas_free += behind[o.yaw_quarter_turns] > 0.5  # its back (local -x) far from the wall there
+    assert islands >= 1 and sofas_free >= 1 and ajar >= 1, (islands, sofas_free, ajar)
+
+
+def test_dense_houses_hold_small_things_whose_state_or_colour_shows_only_up_close() -> None:
+    seen: Counter[str] = Counter()
+    for seed in DENSE_SEEDS:
+        for o in dense(seed).objects:
+            size = max(b - a for a, b in zip(o.bbox_min, o.bbox_max))
+            if size < 0.5 and o.attributes.state is not None:
+                seen[o.category] += 1
+    assert len(seen) >= 4, seen
+    for name in ("phone", "desk lamp", "coffee maker", "router"):  # the state shows on a small part
+        category = get_category(name)
+        size = tuple(float(np.mean(r)) for r in (category.size.depth_m, category.size.width_m, category.size.height_m))
+        off, on = (set(build_parts(category, size, category.palette[0], v)) for v in category.state.values)
+        changed = off ^ on
+        assert changed and all(p.emissive for p in on - off)
+        biggest = max(sorted((b - a for a, b in zip(p.min_xyz, p.max_xyz)), reverse=True)[:2] for p in changed)
+        assert biggest[0] * biggest[1] <= 0.01, name  # at most 1 dm² of a face changes
+    for name in ("toothbrush", "jar", "pen holder"):  # the named colour is that of a small part
+        category = get_category(name)
+        parts = build_parts(category, (0.08, 0.08, 0.16), "red", None)
+        coloured = [p for p in parts if p.rgb == get_colour_rgb("red")]
+        assert coloured and len(coloured) < len(parts)
+
+
+def test_support_surfaces_are_tops_of_parts() -> None:
+    from obsgraph.envs.embedded.catalog import support_surfaces
+
+    with_surfaces = 0
+    for category in CATEGORIES:
+        s = category.size
+        for size in ((s.depth_m[0], s.width_m[0], s.height_m[0]), (s.depth_m[1], s.width_m[1], s.height_m[1])):
+            surfaces = support_surfaces(category, size)
+            with_surfaces += bool(surfaces)
+            parts = build_parts(category, size, category.palette[0], category.state.values[0] if category.state else None)
+            for surface in surfaces:
+                # the top of one part (within 1 cm below: a stove's burners stand 8 mm proud) carries it all,
+                # or the tops of parts level with it together span it (a washer's body and control panel)
+                under = [p for p in parts if -1e-6 <= surface.z - p.max_xyz[2] <= 0.01
+                         and p.min_xyz[0] <= surface.min_xy[0] + 1e-6 and surface.max_xy[0] <= p.max_xyz[0] + 1e-6
+                         and p.min_xyz[1] <= surface.min_xy[1] + 1e-6 and surface.max_xy[1] <= p.max_xyz[1] + 1e-6]
+                level = [p for p in parts if abs(p.max_xyz[2] - surface.z) < 1e-6]
+                spans = level and (min(p.min_xyz[0] for p in level) <= surface.min_xy[0] + 1e-6
+                                   and max(p.max_xyz[0] for p in level) >= surface.max_xy[0] - 1e-6
+                                   and min(p.min_xyz[1] for p in level) <= surface.min_xy[1] + 1e-6
+                                   and max(p.max_xyz[1] for p in level) >= surface.max_xy[1] - 1e-6)
+                assert under or spans, category.name
+                if surface.is_level:  # nothing of the shelf in the free space above a level
+                    for p in parts:
+                        overlap = [min(p.max_xyz[a], hi) - max(p.min_xyz[a], lo) for a, lo, hi in
+                                   ((0, surface.min_xy[0], surface.max_xy[0]), (1, surface.min_xy[1], surface.max_xy[1]),
+                                    (2, surface.z, surface.z + surface.clear_m))]
+                        assert min(overlap) <= 1e-6, category.name
+    assert with_surfaces >= 20
+    for category in CATEGORIES:
+        assert all(has_category(c) and get_category(c).placement is not Placement.SUPPORT
+                   for c in category.dense_supports), category.name
+        assert all(t in {r.name for r in ROOM_TYPES} for t, _ in category.dense_room_weights), category.name
+
+
+def test_an_ajar_door_is_a_staircase_between_closed_and_open() -> None:
+    from obsgraph.envs.embedded.catalog import build_ajar_door
+
+    door = get_category("door")
+    size = (0.04, 0.84, 2.08)
+    ajar = build_ajar_door(size, "white", 60.0)
+    lo, hi = _bbox(ajar)
+    _, open_hi = _bbox(build_parts(door, size, "white", "open"))
+    assert len(ajar) == 9 and lo[0] >= size[0] / 2 - 1e-9  # in front of the wall plane, towards the room
+    assert hi[0] - size[0] / 2 == pytest.approx(size[1] * np.sin(np.radians(60.0)))
+    assert hi[0] < open_hi[0]
+    with pytest.raises(ConfigError):
+        build_ajar_door(size, "white", 95.0)

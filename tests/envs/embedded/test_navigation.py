@@ -449,3 +449,27 @@ def test_paths_in_random_fields_are_free_and_no_shorter_than_the_chord(
     assert geodesic_m >= chord_m - cell_m
     assert geodesic_m <= grid.distance_field(goal_xy)[start_cell] + cell_m * math.sqrt(2.0) + 1e-9
     assert grid.is_navigable(_dense(path.points, cell_m / 8.0)).all()
+
+
+# Dense houses (HouseConfig.hm3d) --------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [3000, 3001])
+def test_dense_houses_stay_navigable_in_every_room(seed: int) -> None:
+    """At the generator's agent radius, nearly all free space of every room (open-plan, L-shaped or
+    crowded) is one component with the rest of the house."""
+    from obsgraph.envs.embedded.house import HouseConfig, generate_house
+
+    house = generate_house(seed, HouseConfig.hm3d())
+    grid = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy,
+                                   NavGridConfig(agent_radius_m=house.config.agent_radius_m))
+    rows, cols = np.indices(grid.shape)
+    xy = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1)).reshape(*grid.shape, 2)
+    main = grid.largest_component_mask
+    assert main.sum() >= 0.97 * grid.free_mask.sum()
+    for room in house.rooms:
+        free = room.contains(xy) & grid.free_mask
+        assert free.sum() >= 0.1 * room.area_m2 / grid.cell_size_m**2, room.name  # a crowded room is still walkable
+        assert (free & main).sum() >= 0.9 * free.sum(), room.name
+        centre = grid.snap_to_largest_component(room.interior_point_xy)
+        assert bool(room.contains(centre)) or house.room_at(centre) is not None

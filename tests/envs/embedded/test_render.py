@@ -421,3 +421,22 @@ def test_mujoco_matches_numpy_in_generated_houses(seed: int) -> None:
             for yaw in np.linspace(0.0, 2.0 * np.pi, 3, endpoint=False):
                 pose = env.camera_pose(xy, float(yaw))
                 assert_frames_agree(gl.render(pose, config.rig.intrinsics), env.render_pose(pose))
+
+
+def test_mujoco_matches_numpy_in_a_dense_house() -> None:
+    """A crowded dense house (thousands of boxes, small things on shelves) renders alike in both."""
+    from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
+    from obsgraph.envs.embedded.house import HouseConfig, generate_house
+
+    house = generate_house(3000, HouseConfig.hm3d())
+    try:
+        gl = render_mujoco.MujocoBoxRenderer(house.boxes())
+    except (BackendUnavailable, RenderError) as exc:
+        pytest.skip(f"no MuJoCo GL context: {exc}")
+    config = EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy"))
+    with gl, EmbeddedEnv(house, config) as env:
+        for room in house.rooms[:3]:
+            xy = env.nav.snap_to_largest_component(np.asarray(room.interior_point_xy))
+            for yaw in np.linspace(0.0, 2.0 * np.pi, 2, endpoint=False):
+                pose = env.camera_pose(xy, float(yaw))
+                assert_frames_agree(gl.render(pose, config.rig.intrinsics), env.render_pose(pose))
