@@ -21,6 +21,15 @@ toilet seat ``up`` stands the seat box vertical; a laptop ``closed`` lies its li
 Background kinds (:class:`BackgroundKind`: wall, floor, ceiling, door frame) are not categories
 but get instance ids too, so that renderers' instance buffers cover every pixel.
 
+Dense houses (:meth:`~obsgraph.envs.embedded.house.HouseConfig.hm3d`) read more of the catalogue:
+the long tail of categories that have only :attr:`CategorySpec.dense_room_weights` (shelving
+units, a kitchen island, picture frames, phones, jars, toothbrushes …), the ``dense_supports`` and
+``dense_max_per_room`` of the others, the furniture of :data:`DENSE_ANCHORS`, and the surfaces
+things stand on, :func:`support_surfaces` (tops, a sink's strips, a bed, a sofa seat, the levels of
+open shelving and the free end of each bookshelf level). The default generator reads none of it.
+Some long-tail things show their state or their named colour only up close: a phone's screen, a
+desk lamp's bulb, a router's or a coffee maker's LEDs, a toothbrush's handle, a jar's lid.
+
 >>> get_category("fridge").state.values
 ('closed', 'open')
 >>> "nightstand" in get_category("cabinet").similar

@@ -1592,10 +1592,12 @@ class _RoomFurnisher:
         self._walls = _inset_walls(polygon, t2)
         self._notches = [] if self.is_rectangle else _notches(self.interior, self._walls)
         self.placed: list[_Placed] = []
-        self._lo: list[NDArray[np.float64]] = []
-        self._hi: list[NDArray[np.float64]] = []
-        self._owner: list[int] = []
-        self._arrays: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]] | None = None
+        # Registered boxes (objects with their zones, and reserved zones of owner 0), in arrays
+        # that grow by doubling; the first _n rows are in use.
+        self._n = 0
+        self._los = np.empty((16, 3))
+        self._his = np.empty((16, 3))
+        self._owners = np.empty(16, dtype=np.int64)
         self._exhausted: set[str] = set()
         self._counts: Counter[str] = Counter()
         self._surface_cache: dict[int, list[_WorldSurface]] = {}
@@ -1669,10 +1671,15 @@ class _RoomFurnisher:
 
     def add_zone(self, lo: Vec3, hi: Vec3) -> None:
         """Reserve a box nothing may be placed in (doorway clear zones)."""
-        self._lo.append(np.array(lo))
-        self._hi.append(np.array(hi))
-        self._owner.append(0)
-        self._arrays = None
+        self._add_box(np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64), 0)
+
+    def _add_box(self, lo: NDArray[np.float64], hi: NDArray[np.float64], owner: int) -> None:
+        if self._n == len(self._owners):
+            self._los = np.concatenate([self._los, np.empty_like(self._los)])
+            self._his = np.concatenate([self._his, np.empty_like(self._his)])
+            self._owners = np.concatenate([self._owners, np.empty_like(self._owners)])
+        self._los[self._n], self._his[self._n], self._owners[self._n] = lo, hi, owner
+        self._n += 1
 
     def add_doorway(self, plan: _DoorwayPlan) -> None:
         """Reserve a doorway's clear zone and open its gap in the walkability raster's wall border.
@@ -1783,10 +1790,7 @@ class _RoomFurnisher:
     def _register(self, placed: _Placed, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
         self.placed.append(placed)
         self._counts[placed.spec.category] += 1
-        self._lo.append(lo)
-        self._hi.append(hi)
-        self._owner.append(placed.spec.instance_id)
-        self._arrays = None
+        self._add_box(lo, hi, placed.spec.instance_id)
 
     # Checks ------------------------------------------------------------------------------------
 
@@ -1803,11 +1807,9 @@ class _RoomFurnisher:
             hard_lo, hard_hi = self._hard
             if ((lo < hard_hi - 1e-6) & (hi > hard_lo + 1e-6)).all(axis=1).any():
                 return True
-        if not self._lo:
+        if not self._n:
             return False
-        if self._arrays is None:
-            self._arrays = (np.array(self._lo), np.array(self._hi), np.array(self._owner))
-        los, his, owners = self._arrays
+        los, his, owners = self._los[: self._n], self._his[: self._n], self._owners[: self._n]
         overlap = ((lo[0] - clearance < his[:, 0]) & (hi[0] + clearance > los[:, 0])
                    & (lo[1] - clearance < his[:, 1]) & (hi[1] + clearance > los[:, 1])
                    & (lo[2] < his[:, 2]) & (hi[2] > los[:, 2]))
