@@ -52,7 +52,7 @@ from tqdm import tqdm
 
 from obsgraph.agent.loop import Agent, Method, builder_config_for, make_retriever, method_preset, methods_for
 from obsgraph.agent.trace import EpisodeTrace
-from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, NoVisualAnswerer
+from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, NoVisualAnswerer, suite_house_config
 from obsgraph.bench.embedded_oracle import (
     EmbeddedPerceptionConfig,
     RoomClassifierKind,
@@ -127,6 +127,8 @@ class ActiveSuiteConfig:
         room_classifier: where the room layer's types come from: ``"minilm"`` (the detected
             labels, as a real system's; the default) or ``"oracle"`` (ground truth, an ablation;
             :mod:`~obsgraph.bench.embedded_oracle`; embedded houses only).
+        house_preset: the house generator's preset, ``"default"`` or ``"hm3d"`` (the
+            ``embedded-hm3d`` suite; :func:`~obsgraph.bench.em_eqa.suite_house_config`).
     """
 
     houses: int = 10
@@ -138,6 +140,7 @@ class ActiveSuiteConfig:
     renderer: Literal["auto", "mujoco", "numpy"] = "auto"
     max_steps: int = 50
     room_classifier: RoomClassifierKind = "minilm"
+    house_preset: str = "default"
 
     def __post_init__(self) -> None:
         check_room_classifier_kind(self.room_classifier, "ActiveSuiteConfig")
@@ -152,7 +155,7 @@ class ActiveSuiteConfig:
     @property
     def house_config(self) -> HouseConfig:
         """The house generator's settings."""
-        return HouseConfig(n_rooms=self.n_rooms, object_density=self.object_density)
+        return suite_house_config(self.house_preset, self.n_rooms, self.object_density)
 
     @property
     def rig(self) -> RigConfig:

@@ -42,7 +42,7 @@ import shutil
 import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -86,6 +86,7 @@ __all__ = [
     "EMBEDDED_SUITE",
     "OPENEQA_SUITE",
     "REPORTING_SEED",
+    "suite_house_config",
     "EMEQAConfig",
     "EMEQAQuestion",
     "EMEQARunner",
@@ -131,8 +132,12 @@ class EmbeddedSuiteConfig:
         rig_height: tour image height (pixels).
         renderer: ``"auto"``, ``"mujoco"`` or ``"numpy"``.
         look_around_views: views taken turning in place at each room's centre.
-        n_rooms: rooms per house (None: the generator's seeded draw).
-        object_density: the generator's object density (1.0: about 10 objects per room).
+        n_rooms: rooms per house (None: the preset's seeded draw).
+        object_density: scales the preset's object density (1.0: the preset's own; about 10
+            objects per room in default houses).
+        house_preset: the house generator's preset (:data:`~obsgraph.envs.embedded.house.HOUSE_PRESETS`):
+            ``"default"``, or ``"hm3d"`` for the ``embedded-hm3d`` suite's houses as full as
+            HM3D's (:meth:`~obsgraph.envs.embedded.house.HouseConfig.hm3d`).
     """
 
     houses: int = 20
@@ -145,6 +150,7 @@ class EmbeddedSuiteConfig:
     look_around_views: int = 6
     n_rooms: int | None = None
     object_density: float = 1.0
+    house_preset: str = "default"
 
     def __post_init__(self) -> None:
         if self.houses < 1 or self.seed < 0 or self.questions_per_house < 1 or self.question_seed < 0:
@@ -158,8 +164,8 @@ class EmbeddedSuiteConfig:
 
     @property
     def house_config(self) -> HouseConfig:
-        """The house generator's settings."""
-        return HouseConfig(n_rooms=self.n_rooms, object_density=self.object_density)
+        """The house generator's settings (:func:`suite_house_config`)."""
+        return suite_house_config(self.house_preset, self.n_rooms, self.object_density)
 
     @property
     def house_seeds(self) -> tuple[int, ...]:
@@ -248,6 +254,21 @@ class EMEQAQuestion:
         """Wrap a generated embedded question."""
         return cls(question.question_id, str(question.house_seed), question.text, question.answer,
                    question.category, question.kind, question.extra_answers, question)
+
+
+def suite_house_config(preset: str, n_rooms: int | None, object_density: float) -> HouseConfig:
+    """The house generator's settings of a suite: the preset (``"default"`` or ``"hm3d"``),
+    ``n_rooms`` rooms (None: the preset's seeded draw) and its object density scaled by
+    ``object_density``.
+
+    >>> suite_house_config("hm3d", None, 1.0).n_rooms_range, suite_house_config("default", 5, 2.0).object_density
+    ((8, 20), 2.0)
+
+    Raises:
+        ConfigError: an unknown preset or a bad setting.
+    """
+    base = HouseConfig.preset(preset)
+    return replace(base, n_rooms=n_rooms, object_density=base.object_density * object_density)
 
 
 # --- the visual answerer -------------------------------------------------------------------------

@@ -180,7 +180,8 @@ class GraphQualityConfig:
         renderer: ``"auto"``, ``"mujoco"`` or ``"numpy"``.
         look_around_views: views taken turning in place at each room's centre.
         n_rooms: rooms per house (None: the generator's seeded draw).
-        object_density: the generator's object density.
+        object_density: scales the preset's object density.
+        house_preset: the house generator's preset, ``"default"`` or ``"hm3d"``.
         min_pixels: P, least pixels in a tour frame for a real object to count as seen (default
             :attr:`VisualOracleConfig.presence_px`).
         room_iou: least floor IoU for a graph room to match a real room, in (0, 1].
@@ -203,6 +204,7 @@ class GraphQualityConfig:
     memories: tuple[str, ...] = MEMORIES
     room_classifier: RoomClassifierKind = "minilm"
     progress: bool = True
+    house_preset: str = "default"
 
     def __post_init__(self) -> None:
         if self.min_pixels < 1:
@@ -223,7 +225,7 @@ class GraphQualityConfig:
         return EmbeddedSuiteConfig(houses=self.houses, seed=self.seed, rig_width=self.rig_width,
                                    rig_height=self.rig_height, renderer=self.renderer,
                                    look_around_views=self.look_around_views, n_rooms=self.n_rooms,
-                                   object_density=self.object_density)
+                                   object_density=self.object_density, house_preset=self.house_preset)
 
     @property
     def house_seeds(self) -> tuple[int, ...]:

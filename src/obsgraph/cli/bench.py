@@ -203,7 +203,7 @@ def _add_house_options(
                              f"{REPORTING_SEED})")
     parser.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
     parser.add_argument("--object-density", type=float, default=defaults.object_density,
-                        help=f"scales the generator's objects per room (default {defaults.object_density:g})")
+                        help=f"scales the house preset's objects per room (default {defaults.object_density:g})")
     parser.add_argument("--width", type=int, default=defaults.rig_width,
                         help=f"{camera} image width in pixels (default {defaults.rig_width})")
     parser.add_argument("--height", type=int, default=defaults.rig_height,
@@ -212,6 +212,13 @@ def _add_house_options(
                         help="auto (MuJoCo through EGL, else the numpy ray caster; default), mujoco or numpy")
 
 
+#: The dense embedded suite: houses of the ``hm3d`` preset (8–20 rooms, ~40 objects a room).
+HM3D_SUITE = "embedded-hm3d"
+#: The embedded suites and the house preset each generates.
+EMBEDDED_SUITES: dict[str, str] = {EMBEDDED_SUITE: "default", HM3D_SUITE: "hm3d"}
+_EMBEDDED_HELP = (f"{EMBEDDED_SUITE}: generated houses (default); {HM3D_SUITE}: denser houses as full as HM3D's "
+                  "(8-20 rooms, open plan, ~40 objects a room with small things on and in furniture)")
+
 #: The real suites of ``a-eqa`` and ``goat`` (run in habitat-sim) and what each reads.
 AEQA_SUITES: dict[str, str] = {"aeqa184": "184", "aeqa41": "41"}
 GOAT_SUITES: tuple[str, ...] = ("goat-val-unseen",)
@@ -219,9 +226,9 @@ GOAT_SUITES: tuple[str, ...] = ("goat-val-unseen",)
 
 def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str, ...], budget_of: str) -> None:
     defaults = ActiveSuiteConfig()
-    parser.add_argument("--suite", choices=[EMBEDDED_SUITE, *real_suites], default=EMBEDDED_SUITE,
-                        help=f"embedded: generated houses (default); {', '.join(real_suites)}: the paper's benchmark on "
-                             "HM3D in habitat-sim (needs --env habitat --scenes --data)")
+    parser.add_argument("--suite", choices=[*EMBEDDED_SUITES, *real_suites], default=EMBEDDED_SUITE,
+                        help=f"{_EMBEDDED_HELP}; {', '.join(real_suites)}: the paper's benchmark on HM3D in "
+                             "habitat-sim (needs --env habitat --scenes --data)")
     parser.add_argument("--env", choices=["embedded", "habitat"], default=None,
                         help="the simulator: embedded (the embedded suite's, default) or habitat (the real suites'; "
                              "habitat-sim installed with conda)")
@@ -257,8 +264,8 @@ def habitat_scenes(args: argparse.Namespace) -> HabitatScenesConfig | None:
             folder that does not exist), or habitat options with the embedded suite.
         BackendUnavailable: a real suite and habitat-sim is not installed (how to get it).
     """
-    env = args.env or ("embedded" if args.suite == EMBEDDED_SUITE else "habitat")
-    if args.suite == EMBEDDED_SUITE:
+    env = args.env or ("embedded" if args.suite in EMBEDDED_SUITES else "habitat")
+    if args.suite in EMBEDDED_SUITES:
         if env != "embedded" or args.scenes is not None or args.data is not None or args.scene:
             raise ConfigError("--suite embedded runs in the embedded simulator; --env habitat, --scenes, --data and "
                               "--scene are for the real suites (--suite " + " or ".join(
@@ -309,7 +316,8 @@ def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
 def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
     return ActiveSuiteConfig(houses=args.houses, seed=args.seed, n_rooms=args.rooms,
                              object_density=args.object_density, rig_width=args.width, rig_height=args.height,
-                             renderer=args.renderer, max_steps=args.max_steps, room_classifier=args.room_classifier)
+                             renderer=args.renderer, max_steps=args.max_steps, room_classifier=args.room_classifier,
+                             house_preset=EMBEDDED_SUITES.get(args.suite, "default"))
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -317,9 +325,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     bench = subparsers.add_parser("bench", help="run a benchmark")
     tasks = bench.add_subparsers(dest="bench_task", metavar="TASK", required=True)
     em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
-    em.add_argument("--suite", choices=[EMBEDDED_SUITE, OPENEQA_SUITE], default=EMBEDDED_SUITE,
-                    help="embedded: tours of generated houses (default); openeqa: OpenEQA's recorded histories "
-                         "(--openeqa-root)")
+    em.add_argument("--suite", choices=[*EMBEDDED_SUITES, OPENEQA_SUITE], default=EMBEDDED_SUITE,
+                    help=f"{_EMBEDDED_HELP}, toured; {OPENEQA_SUITE}: OpenEQA's recorded histories (--openeqa-root)")
     em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",
                     help="methods (default obsgraph), or all: " + "; ".join(
                         f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("em-eqa")))
@@ -372,7 +379,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     goat.set_defaults(handler=_cmd_goat)
     graph = tasks.add_parser("graph", help="graph quality: score the scene graphs against the house's ground truth")
     graph_defaults = GraphQualityConfig()
-    graph.add_argument("--suite", choices=[EMBEDDED_SUITE], default=EMBEDDED_SUITE, help="the generated houses")
+    graph.add_argument("--suite", choices=list(EMBEDDED_SUITES), default=EMBEDDED_SUITE, help=_EMBEDDED_HELP)
     graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(graph, graph_defaults, "tour")
     graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views,
@@ -396,10 +403,11 @@ def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
     suite = EmbeddedSuiteConfig(houses=args.houses, seed=args.seed, questions_per_house=args.questions_per_house,
                                 question_seed=args.question_seed, rig_width=args.width, rig_height=args.height,
                                 renderer=args.renderer, look_around_views=args.look_around_views,
-                                n_rooms=args.rooms, object_density=args.object_density)
+                                n_rooms=args.rooms, object_density=args.object_density,
+                                house_preset=EMBEDDED_SUITES.get(args.suite, "default"))
     make_reasoner, ledger, description = make_reasoner_factory(args)
     config = EMEQAConfig(
-        suite=args.suite, methods=methods, embedded=suite,
+        suite=EMBEDDED_SUITE if args.suite in EMBEDDED_SUITES else args.suite, methods=methods, embedded=suite,
         openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
         max_questions=args.max_questions, judge=args.judge, reasoner=description, room_classifier=args.room_classifier,
         progress=not args.no_progress,
@@ -413,7 +421,7 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
     suite, description = runner.config.embedded, runner.config.reasoner
     summaries = summarise(runner.results(), seed=suite.seed)
     write_summary(runner.store, summaries)
-    scope = (f"houses {suite.seed}..{suite.seed + suite.houses - 1}" if args.suite == EMBEDDED_SUITE
+    scope = (f"{args.suite} houses {suite.seed}..{suite.seed + suite.houses - 1}" if args.suite in EMBEDDED_SUITES
              else f"OpenEQA at {args.openeqa_root}")
     print(f"EM-EQA ({scope}; reasoner {description}; judge {runner.judge}); {answered} answered now, "
           f"results in {args.out}")
@@ -447,8 +455,8 @@ def _cmd_a_eqa(args: argparse.Namespace) -> int:
 
 def _scope(args: argparse.Namespace, scenes: tuple[str, ...]) -> str:
     """What a run covered, for its first line: the houses, or the suite's scenes."""
-    if args.suite == EMBEDDED_SUITE:
-        return f"houses {args.seed}..{args.seed + args.houses - 1}"
+    if args.suite in EMBEDDED_SUITES:
+        return f"{args.suite} houses {args.seed}..{args.seed + args.houses - 1}"
     return f"{args.suite}: {len(scenes)} HM3D scene(s) in {args.scenes}"
 
 
@@ -488,7 +496,7 @@ def graph_runner(args: argparse.Namespace) -> GraphQualityRunner:
                                 renderer=args.renderer, look_around_views=args.look_around_views, n_rooms=args.rooms,
                                 object_density=args.object_density, min_pixels=args.min_pixels,
                                 room_iou=args.room_iou, room_classifier=args.room_classifier,
-                                progress=not args.no_progress)
+                                progress=not args.no_progress, house_preset=EMBEDDED_SUITES[args.suite])
     factory = make_graph_factory(perception=BuildConfig(room_classifier=args.room_classifier))
     return GraphQualityRunner(config, args.out, factory)
 

@@ -1012,7 +1012,8 @@ def _presence(ctx: _Context) -> list[_Draft]:
             rows = ctx.named(spec.name, room.index)
             if spec.name in here and all(o.category == spec.name for o in rows):
                 present.append((room.index, spec.name))
-            elif not rows and spec.weight_in(room.room_type) > 0 and not _is_anchor_of(spec.name, room.room_type):
+            elif (not rows and spec.weight_in(room.room_type, dense=ctx.house.config.long_tail) > 0
+                  and not _is_anchor_of(spec.name, room.room_type)):
                 absent.append((room.index, spec.name))
     n_each = ctx.config.max_per_kind
     n_absent = round(n_each * ctx.config.absent_fraction)
