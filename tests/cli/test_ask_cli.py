@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,7 @@ from obsgraph.cli.graph import HOUSE_FILE, BuildConfig, build_scene_graph
 from obsgraph.cli.main import main
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
+from obsgraph.envs.embedded.question_parser import example_questions
 from obsgraph.envs.embedded.questions import generate_questions
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.envs.embedded.tour import TourConfig, record_tour
@@ -57,11 +59,62 @@ def test_ask_prints_the_retrieval_and_writes_its_images(graph_dir: Path, tmp_pat
     assert f"{len(views) + len(crops)} images written to {out}" in printed
 
 
-def test_ask_without_a_visual_answerer_says_it_cannot_tell(graph_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["ask", str(graph_dir), "What is the meaning of the painting?", "--no-crops"]) == 0
+def test_ask_outside_the_oracles_kinds_says_it_cannot_tell(graph_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["ask", str(graph_dir), "What is the meaning of the painting?", "--no-crops",
+                 "--text-embedder", "words"]) == 0
     printed = capsys.readouterr().out
-    assert printed.startswith("answer: unknown") and "has no visual answerer" in printed
+    assert printed.startswith("answer: unknown") and "outside what I can answer offline" in printed
     assert (graph_dir / "ask").is_dir() and not any(p.stem.startswith("O") for p in (graph_dir / "ask").glob("*.png"))
+
+
+def test_ask_reads_a_paraphrase_and_answers_it(graph_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """"What color is the sofa?" is no generated question (US spelling, no room): the parser reads it
+    as the colour of the sofa and the oracle answers from the retrieved images (the sofa is green)."""
+    house = generate_house(5, HouseConfig(n_rooms=2, object_density=0.3))
+    assert "What color is the sofa?" not in {q.text for q in generate_questions(house)}
+    assert main(["ask", str(graph_dir), "What color is the sofa?", "--text-embedder", "words"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("answer: green\n")
+    assert "read as: a question of kind 'colour' about the sofa\n" in printed
+    assert "outside what I can answer" not in printed and "no visual answerer" not in printed
+
+
+def test_ask_out_of_scope_prints_the_plain_message_with_examples(graph_dir: Path,
+                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    house = generate_house(5, HouseConfig(n_rooms=2, object_density=0.3))
+    assert main(["ask", str(graph_dir), "What is the meaning of life?", "--text-embedder", "words"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("answer: unknown\n")
+    assert "note: this question is outside what I can answer offline: it names no object, use or fact I know." in printed
+    examples = example_questions(house, 3)
+    assert len(examples) == 3 and all(f"\n  {e}\n" in printed for e in examples)
+    assert "read as:" not in printed
+
+
+def test_ask_examples_lists_the_houses_questions_by_kind(graph_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    house = generate_house(5, HouseConfig(n_rooms=2, object_density=0.3))
+    questions = generate_questions(house)
+    assert main(["ask", str(graph_dir), "--examples"]) == 0
+    printed = capsys.readouterr().out
+    lines = printed.splitlines()
+    assert lines[0].startswith(f"{len(questions)} questions the offline reasoner answers about this house, by kind")
+    listed = [line[2:] for line in lines if line.startswith("  ")]
+    assert sorted(listed) == sorted(q.text for q in questions)
+    headers = [line for line in lines[1:] if not line.startswith("  ")]
+    assert headers[0] == "colour (attribute recognition):" and len(headers) == len({q.kind for q in questions})
+
+
+def test_ask_examples_and_questions_without_a_house(graph_dir: Path, tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    bare = tmp_path / "graph"
+    shutil.copytree(graph_dir, bare, ignore=shutil.ignore_patterns(HOUSE_FILE, "ask"))
+    assert main(["ask", str(bare), "--examples"]) == 1
+    assert f"has no {HOUSE_FILE}" in capsys.readouterr().err
+    assert main(["ask", str(bare), "What color is the sofa?", "--text-embedder", "words"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("answer: unknown") and "has no visual answerer for this graph" in printed
+    assert main(["ask", str(graph_dir)]) == 2
+    assert main(["ask", str(graph_dir), "Is there a sofa?", "--examples"]) == 2
 
 
 def test_ask_on_a_folder_without_a_graph_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

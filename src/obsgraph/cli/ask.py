@@ -9,10 +9,16 @@ view images (``V12.png``) and object crops (``O7.png``) into ``--out`` (default
 **What the offline answer means.** ``--reasoner offline`` retrieves with MiniLM text similarity
 and answers with the embedded visual oracle when it can: that needs a graph built from an
 embedded tour (``house.json`` beside the graph, written by ``obsgraph build``) and a question the
-embedded question generator asks about that house (the oracle reads what the question says from
-the generator's records; it never reads the answer). Otherwise the offline reasoner has no eyes
-and answers ``unknown`` — honestly "cannot tell"; the retrieval it prints is still real. Use
-``--reasoner openai`` for free-form questions.
+oracle's kinds cover. A question the embedded question generator asks about that house is read
+from the generator's record; any other is read by the question parser
+(:mod:`obsgraph.envs.embedded.question_parser`: paraphrases, US or UK spelling, rooms by type or
+by what they hold), and the line ``read as: …`` says how. Either way the oracle answers from what
+the question says and the retrieved images only; it never reads the answer. A question outside
+the oracle's kinds ("What is the meaning of life?") is answered ``unknown`` with a plain
+"outside what I can answer offline" and example questions; without ``house.json`` the offline
+reasoner has no eyes at all and answers ``unknown`` — honestly "cannot tell"; the retrieval it
+prints is still real. ``--examples`` lists the questions the generator asks about the graph's
+house, by kind (paraphrases of them work too). Use ``--reasoner openai`` for anything else.
 
 The reasoner is the :data:`~obsgraph.core.registry.REASONERS` entry ``--reasoner`` names
 (:func:`~obsgraph.cli.bench.make_reasoner_factory`); one whose factory takes a
@@ -30,9 +36,11 @@ from obsgraph.bench.em_eqa import NoVisualAnswerer
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
 from obsgraph.cli.bench import add_reasoner_options, make_reasoner_factory
 from obsgraph.cli.graph import HOUSE_FILE
-from obsgraph.core.registry import REASONERS
+from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
 from obsgraph.envs.embedded.house import House
-from obsgraph.envs.embedded.questions import generate_questions
+from obsgraph.envs.embedded.question_parser import ParsedQuestion, QuestionParser, questions_by_kind
+from obsgraph.envs.embedded.questions import CATEGORY_OF_KIND, generate_questions
 from obsgraph.envs.embedded.visual_oracle import VisualOracle
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.reasoner import Task
@@ -48,7 +56,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``ask``."""
     ask = subparsers.add_parser("ask", help="answer a question from a saved scene graph")
     ask.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
-    ask.add_argument("question", help="the question")
+    ask.add_argument("question", nargs="?", default=None, help="the question (not with --examples)")
+    ask.add_argument("--examples", action="store_true",
+                     help="list the questions the offline reasoner answers about the graph's house, by kind")
+    ask.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
+                     help="the offline reasoner's text similarity, for retrieval and for reading the question "
+                          "(words needs no model)")
     ask.add_argument("--out", type=Path, default=None, help=f"folder of the retrieved images (default GRAPH_DIR/{ASK_DIR})")
     ask.add_argument("--no-rooms", action="store_true", help="skip the room layer (ablation R1)")
     ask.add_argument("--no-crops", action="store_true", help="no object crops (ablation R3)")
@@ -56,20 +69,51 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask.set_defaults(handler=_cmd_ask)
 
 
-def _answerer(graph_dir: Path, question: str) -> OracleVisualAnswerer | None:
+def _answerer(graph_dir: Path, question: str,
+              text_embedder: str = "minilm") -> tuple[OracleVisualAnswerer | None, ParsedQuestion | None]:
+    """The oracle answerer of ``question`` and, when it is no generated question, how the parser
+    read it: ``(None, None)`` without ``house.json``; ``(None, refusal)`` outside the oracle's kinds."""
     house_file = graph_dir / HOUSE_FILE
     if not house_file.is_file():
-        return None
+        return None, None
     house = House.load(house_file)
+    oracle = VisualOracle.from_house(house)
     known = [q for q in generate_questions(house) if q.text == question]
-    return OracleVisualAnswerer(VisualOracle.from_house(house), known) if known else None
+    if known:
+        return OracleVisualAnswerer(oracle, known), None
+    parsed = QuestionParser(house, text_embedder).parse(question)
+    if parsed.spec is None:
+        return None, parsed
+    return OracleVisualAnswerer(oracle, [parsed.as_question(house.seed)]), parsed
+
+
+def _print_examples(graph_dir: Path) -> int:
+    house_file = graph_dir / HOUSE_FILE
+    if not house_file.is_file():
+        raise FormatError(f"{graph_dir} has no {HOUSE_FILE}: --examples needs a graph built from an embedded tour "
+                          "(obsgraph build writes it)")
+    grouped = questions_by_kind(House.load(house_file))
+    total = sum(len(texts) for texts in grouped.values())
+    print(f"{total} questions the offline reasoner answers about this house, by kind (paraphrases of them, US or "
+          "UK spelling, rooms named by type or by what they hold, work too):")
+    for kind, texts in grouped.items():
+        print(f"{kind} ({CATEGORY_OF_KIND[kind]}):")
+        for text in texts:
+            print(f"  {text}")
+    return 0
 
 
 def _cmd_ask(args: argparse.Namespace) -> int:
+    if args.examples:
+        if args.question is not None:
+            raise ConfigError("ask: give a question or --examples, not both")
+        return _print_examples(args.graph)
+    if args.question is None:
+        raise ConfigError("ask: a question is needed (or --examples to list the questions it answers)")
     graph = SceneGraph.load(args.graph)
     make_reasoner, _ledger, description = make_reasoner_factory(args)
     needs_eyes = REASONERS.takes(args.reasoner, "visual_answerer")
-    answerer = _answerer(args.graph, args.question) if needs_eyes else None
+    answerer, parsed = _answerer(args.graph, args.question, args.text_embedder) if needs_eyes else (None, None)
     reasoner = make_reasoner(answerer if answerer is not None else NoVisualAnswerer())
     config = RetrievalConfig(use_rooms=not args.no_rooms, include_crops=not args.no_crops)
     task = Task("eqa", args.question)
@@ -79,9 +123,13 @@ def _cmd_ask(args: argparse.Namespace) -> int:
     print(f"answer: {answer.text}")
     if answer.reason:
         print(f"reason: {answer.reason}")
-    if needs_eyes and answerer is None:
-        print(f"note: the {args.reasoner} reasoner has no visual answerer for this graph and question, so it cannot "
-              "tell")
+    if parsed is not None and parsed.spec is not None:
+        print(f"read as: {parsed.reason.removeprefix('read as ')}")
+    if needs_eyes and answerer is None and parsed is not None:
+        print(f"note: {parsed.format_refusal()}")
+    elif needs_eyes and answerer is None:
+        print(f"note: the {args.reasoner} reasoner has no visual answerer for this graph (no {HOUSE_FILE} beside it), "
+              "so it cannot tell")
     print(f"reasoner: {description}; {retrieval.n_llm_calls + 1} queries")
     for room in evidence.rooms:
         print(f"room {room.room_id}: {room.room_type}")

@@ -870,7 +870,7 @@ class QuestionParser:
         if kind == "knowledge" and fact is not None:
             phrase = fact[0]
         spec = QuestionSpec(kind, subject, room_type, reference, phrase, described)  # type: ignore[arg-type]
-        what = phrase if phrase is not None else (subject or reference)
+        what = f"'{phrase}'" if phrase is not None else f"the {subject or reference}"
         where = f" in {room_phrase(room_type, described)}" if room_type is not None and room is not None \
             and room.name is None else (f" in {room_type}" if room_type is not None else "")
         return ParsedQuestion(text, spec, f"read as a question of kind {kind!r} about {what}{where}", dict(scores),
