@@ -9,7 +9,11 @@ from collections.abc import Iterable
 import numpy as np
 
 from obsgraph.envs.embedded.house import House
-from obsgraph.envs.embedded.questions import EmbeddedQuestion, QuestionSpec, names_category
+from obsgraph.envs.embedded.questions import (
+    EmbeddedQuestion,
+    QuestionSpec,
+    names_category,
+)
 from obsgraph.envs.embedded.visual_oracle import OracleImage
 
 #: Side of an object's square in a synthetic view: 1,600 px, above every threshold.

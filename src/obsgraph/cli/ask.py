@@ -125,6 +125,8 @@ def _cmd_ask(args: argparse.Namespace) -> int:
         print(f"reason: {answer.reason}")
     if parsed is not None and parsed.spec is not None:
         print(f"read as: {parsed.reason.removeprefix('read as ')}")
+    for remark in parsed.notes if parsed is not None else ():
+        print(f"note: {remark}")
     if needs_eyes and answerer is None and parsed is not None:
         print(f"note: {parsed.format_refusal()}")
     elif needs_eyes and answerer is None:

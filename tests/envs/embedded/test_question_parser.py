@@ -10,8 +10,8 @@ from functools import cache
 from pathlib import Path
 
 import pytest
-
 from helpers.perfect_evidence import perfect_views
+
 from obsgraph.core import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
 from obsgraph.envs.embedded.question_parser import (
@@ -107,9 +107,9 @@ def measure(set_name: str, text_embedder: str) -> list[Outcome]:
 def report(set_name: str, text_embedder: str, outcomes: list[Outcome]) -> str:
     """A summary line and one line per miss."""
     n = len(outcomes)
-    lines = [f"{set_name} ({text_embedder}): parse {sum(o.parsed_right for o in outcomes)}/{n}, answer "
-             f"{sum(o.answered_right for o in outcomes)}/{n}, both {sum(o.right for o in outcomes)}/{n} = "
-             f"{sum(o.right for o in outcomes) / n:.1%}"]
+    right = sum(o.right for o in outcomes)
+    lines = [(f"{set_name} ({text_embedder}): parse {sum(o.parsed_right for o in outcomes)}/{n}, answer "
+              f"{sum(o.answered_right for o in outcomes)}/{n}, both {right}/{n} = {right / n:.1%}")]
     lines += [f"  miss: {o.question!r} -> {o.parsed.spec} ({o.parsed.reason}); answer {o.answer!r}"
               for o in outcomes if not o.right]
     return "\n".join(lines)

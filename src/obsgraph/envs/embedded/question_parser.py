@@ -76,7 +76,13 @@ from typing import Any
 import numpy as np
 
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.envs.embedded.catalog import CATEGORIES, ROOM_TYPES, get_category, get_room_type, has_category
+from obsgraph.envs.embedded.catalog import (
+    CATEGORIES,
+    ROOM_TYPES,
+    get_category,
+    get_room_type,
+    has_category,
+)
 from obsgraph.envs.embedded.house import House
 from obsgraph.envs.embedded.questions import (
     CATEGORY_OF_KIND,
@@ -94,19 +100,19 @@ from obsgraph.envs.embedded.questions import (
 )
 
 __all__ = [
+    "KIND_CUES",
+    "KIND_TEMPLATES",
     "OBJECT_SYNONYMS",
-    "ROOM_SYNONYMS",
+    "OUTSIDE_MESSAGE",
     "PART_WORDS",
     "PHRASE_WORDS",
-    "KIND_TEMPLATES",
-    "KIND_CUES",
     "PLACEHOLDER_ANSWER",
-    "OUTSIDE_MESSAGE",
-    "QuestionParserConfig",
+    "ROOM_SYNONYMS",
     "ParsedQuestion",
     "QuestionParser",
-    "parse_question",
+    "QuestionParserConfig",
     "example_questions",
+    "parse_question",
     "questions_by_kind",
 ]
 
@@ -226,8 +232,10 @@ KIND_CUES: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "colour": (r"\bcolours?\b", r"\b(?:shade|hue|tint)\b", r"\bcoloured\b"),
         "state": (r"\b(?:open|opened|closed|shut|ajar)\b", r"\b(?:switched|turned|lit|running|working|plugged)\b",
                   _YES_NO + r"\b(?:on|off)" + _STATE_END, _YES_NO + r"\b(?:up|down)" + _STATE_END, r"\bseat\b"),
-        "what_on": (r"\bwhat\b.*\bon (?:top of )?X", r"\b(?:sits|sitting|stands|standing|lies|lying|placed|resting|"
-                    r"rests|kept|put|sat) on (?:top of )?X", r"\bon top of X"),
+        "what_on": (r"\bwhat\b.*\bon (?:top of )?X",
+                    (r"\b(?:sits|sitting|stands|standing|lies|lying|placed|resting|rests|kept|put|sat) on "
+                     r"(?:top of )?X"),
+                    r"\bon top of X"),
         "above": (r"\b(?:above|over) X", r"\bhang(?:s|ing)?\b|\bhung\b", r"\bon (?:the )?wall\b", r"\bmounted\b"),
         "count": (r"\bhow many\b", r"\bcount\b", r"\bnumber of\b"),
         "presence": (r"^(?:is|are) there\b", r"^(?:does|do) R (?:have|has|contain|hold)\b",
@@ -237,8 +245,9 @@ KIND_CUES: Mapping[str, tuple[str, ...]] = MappingProxyType(
                     r"\bin (?:which|what) room\b", r"\bwhere\b.*\bfind\b"),
         "next_to": (r"\b(?:next to|beside|besides|alongside|near|nearby|adjacent to|close to|by) X",
                     r"\bright next to\b"),
-        "on_which": (r"\bwhat\b.*X(?: in R)?(?: is)?(?: (?:standing|sitting|placed|resting|lying|kept|put|stands|sits|rests|"
-                     r"lies|sat|stand|sit|rest|lie))? on(?: top of)?(?: in R)?\s*$", r"^on what\b",
+        "on_which": ((r"\bwhat\b.*X(?: in R)?(?: is)?(?: (?:standing|sitting|placed|resting|lying|kept|put|stands|"
+                      r"sits|rests|lies|sat|stand|sit|rest|lie))? on(?: top of)?(?: in R)?\s*$"),
+                     r"^on what\b",
                      r"\bwhat (?:K|furniture) is X\b", r"\bwhat (?:supports|holds up) X"),
         "function_object": (r"\b(?:use|used|using)\b", r"\bwhat (?:should|could|can|would|do|might|must) (?:i|we|one)\b",
                             r"\bwith(?: in R)?\s*$"),
@@ -256,12 +265,14 @@ PLACEHOLDER_ANSWER = "?"
 OUTSIDE_MESSAGE = "this question is outside what I can answer offline"
 
 # Words every kind may hold without a cue (articles, question words, pronouns, fillers).
-_FILLER = frozenset(
-    """a an the any some this that these those of in inside at to for from with by is are was were be been
-    being do does did has have had can could would should will shall may might must i me my we our you your
-    it its there here what which where how who please tell me kindly know just currently right now still
-    house home X R K F""".split()
-)
+_FILLER = frozenset([
+    "a", "an", "the", "any", "some", "this", "that", "these", "those", "of", "in", "inside", "at",
+    "to", "for", "from", "with", "by", "is", "are", "was", "were", "be", "been", "being", "do",
+    "does", "did", "has", "have", "had", "can", "could", "would", "should", "will", "shall", "may",
+    "might", "must", "i", "me", "my", "we", "our", "you", "your", "it", "its", "there", "here",
+    "what", "which", "where", "how", "who", "please", "tell", "kindly", "know", "just", "currently",
+    "right", "now", "still", "house", "home", "X", "R", "K", "F",
+])
 _ARTICLES = frozenset({"a", "an", "the", "any", "some", "my", "our", "your"})
 _DROPPED = frozenset({"a", "an", "the"})
 _OUT_OPENERS = frozenset({"why", "who", "whom", "whose", "when"})
@@ -410,8 +421,12 @@ def _stem(word: str) -> str:
     return word
 
 
-_LIGHT = frozenset("""a an the my your our some to for of in on up with while when its it i that get have take
-make do put be is are can should after from through or and has had does did will would could""".split())
+_LIGHT = frozenset([
+    "a", "an", "the", "my", "your", "our", "some", "to", "for", "of", "in", "on", "up", "with",
+    "while", "when", "its", "it", "i", "that", "get", "have", "take", "make", "do", "put", "be",
+    "is", "are", "can", "should", "after", "from", "through", "or", "and", "has", "had", "does",
+    "did", "will", "would", "could",
+])
 
 
 def _phrase_words(text: str) -> frozenset[str]:
@@ -578,7 +593,7 @@ def _read(words: list[str]) -> _Reading:
                 room.name = f"{room.room_type} {nxt}"
                 j += 1
             # an adjective before an object or a kind noun: "the kitchen counter"
-            elif room.room_type is not None and (isinstance(nxt, _Object) or (isinstance(nxt, tuple))):
+            elif room.room_type is not None and (isinstance(nxt, (_Object, tuple))):
                 named.append(room)
                 i += 1
                 continue
@@ -607,10 +622,9 @@ def _read(words: list[str]) -> _Reading:
             continue
         out.append(item)
         i += 1
-    room = named[0] if named else None
     if len(named) > 1:
         notes.append("the question names more than one room; the first is read")
-    return _Reading(out, room, objects, notes)
+    return _Reading(out, named[0] if named else None, objects, notes)
 
 
 def _masked(items: list[object]) -> str:
@@ -695,9 +709,9 @@ class QuestionParser:
             return self._refuse(text, f"'{opener}' questions are not among the kinds I answer (what, which, where, "
                                       "is there, how many)")
         reading = _read(words)
-        notes = list(reading.notes)
         masked = _masked(reading.items)
         room, problem = self._resolve_room(reading)
+        notes = reading.notes
         if problem:
             return self._refuse(text, problem, notes=notes)
         subject = reading.objects[0] if reading.objects else None
@@ -759,8 +773,12 @@ class QuestionParser:
             elif described is not None and described[0] == "next to":
                 types = self._neighbour_types(described[1])
                 candidates = reading.objects[0].categories if reading.objects else ()
-                if len(types) > 1 and candidates:
-                    types = sorted(types, key=lambda t: (-_room_prior(t, candidates[0]), t))[:1]
+                if len(types) > 1 and candidates:  # the type most likely to hold the object asked about
+                    likely = min(types, key=lambda t: (-_room_prior(t, candidates[0]), t))
+                    if _room_prior(likely, candidates[0]) > 0.0:
+                        reading.notes.append(f"the rooms next to the {described[1]} are of types {', '.join(types)}; "
+                                             f"read as the {likely}, the likeliest to hold a {candidates[0]}")
+                        types = [likely]
                 if len(types) != 1:
                     return None, (f"the rooms next to the {described[1]} are of several types "
                                   f"({', '.join(types)}); name the room type" if types else
