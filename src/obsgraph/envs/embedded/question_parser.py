@@ -39,11 +39,23 @@ text embedder given: all-MiniLM-L6-v2 (``"minilm"``, the default) or hashed word
 ``colour``, ``state``, ``room_of``, ``count``, ``presence``, ``on_which`` and, as the reference,
 for ``what_on``, ``above`` and ``next_to``; a function phrase said with a person or a use ("can
 *I*", "what is *used* to") for ``function_*``; a fact for ``knowledge``; a room for ``count``
-and ``presence`` (the oracle counts and looks in one room). A function or fact reading gets
-:attr:`QuestionParserConfig.phrase_bonus` (it is the more specific one: "Where could I take a
-bath?" is asked for the use, not for where the bathtub is). A kind without any cue needs a
-similarity of at least :attr:`QuestionParserConfig.min_similarity` and no word the templates
-and cues do not know ("What is the *meaning* of the painting?" is not a colour question).
+and ``presence`` (the oracle counts and looks in one room). A function or fact reading counts its
+phrase as one cue and gets :attr:`QuestionParserConfig.phrase_bonus` times the share of its
+words held, unless the words held are only those of a named object (it is the more specific
+reading: "Where could I take a bath?" asks for the use, "In which room can I find the bathtub?"
+for the bathtub). A kind without any cue needs a similarity of at least
+:attr:`QuestionParserConfig.min_similarity` and no word the templates and cues do not know
+("What is the *meaning* of the painting?" is not a colour question).
+
+**How well.** On hand-written paraphrases (``tests/envs/embedded/data/paraphrases.json``: kind,
+object and room read right, and the oracle's answer from perfect evidence right), with either
+embedder: 49/49 on the development houses 3000–3002 it was tuned on (46 paraphrases, 3
+out-of-scope questions), 22/22 on house 3003, written with them and never tuned on, and 14/15
+on a probe set written after it was frozen ("Where do I go to sleep?" holds one of the two
+content words of "sleep for the night"). The keyword cues alone decide every kind of the first
+two sets (without an embedder, 49/49 and 22/22); the similarity breaks the one tie of the probe
+("... which room has something for that?": a use asked by room, not by thing). Every generated question of houses 3000–3002
+and 7 reads as its own spec.
 
 **Outside.** Questions opening with why, who, when, whose or a "how" other than "how many", and
 texts no kind fits, are outside what the offline reasoner answers: :attr:`ParsedQuestion.spec`
