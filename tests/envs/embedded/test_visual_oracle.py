@@ -18,9 +18,9 @@ from obsgraph.envs.embedded.questions import (
     QuestionSpec,
     exact_match,
     generate_questions,
-    names_category,
 )
 from obsgraph.envs.embedded.render import RenderConfig
+from helpers.perfect_evidence import BLOCK, perfect_views
 from obsgraph.envs.embedded.visual_oracle import OracleAnswer, OracleImage, VisualOracle, VisualOracleConfig
 
 # House 7 (hand-checked): a purple lamp (off) in the living room, a green lamp (on) in bedroom 1;
@@ -254,33 +254,6 @@ def test_plain_triples_and_bad_input(env, house, oracle, questions) -> None:
 
 # -- perfect evidence: synthetic id buffers ------------------------------------------------------
 
-BLOCK = 40  # side of an object's square in a synthetic view: 1,600 px, above every threshold
-
-
-def _perfect_views(house: House, question: EmbeddedQuestion) -> list[OracleImage]:
-    """One synthetic 240 × 320 view per room involved: the room's floor everywhere but for a square
-    per evidence object of that room and, in the named room, the object its description names
-    (``("with", category)``): what a VLM that looked at exactly the right things would be given."""
-    floors = {b.room_index: b.instance_id for b in house.background if b.kind == "floor"}
-    shown: dict[int, list[int]] = {}
-    for i in question.evidence:
-        shown.setdefault(house.get_object(i).room_index, []).append(i)
-    if question.room_index is not None:
-        named = shown.setdefault(question.room_index, [])
-        described = question.spec.room_described_by
-        if described is not None and described[0] == "with":
-            named.append(next(o.instance_id for o in house.objects if o.room_index == question.room_index
-                              and names_category(described[1], o.category)))
-    views = []
-    for room_index, instances in sorted(shown.items()):
-        ids = np.full((240, 320), floors[room_index], np.int32)
-        for k, instance in enumerate(dict.fromkeys(instances)):
-            row, col = divmod(k, 320 // BLOCK)
-            ids[row * BLOCK:(row + 1) * BLOCK, col * BLOCK:(col + 1) * BLOCK] = instance
-        views.append(OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view"))
-    return views
-
-
 @pytest.mark.parametrize("seed", [7, 1000, 1001, 1002, 3000, 3001, 3002, 3003])
 def test_perfect_evidence_answers_every_generated_question(seed: int) -> None:
     """Given views that show exactly a question's evidence (and what names its room), the oracle
@@ -291,7 +264,7 @@ def test_perfect_evidence_answers_every_generated_question(seed: int) -> None:
     questions = generate_questions(house, seed=0)
     assert len(questions) >= 40
     for q in questions:
-        got = oracle.answer(q, _perfect_views(house, q))
+        got = oracle.answer(q, perfect_views(house, q))
         assert exact_match(got.answer, q), (q.text, q.answer, got)
 
 
@@ -302,7 +275,7 @@ def test_a_described_room_is_found_by_what_the_views_show() -> None:
     questions = generate_questions(house, seed=0, config=QuestionConfig(max_per_kind=1000))
     oracle = VisualOracle.from_house(house)
     count = next(q for q in questions if q.kind == "count" and q.spec.room_described_by == ("with", "mirror"))
-    right = _perfect_views(house, count)
+    right = perfect_views(house, count)
     assert oracle.answer(count, right).answer == count.answer
     mirror = next(o.instance_id for o in house.objects if o.category == "mirror" and o.room_index == count.room_index)
     assert oracle.answer(count, [without(v, mirror) for v in right]).answer is None
