@@ -10,20 +10,23 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from obsgraph.core.errors import ConfigError
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
 __all__ = ["config_from_dict", "config_to_dict"]
 
-T = TypeVar("T")
+T = TypeVar("T", bound="DataclassInstance")
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:
     """A dataclass config as plain JSON-ready data (tuples become lists)."""
     if not dataclasses.is_dataclass(config) or isinstance(config, type):
         raise ConfigError(f"not a config dataclass instance: {config!r}")
-    return _plain(dataclasses.asdict(config))
+    return {str(k): _plain(v) for k, v in dataclasses.asdict(config).items()}
 
 
 def _plain(value: Any) -> Any:
@@ -47,12 +50,12 @@ def config_from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") 
     data = {} if data is None else data
     if not isinstance(data, dict):
         raise ConfigError(f"{path or cls.__name__}: expected a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(f"{path or cls.__name__}: unknown key(s) {unknown}; known: {sorted(fields)}")
     hints = typing.get_type_hints(cls)
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     for name, value in data.items():
         default = _field_default(fields[name])
         if isinstance(value, dict) and dataclasses.is_dataclass(default):
@@ -65,7 +68,7 @@ def config_from_dict(cls: type[T], data: dict[str, Any] | None, path: str = "") 
         raise ConfigError(f"{path or cls.__name__}: {exc}") from exc
 
 
-def _field_default(f: dataclasses.Field) -> Any:
+def _field_default(f: dataclasses.Field[Any]) -> Any:
     if f.default is not dataclasses.MISSING:
         return f.default
     if f.default_factory is not dataclasses.MISSING:
@@ -75,8 +78,8 @@ def _field_default(f: dataclasses.Field) -> Any:
 
 def _coerce(hint: Any, value: Any, path: str) -> Any:
     origin = typing.get_origin(hint)
-    if dataclasses.is_dataclass(hint):
-        return config_from_dict(hint, value, path + ".")  # type: ignore[arg-type]
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):  # a hint is a class, not an instance
+        return config_from_dict(hint, value, path + ".")
     if origin in (typing.Union, types.UnionType):
         options = typing.get_args(hint)
         if value is None and type(None) in options:

@@ -140,7 +140,8 @@ class Pose:
 
     def to_list(self) -> list[list[float]]:
         """The matrix as nested lists (for JSON)."""
-        return self.matrix.tolist()
+        rows: list[list[float]] = self.matrix.tolist()
+        return rows
 
     def __repr__(self) -> str:
         t = np.round(self.translation, 3).tolist()

@@ -263,7 +263,7 @@ class Registry(Generic[T]):
             raise BackendUnavailable(f"the {self.kind} {name!r}", entry.extra or "", str(exc),
                                      install=entry.install) from exc
         try:
-            factory = getattr(module, attribute)
+            factory: Callable[..., T] = getattr(module, attribute)
         except AttributeError as exc:
             raise ConfigError(f"{self.kind} {name!r}: {module_name} has no {attribute!r}") from exc
         if not callable(factory):

@@ -42,7 +42,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, Protocol, TypeAlias, runtime_checkable
+from typing import Any, Literal, Protocol, TypeAlias, cast, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -54,8 +54,8 @@ from obsgraph.core.geometry import Intrinsics, Pose
 from obsgraph.core.ids import NodeId, object_id, room_id, view_id
 from obsgraph.core.observation import Detection, Observation
 from obsgraph.graph.io import GraphBuilderState, StoredLayerState, load_builder_state, save_graph
-from obsgraph.graph.objects import ObjectLayer, ObjectLayerConfig, ObjectUpdate
-from obsgraph.graph.rooms import RoomLayer, RoomLayerConfig, RoomPredictionLike, ViewRoomEvidence
+from obsgraph.graph.objects import ObjectLayer, ObjectLayerConfig, ObjectLayerState, ObjectUpdate
+from obsgraph.graph.rooms import RoomLayer, RoomLayerConfig, RoomLayerState, RoomPredictionLike, ViewRoomEvidence
 from obsgraph.graph.scene_graph import (
     FrameImage,
     FrameRecord,
@@ -241,6 +241,15 @@ class PersistentViewSelector(ViewSelector, Protocol):
     def to_state(self) -> Any:
         """The whole selector as an object with ``arrays`` (named arrays) and ``document``
         (JSON-ready data); the selector's ``from_state`` inverts it exactly."""
+        ...
+
+
+class _RestorableSelector(Protocol):
+    """A view-selector class as :meth:`GraphBuilder.from_state` uses it: its ``from_state``
+    rebuilds an instance from what the instance's ``to_state`` returned."""
+
+    def from_state(self, state: Any, /) -> ViewSelector:
+        """The selector that wrote ``state`` (an object with ``arrays`` and ``document``)."""
         ...
 
 
@@ -471,10 +480,11 @@ class GraphBuilder:
                 f"cannot restore a view selector of kind {kind!r}: pass its class as view_selector_type "
                 f"(built-in kinds: {sorted(_SELECTOR_KINDS)})"
             )
-        selector = selector_type.from_state(state.view_selector)  # type: ignore[attr-defined]
+        restore = cast(_RestorableSelector, selector_type)  # a built-in kind, or a class with from_state (Args)
+        selector = restore.from_state(state.view_selector)
         builder = cls(config, selector, room_classifier, embed_crops)
-        builder._objects = ObjectLayer.from_state(state.object_layer)  # type: ignore[arg-type]
-        builder._rooms = RoomLayer.from_state(state.room_layer)  # type: ignore[arg-type]
+        builder._objects = ObjectLayer.from_state(ObjectLayerState(state.object_layer.arrays, state.object_layer.document))
+        builder._rooms = RoomLayer.from_state(RoomLayerState(state.room_layer.arrays, state.room_layer.document))
         if builder._objects.config != config.objects or builder._rooms.config != config.rooms:
             raise FormatError("the saved layer states were written with another config than the builder's")
         graph = state.graph
@@ -518,11 +528,13 @@ class GraphBuilder:
     def _checked_batch(
         self, observations: Sequence[Observation], detections: Sequence[Sequence[Detection]]
     ) -> list[tuple[Observation, list[Detection]]]:
-        observations, detections = list(observations), [list(d) for d in detections]
-        if len(observations) != len(detections):
-            raise FormatError(f"got {len(observations)} observations but {len(detections)} detection lists")
+        observation_list, detection_lists = list(observations), [list(d) for d in detections]
+        if len(observation_list) != len(detection_lists):
+            raise FormatError(
+                f"got {len(observation_list)} observations but {len(detection_lists)} detection lists"
+            )
         seen: set[int] = set()
-        for observation, frame_detections in zip(observations, detections):
+        for observation, frame_detections in zip(observation_list, detection_lists):
             if not isinstance(observation, Observation):
                 raise FormatError(f"expected Observation records, got {type(observation).__name__}")
             index = observation.frame_index
@@ -534,7 +546,7 @@ class GraphBuilder:
                     raise FormatError(f"detection {k} of frame {index} is a {type(detection).__name__}, not a Detection")
                 if detection.frame_index != index:
                     raise FormatError(f"detection {k} of frame {index} belongs to frame {detection.frame_index}")
-        return list(zip(observations, detections))
+        return list(zip(observation_list, detection_lists))
 
     def _with_embeddings(self, observation: Observation, detections: list[Detection]) -> list[Detection]:
         """The detections with embeddings from ``embed_crops`` where they had none."""
@@ -593,7 +605,9 @@ class GraphBuilder:
         visibility = layer.visibility()
         coo = visibility.tocoo()
         sightings = [layer.find_sighting(frames[r], c) for r, c in zip(coo.row.tolist(), coo.col.tolist())]
-        scores = np.array([s.confidence for s in sightings], np.float64)  # type: ignore[union-attr]  # one per entry
+        scores = np.array(
+            [s.confidence for s in sightings], np.float64  # type: ignore[union-attr]  # every entry has a sighting
+        )
         confidences = sp.csr_matrix((scores, (coo.row, coo.col)), shape=visibility.shape)
         centers = np.zeros((layer.n_object_slots, 2))
         for index, obj in layer.objects.items():
@@ -628,13 +642,14 @@ class GraphBuilder:
             image = images.get(index)
             if image is None and index in self._images:
                 image = self._images[index].rgb
+            camera = self._frames[index].world_T_cam.translation
             query = RoomQuery(
                 frame_index=index,
-                camera_xy=tuple(float(v) for v in self._frames[index].world_T_cam.translation[:2]),  # type: ignore[arg-type]
+                camera_xy=(float(camera[0]), float(camera[1])),
                 object_labels=tuple((o, objects[o].label) for o in seen),
                 rgb=image,
                 instance_ids=MappingProxyType(
-                    {o: objects[o].instance_id for o in seen if objects[o].instance_id is not None}  # type: ignore[misc]
+                    {o: instance for o in seen if (instance := objects[o].instance_id) is not None}
                 ),
             )
             prediction = self._room_classifier(query)
@@ -732,7 +747,7 @@ class GraphBuilder:
                 embedding=obj.embedding,
                 n_detections=obj.n_detections,
                 frame_indices=obj.frame_indices,
-                room_id=None if room_of_object[index] is None else room_id(room_of_object[index]),  # type: ignore[arg-type]
+                room_id=None if (room_index := room_of_object[index]) is None else room_id(room_index),
                 room_posterior=rooms_layer.object_room_posterior(index),
                 best_crop=obj.best_crop,
                 crop_instance_ids=self._crop_ids.get((obj.best_crop.frame_index, obj.best_crop.crop_box_xyxy)),

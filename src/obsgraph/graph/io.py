@@ -375,7 +375,7 @@ def _write(graph: SceneGraph, state: GraphBuilderState | None, target: Path) -> 
     except ValueError as exc:
         raise FormatError(f"the graph holds a non-finite number and cannot be saved: {exc}") from exc
     with open(target / ARRAYS_FILE, "wb") as handle:
-        np.savez(handle, **arrays)
+        np.savez(handle, **arrays)  # type: ignore[arg-type]  # mypy matches **arrays to allow_pickle: bool
     (target / GRAPH_FILE).write_text(text)
 
 

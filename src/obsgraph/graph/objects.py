@@ -717,7 +717,7 @@ class ObjectLayer:
             )
         )
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
     # ----------------------------------------------------------------------------- fusion
 
@@ -952,20 +952,20 @@ class ObjectLayer:
                 frames=set(entry.frame_indices),
                 best_crop=crop,
             )
-        for k, entry in enumerate(document.sightings):
-            if entry.frame_index not in layer._frame_rows or entry.object_index not in layer._objects:
-                raise FormatError(f"sighting of {_object_label(entry.object_index)} in frame {entry.frame_index} "
-                                  "refers to an unknown frame or object")
-            embedding = _read_only(arrays["sighting_embeddings"][k].copy()) if entry.has_embedding else None
+        for k, sighting in enumerate(document.sightings):
+            if sighting.frame_index not in layer._frame_rows or sighting.object_index not in layer._objects:
+                raise FormatError(f"sighting of {_object_label(sighting.object_index)} in frame "
+                                  f"{sighting.frame_index} refers to an unknown frame or object")
+            embedding = _read_only(arrays["sighting_embeddings"][k].copy()) if sighting.has_embedding else None
             layer._add_sighting(
                 ObjectSighting(
-                    frame_index=entry.frame_index,
-                    object_index=entry.object_index,
-                    detection_index=entry.detection_index,
-                    box_xyxy=entry.box_xyxy,
-                    mask_area_px=entry.mask_area_px,
-                    confidence=entry.confidence,
-                    label=entry.label,
+                    frame_index=sighting.frame_index,
+                    object_index=sighting.object_index,
+                    detection_index=sighting.detection_index,
+                    box_xyxy=sighting.box_xyxy,
+                    mask_area_px=sighting.mask_area_px,
+                    confidence=sighting.confidence,
+                    label=sighting.label,
                     embedding=embedding,
                 )
             )
@@ -1279,7 +1279,8 @@ def _denoise_groups(
         heads, first = np.unique(label_groups[order], return_index=True)
         best[heads] = order[first]
     cell_best = best[cell_groups]
-    return ((cell_best == -1) | (labels == cell_best))[inverse]
+    kept: NDArray[np.bool_] = ((cell_best == -1) | (labels == cell_best))[inverse]
+    return kept
 
 
 def _vertical_gap(a: _Object, b: _Object) -> float:
@@ -1311,6 +1312,12 @@ def _cosine(a: NDArray[np.float32] | None, b: NDArray[np.float32] | None) -> flo
     return float(np.dot(a.astype(np.float64), b.astype(np.float64)))
 
 
+def _int_box(box: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+    """``box`` with plain ints (a detector may give NumPy integers)."""
+    x0, y0, x1, y1 = box
+    return int(x0), int(y0), int(x1), int(y1)
+
+
 def _crop_of(detection: Detection, observation: Observation, padding_px: int) -> ObjectCrop:
     x0, y0, x1, y1 = detection.box_xyxy
     height, width = observation.rgb.shape[:2]
@@ -1319,7 +1326,7 @@ def _crop_of(detection: Detection, observation: Observation, padding_px: int) ->
     pixels = observation.rgb[crop_box[1] : crop_box[3], crop_box[0] : crop_box[2]].copy()
     return ObjectCrop(
         frame_index=observation.frame_index,
-        box_xyxy=tuple(int(v) for v in detection.box_xyxy),  # type: ignore[arg-type]
+        box_xyxy=_int_box(detection.box_xyxy),
         crop_box_xyxy=crop_box,
         mask_area_px=detection.area_px,
         confidence=float(detection.confidence),
@@ -1334,7 +1341,7 @@ def _sighting_of(frame_index: int, object_index: int, detection_index: int, dete
         frame_index=frame_index,
         object_index=object_index,
         detection_index=detection_index,
-        box_xyxy=tuple(int(v) for v in detection.box_xyxy),  # type: ignore[arg-type]
+        box_xyxy=_int_box(detection.box_xyxy),
         mask_area_px=detection.area_px,
         confidence=float(detection.confidence),
         label=detection.label,

@@ -194,7 +194,8 @@ class RoomLayerConfig:
     def log_prior(self) -> NDArray[np.float64]:
         """``(n_types,)`` normalised log prior."""
         prior = np.ones(len(self.room_types)) if self.prior is None else np.asarray(self.prior, np.float64)
-        return np.log(prior / prior.sum())
+        log_prior: NDArray[np.float64] = np.log(prior / prior.sum())
+        return log_prior
 
 
 # ----------------------------------------------------------------------------- segmentation
@@ -270,7 +271,7 @@ class RoomSegmentation:
     @property
     def shape(self) -> tuple[int, int]:
         """``(H, W)`` of the grid."""
-        return self.labels.shape  # type: ignore[return-value]
+        return self.labels.shape
 
     def has_region(self, label: int) -> bool:
         """Whether ``label`` is a region of this segmentation."""
@@ -286,7 +287,8 @@ class RoomSegmentation:
     def region_mask(self, label: int) -> NDArray[np.bool_]:
         """``(H, W)`` bool mask of the cells of region ``label``; raises :class:`NodeNotFound`."""
         self.get_region(label)
-        return self.labels == label
+        mask: NDArray[np.bool_] = self.labels == label
+        return mask
 
     def cell_centers_xy(self, rows: ArrayLike, cols: ArrayLike) -> NDArray[np.float64]:
         """``(N, 2)`` world ``(x, y)`` centres of the cells ``(rows[i], cols[i])``."""
@@ -332,7 +334,7 @@ class RoomSegmentation:
         return (self.cell_size_m == other.cell_size_m and self.origin_xy == other.origin_xy
                 and np.array_equal(self.labels, other.labels))
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
 
 def _as_xy(value: ArrayLike, name: str) -> tuple[float, float]:
@@ -435,8 +437,8 @@ def segment_rooms(
     if not free.any():
         return RoomSegmentation(np.zeros(free.shape, np.int32), cell, origin)
     clearance_m = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * cell - cell / 2.0
-    seeds, n_seeds = ndimage.label(free & (clearance_m > config.door_width_m / 2.0))
-    seeds = seeds.astype(np.int32)
+    labelled, n_seeds = ndimage.label(free & (clearance_m > config.door_width_m / 2.0))
+    seeds = labelled.astype(np.int32)
     graph = _free_grid_graph(free, cell)
     active = np.ones(n_seeds + 1, np.bool_)
     active[0] = False
@@ -538,7 +540,7 @@ class ViewRoomEvidence:
     ) -> ViewRoomEvidence:
         """Evidence from a room classifier's prediction keyed by object index."""
         return cls(
-            view_index, camera_xy, prediction.type_probs,  # type: ignore[arg-type]
+            view_index, _as_xy(camera_xy, "ViewRoomEvidence.camera_xy"), prediction.type_probs,
             prediction.object_likelihoods, tuple(object_indices),
         )
 
@@ -887,7 +889,7 @@ class RoomLayer:
         layer._object_centers = {o: (x, y) for o, x, y in document.object_centers}
         if document.segmentation is not None:
             seg = RoomSegmentation(np.asarray(state.arrays["segmentation_labels"]), document.segmentation.cell_size_m,
-                                   tuple(document.segmentation.origin_xy))  # type: ignore[arg-type]
+                                   document.segmentation.origin_xy)
             room_of_label = dict(document.segmentation.room_of_label)
             if set(room_of_label) != {region.label for region in seg.regions}:
                 raise FormatError("the state's room_of_label does not match the segmentation's labels")
@@ -908,7 +910,7 @@ class RoomLayer:
             mine.arrays["segmentation_labels"], theirs.arrays["segmentation_labels"]
         )
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
     def __repr__(self) -> str:
         n_rooms = len(self._room_of_label)
@@ -944,11 +946,13 @@ class RoomLayer:
         """``log(l / max l)`` floored at ``log likelihood_floor`` (exact for tiny likelihoods)."""
         with np.errstate(divide="ignore"):
             log_l = np.log(likelihood)
-        return np.maximum(log_l - log_l.max(), self._log_floor)
+        floored: NDArray[np.float64] = np.maximum(log_l - log_l.max(), self._log_floor)
+        return floored
 
     def _normalised_sum(self, first: NDArray[np.float64], second: NDArray[np.float64]) -> NDArray[np.float64]:
         total = first + second
-        return np.maximum(total - total.max(), self._log_floor)
+        floored: NDArray[np.float64] = np.maximum(total - total.max(), self._log_floor)
+        return floored
 
     def _evidence(self) -> dict[int, NDArray[np.float64]]:
         """Summed log-likelihoods per object with evidence (views in index order: deterministic)."""
@@ -980,8 +984,8 @@ class RoomLayer:
         new_labels = new.labels[rows, cols].astype(np.int64)
         old_labels = previous.label_at(new.cell_centers_xy(rows, cols)).astype(np.int64)
         n_new, n_old = int(new.labels.max()) + 1, int(previous.labels.max()) + 1
-        overlap = np.bincount(new_labels * n_old + old_labels, minlength=n_new * n_old).reshape(n_new, n_old)
-        overlap = overlap * new.cell_size_m**2
+        overlap_cells = np.bincount(new_labels * n_old + old_labels, minlength=n_new * n_old).reshape(n_new, n_old)
+        overlap = overlap_cells * new.cell_size_m**2
         new_area = np.zeros(n_new)
         old_area = np.zeros(n_old)
         for region in new.regions:
@@ -1011,8 +1015,8 @@ class RoomLayer:
         config, seg = self._config, self._segmentation
         view_ids = sorted(self._views)
         if seg is None or not seg.regions:
-            rooms_of_view = {v: () for v in view_ids}
-            room_of_object = {o: None for o in self.object_indices}
+            rooms_of_view: dict[int, tuple[int, ...]] = {v: () for v in view_ids}
+            room_of_object: dict[int, int | None] = {o: None for o in self.object_indices}
             return _Derived(MappingProxyType({}), MappingProxyType(room_of_object), MappingProxyType(rooms_of_view))
         evidence = self._evidence()
         n_types = len(config.room_types)
@@ -1035,12 +1039,12 @@ class RoomLayer:
         for region, row in zip(seg.regions, scores):
             has_evidence = bool(row.max() > 0.0)
             type_of_room[self._room_of_label[region.label]] = int(np.argmax(row)) if has_evidence else None
-        room_of_object: dict[int, int | None] = {}
+        room_of_object = {}
         for o in self.object_indices:
             room = room_at_center.get(o)
             k = self._object_type_index(o)
             room_of_object[o] = room if room is not None and k is not None and type_of_room[room] == k else None
-        rooms_of_view: dict[int, tuple[int, ...]] = {}
+        rooms_of_view = {}
         for v in view_ids:
             view = self._views[v]
             seen = {room_at_camera[v]} | {room_at_center.get(o) for o in view.object_indices}
@@ -1066,7 +1070,7 @@ class RoomLayer:
     ) -> dict[int, Room]:
         types = self._config.room_types
         by_index = sorted((self._room_of_label[region.label], region, row) for region, row in zip(seg.regions, scores))
-        names = room_names([None if type_of_room[i] is None else types[type_of_room[i]] for i, _, _ in by_index],
+        names = room_names([None if (k := type_of_room[i]) is None else types[k] for i, _, _ in by_index],
                            [region.centroid_xy for _, region, _ in by_index])
         rooms = {}
         for (index, region, row), name in zip(by_index, names):

@@ -30,7 +30,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Literal, TypeAlias
+from typing import Any, Literal, TypeAlias, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -278,7 +278,7 @@ class FrameImage:
         )
         return same_rgb and same_ids
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -304,7 +304,7 @@ class FrameRecord:
             return NotImplemented
         return _records_equal(self, other)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -348,7 +348,7 @@ class RoomNode:
             return NotImplemented
         return _records_equal(self, other)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -404,7 +404,7 @@ class ViewNode:
             return NotImplemented
         return _records_equal(self, other)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -483,11 +483,12 @@ class ObjectNode:
             return NotImplemented
         return _records_equal(self, other)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
 
 #: Any node of the graph.
 GraphNode: TypeAlias = "RoomNode | ViewNode | ObjectNode"
+_NodeT = TypeVar("_NodeT", RoomNode, ViewNode, ObjectNode)
 
 
 @dataclass(frozen=True, slots=True)
@@ -742,17 +743,15 @@ class SceneGraph:
             return False
         if self._segmentation is not None and self._segmentation != other._segmentation:
             return False
-        return all(
-            list(mine) == list(theirs) and all(mine[k] == theirs[k] for k in mine)
-            for mine, theirs in (
-                (self._rooms, other._rooms),
-                (self._views, other._views),
-                (self._objects, other._objects),
-                (self._frames, other._frames),
-            )
+        tables: tuple[tuple[Mapping[Any, Any], Mapping[Any, Any]], ...] = (
+            (self._rooms, other._rooms),
+            (self._views, other._views),
+            (self._objects, other._objects),
+            (self._frames, other._frames),
         )
+        return all(list(mine) == list(theirs) and all(mine[k] == theirs[k] for k in mine) for mine, theirs in tables)
 
-    __hash__ = None  # type: ignore[assignment]
+    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
     def __repr__(self) -> str:
         return f"SceneGraph({self._describe()})"
@@ -761,7 +760,7 @@ class SceneGraph:
         s = self.summary()
         return f"{s.rooms} rooms, {s.views} views, {s.objects} objects, {s.frames_seen} frames"
 
-    def _get(self, node_id: NodeId | str, layer: Layer, table: Mapping[NodeId, Any]) -> Any:
+    def _get(self, node_id: NodeId | str, layer: Layer, table: Mapping[NodeId, _NodeT]) -> _NodeT:
         parsed = _as_id(node_id)
         node = table.get(parsed) if parsed.layer is layer else None
         if node is None:
@@ -777,8 +776,8 @@ def _as_id(node_id: NodeId | str) -> NodeId:
     raise FormatError(f"a node id is a NodeId or text like 'V12', got {node_id!r}")
 
 
-def _by_id(nodes: Iterable[Any], kind: type) -> Mapping[NodeId, Any]:
-    table: dict[NodeId, Any] = {}
+def _by_id(nodes: Iterable[object], kind: type[_NodeT]) -> Mapping[NodeId, _NodeT]:
+    table: dict[NodeId, _NodeT] = {}
     for node in nodes:
         if not isinstance(node, kind):
             raise FormatError(f"expected {kind.__name__} records, got {type(node).__name__}")

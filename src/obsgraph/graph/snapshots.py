@@ -267,7 +267,10 @@ class SnapshotMemory:
         pattern = matrix.astype(np.float64)
         if confidences is None:
             return pattern
-        values = sp.csr_array(confidences if sp.issparse(confidences) else np.asarray(confidences), dtype=np.float64)
+        if not sp.issparse(confidences):
+            values = sp.csr_array(np.asarray(confidences), dtype=np.float64)
+        else:
+            values = sp.csr_array(confidences, dtype=np.float64)  # type: ignore[arg-type]  # stubs: _spbase only
         if values.shape != matrix.shape:
             raise FormatError(f"confidences must have shape {matrix.shape}, got {values.shape}")
         if not np.all(np.isfinite(values.data)) or np.any(values.data < 0):
@@ -318,7 +321,7 @@ class SnapshotMemory:
         order = candidates[np.lexsort((candidates, -confidence, -frame_sizes[candidates]))]
         for frame in order.tolist():
             if frame in chosen:
-                return frame
+                return int(frame)
         return int(order[0])
 
     def _split(

@@ -49,7 +49,7 @@ import heapq
 import operator
 from collections.abc import Callable, Container, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, TypeAlias, runtime_checkable
+from typing import Any, Protocol, TypeAlias, cast, runtime_checkable
 
 import numpy as np
 import pydantic
@@ -108,7 +108,7 @@ def visibility_matrix(visibility: VisibilityInput) -> sp.csr_array:
     :class:`FormatError` for anything else.
     """
     if sp.issparse(visibility):
-        matrix = sp.csr_array(visibility)
+        matrix = sp.csr_array(visibility)  # type: ignore[arg-type]  # scipy-stubs: it takes the private _spbase
         if matrix.ndim != 2:
             raise FormatError(f"visibility must be 2-D (n_views, n_objects), got shape {matrix.shape}")
         if matrix.dtype != np.bool_:
@@ -487,7 +487,7 @@ class _Node:
         self.views = frozenset(_bits(view_mask))
         self.children = children
         self.parent: _Node | None = None
-        self.height = 1 + max(child.height for child in children) if children else 0
+        self.height: int = 1 + max(child.height for child in children) if children else 0
         self.min_object = min(objects)
         self.view: int | None = None  # representative view, None when pruned
 
@@ -714,7 +714,8 @@ class _ViewAssigner:
             if blocks:
                 descriptors[owners] = np.add.reduceat(np.concatenate(blocks), starts, axis=0)
         norms = np.linalg.norm(descriptors, axis=1, keepdims=True)
-        return np.divide(descriptors, norms, out=np.zeros_like(descriptors), where=norms > 0)
+        unit: NDArray[np.float64] = np.divide(descriptors, norms, out=np.zeros_like(descriptors), where=norms > 0)
+        return unit
 
     def _leaf_scores(self, fresh: list[int], obj: int) -> list[float]:
         """:meth:`_scores` of a single object: every compared view that sees it shares it."""
@@ -732,7 +733,8 @@ class _ViewAssigner:
         vectors = np.zeros((len(fresh) + len(relevant), self._crops.dim or 1))
         for index, vector in found:
             vectors[index] = vector
-        return (vectors[: len(fresh)] @ vectors[len(fresh) :].T).max(axis=1).tolist()
+        scores: list[float] = (vectors[: len(fresh)] @ vectors[len(fresh) :].T).max(axis=1).tolist()
+        return scores
 
     def _scores(self, fresh: list[int], fresh_groups: list[list[int]], objects: frozenset[int]) -> list[float]:
         """Per candidate, the highest cosine to a compared view sharing one of its cluster objects."""
@@ -749,7 +751,8 @@ class _ViewAssigner:
         cosines = descriptors[: len(fresh)] @ descriptors[len(fresh) :].T
         # -2 (below any cosine) marks views sharing nothing; a candidate sharing with none scores 0.
         scores = np.where(shared, cosines, -2.0).max(axis=1)
-        return np.where(scores < -1.5, 0.0, scores).tolist()
+        best: list[float] = np.where(scores < -1.5, 0.0, scores).tolist()
+        return best
 
     def choose(self, objects: frozenset[int], candidates: Iterable[int], reserved: Container[int] = ()) -> int | None:
         """Select and return the representative view of a cluster, or None to prune it.
@@ -1137,8 +1140,8 @@ class IncrementalViewLayer:
         old_views, old_objects = self._matrix.shape
         n_views, n_objects = matrix.shape
         previous = self._matrix.copy()
-        previous.resize((n_views, n_objects))
-        changed = (matrix != previous).tocoo()
+        previous.resize((n_views, n_objects))  # type: ignore[arg-type]  # scipy-stubs: resize(shape: Never), "unsafe"
+        changed = cast(sp.csr_array, matrix != previous).tocoo()  # scipy-stubs lack the sparse __ne__
         touched = np.unique(changed.col[changed.col < old_objects]).tolist()
         csc = matrix.tocsc()
         previously_selected = frozenset(node.view for node in self._nodes() if node.view is not None)
