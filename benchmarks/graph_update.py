@@ -146,7 +146,7 @@ def run_house(name: str, config: HouseConfig, seed: int, renderer: str, max_fram
     house = generate_house(seed, config)
     rig = RigConfig(width=320, height=240)
     start = time.perf_counter()
-    with EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=renderer))) as env:  # type: ignore[arg-type]
+    with EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=renderer))) as env:  # type: ignore[arg-type]  # argparse choices
         steps = walk(env, max_frames)
     render_s = time.perf_counter() - start
 

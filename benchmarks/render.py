@@ -63,7 +63,7 @@ def time_backend(backend: str, boxes: Sequence[SceneBox], poses: Sequence[Pose],
     """Build one renderer and time it on ``poses`` after the warm-up frames."""
     intrinsics = Intrinsics.from_hfov(width, height, 90.0)
     start = time.perf_counter()
-    renderer = make_renderer(boxes, RenderConfig(backend=backend))  # type: ignore[arg-type]
+    renderer = make_renderer(boxes, RenderConfig(backend=backend))  # type: ignore[arg-type]  # "mujoco" or "numpy"
     build_s = time.perf_counter() - start
     with renderer:
         for pose in poses[:WARMUP_FRAMES]:

@@ -115,7 +115,7 @@ from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfi
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.perception.base import Detector
 from obsgraph.reasoning import reasoner as reasoning
-from obsgraph.reasoning.llm import Accounting
+from obsgraph.reasoning.llm import Accounting, AccountingSummary
 from obsgraph.reasoning.reasoner import Evidence, QueryTrace, Reasoner, Task, ThreeDMemReasoner
 from obsgraph.retrieval.base import RetrievalResult, Retriever
 from obsgraph.retrieval.baselines import NO_CROPS, VIEW_LAYER_ONLY, ThreeDMemRetrievalConfig, ThreeDMemRetriever
@@ -142,7 +142,7 @@ __all__ = [
 #: (no room exploration) and E2 (no view refinement).
 Method = Literal["obsgraph", "3dmem", "E1", "E2"]
 #: The built-in :data:`Method` values, in table order.
-METHODS: tuple[str, ...] = get_args(Method)
+METHODS: tuple[Method, ...] = get_args(Method)
 #: OpenEQA's multi-frame GPT-4V baseline gives the model 15 uniformly spaced frames.
 MULTIFRAME_FRAMES = 15
 
@@ -758,10 +758,10 @@ class Agent:
             rooms = retrieval.rooms
             agent_room = self._agent_room(retrieval, graph, agent_xy)
         if self.config.offers_view_refinement:
-            for view in retrieval.views:
-                data = self._view_data(graph, view)
+            for view_id in retrieval.views:
+                data = self._view_data(graph, view_id)
                 if data is None:
-                    notes.append(f"{view} has no stored frame: not offered for refinement")
+                    notes.append(f"{view_id} has no stored frame: not offered for refinement")
                 else:
                     views.append(data)
         return build_option_set(frontiers, rooms, agent_room, views, grid, agent_xy, agent_yaw, self.config.options)
@@ -824,7 +824,7 @@ class Agent:
             if same is not None:
                 return same
         frontiers = [o for o in movable if o.kind == "frontier"]
-        return (frontiers or movable or [None])[0]
+        return (frontiers or movable)[0] if frontiers or movable else None
 
     def _goal_target(
         self, graph: SceneGraph, object_text: str, agent_xy: NDArray[np.float64], reason: str
@@ -940,7 +940,7 @@ class Agent:
     ) -> AgentDecision:
         ledger = LedgerDelta()
         if self._accounting is not None and state.before is not None:
-            ledger = ledger_delta(state.before, self._accounting.summary())  # type: ignore[arg-type]
+            ledger = ledger_delta(state.before, self._accounting.summary())
         graph_summary = self._builder.graph.summary()
         trace = StepTrace(
             step=self._step, agent_xy=(float(state.agent_xy[0]), float(state.agent_xy[1])),
@@ -963,7 +963,7 @@ class _StepState:
     agent_xy: NDArray[np.float64]
     agent_yaw: float
     notes: list[str]
-    before: object
+    before: AccountingSummary | None
     queries: list[QueryTrace] = field(default_factory=list)
     summary: RetrievalSummary | None = None
     termination: TerminationRecord | None = None

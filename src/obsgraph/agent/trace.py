@@ -356,7 +356,7 @@ def _step_from_dict(data: dict[str, Any]) -> StepTrace:
     choice = data["choice"]
     return StepTrace(
         step=int(data["step"]),
-        agent_xy=_xy(data["agent_xy"]),  # type: ignore[arg-type]
+        agent_xy=_xy(data["agent_xy"]),  # type: ignore[arg-type]  # a step's agent_xy is never null
         agent_yaw=float(data["agent_yaw"]),
         frame_indices=tuple(data["frame_indices"]),
         graph_rooms=int(data["graph_rooms"]),

@@ -69,8 +69,8 @@ from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.builder import GraphBuilder, RoomClassifierFn
 from obsgraph.perception.embedders import ColorHistogramEmbedder
 from obsgraph.core.registry import DETECTORS, ENVIRONMENTS, ROOM_CLASSIFIERS, SEGMENTERS
+from obsgraph.core.segmentation import Segmenter
 from obsgraph.perception.oracle import OracleDetector
-from obsgraph.perception.segmentation import OracleSegmenter
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.reasoner import Reasoner, VisualAnswerer
 
@@ -299,7 +299,7 @@ class AgentPerception(Protocol):
 class _AnnotatedPerception:
     detector: OracleDetector
     room_classifier: RoomClassifierFn
-    segmenter: OracleSegmenter
+    segmenter: Segmenter
     visual_answerer: VisualAnswerer
 
 

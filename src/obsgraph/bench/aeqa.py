@@ -129,7 +129,7 @@ class AEQAConfig:
             which had no such key, still resume).
     """
 
-    methods: tuple[Method, ...] = tuple(METHODS)  # type: ignore[assignment]
+    methods: tuple[Method, ...] = tuple(METHODS)
     suite: ActiveSuiteConfig = field(default_factory=ActiveSuiteConfig)
     questions_per_house: int = 5
     question_seed: int = 0

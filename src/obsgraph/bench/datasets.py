@@ -519,7 +519,8 @@ def load_llm_match_marks(path: str | Path) -> dict[str, int]:
     Raises:
         FormatError: not a JSON object of integer marks in 1..5.
     """
-    return dict(_parse(_MARKS_ADAPTER, Path(path)))
+    marks = _parse(_MARKS_ADAPTER, Path(path))
+    return dict(marks)
 
 
 # -- A-EQA ----------------------------------------------------------------------------------
@@ -579,7 +580,8 @@ def load_aeqa(
         if ids_file is None and root is not None and (root / _OFFICIAL_184_IDS_FILE).is_file():
             ids_file = root / _OFFICIAL_184_IDS_FILE
         if ids_file is not None:
-            official = set(_parse(_IDS_ADAPTER, ids_file))
+            official_ids = _parse(_IDS_ADAPTER, ids_file)
+            official = set(official_ids)
             ours = {r.question_id for r in records}
             if ours != official:
                 raise FormatError(
@@ -734,7 +736,7 @@ def _subtask(
             raise FormatError(f"{where}: description goal {object_id} has no lang_desc")
         return GOATSubtask(kind="description", category=category, goals=(goal,), object_id=object_id,
                            description=goal.description)
-    image_index = int(task[3])  # type: ignore[arg-type]
+    image_index = int(task[3])  # type: ignore[arg-type]  # an image subtask's 4th entry: its index
     image_goals = content.goals[key][matches[0]].image_goals
     if image_index >= len(image_goals):
         raise FormatError(f"{where}: image goal index {image_index} but {object_id} has {len(image_goals)} image_goals")

@@ -44,7 +44,7 @@ import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,6 +74,7 @@ from obsgraph.reasoning.reasoner import (
     QueryTrace,
     Reasoner,
     Task,
+    ThreeDMemReasoner,
     ViewEvidence,
     VisualAnswer,
     VisualAnswerer,
@@ -100,8 +101,8 @@ __all__ = [
     "tour_opener",
 ]
 
-EMBEDDED_SUITE = "embedded"
-OPENEQA_SUITE = "openeqa"
+EMBEDDED_SUITE: Final = "embedded"
+OPENEQA_SUITE: Final = "openeqa"
 
 #: Builds the scene graph of an episode with the given view layer (the composition root's job).
 GraphFactory = Callable[[RecordedEpisode, MemoryKind], SceneGraph]
@@ -353,7 +354,8 @@ def answer_with_method(
         answer, traces = _answered(reasoner, task, evidence)
         return MethodOutcome(answer, tuple(map(str, retrieval.rooms)), retrieval.classes, evidence,
                              tuple(map(str, retrieval.objects)), retrieval.query_traces + traces, retrieval.notes)
-    snapshots = ThreeDMemRetriever(reasoner, method.threedmem).retrieve(task, graph)  # type: ignore[arg-type]
+    threedmem = cast(ThreeDMemReasoner, reasoner)  # every reasoner backend also asks 3D-Mem's queries
+    snapshots = ThreeDMemRetriever(threedmem, method.threedmem).retrieve(task, graph)
     prefilter = tuple(e for e in snapshots.trace if isinstance(e, QueryTrace))
     notes = tuple(e.text for e in snapshots.trace if not isinstance(e, QueryTrace))
     evidence = snapshots.evidence(graph, include_crops=False)
@@ -361,7 +363,7 @@ def answer_with_method(
     if snapshots.is_empty:
         answer, traces = _answered(reasoner, task, evidence)
         return MethodOutcome(answer, (), snapshots.classes, evidence, (), prefilter + traces, notes)
-    choice = reasoner.choose_snapshot(task, evidence.views, ())  # type: ignore[attr-defined]
+    choice = threedmem.choose_snapshot(task, evidence.views, ())
     answer = Answer(choice.answer or "", choice.reason, choice.trace)
     traces = prefilter + (() if choice.trace is None else (choice.trace,))
     return MethodOutcome(answer, (), snapshots.classes, evidence, tuple(map(str, snapshots.objects)), traces,
@@ -478,7 +480,7 @@ class EMEQARunner:
             folder = self.store.root / "houses" / scene_id
             return _Scene(scene_id, tuple(EMEQAQuestion.from_embedded(q) for q in generated),
                           tour_opener(house, folder / "tour", suite), house,
-                          lambda memory, folder=folder: folder / f"graph-{memory}")
+                          lambda memory: folder / f"graph-{memory}")
         items = tuple(EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
                                     extra_answers=q.extra_answers)
                       for q in self._openeqa_questions() if q.episode_history == scene_id)
@@ -499,17 +501,17 @@ class EMEQARunner:
 
     # -- one scene --
 
-    def _graph(self, scene: _Scene, memory: str, episode: RecordedEpisode) -> SceneGraph:
+    def _graph(self, scene: _Scene, memory: MemoryKind, episode: RecordedEpisode) -> SceneGraph:
         folder = scene.graph_dir(memory)
         if folder is None:
-            return self._build_graph(episode, memory)  # type: ignore[arg-type]
-        return cached_graph(folder, lambda: self._build_graph(episode, memory))  # type: ignore[arg-type]
+            return self._build_graph(episode, memory)
+        return cached_graph(folder, lambda: self._build_graph(episode, memory))
 
     def _run_scene(self, scene: _Scene, pending: Sequence[tuple[EMEQAQuestion, MethodConfig]]) -> Iterator[QuestionResult]:
         episode = scene.open_episode()
         methods = {m.name: m for _, m in pending}
-        graphs = {memory: self._graph(scene, memory, episode)
-                  for memory in sorted({str(m.memory) for m in methods.values() if m.memory is not None})}
+        graphs: dict[str, SceneGraph] = {memory: self._graph(scene, memory, episode)
+                  for memory in sorted({m.memory for m in methods.values() if m.memory is not None})}
         answerer: VisualAnswerer = NoVisualAnswerer()
         if scene.house is not None:
             answerer = OracleVisualAnswerer(VisualOracle.from_house(scene.house),

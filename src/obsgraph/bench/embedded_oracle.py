@@ -43,12 +43,13 @@ from numpy.typing import NDArray
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.registry import DETECTORS, ROOM_CLASSIFIERS, SEGMENTERS
+from obsgraph.core.segmentation import Segmenter
 from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.embedded.questions import EmbeddedQuestion
 from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
-from obsgraph.perception.segmentation import OracleSegmenter, OracleSegmenterConfig
+from obsgraph.perception.segmentation import OracleSegmenterConfig
 from obsgraph.graph.builder import FreeSpaceMap, RoomClassifierFn, RoomQuery
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.oracle import OracleConfig, OracleDetector
@@ -186,7 +187,7 @@ class EmbeddedPerception:
 
     detector: OracleDetector
     room_classifier: RoomClassifierFn
-    segmenter: OracleSegmenter
+    segmenter: Segmenter
     visual_answerer: OracleVisualAnswerer
 
 

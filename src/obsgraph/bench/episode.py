@@ -90,8 +90,9 @@ def run_episode(
         house = getattr(env, "house", None)
         if house is None:
             raise ConfigError("run_episode needs bounds_xy for an environment without a house")
-        bounds_xy = tuple(float(v) for v in house.bounds_xy)  # type: ignore[assignment]
-    agent.reset(task, bounds_xy, max_steps)  # type: ignore[arg-type]
+        x0, y0, x1, y1 = (float(v) for v in house.bounds_xy)
+        bounds_xy = (x0, y0, x1, y1)
+    agent.reset(task, bounds_xy, max_steps)
     budget = agent.config.max_steps if max_steps is None else max_steps
     return continue_episode(env, agent, env.reset(), budget, send_stop=True)
 

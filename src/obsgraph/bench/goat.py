@@ -91,7 +91,7 @@ from obsgraph.envs.base import Environment
 from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.envs.embedded.house import GroundTruthObject, House, generate_house
 from obsgraph.reasoning.llm import Accounting
-from obsgraph.reasoning.reasoner import Evidence, Reasoner, Task, VisualAnswer, VisualAnswerer, normalise_id
+from obsgraph.reasoning.reasoner import Evidence, Reasoner, Task, TaskKind, VisualAnswer, VisualAnswerer, normalise_id
 
 __all__ = [
     "GOAT_CONTENT_DIR",
@@ -126,7 +126,7 @@ _CROP_GOAL_PIXELS = 12
 #: HM3D category names of instances that are not objects (the goal oracle's background).
 _HM3D_BACKGROUND = frozenset({"wall", "floor", "ceiling", "door frame", "window frame", "unknown"})
 
-_GOAT_TASK_KIND: dict[str, str] = {"object": "goat_object", "description": "goat_description", "image": "goat_image"}
+_GOAT_TASK_KIND: dict[str, TaskKind] = {"object": "goat_object", "description": "goat_description", "image": "goat_image"}
 _GOAT_CYCLE: tuple[GOATKind, ...] = ("object", "description", "image")
 
 
@@ -153,7 +153,7 @@ class GOATConfig:
             runs by default), or None for all 360.
     """
 
-    methods: tuple[Method, ...] = tuple(METHODS)  # type: ignore[assignment]
+    methods: tuple[Method, ...] = tuple(METHODS)
     suite: ActiveSuiteConfig = field(default_factory=ActiveSuiteConfig)
     subtasks_per_episode: int = 3
     goal_seed: int = 0
@@ -204,7 +204,7 @@ class GOATSubtaskSpec:
     @property
     def task(self) -> Task:
         """The agent's task."""
-        return Task(_GOAT_TASK_KIND[self.kind], self.text, self.goal_image)  # type: ignore[arg-type]
+        return Task(_GOAT_TASK_KIND[self.kind], self.text, self.goal_image)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -550,7 +550,7 @@ class GOATRunner:
         suite = self.config.suite
         if self.config.habitat is not None:
             with open_habitat_scene(self.config.habitat, scene, suite) as (env, perception):
-                labels = env.instance_labels()  # type: ignore[attr-defined]
+                labels = env.instance_labels()  # type: ignore[attr-defined]  # a HabitatEnv
                 rig = suite.rig
                 episodes = tuple(habitat_goat_episode(e, env, rig.tilt_deg, rig.height_m)
                                  for e in self._habitat_episodes()[scene])

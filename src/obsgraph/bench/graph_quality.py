@@ -154,7 +154,7 @@ MEMORIES: tuple[str, ...] = ("obsgraph", "3dmem")
 
 #: Size classes by the largest side of a box: ``(name, upper bound in metres)``, ascending; the
 #: last class is unbounded.
-SIZE_CLASSES: tuple[tuple[str, float], ...] = (("small", 0.3), ("medium", 1.0), ("large", math.inf))
+SIZE_CLASSES: tuple[tuple[SizeName, float], ...] = (("small", 0.3), ("medium", 1.0), ("large", math.inf))
 
 #: Share of a floor region a piece must hold to count as a fragment (split and merged rooms).
 FRAGMENT_SHARE = 0.2
@@ -321,7 +321,7 @@ def size_class(largest_side_m: float) -> SizeName:
     """
     if not math.isfinite(largest_side_m) or largest_side_m < 0.0:
         raise ConfigError(f"a box side must be a non-negative length, got {largest_side_m}")
-    return next(name for name, bound in SIZE_CLASSES if largest_side_m < bound)  # type: ignore[return-value]
+    return next(name for name, bound in SIZE_CLASSES if largest_side_m < bound)
 
 
 @dataclass(frozen=True, slots=True)
@@ -647,7 +647,7 @@ def _object_quality(graph: SceneGraph, house: House, best_px: Mapping[int, int],
     for name, _ in SIZE_CLASSES:
         in_class = {i for i, s in object_size.items() if s == name}
         scores = score_object_matches([i for i, s in zip(majority, node_size) if s == name], in_class, seen & in_class)
-        by_size.append(SizeClassScores(name, scores.n_nodes, scores.n_seen,  # type: ignore[arg-type]
+        by_size.append(SizeClassScores(name, scores.n_nodes, scores.n_seen,
                                        scores.precision, scores.recall, scores.duplicates))
     per_object = Counter(i for i in majority if i is not None)
     duplicates = Counter({objects[i].category: 0 for i in per_object})
@@ -675,7 +675,7 @@ def _room_grid(graph: SceneGraph, house: House) -> tuple[RoomSegmentation, NDArr
     free_map = house_free_space(house, cell)
     free_mask = np.asarray(free_map.free_mask, bool)
     if segmentation is None:
-        return RoomSegmentation(np.zeros(free_mask.shape, np.int32), cell, tuple(free_map.origin_xy)), free_mask
+        return RoomSegmentation(np.zeros(free_mask.shape, np.int32), cell, free_map.origin_xy), free_mask
     same = (free_mask.shape == segmentation.shape and float(free_map.cell_size_m) == segmentation.cell_size_m
             and np.allclose(free_map.origin_xy, segmentation.origin_xy))
     if same:
@@ -867,7 +867,7 @@ class GraphQualityRunner:
         def build() -> SceneGraph:
             nonlocal build_s
             started = time.perf_counter()
-            graph = self._graph_factory(episode, memory)  # type: ignore[arg-type]
+            graph = self._graph_factory(episode, memory)  # type: ignore[arg-type]  # one of MEMORIES (config)
             build_s = time.perf_counter() - started
             return graph
 
@@ -951,7 +951,7 @@ def summarise_graph_quality(
         for name, _ in SIZE_CLASSES:
             classes = [s for o in objects for s in o.by_size if s.size == name]
             if classes:
-                by_size.append(SizeClassScores(name, round(count_of(classes, "n_nodes")),  # type: ignore[arg-type]
+                by_size.append(SizeClassScores(name, round(count_of(classes, "n_nodes")),
                                                round(count_of(classes, "n_real_seen")), mean_of(classes, "precision"),
                                                mean_of(classes, "recall"), mean_of(classes, "duplicates")))
         duplicates: Counter[str] = Counter()

@@ -154,7 +154,7 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
     reasoner = REASONERS.create(name, **settings)
     description = name
     if name == "openai":
-        identity = {key: settings[key] for key in ("model", "base_url") if key in settings}
+        identity: dict[str, Any] = {key: settings[key] for key in ("model", "base_url") if key in settings}
         description = backend_identity(config_from_dict(OpenAIConfig, identity), reasoner)
     return (lambda _answerer: reasoner), ledger, description
 
@@ -408,11 +408,11 @@ def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
     """The A-EQA runner of parsed ``bench a-eqa`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
     habitat = habitat_scenes(args)
-    config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
+    config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
                         questions_per_house=args.questions_per_house, question_seed=args.question_seed,
                         start_seed=args.start_seed, judge=args.judge, reasoner=description,
                         progress=not args.no_progress, habitat=habitat,
-                        subset=AEQA_SUITES.get(args.suite))  # type: ignore[arg-type]
+                        subset=AEQA_SUITES.get(args.suite))  # type: ignore[arg-type]  # AEQASubset names
     return AEQARunner(config, args.out, make_reasoner, ledger=ledger)
 
 
@@ -439,7 +439,7 @@ def goat_runner(args: argparse.Namespace) -> GOATRunner:
     """The GOAT runner of parsed ``bench goat`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
     habitat = habitat_scenes(args)
-    config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
+    config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
                         subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
                         success_distance_m=args.success_distance, reasoner=description,
                         progress=not args.no_progress, habitat=habitat,
@@ -481,7 +481,7 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     config = runner.config
     summaries = summarise_graph_quality(runner.results())
     table = format_graph_quality_table(summaries)
-    write_active_summary(args.out, summaries, table)  # type: ignore[arg-type]
+    write_active_summary(args.out, summaries, table)
     print(f"graph quality (houses {config.seed}..{config.seed + config.houses - 1}; room classifier "
           f"{config.room_classifier}); {made} graphs scored now, results in {args.out}")
     print(table)

@@ -321,6 +321,7 @@ def build_scene_graph(
     detector = _detector(config, episode, table)
     config = resolved_config(config, episode, table is not None)
     embedder = _embedder(config)
+    assert config.voxel_size_m is not None  # resolved_config chose one
     builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
                                         view_selector=config.view_layer)
     classifier = _room_classifier(config, table, builder_config.rooms.room_types)

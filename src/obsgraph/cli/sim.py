@@ -90,6 +90,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
             stem = f"view{i:02d}-{room.name.replace(' ', '_')}"
             Image.fromarray(obs.rgb).save(args.out / f"{stem}-rgb.png")
             Image.fromarray(depth_to_rgb(obs.depth)).save(args.out / f"{stem}-depth.png")
+            assert obs.instance_ids is not None  # the embedded renderer always gives ids
             Image.fromarray(ids_to_rgb(obs.instance_ids)).save(args.out / f"{stem}-ids.png")
             print(f"{stem}: camera at ({xy[0]:.2f}, {xy[1]:.2f}) m, yaw {math.degrees(yaw):.0f} deg")
     draw_house_top_down(house, camera_poses=poses).save(args.out / "top_down.png")

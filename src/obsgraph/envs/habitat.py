@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from obsgraph.core.actions import Action
+from obsgraph.core.actions import Action, MoveTo
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import (
     BackendUnavailable,
@@ -383,7 +383,7 @@ class HabitatEnv:
             raise TargetUnreachable(f"no navmesh path from {self.position_xy} to {goal_xy}")
         new_position, walked_m = _advance_along(path_points, self.config.step_length_m)
         walked_xy = world_from_habitat(new_position)[:2] - self.position_xy
-        if action.yaw is not None:
+        if isinstance(action, MoveTo) and action.yaw is not None:  # a Stop has returned above
             self._yaw = float(action.yaw)
         elif np.linalg.norm(walked_xy) > 1e-6:
             self._yaw = math.atan2(walked_xy[1], walked_xy[0])
@@ -441,11 +441,11 @@ class HabitatEnv:
         if points.ndim == 0 or points.shape[-1] != 2:
             raise FormatError(f"positions must have a trailing axis of 2, got shape {points.shape}")
         flat = points.reshape(-1, 2)
-        finite = np.isfinite(flat).all(axis=1)
+        finite: NDArray[np.bool_] = np.all(np.isfinite(flat), axis=1)
         habitat = self._habitat_at_floor(np.where(finite[:, None], flat, 0.0))
         navigable = np.array(
             [bool(ok) and bool(self._pathfinder.is_navigable(p)) for ok, p in zip(finite, habitat.astype(np.float32))],
-            dtype=bool,
+            dtype=np.bool_,
         )
         return navigable.reshape(points.shape[:-1])
 

@@ -103,6 +103,8 @@ class FrontierConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
+        low: float  # integer bounds first, then float ones
+        high: float | None
         for name, low, high in (
             ("min_unexplored_neighbours", 1, 9),
             ("min_frontier_cells", 1, None),
@@ -418,7 +420,7 @@ class FrontierTracker:
             else:
                 frontier_id, first_seen = match.frontier_id, previous[match.frontier_id].first_seen_step
             old = None if match is None else previous[match.frontier_id]
-            if old is not None and old.has_image and match.iou > self._config.iou_keep_image:
+            if old is not None and match is not None and old.has_image and match.iou > self._config.iou_keep_image:
                 view_pose, image, ids = old.view_pose, old.image, old.image_instance_ids
             else:
                 view_pose, image, ids = self._view_pose(agent, region), None, None

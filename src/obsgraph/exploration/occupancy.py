@@ -51,6 +51,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -61,6 +62,8 @@ from obsgraph.core.geometry import Intrinsics, backproject
 from obsgraph.core.observation import Observation
 
 __all__ = ["CellState", "OccupancyConfig", "OccupancyGridState", "OccupancyGrid"]
+
+_ScalarT = TypeVar("_ScalarT", bound=np.generic)
 
 #: Tolerance (in cells) when rounding the bounds up to whole cells.
 _BOUNDS_EPS_CELLS = 1e-6
@@ -596,7 +599,7 @@ def _as_xy(xy: object, name: str) -> NDArray[np.float64]:
     return point
 
 
-def _read_only(array: NDArray[np.generic]) -> NDArray[np.generic]:
+def _read_only(array: NDArray[_ScalarT]) -> NDArray[_ScalarT]:
     view = array.view()
     view.setflags(write=False)
     return view

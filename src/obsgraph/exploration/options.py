@@ -30,12 +30,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeGuard
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from obsgraph.core.vocabulary import EXPLORATION_KINDS, ExplorationKind
+from obsgraph.core.vocabulary import EXPLORATION_KINDS, ExplorationKind, RefinementStrategy
 from obsgraph.core.actions import MoveTo
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
 from obsgraph.core.ids import Layer, NodeId
@@ -236,7 +236,7 @@ class ExplorationOption:
             if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not _is_number(yaw):
                 raise FormatError(f"option {self.option_id}: target must be finite, got {self.target_xy}, {yaw}")
             object.__setattr__(self, "target_xy", (float(xy[0]), float(xy[1])))
-            object.__setattr__(self, "target_yaw", float(yaw))  # type: ignore[arg-type]
+            object.__setattr__(self, "target_yaw", float(yaw))
         if not isinstance(self.source_ids, tuple) or not all(isinstance(i, str) for i in self.source_ids):
             raise FormatError(f"option {self.option_id}: source_ids must be a tuple of ids")
 
@@ -331,7 +331,7 @@ class RefinementRequestLike(Protocol):
         ...
 
     @property
-    def strategy(self) -> str:
+    def strategy(self) -> RefinementStrategy:
         """``"closer"``, ``"wider"`` or ``"different_angle"``."""
         ...
 
@@ -460,7 +460,7 @@ def resolve_choice(
         raise NavigationError(f"the segmenter found no {description!r} in view {option.option_id}")
     target = refinement_target(
         segmentation.mask, frame.depth, frame.world_T_cam, frame.intrinsics,
-        refinement_request.strategy,  # type: ignore[arg-type]
+        refinement_request.strategy,
         grid, config.refinement,
     )
     return NavigationTarget(
@@ -584,7 +584,7 @@ def _whereabouts(
     return f"{distance:.1f} m away, {_DIRECTIONS[sector]}"
 
 
-def _is_number(value: object) -> bool:
+def _is_number(value: object) -> TypeGuard[float]:
     return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
 
 

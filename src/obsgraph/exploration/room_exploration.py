@@ -443,7 +443,7 @@ def geodesic_distance_field(grid: OccupancyGrid, agent_xy: ArrayLike) -> NDArray
     offsets = grid.cell_to_world(cells) - agent
     gaps = np.hypot(offsets[:, 0], offsets[:, 1])
     source = int(np.argmin(gaps))
-    distances = dijkstra(graph, directed=False, indices=source)
+    distances = dijkstra(graph, directed=False, indices=source)  # type: ignore[call-overload]  # stubs lack indices: int
     field[cells[:, 0], cells[:, 1]] = distances + gaps[source]
     return field
 
@@ -540,7 +540,7 @@ def room_exploration_targets(
     candidates_xy = grid.cell_to_world(candidates_rc)
     candidates_path_m = geodesic[candidates_rc[:, 0], candidates_rc[:, 1]]
     tree = cKDTree(candidates_xy)
-    targets = []
+    targets: list[RoomExplorationTarget] = []
     for cluster in clusters:
         centre = np.array(cluster.centre_xy)
         near = np.array(sorted(tree.query_ball_point(centre, config.observe_distance_m + _RIM_EPS_M)), dtype=np.int64)

@@ -170,8 +170,8 @@ class ColorHistogramEmbedder:
         cell = np.concatenate([self._cells(crop.shape[0], crop.shape[1]).ravel() for crop in checked])
         crop_index = np.repeat(np.arange(len(checked)), [crop.shape[0] * crop.shape[1] for crop in checked])
         index = (crop_index * grid_cells + cell) * config.bins_per_cell + colour_bin
-        histograms = np.bincount(index, weights=weights, minlength=len(checked) * grid_cells * config.bins_per_cell)
-        histograms = histograms.astype(np.float64).reshape(len(checked), grid_cells, config.bins_per_cell)
+        binned = np.bincount(index, weights=weights, minlength=len(checked) * grid_cells * config.bins_per_cell)
+        histograms = binned.astype(np.float64).reshape(len(checked), grid_cells, config.bins_per_cell)
         if config.include_global:
             histograms = np.concatenate([histograms, histograms.sum(axis=1, keepdims=True)], axis=1)
         counts = histograms.sum(axis=2, keepdims=True)

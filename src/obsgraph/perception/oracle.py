@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -130,7 +130,8 @@ def _instance_regions(instance_ids: NDArray[np.int32], valid_depth: NDArray[np.b
         values, counts, valid, compact = values[1:], counts[1:], valid[1:], inverse
     else:
         compact = inverse + 1
-    slices = ndimage.find_objects(compact, max_label=values.size)
+    # A 2-D label image: one (rows, cols) pair per label.
+    slices = cast("list[tuple[slice, slice]]", ndimage.find_objects(compact, max_label=values.size))
     return _InstanceRegions(values.astype(np.int64), counts, valid, slices, compact)
 
 

@@ -604,11 +604,11 @@ class OfflineReasoner:
             if chosen is None:
                 chosen = refinements[int(np.argmax(self._option_scores(task, refinements, None)))]
             strategy = _STRATEGY_FOR_LIMITATION[visual.limitation]
-            refinement = RefinementRequest(chosen.option_id, self._region(task, chosen), strategy)
+            request = RefinementRequest(chosen.option_id, self._region(task, chosen), strategy)
             reason = f"the evidence is limited ({visual.limitation}): {visual.reason}"
             trace = self._trace("choose_exploration", f"refine {chosen.option_id} {strategy}",
                                 len(exploration_images(task, options)))
-            return ExplorationChoice(chosen.option_id, reason, refinement, trace)
+            return ExplorationChoice(chosen.option_id, reason, request, trace)
         movable = [o for o in options if o.kind != "view_refinement"] or refinements
         scores = self._option_scores(task, movable, previous_option_id)
         chosen = movable[int(np.argmax(scores))]

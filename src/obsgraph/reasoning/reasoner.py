@@ -961,7 +961,7 @@ class _JudgeReply(_Reply):
 def _exploration_schema(options: Sequence[ExplorationOption]) -> type[_ExplorationReplyBase]:
     """A reply schema whose ``option_id`` must be one of ``options``' ids."""
     ids = tuple(o.option_id for o in options)
-    schema = pydantic.create_model(  # type: ignore[call-overload]
+    schema = pydantic.create_model(
         "ExplorationReply", __base__=_ExplorationReplyBase, option_id=(Literal[ids], ...)
     )
     schema.refinement_option_ids = frozenset(o.option_id for o in options if o.kind == "view_refinement")
@@ -970,7 +970,7 @@ def _exploration_schema(options: Sequence[ExplorationOption]) -> type[_Explorati
 
 def _snapshot_schema(ids: Sequence[str]) -> type[_SnapshotReplyBase]:
     """A reply schema whose ``choice`` must be one of ``ids``."""
-    return pydantic.create_model(  # type: ignore[call-overload, no-any-return]
+    return pydantic.create_model(
         "SnapshotChoiceReply", __base__=_SnapshotReplyBase, choice=(Literal[tuple(ids)], ...)
     )
 
@@ -1236,7 +1236,7 @@ class LLMReasoner:
             violations += (f"no likelihoods for objects {missing}: uniform rows used",)
         likelihoods += self.config.min_room_likelihood
         likelihoods /= likelihoods.sum(axis=1, keepdims=True)
-        view_probs = np.isin(candidates, shown) + self.config.min_room_likelihood
+        view_probs = np.isin(candidates, shown).astype(np.float64) + self.config.min_room_likelihood
         view_probs /= view_probs.sum()
         return RoomClassification(
             shown, candidates, view_probs, view.object_ids, likelihoods, _noted(trace, violations)
@@ -1423,14 +1423,14 @@ class LLMReasoner:
         schema = _snapshot_schema([s.view_id for s in snapshots] + [f.option_id for f in frontiers])
         reply, trace = self._ask("choose_snapshot", "threedmem_choose", values, images, schema)
         choice = getattr(reply, "choice")
-        snapshot = next((s for s in snapshots if s.view_id == choice), None)
-        if snapshot is None:
+        chosen = next((s for s in snapshots if s.view_id == choice), None)
+        if chosen is None:
             return SnapshotChoice(choice, "frontier", reason=reply.reason, trace=trace)
         violations = []
         object_id = answer = None
         if task.is_search:
             object_id = normalise_id(reply.object_id or "") or None
-            if object_id not in snapshot.object_ids:
+            if object_id not in chosen.object_ids:
                 violations.append(f"object id {reply.object_id!r} is not an object of {choice}: dropped")
                 object_id = None
         else:

@@ -49,7 +49,8 @@ _MAX_BOTTOM_Z_M = 2.0
 
 
 def _rgb255(rgb: tuple[float, float, float], factor: float = 1.0) -> RGB255:
-    return tuple(int(round(255 * min(1.0, max(0.0, c * factor)))) for c in rgb)  # type: ignore[return-value]
+    r, g, b = (int(round(255 * min(1.0, max(0.0, c * factor)))) for c in rgb)
+    return r, g, b
 
 
 def draw_house_top_down(

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.core.actions import Action
+from obsgraph.core.actions import Action, MoveTo
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import (
@@ -147,7 +147,7 @@ class EmbeddedEnv:
             return StepResult((), 0.0, self.agent_pose, done=True)
         move = self.nav.advance(self._position_xy, goal, self.config.navigation.step_length_m)
         walked = np.asarray(move.position, dtype=np.float64) - self._position_xy
-        if action.yaw is not None:
+        if isinstance(action, MoveTo) and action.yaw is not None:  # a Stop has returned above
             self._yaw = float(action.yaw)
         elif np.linalg.norm(walked) > 1e-6:
             self._yaw = math.atan2(walked[1], walked[0])

@@ -569,7 +569,9 @@ class NavGrid:
 
     def _run_dijkstra(self, source_node: int) -> tuple[NDArray[np.float64], NDArray[np.int32]]:
         """Distances (metres) and predecessors of every free cell from one source node (read-only)."""
-        distance_m, predecessors = dijkstra(self._graph, directed=True, indices=source_node, return_predecessors=True)
+        distance_m, predecessors = dijkstra(  # type: ignore[call-overload]  # scipy-stubs lack indices: int
+            self._graph, directed=True, indices=source_node, return_predecessors=True
+        )
         distance_m.setflags(write=False)
         predecessors.setflags(write=False)
         return distance_m, predecessors
@@ -640,7 +642,7 @@ class NavGrid:
                     candidates = (vertex + steps[..., None] * towards[:, None, :]).reshape(-1, 2)
                     ends = np.concatenate([candidates, candidates])
                     starts = np.repeat(np.stack([before, after]), len(candidates), axis=0)
-                    free = self._segments_are_free(starts, ends).reshape(2, 3, -1).all(axis=0)
+                    free: NDArray[np.bool_] = np.all(self._segments_are_free(starts, ends).reshape(2, 3, -1), axis=0)
                     first_free = np.argmax(free, axis=1)
                     low = np.where(free.any(axis=1), steps[np.arange(3), first_free], low)
                     span /= _TIGHTEN_CANDIDATES

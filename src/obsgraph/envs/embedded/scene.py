@@ -45,9 +45,11 @@ class SceneBox:
     @property
     def min_corner(self) -> tuple[float, float, float]:
         """The corner with the smallest coordinates."""
-        return tuple(c - h for c, h in zip(self.center, self.half_extents))  # type: ignore[return-value]
+        (x, y, z), (hx, hy, hz) = self.center, self.half_extents
+        return (x - hx, y - hy, z - hz)
 
     @property
     def max_corner(self) -> tuple[float, float, float]:
         """The corner with the largest coordinates."""
-        return tuple(c + h for c, h in zip(self.center, self.half_extents))  # type: ignore[return-value]
+        (x, y, z), (hx, hy, hz) = self.center, self.half_extents
+        return (x + hx, y + hy, z + hz)
