@@ -11,8 +11,8 @@ import pytest
 
 from obsgraph.agent.loop import METHODS, Agent, AgentConfig, builder_config_for, make_retriever, method_preset
 from obsgraph.agent.trace import EpisodeTrace
-from obsgraph.bench.episode import run_episode
 from obsgraph.bench.embedded_oracle import embedded_perception
+from obsgraph.bench.episode import run_episode
 from obsgraph.core.actions import MoveTo, Stop
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
@@ -345,10 +345,11 @@ def test_longest_alternation_hand_examples():
 def test_no_frontier_ping_pong_where_it_used_to_happen(method):
     """A-EQA house 1000, "Where is the fridge?": 3D-Mem used to alternate between F0 and F2 for 48
     steps. With one persistence rule for every method no choice alternates for more than 3 steps."""
-    from obsgraph.bench.active import ActiveSuiteConfig, make_agent as make_scene_agent
+    from obsgraph.bench.active import ActiveSuiteConfig
+    from obsgraph.bench.active import make_agent as make_scene_agent
     from obsgraph.bench.aeqa import AEQAConfig, aeqa_episodes, aeqa_questions
-    from obsgraph.perception.text import HashedWordEmbedder
     from obsgraph.envs.embedded.navigation import NavGrid
+    from obsgraph.perception.text import HashedWordEmbedder
 
     config = AEQAConfig(suite=ActiveSuiteConfig(houses=1, seed=1000, room_classifier="oracle"))
     house = generate_house(1000, config.suite.house_config)

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pytest
-
 from active_cases import SUITE
+
 from obsgraph.envs.embedded.house import House, generate_house
 
 

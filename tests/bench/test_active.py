@@ -3,7 +3,6 @@ configs' checks of methods and settings."""
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from active_cases import SUITE, TINY_CLI
+from active_cases import offline as _offline
 
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import EpisodeTrace
@@ -26,7 +28,6 @@ from obsgraph.bench.metrics import paired_comparison
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError
 from obsgraph.envs.embedded.navigation import NavGrid
-from active_cases import SUITE, TINY_CLI, offline as _offline
 
 
 def test_aeqa_starts_away_from_the_evidence_with_a_positive_reference(house) -> None:  # noqa: ANN001

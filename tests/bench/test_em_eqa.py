@@ -10,17 +10,14 @@ import pytest
 from sklearn.feature_extraction.text import HashingVectorizer
 
 from obsgraph.bench.em_eqa import (
+    EmbeddedSuiteConfig,
     EMEQAConfig,
     EMEQARunner,
-    EmbeddedSuiteConfig,
     answer_with_method,
     frame_evidence,
 )
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
 from obsgraph.bench.methods import em_eqa_methods, parse_methods
-
-ALL_METHODS = tuple(em_eqa_methods())
-METHODS = em_eqa_methods()
 from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.core.errors import ConfigError
 from obsgraph.envs.embedded.house import generate_house
@@ -30,6 +27,8 @@ from obsgraph.envs.recorded import open_episode
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.reasoner import Evidence, Task, ViewEvidence
 
+ALL_METHODS = tuple(em_eqa_methods())
+METHODS = em_eqa_methods()
 SUITE = EmbeddedSuiteConfig(houses=1, seed=5, questions_per_house=3, rig_width=64, rig_height=48,
                             renderer="numpy", look_around_views=2, n_rooms=2, object_density=0.3)
 _HASHER = HashingVectorizer(n_features=512, analyzer="char_wb", ngram_range=(3, 3), norm="l2")

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from obsgraph.agent.loop import Agent, method_preset, make_retriever
+from obsgraph.agent.loop import Agent, make_retriever, method_preset
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer, embedded_perception
 from obsgraph.bench.episode import run_episode
-from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.core.actions import MoveTo
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, TargetUnreachable
@@ -18,6 +17,7 @@ from obsgraph.envs.embedded.questions import generate_questions
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.envs.embedded.visual_oracle import VisualOracle
 from obsgraph.graph.builder import GraphBuilder, GraphBuilderConfig
+from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.reasoner import Evidence, ObjectCandidate, Task, ViewEvidence
 

@@ -9,28 +9,29 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from active_cases import SUITE, TINY_CLI
+from active_cases import offline as _offline
 
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import EpisodeTrace
-from obsgraph.bench.episode import continue_episode
 from obsgraph.bench.active import make_agent
+from obsgraph.bench.embedded_oracle import embedded_perception
+from obsgraph.bench.episode import continue_episode
 from obsgraph.bench.goat import (
     MIN_GOAL_IMAGE_FRACTION,
+    GoalOracleAnswerer,
     GOATConfig,
     GOATRunner,
     GOATSubtaskResult,
-    GoalOracleAnswerer,
     format_goat_table,
     goat_episode,
     summarise_goat,
 )
-from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.metrics import GOATMetricsConfig, paired_comparison
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.reasoning.reasoner import Evidence, ObjectCandidate, Task
-from active_cases import SUITE, TINY_CLI, offline as _offline
 
 
 def test_goat_episode_cycles_kinds_over_distinct_ground_truth_goals(house) -> None:  # noqa: ANN001

@@ -259,10 +259,11 @@ def test_rooms_of_house_0_take_the_house_names() -> None:
     """The issue's house 0: the graph numbered same-type rooms in the order it found them ("R7
     bathroom 2" for the house's bathroom 1). With one numbering rule for both, every graph room
     matched to a house room carries that room's name."""
+    import tempfile
+
     from obsgraph.bench.em_eqa import EmbeddedSuiteConfig, tour_opener
     from obsgraph.bench.graph_quality import score_graph, tour_pixel_counts
     from obsgraph.envs.embedded.house import generate_house
-    import tempfile
 
     house = generate_house(0)
     suite = EmbeddedSuiteConfig(houses=1, seed=0, rig_width=160, rig_height=120, look_around_views=4)

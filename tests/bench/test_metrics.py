@@ -14,11 +14,11 @@ from obsgraph.bench.datasets import load_aeqa, load_llm_match_marks
 from obsgraph.bench.metrics import (
     AEQAOutcome,
     GOATMetricsConfig,
+    PairedComparison,
     SubtaskOutcome,
     aggregate_aeqa,
     aggregate_goat,
     aggregate_llm_match,
-    PairedComparison,
     bootstrap_ci,
     goat_spl,
     goat_success,

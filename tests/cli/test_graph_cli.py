@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from obsgraph.bench.embedded_oracle import house_free_space
 from obsgraph.cli.graph import (
     BUILD_FILE,
     HOUSE_FILE,
@@ -24,7 +25,6 @@ from obsgraph.cli.graph import (
     default_voxel_size_m,
     detector_vocabulary,
 )
-from obsgraph.bench.embedded_oracle import house_free_space
 from obsgraph.cli.main import main
 from obsgraph.core import ConfigError, Intrinsics, Observation, Pose
 from obsgraph.envs.embedded.catalog import CATEGORIES

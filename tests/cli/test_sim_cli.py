@@ -60,9 +60,10 @@ def test_sizes_that_cannot_work_are_refused_before_any_work(tmp_path: Path, caps
     numpy's "invalid dims"."""
     assert main(["sim", "render", "--seed", "0", "--width", "100000", "--out", str(tmp_path / "r")]) == 2
     assert "4096" in capsys.readouterr().err and not (tmp_path / "r").exists()
+    import pytest
+
     from obsgraph.core.errors import ConfigError
     from obsgraph.graph.objects import ObjectLayerConfig
-    import pytest
 
     with pytest.raises(ConfigError, match="voxel_size_m"):
         ObjectLayerConfig(voxel_size_m=1e-9)

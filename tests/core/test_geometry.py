@@ -6,9 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from rigid_cases import NOT_RIGID as READER_CASES, with_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from rigid_cases import NOT_RIGID as READER_CASES
+from rigid_cases import with_rotation
 
 from obsgraph.core import (
     FormatError,

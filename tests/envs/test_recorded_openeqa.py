@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rigid_cases import NOT_RIGID
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
+from rigid_cases import NOT_RIGID
 from scipy.spatial.transform import Rotation
 
 from obsgraph.core import ConfigError, FormatError, camera_pose_from_yaw_pitch

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rigid_cases import NOT_RIGID
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
+from rigid_cases import NOT_RIGID
 from scipy.spatial import cKDTree
 
 from obsgraph.core import FormatError, Observation, backproject, project

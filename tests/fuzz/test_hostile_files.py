@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from json_damage import damaged
 
 from obsgraph.bench.results import CHECKSUM_KEY, QueryRecord, QuestionResult, ResultStore
+from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.core.errors import ObsGraphError
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
@@ -25,7 +26,6 @@ from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.envs.embedded.tour import TourConfig, record_tour
 from obsgraph.envs.recorded import open_episode
 from obsgraph.graph.io import GRAPH_FILE, load_graph
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
 
 FUZZ = settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 

@@ -15,6 +15,7 @@ from types import MappingProxyType
 
 import numpy as np
 import pytest
+from patch_scene import Patch, cast
 
 from obsgraph.core import (
     ConfigError,
@@ -28,8 +29,8 @@ from obsgraph.core import (
 )
 from obsgraph.core.ids import object_id, room_id, view_id
 from obsgraph.graph.builder import (
-    FreeSpaceMap,
     FrameStoreConfig,
+    FreeSpaceMap,
     GraphBuilder,
     GraphBuilderConfig,
     GraphDelta,
@@ -41,7 +42,6 @@ from obsgraph.graph.rooms import RoomLayerConfig, RoomSegmentationConfig, ViewRo
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig, SnapshotMemory
 from obsgraph.graph.views import IncrementalViewLayer
-from patch_scene import Patch, cast
 
 INTRINSICS = Intrinsics.from_hfov(160, 120, 90.0)
 ROOM_TYPES = ("kitchen", "bedroom")

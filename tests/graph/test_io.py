@@ -13,19 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from patch_scene import Patch, cast
 
 from obsgraph import __version__
 from obsgraph.core import Detection, FormatError, Intrinsics, Observation, camera_pose_from_yaw_pitch
 from obsgraph.core.ids import view_id
 from obsgraph.graph import io as graph_io
-from obsgraph.graph.builder import FreeSpaceMap, FrameStoreConfig, GraphBuilder, GraphBuilderConfig, RoomQuery
+from obsgraph.graph.builder import FrameStoreConfig, FreeSpaceMap, GraphBuilder, GraphBuilderConfig, RoomQuery
 from obsgraph.graph.io import GRAPH_FILE, export_json, load_builder_state, load_graph, save_graph
 from obsgraph.graph.objects import ObjectLayerConfig
 from obsgraph.graph.rooms import RoomLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig
 from obsgraph.graph.views import SelectedView, ViewSelection, ViewSelectorState, visibility_matrix
-from patch_scene import Patch, cast
 
 INTRINSICS = Intrinsics.from_hfov(120, 90, 90.0)
 ROOM_TYPES = ("kitchen", "bedroom")

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from patch_scene import cast
 from sklearn.cluster import DBSCAN
 
 from obsgraph.core import (
@@ -37,7 +38,6 @@ from obsgraph.graph.objects import (
     dbscan_labels,
     voxel_downsample,
 )
-from patch_scene import cast
 
 INTRINSICS = Intrinsics.from_hfov(320, 240, 90.0)  # fx = fy = 160, principal point (160, 120)
 

@@ -9,8 +9,8 @@ import pytest
 
 from obsgraph.bench.answer_prior import development_prior
 from obsgraph.bench.em_eqa import NoVisualAnswerer
-from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.core import FormatError
+from obsgraph.perception.text import HashedWordEmbedder
 from obsgraph.reasoning.offline import OfflineReasoner
 from obsgraph.reasoning.priors import AnswerPrior, learn_answer_prior, load_answer_prior, question_form
 from obsgraph.reasoning.reasoner import Evidence, Task

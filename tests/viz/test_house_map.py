@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -13,7 +13,7 @@ from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
 
 
-@lru_cache(maxsize=None)
+@cache
 def _house() -> House:
     return generate_house(5, HouseConfig(n_rooms=6))
 

@@ -97,6 +97,7 @@ from obsgraph.core.errors import ConfigError, FormatError, NavigationError, Node
 from obsgraph.core.geometry import Pose, heading_of
 from obsgraph.core.ids import NodeId, room_id
 from obsgraph.core.observation import Observation
+from obsgraph.core.segmentation import Segmenter
 from obsgraph.exploration.frontiers import FrontierConfig, FrontierTracker
 from obsgraph.exploration.occupancy import CellState, OccupancyConfig, OccupancyGrid
 from obsgraph.exploration.options import (
@@ -110,7 +111,6 @@ from obsgraph.exploration.options import (
     resolve_choice,
 )
 from obsgraph.exploration.room_exploration import room_exploration_targets, room_mask_on_grid
-from obsgraph.core.segmentation import Segmenter
 from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.perception.base import Detector

@@ -61,6 +61,8 @@ from obsgraph.bench.embedded_oracle import (
 from obsgraph.bench.results import ResultStore, atomic_write_text
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.registry import DETECTORS, ENVIRONMENTS, ROOM_CLASSIFIERS, SEGMENTERS
+from obsgraph.core.segmentation import Segmenter
 from obsgraph.envs.base import Environment
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import House, HouseConfig
@@ -68,8 +70,6 @@ from obsgraph.envs.embedded.navigation import NavGrid
 from obsgraph.envs.embedded.render import RenderConfig
 from obsgraph.graph.builder import GraphBuilder, RoomClassifierFn
 from obsgraph.perception.embedders import ColorHistogramEmbedder
-from obsgraph.core.registry import DETECTORS, ENVIRONMENTS, ROOM_CLASSIFIERS, SEGMENTERS
-from obsgraph.core.segmentation import Segmenter
 from obsgraph.perception.oracle import OracleDetector
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.reasoner import Reasoner, VisualAnswerer

@@ -44,20 +44,20 @@ from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.registry import DETECTORS, ROOM_CLASSIFIERS, SEGMENTERS
 from obsgraph.core.segmentation import Segmenter
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
-from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.house import GroundTruthTable, House
+from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
 from obsgraph.envs.embedded.questions import EmbeddedQuestion
 from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
-from obsgraph.perception.segmentation import OracleSegmenterConfig
 from obsgraph.graph.builder import FreeSpaceMap, RoomClassifierFn, RoomQuery
-from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.oracle import OracleConfig, OracleDetector
 from obsgraph.perception.rooms import (
     OracleRoomClassifierConfig,
     RoomClassifier,
     RoomPrediction,
 )
+from obsgraph.perception.segmentation import OracleSegmenterConfig
 from obsgraph.reasoning.reasoner import Evidence, Task, VisualAnswer
 
 __all__ = [

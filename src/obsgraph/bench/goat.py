@@ -74,7 +74,6 @@ from obsgraph.bench.datasets import GOATEpisode, GOATKind, load_goat_episodes
 from obsgraph.bench.em_eqa import ReasonerFactory
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, continue_episode
-from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.metrics import (
     GOATMetricsConfig,
     PairedComparison,
@@ -83,6 +82,7 @@ from obsgraph.bench.metrics import (
     goat_spl,
     goat_success,
 )
+from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import aligned_table, format_vs_reference, paired_against_reference, scores_by_id
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, camera_pose_from_yaw_pitch

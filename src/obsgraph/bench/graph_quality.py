@@ -110,8 +110,8 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm import tqdm
 
-from obsgraph.bench.embedded_oracle import RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFactory, cached_graph, tour_opener
+from obsgraph.bench.embedded_oracle import RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import ResultStore, aligned_table
 from obsgraph.core.config import config_from_dict, config_to_dict

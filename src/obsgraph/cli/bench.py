@@ -34,18 +34,18 @@ from typing import Any, Protocol, TypeVar
 from obsgraph.agent.loop import AGENT_PRESETS, methods_for
 from obsgraph.bench.active import ActiveSuiteConfig, HabitatScenesConfig, write_active_summary
 from obsgraph.bench.aeqa import AEQAConfig, AEQARunner, format_aeqa_table, summarise_aeqa
-from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
-from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
 from obsgraph.bench.em_eqa import (
     EMBEDDED_SUITE,
     OPENEQA_SUITE,
     REPORTING_SEED,
+    EmbeddedSuiteConfig,
     EMEQAConfig,
     EMEQARunner,
-    EmbeddedSuiteConfig,
     GraphFactory,
     ReasonerFactory,
 )
+from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
+from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
 from obsgraph.bench.graph_quality import (
     GraphQualityConfig,
     GraphQualityRunner,
@@ -56,16 +56,17 @@ from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.parallel import RAY_LOCAL, Workers
 from obsgraph.bench.results import format_table, summarise, write_summary
+from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
-from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.openai_client import OpenAIConfig
 from obsgraph.reasoning.priors import load_answer_prior
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
+
 
 class _Runner(Protocol):
     def run(self, workers: Workers = ..., rebuild: Callable[[], Any] | None = None) -> int: ...

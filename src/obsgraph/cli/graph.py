@@ -60,11 +60,11 @@ import numpy as np
 from tqdm import tqdm
 
 from obsgraph import __version__
+from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
 from obsgraph.core.registry import CROP_EMBEDDERS, DETECTORS, ROOM_CLASSIFIERS
-from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.recorded import SUPPORTED_LAYOUTS, RecordedEpisode, open_episode

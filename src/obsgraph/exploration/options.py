@@ -35,11 +35,12 @@ from typing import Protocol, TypeGuard
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from obsgraph.core.vocabulary import EXPLORATION_KINDS, ExplorationKind, RefinementStrategy
 from obsgraph.core.actions import MoveTo
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
 from obsgraph.core.ids import Layer, NodeId
 from obsgraph.core.observation import Observation
+from obsgraph.core.segmentation import Segmenter
+from obsgraph.core.vocabulary import EXPLORATION_KINDS, ExplorationKind, RefinementStrategy
 from obsgraph.exploration.frontiers import Frontier
 from obsgraph.exploration.occupancy import OccupancyGrid
 from obsgraph.exploration.refinement import RefinementConfig, RefinementTarget, refinement_target
@@ -50,7 +51,6 @@ from obsgraph.exploration.room_exploration import (
     geodesic_distance_field,
     project_targets_onto_view,
 )
-from obsgraph.core.segmentation import Segmenter
 
 __all__ = [
     "EXPLORATION_KINDS",

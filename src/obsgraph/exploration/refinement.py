@@ -45,9 +45,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from obsgraph.core.vocabulary import REFINEMENT_STRATEGIES, RefinementStrategy
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, TargetNotNavigable
 from obsgraph.core.geometry import Intrinsics, Pose, backproject, heading_of
+from obsgraph.core.vocabulary import REFINEMENT_STRATEGIES, RefinementStrategy
 from obsgraph.exploration.occupancy import OccupancyGrid
 from obsgraph.exploration.room_exploration import has_line_of_sight
 

@@ -48,8 +48,8 @@ from PIL import Image
 from obsgraph import __version__
 from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
-from obsgraph.core.paths import contained_path
 from obsgraph.core.ids import Layer, NodeId
+from obsgraph.core.paths import contained_path
 from obsgraph.graph.objects import ClassVote, InstanceVote, ObjectCrop
 from obsgraph.graph.rooms import RoomSegmentation
 from obsgraph.graph.scene_graph import (

@@ -87,10 +87,10 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.special import softmax
 
-from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES, room_names
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.ids import NodeId, room_id
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES, room_names
 
 __all__ = [
     "DEFAULT_ROOM_TYPES",

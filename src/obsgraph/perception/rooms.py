@@ -29,8 +29,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from obsgraph.core.config import config_from_dict
-from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.perception.text import MiniLMConfig, MiniLMTextEmbedder, TextEmbedder
 
 __all__ = [

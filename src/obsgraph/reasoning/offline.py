@@ -84,8 +84,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from obsgraph.core.config import config_from_dict
-from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.reasoning.priors import AnswerPrior
 from obsgraph.reasoning.reasoner import (
     Answer,
@@ -551,7 +551,7 @@ class OfflineReasoner:
             return list(options)
         kept = []
         for option in options:
-            words = _without_phrases(self._tokens(option.description), [self._tokens(l) for l in option.labels])
+            words = _without_phrases(self._tokens(option.description), [self._tokens(label) for label in option.labels])
             places = {t for t in DEFAULT_ROOM_TYPES if _has_phrase(words, self._tokens(t))}
             if not places or places & named:
                 kept.append(option)
@@ -567,7 +567,9 @@ class OfflineReasoner:
         labels = list(dict.fromkeys(label for option_labels in per_option for label in option_labels))
         label_scores = dict(zip(labels, self._scores(task, labels)[0])) if labels else {}
         previous = normalise_id(previous_option_id) if previous_option_id else None
-        scores = np.array([max((label_scores[l] for l in option_labels), default=0.0) for option_labels in per_option])
+        scores = np.array(
+            [max((label_scores[label] for label in option_labels), default=0.0) for option_labels in per_option]
+        )
         for i, option in enumerate(options):
             if option.option_id == previous:
                 scores[i] += self.config.frontier_switch_margin

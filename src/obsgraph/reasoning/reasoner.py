@@ -36,9 +36,9 @@ import numpy as np
 import pydantic
 from numpy.typing import NDArray
 
-from obsgraph.core.vocabulary import EXPLORATION_KINDS, REFINEMENT_STRATEGIES, ExplorationKind, RefinementStrategy
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import NodeId
+from obsgraph.core.vocabulary import EXPLORATION_KINDS, REFINEMENT_STRATEGIES, ExplorationKind, RefinementStrategy
 from obsgraph.reasoning.images import check_rgb_image
 from obsgraph.reasoning.llm import Accounting, ImageInput, LLMClient, LLMReply, LLMRequest, ask_structured
 from obsgraph.reasoning.prompts import Prompt, load_prompt

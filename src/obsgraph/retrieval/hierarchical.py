@@ -57,8 +57,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.core.ids import Layer, NodeId
 from obsgraph.core.geometry import project
+from obsgraph.core.ids import Layer, NodeId
 from obsgraph.graph.scene_graph import ObjectNode, SceneGraph, ViewNode
 from obsgraph.reasoning.reasoner import (
     ClassCandidates,

@@ -11,7 +11,7 @@ import subprocess
 import sys
 from collections import Counter
 from collections.abc import Callable
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +19,7 @@ import pytest
 from scipy import ndimage
 
 from obsgraph.core import ConfigError, FormatError, NodeNotFound, config_from_dict
+from obsgraph.core.vocabulary import room_names
 from obsgraph.envs.embedded.catalog import (
     CATEGORIES,
     COLOURS,
@@ -41,13 +42,12 @@ from obsgraph.envs.embedded.house import (
     ObjectSpec,
     generate_house,
 )
-from obsgraph.core.vocabulary import room_names
 from obsgraph.envs.embedded.scene import SceneBox
 
 SEEDS = tuple(range(8))
 
 
-@lru_cache(maxsize=None)
+@cache
 def house(seed: int, n_rooms: int | None = None, density: float = 1.0) -> House:
     return generate_house(seed, HouseConfig(n_rooms=n_rooms, object_density=density))
 

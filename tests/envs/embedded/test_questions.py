@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from functools import lru_cache
+from functools import cache
 
 import pytest
 from hypothesis import given, settings
@@ -37,12 +37,12 @@ SEEDS = (0, 1, 2, 3)
 ALL = QuestionConfig(max_per_kind=1000)
 
 
-@lru_cache(maxsize=None)
+@cache
 def house(seed: int) -> House:
     return generate_house(seed)
 
 
-@lru_cache(maxsize=None)
+@cache
 def every_question(seed: int) -> tuple[EmbeddedQuestion, ...]:
     return tuple(generate_questions(house(seed), seed=0, config=ALL))
 
