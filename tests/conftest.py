@@ -12,6 +12,11 @@ from types import ModuleType
 
 import pytest
 
+#: What the doctest collection (``--doctest-modules``) must not import as modules of their own: the
+#: conftest files (two of one name) and the fake ``habitat_sim`` package, which the fixture below
+#: puts on the path when a test asks for it.
+collect_ignore_glob = ["conftest.py", "*/conftest.py", "envs/fake_habitat_sim/*"]
+
 #: The folder holding the fake ``habitat_sim`` package.
 FAKE_HABITAT_ROOT = Path(__file__).resolve().parent / "envs" / "fake_habitat_sim"
 
