@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 import pytest
-from helpers.rigid_cases import NOT_RIGID as READER_CASES, with_rotation
+from helpers.rigid_cases import NOT_RIGID as READER_CASES
+from helpers.rigid_cases import with_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

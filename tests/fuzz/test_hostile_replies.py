@@ -5,11 +5,10 @@ re-ask stays bounded."""
 
 from __future__ import annotations
 
-import pytest
-
 import json
 from dataclasses import dataclass, field
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from helpers.patch_scene import cast
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.cluster import DBSCAN
@@ -37,7 +38,6 @@ from obsgraph.graph.objects import (
     dbscan_labels,
     voxel_downsample,
 )
-from helpers.patch_scene import cast
 
 INTRINSICS = Intrinsics.from_hfov(320, 240, 90.0)  # fx = fy = 160, principal point (160, 120)
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -15,7 +15,7 @@ from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.viz.house_map import ROOM_TYPE_COLOURS, draw_house_top_down
 
 
-@lru_cache(maxsize=None)
+@cache
 def _house() -> FloorPlan:
     return floor_plan(generate_house(5, HouseConfig(n_rooms=6)))
 

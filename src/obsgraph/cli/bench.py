@@ -34,18 +34,18 @@ from typing import Any, Protocol, TypeVar
 from obsgraph.agent.loop import AGENT_PRESETS, methods_for
 from obsgraph.bench.active import ActiveSuiteConfig, HabitatScenesConfig, write_active_summary
 from obsgraph.bench.aeqa import AEQAConfig, AEQARunner, format_aeqa_table, summarise_aeqa
-from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
-from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
 from obsgraph.bench.em_eqa import (
     EMBEDDED_SUITE,
     OPENEQA_SUITE,
     REPORTING_SEED,
+    EmbeddedSuiteConfig,
     EMEQAConfig,
     EMEQARunner,
-    EmbeddedSuiteConfig,
     GraphFactory,
     ReasonerFactory,
 )
+from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
+from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
 from obsgraph.bench.graph_quality import (
     GraphQualityConfig,
     GraphQualityRunner,
@@ -56,16 +56,17 @@ from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.parallel import RAY_LOCAL, Workers
 from obsgraph.bench.results import format_table, summarise, write_summary
+from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
-from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
 from obsgraph.reasoning.openai_client import OpenAIConfig
 from obsgraph.reasoning.priors import load_answer_prior
 from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
+
 
 class _Runner(Protocol):
     def run(self, workers: Workers = ..., rebuild: Callable[[], Any] | None = None) -> int: ...
@@ -154,7 +155,7 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
     reasoner = REASONERS.create(name, **settings)
     description = name
     if name == "openai":
-        identity = {key: settings[key] for key in ("model", "base_url") if key in settings}
+        identity: dict[str, Any] = {key: settings[key] for key in ("model", "base_url") if key in settings}
         description = backend_identity(config_from_dict(OpenAIConfig, identity), reasoner)
     return (lambda _answerer: reasoner), ledger, description
 
@@ -433,11 +434,11 @@ def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
     """The A-EQA runner of parsed ``bench a-eqa`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
     habitat = habitat_scenes(args)
-    config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
+    config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
                         questions_per_house=args.questions_per_house, question_seed=args.question_seed,
                         start_seed=args.start_seed, judge=args.judge, reasoner=description,
                         progress=not args.no_progress, habitat=habitat,
-                        subset=AEQA_SUITES.get(args.suite))  # type: ignore[arg-type]
+                        subset=AEQA_SUITES.get(args.suite))  # type: ignore[arg-type]  # AEQASubset names
     return AEQARunner(config, args.out, make_reasoner, ledger=ledger)
 
 
@@ -464,7 +465,7 @@ def goat_runner(args: argparse.Namespace) -> GOATRunner:
     """The GOAT runner of parsed ``bench goat`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(args)
     habitat = habitat_scenes(args)
-    config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]
+    config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
                         subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
                         success_distance_m=args.success_distance, reasoner=description,
                         progress=not args.no_progress, habitat=habitat,
@@ -506,7 +507,7 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     config = runner.config
     summaries = summarise_graph_quality(runner.results())
     table = format_graph_quality_table(summaries)
-    write_active_summary(args.out, summaries, table)  # type: ignore[arg-type]
+    write_active_summary(args.out, summaries, table)
     print(f"graph quality (houses {config.seed}..{config.seed + config.houses - 1}; room classifier "
           f"{config.room_classifier}); {made} graphs scored now, results in {args.out}")
     print(table)

@@ -60,11 +60,11 @@ import numpy as np
 from tqdm import tqdm
 
 from obsgraph import __version__
+from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
 from obsgraph.core.registry import CROP_EMBEDDERS, DETECTORS, ROOM_CLASSIFIERS
-from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.embedded.plan import floor_plan
@@ -322,6 +322,7 @@ def build_scene_graph(
     detector = _detector(config, episode, table)
     config = resolved_config(config, episode, table is not None)
     embedder = _embedder(config)
+    assert config.voxel_size_m is not None  # resolved_config chose one
     builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
                                         view_selector=config.view_layer)
     classifier = _room_classifier(config, table, builder_config.rooms.room_types)

@@ -48,8 +48,8 @@ from PIL import Image
 from obsgraph import __version__
 from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
-from obsgraph.core.paths import contained_path
 from obsgraph.core.ids import Layer, NodeId
+from obsgraph.core.paths import contained_path
 from obsgraph.graph.objects import ClassVote, InstanceVote, ObjectCrop
 from obsgraph.graph.rooms import RoomSegmentation
 from obsgraph.graph.scene_graph import (
@@ -375,7 +375,7 @@ def _write(graph: SceneGraph, state: GraphBuilderState | None, target: Path) -> 
     except ValueError as exc:
         raise FormatError(f"the graph holds a non-finite number and cannot be saved: {exc}") from exc
     with open(target / ARRAYS_FILE, "wb") as handle:
-        np.savez(handle, **arrays)
+        np.savez(handle, **arrays)  # type: ignore[arg-type]  # mypy matches **arrays to allow_pickle: bool
     (target / GRAPH_FILE).write_text(text)
 
 

@@ -169,7 +169,8 @@ def _option_rows(trace: EpisodeTrace) -> list[list[dict[str, Any]]]:
             if not same:
                 shown[option.option_id] = (option.description, step.step)
             options.append({"id": option.option_id, "kind": option.kind.replace("_", " "),
-                            "text": None if same else option.description, "same_as": earlier[1] if same else None,
+                            "text": None if same else option.description,
+                            "same_as": earlier[1] if same and earlier is not None else None,
                             "n_images": option.n_images})
         rows.append(options)
     return rows

@@ -8,13 +8,14 @@ import dataclasses
 import math
 import re
 from collections import Counter
-from functools import lru_cache
+from functools import cache
 
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from obsgraph.core import ConfigError, FormatError, config_from_dict
+from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.envs.embedded.house import House, generate_house
 from obsgraph.envs.embedded.questions import (
     CATEGORY_OF_KIND,
@@ -37,7 +38,6 @@ from obsgraph.envs.embedded.questions import (
     room_phrase,
     xy_gap_m,
 )
-from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 
 SEEDS = (0, 1, 2, 3)
 ALL = QuestionConfig(max_per_kind=1000)
@@ -47,17 +47,17 @@ MANY = range(3000, 3030)
 HIDDEN_NUMBER = re.compile(r"\b(?:" + "|".join(DEFAULT_ROOM_TYPES) + r")\s*\d", re.IGNORECASE)
 
 
-@lru_cache(maxsize=None)
+@cache
 def house(seed: int) -> House:
     return generate_house(seed)
 
 
-@lru_cache(maxsize=None)
+@cache
 def every_question(seed: int) -> tuple[EmbeddedQuestion, ...]:
     return tuple(generate_questions(house(seed), seed=0, config=ALL))
 
 
-@lru_cache(maxsize=None)
+@cache
 def twenty(seed: int) -> tuple[EmbeddedQuestion, ...]:
     return tuple(generate_questions(house(seed), n=20, seed=0))
 

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers.perfect_evidence import BLOCK, perfect_views
 
 from obsgraph.core import ConfigError, FormatError, Intrinsics, Observation, camera_pose_from_yaw_pitch
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
@@ -20,7 +21,6 @@ from obsgraph.envs.embedded.questions import (
     generate_questions,
 )
 from obsgraph.envs.embedded.render import RenderConfig
-from helpers.perfect_evidence import BLOCK, perfect_views
 from obsgraph.envs.embedded.visual_oracle import OracleAnswer, OracleImage, VisualOracle, VisualOracleConfig
 
 # House 7 (hand-checked): a purple lamp (off) in the living room, a green lamp (on) in bedroom 1;

@@ -1604,7 +1604,7 @@ CONFUSION_GROUPS: tuple[tuple[str, ...], ...] = (
 
 def _c(name: str, shape: Shape, placement: Placement, size: tuple[tuple[float, float], ...],
        palette: tuple[str, ...], rooms: tuple[tuple[str, float], ...], **kwargs: object) -> CategorySpec:
-    return CategorySpec(name, shape, placement, SizeRange(*size), palette, rooms, **kwargs)  # type: ignore[arg-type]
+    return CategorySpec(name, shape, placement, SizeRange(*size), palette, rooms, **kwargs)  # type: ignore[arg-type]  # keyword fields of CategorySpec, checked by its __post_init__
 
 
 _FW, _FF, _SU, _WA = Placement.FLOOR_WALL, Placement.FLOOR_FREE, Placement.SUPPORT, Placement.WALL

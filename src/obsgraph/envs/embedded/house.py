@@ -1324,7 +1324,8 @@ def _is_connected(n: int, edges: list[tuple[int, int]]) -> bool:
     if not edges:
         return False
     rows, cols = zip(*edges)
-    graph = coo_matrix((np.ones(len(edges)), (rows, cols)), shape=(n, n))
+    graph = coo_matrix((np.ones(len(edges)), (np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64))),
+                       shape=(n, n))
     return int(connected_components(graph, directed=False)[0]) == 1
 
 
@@ -1375,7 +1376,9 @@ def _plan_doorways(rng: np.random.Generator, polygons: list[Polygon], types: lis
                 bias += 0.6
             weight = 2.0 + float(rng.uniform()) + bias  # kept positive: 0 means no edge
             weights.append(0.1 if (a, b) in open_pairs else weight)  # open-plan joins come first
-        graph = coo_matrix((weights, ([a for a, _ in keys], [b for _, b in keys])), shape=(n, n)).tocsr()
+        graph = coo_matrix((np.asarray(weights, dtype=np.float64), (np.array([a for a, _ in keys], dtype=np.int64),
+                                                                  np.array([b for _, b in keys], dtype=np.int64))),
+                           shape=(n, n)).tocsr()
         spanning = minimum_spanning_tree(graph).tocoo()
         tree = {(min(int(i), int(j)), max(int(i), int(j))) for i, j in zip(spanning.row, spanning.col)}
     plans: list[_DoorwayPlan] = []
@@ -1861,7 +1864,7 @@ class _RoomFurnisher:
         state = None
         if category.state is not None:
             state = category.state.values[_weighted_index(category.state.weights, float(u[4]))]
-        return size, colour, state  # type: ignore[return-value]
+        return size, colour, state
 
     def place(self, category: CategorySpec, attempts: int, relation: Relation = Relation.PLACE,
               ref: _Placed | None = None, gap_m: tuple[float, float] = (0.05, 0.15)) -> _Placed | None:
@@ -2304,7 +2307,8 @@ class _HouseBuilder:
             for lo, hi, part in zip(lo_parts.tolist(), hi_parts.tolist(), parts)
         )
         spec = ObjectSpec(instance_id, category.name, room_index, ObjectAttributes(colour, state),
-                          tuple(float(v) for v in position), k, tuple(lo_parts.min(axis=0).tolist()),
+                          (float(position[0]), float(position[1]), float(position[2])), k,
+                          tuple(lo_parts.min(axis=0).tolist()),
                           tuple(hi_parts.max(axis=0).tolist()), boxes, support_id)
         self.objects.append(spec)
         return spec

@@ -927,7 +927,7 @@ def _state(ctx: _Context) -> list[_Draft]:
         suffix = f" {_in_room(ref)}" if ref is not None else ""
         text = ctx.pick(templates[spec.values[0]]).format(c=row.category, r=suffix)
         drafts.append(_Draft("state", text, row.state, _spec("state", row.category, ref),
-                             (row.instance_id,), row.instance_id, _index(ref), ("crop",) + needs,
+                             (row.instance_id,), row.instance_id, _index(ref), ("crop", *needs),
                              SYNONYMS.get(row.state, ())))
     return drafts
 
@@ -949,7 +949,7 @@ def _what_on(ctx: _Context) -> list[_Draft]:
             continue
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(support.category, ref))
-        needs = ("covisibility",) + needs + (("crop",) if all(ctx.is_small(o) for o in items) else ())
+        needs = ("covisibility", *needs, *(("crop",) if all(ctx.is_small(o) for o in items) else ()))
         drafts.append(_Draft("what_on", text, answer, _spec("what_on", None, ref, support.category),
                              (items[0].instance_id, support.instance_id), items[0].instance_id, _index(ref), needs,
                              SYNONYMS.get(answer, ())))
@@ -975,7 +975,7 @@ def _above(ctx: _Context) -> list[_Draft]:
         text = ctx.pick(templates).format(x=_qualified(furniture.category, ref))
         drafts.append(_Draft("above", text, answer, _spec("above", None, ref, furniture.category),
                              (items[0].instance_id, furniture.instance_id), items[0].instance_id, _index(ref),
-                             ("covisibility",) + needs, SYNONYMS.get(answer, ())))
+                             ("covisibility", *needs), SYNONYMS.get(answer, ())))
     return drafts
 
 
@@ -994,7 +994,7 @@ def _count(ctx: _Context) -> list[_Draft]:
             text = ctx.pick(templates).format(p=plural_of(category), r=_in_room(ref))
             needs: tuple[NeedsTag, ...] = ("room_exploration",)
             if len(ctx.named(category)) > len(rows):
-                needs = ("room_context",) + needs
+                needs = ("room_context", *needs)
             drafts.append(_Draft("count", text, number_word(len(rows)), _spec("count", category, ref),
                                  tuple(o.instance_id for o in rows), None, room.index, needs, (str(len(rows)),)))
     return drafts
@@ -1085,7 +1085,7 @@ def _next_to(ctx: _Context) -> list[_Draft]:
         text = ctx.pick(templates).format(x=_qualified(reference.category, ref))
         drafts.append(_Draft("next_to", text, nearest.category, _spec("next_to", None, ref, reference.category),
                              tuple(i for _, i in near) + (reference.instance_id,), nearest.instance_id, _index(ref),
-                             ("covisibility",) + needs, SYNONYMS.get(nearest.category, ())))
+                             ("covisibility", *needs), SYNONYMS.get(nearest.category, ())))
     return drafts
 
 
@@ -1102,7 +1102,7 @@ def _on_which(ctx: _Context) -> list[_Draft]:
             continue
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(row.category, ref))
-        needs = ("covisibility",) + needs + (("crop",) if ctx.is_small(row) else ())
+        needs = ("covisibility", *needs, *(("crop",) if ctx.is_small(row) else ()))
         drafts.append(_Draft("on_which", text, support.category, _spec("on_which", row.category, ref),
                              (row.instance_id, support.instance_id), support.instance_id, _index(ref), needs,
                              SYNONYMS.get(support.category, ())))
@@ -1214,7 +1214,7 @@ def generate_questions(
     texts: set[str] = set()
     for kind in config.kinds:
         drafts = _BUILDERS[kind](ctx)
-        kept = []
+        kept: list[_Draft] = []
         for i in ctx.rng.permutation(len(drafts)):
             draft = drafts[int(i)]
             if draft.text not in texts and len(kept) < config.max_per_kind:
@@ -1228,7 +1228,7 @@ def generate_questions(
             house_seed=house.seed,
             text=d.text,
             answer=d.answer,
-            category=CATEGORY_OF_KIND[d.kind],  # type: ignore[arg-type]
+            category=CATEGORY_OF_KIND[d.kind],  # type: ignore[arg-type]  # CATEGORY_OF_KIND maps to the category Literals
             kind=d.kind,
             spec=d.spec,
             evidence=d.evidence,
@@ -1266,10 +1266,10 @@ def _draw(pools: dict[str, list[_Draft]], kinds: Sequence[str], offset: float, r
 def question_mix_report(questions: Sequence[EmbeddedQuestion]) -> QuestionMix:
     """Count ``questions`` per OpenEQA category and per template (every one listed, zeros
     included); the :class:`QuestionMix` also gives the shares beside OpenEQA's."""
-    by_category = Counter(q.category for q in questions)
-    by_kind = Counter(q.kind for q in questions)
+    by_category = Counter[str](q.category for q in questions)
+    by_kind = Counter[str](q.kind for q in questions)
     return QuestionMix(
-        MappingProxyType({c: by_category.get(c, 0) for c in OPENEQA_CATEGORIES}),
-        MappingProxyType({k: by_kind.get(k, 0) for k in QUESTION_KINDS}),
+        MappingProxyType({c: by_category[c] for c in OPENEQA_CATEGORIES}),
+        MappingProxyType({k: by_kind[k] for k in QUESTION_KINDS}),
         len(questions),
     )

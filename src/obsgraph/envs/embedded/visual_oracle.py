@@ -463,7 +463,7 @@ class VisualOracle:
     ) -> OracleAnswer:
         """:meth:`answer` for plain ``(rgb, instance_ids, kind)`` triples (``kind``: ``"view"`` or
         ``"crop"``), for adapters (e.g. the bench's ``VisualAnswerer`` wrapper)."""
-        records = [OracleImage(rgb, ids, kind) for rgb, ids, kind in images]  # type: ignore[arg-type]
+        records = [OracleImage(rgb, ids, kind) for rgb, ids, kind in images]  # type: ignore[arg-type]  # plain (rgb, ids, kind) triples: kind is "view" or "crop", checked by OracleImage
         return self.answer(question, records)
 
     # -- per kind ---------------------------------------------------------------------------------
