@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from helpers.json_damage import damaged
 from hypothesis import HealthCheck, given, settings
-from json_damage import damaged
 
 from obsgraph.core.errors import FormatError
 from obsgraph.core.plan import FloorPlan, PlanBox, PlanItem, PlanRoom
