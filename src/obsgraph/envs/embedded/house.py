@@ -54,7 +54,7 @@ import json
 import math
 import numbers
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
@@ -1047,14 +1047,14 @@ def _polygon_edges(polygon: Polygon) -> list[_Edge]:
     return edges
 
 
-def _cells_polygon(add: list[RectXY], remove: list[RectXY] = ()) -> Polygon:  # type: ignore[assignment]
+def _cells_polygon(add: list[RectXY], remove: Sequence[RectXY] = ()) -> Polygon:
     """The outline of the union of ``add`` less ``remove`` (rectangles on a common set of
     coordinates; one region without holes), counter-clockwise from its lowest, then leftmost
     corner, collinear corners dropped."""
     xs = sorted({v for r in (*add, *remove) for v in (r[0], r[2])})
     ys = sorted({v for r in (*add, *remove) for v in (r[1], r[3])})
 
-    def covered(rects: list[RectXY], x: float, y: float) -> bool:
+    def covered(rects: Sequence[RectXY], x: float, y: float) -> bool:
         return any(r[0] < x < r[2] and r[1] < y < r[3] for r in rects)
 
     nx, ny = len(xs) - 1, len(ys) - 1

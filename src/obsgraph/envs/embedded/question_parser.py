@@ -385,7 +385,7 @@ class ParsedQuestion:
             house_seed=house_seed,
             text=self.text,
             answer=PLACEHOLDER_ANSWER,
-            category=CATEGORY_OF_KIND[self.spec.kind],  # type: ignore[arg-type]
+            category=CATEGORY_OF_KIND[self.spec.kind],  # type: ignore[arg-type]  # CATEGORY_OF_KIND maps to the category Literals
             kind=self.spec.kind,
             spec=self.spec,
             evidence=(),
@@ -899,7 +899,7 @@ class QuestionParser:
         phrase = function[0] if kind in ("function_object", "function_room") and function else None
         if kind == "knowledge" and fact is not None:
             phrase = fact[0]
-        spec = QuestionSpec(kind, subject, room_type, reference, phrase, described)  # type: ignore[arg-type]
+        spec = QuestionSpec(kind, subject, room_type, reference, phrase, described)  # type: ignore[arg-type]  # kind is one of QUESTION_KINDS, matched above
         what = f"'{phrase}'" if phrase is not None else f"the {subject or reference}"
         where = f" in {room_phrase(room_type, described)}" if room_type is not None and room is not None \
             and room.name is None else (f" in {room_type}" if room_type is not None else "")
