@@ -92,6 +92,7 @@ from obsgraph.agent.trace import (
     ledger_delta,
 )
 from obsgraph.core.actions import MoveTo, Stop
+from obsgraph.core.checks import is_integer, is_real
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
 from obsgraph.core.geometry import Pose, heading_of
@@ -308,11 +309,11 @@ class AgentConfig:
 
     def __post_init__(self) -> None:
         _known_method(self.method, "AgentConfig.method")
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 0:
+        if not is_integer(self.max_steps) or self.max_steps < 0:
             raise ConfigError(f"AgentConfig.max_steps must be a non-negative integer, got {self.max_steps!r}")
         for name in ("goal_reach_distance_m", "target_reached_m", "min_progress_m", "snapshot_observe_distance_m"):
             distance = getattr(self, name)
-            if isinstance(distance, bool) or not isinstance(distance, (int, float)) or not (
+            if not is_real(distance) or not (
                 math.isfinite(distance) and distance > 0
             ):
                 raise ConfigError(f"AgentConfig.{name} must be positive, got {distance!r}")
@@ -977,7 +978,7 @@ class _StepState:
 def _check_task(task: object, max_steps: object) -> None:
     if not isinstance(task, Task):
         raise FormatError(f"task must be a Task, got {type(task).__name__}")
-    if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0):
+    if max_steps is not None and (not is_integer(max_steps) or max_steps < 0):
         raise ConfigError(f"max_steps must be a non-negative integer, got {max_steps!r}")
 
 

@@ -31,6 +31,7 @@ from types import MappingProxyType
 from typing import Literal, get_args
 
 from obsgraph.agent.loop import AGENT_PRESETS, MULTIFRAME_FRAMES, AgentPreset, methods_for
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError
 from obsgraph.retrieval.baselines import ThreeDMemRetrievalConfig
 from obsgraph.retrieval.hierarchical import RetrievalConfig
@@ -83,7 +84,7 @@ class MethodConfig:
                               f"{'needs' if needs_memory else 'takes no'} memory, got {self.memory!r}")
         if self.memory is not None and self.memory not in get_args(MemoryKind):
             raise ConfigError(f"method {self.name}: memory must be one of {get_args(MemoryKind)}, got {self.memory!r}")
-        if isinstance(self.n_frames, bool) or not isinstance(self.n_frames, int) or self.n_frames < 1:
+        if not is_integer(self.n_frames) or self.n_frames < 1:
             raise ConfigError(f"method {self.name}: n_frames must be a positive integer, got {self.n_frames!r}")
 
     @classmethod

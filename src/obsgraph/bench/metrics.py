@@ -38,6 +38,7 @@ import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from obsgraph.bench.datasets import GOAT_KINDS, GOATKind
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 
 __all__ = [
@@ -68,7 +69,7 @@ _BOOTSTRAP_CHUNK_ELEMENTS = 10_000_000
 
 
 def _check_raw_score(raw_score: object, where: str = "") -> int:
-    if isinstance(raw_score, bool) or not isinstance(raw_score, (int, np.integer)) or not 1 <= raw_score <= 5:
+    if not is_integer(raw_score) or not 1 <= raw_score <= 5:
         raise FormatError(f"{where}an LLM-Match mark is an integer in 1..5, got {raw_score!r}")
     return int(raw_score)
 
@@ -426,7 +427,7 @@ def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float =
         raise FormatError(f"bootstrap_ci needs a non-empty 1-D sequence, got shape {sample.shape}")
     if not np.isfinite(sample).all():
         raise FormatError("bootstrap_ci values must be finite")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+    if not is_integer(n) or n < 1:
         raise ConfigError(f"n must be a positive integer, got {n!r}")
     if not 0.0 < alpha < 1.0:
         raise ConfigError(f"alpha must be in (0, 1), got {alpha}")
@@ -513,7 +514,7 @@ def paired_comparison(
     """
     method = _check_scores(method_scores, "method_scores")
     reference = _check_scores(reference_scores, "reference_scores")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+    if not is_integer(n) or n < 1:
         raise ConfigError(f"n must be a positive integer, got {n!r}")
     if not 0.0 < alpha < 1.0:
         raise ConfigError(f"alpha must be in (0, 1), got {alpha}")

@@ -33,6 +33,7 @@ from typing import Protocol
 
 from tqdm import tqdm
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 
 __all__ = ["HouseRunner", "RAY_LOCAL", "Workers", "run_house_in_worker", "run_houses"]
@@ -68,7 +69,7 @@ class Workers:
     gpus_per_task: float = 0.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
+        if not is_integer(self.n) or self.n < 1:
             raise ConfigError(f"Workers.n must be a positive integer, got {self.n!r}")
         if self.ray is not None and (not isinstance(self.ray, str) or not self.ray.strip()):
             raise ConfigError(f"Workers.ray must be None, {RAY_LOCAL!r} or a cluster address, got {self.ray!r}")

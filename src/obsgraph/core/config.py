@@ -12,6 +12,7 @@ import types
 import typing
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from obsgraph.core.checks import is_integer, is_real
 from obsgraph.core.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -107,13 +108,13 @@ def _coerce(hint: Any, value: Any, path: str) -> Any:
             raise ConfigError(f"{path}: expected {len(args)} values, got {len(value)}")
         return tuple(_coerce(a, v, path) for a, v in zip(args, value))
     if hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not is_real(value):
             raise ConfigError(f"{path}: expected a number, got {value!r}")
         return float(value)
     if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if not is_integer(value):
             raise ConfigError(f"{path}: expected an integer, got {value!r}")
-        return value
+        return int(value)
     if hint is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{path}: expected true or false, got {value!r}")

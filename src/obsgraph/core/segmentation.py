@@ -13,6 +13,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import is_real
 from obsgraph.core.errors import FormatError
 
 __all__ = ["SegmentationResult", "Segmenter"]
@@ -43,7 +44,7 @@ class SegmentationResult:
                 raise FormatError(f"a segmentation mask must be a 2-D bool array, got {mask.dtype} {mask.shape}")
             mask.setflags(write=False)
             object.__setattr__(self, "mask", mask)
-        if isinstance(self.score, bool) or not isinstance(self.score, (int, float)) or not 0.0 <= self.score <= 1.0:
+        if not is_real(self.score) or not 0.0 <= self.score <= 1.0:
             raise FormatError(f"a segmentation score must be in [0, 1], got {self.score!r}")
 
     @property

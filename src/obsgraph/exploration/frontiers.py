@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, camera_pose_from_yaw_pitch
 from obsgraph.exploration.occupancy import OccupancyGrid
@@ -112,7 +113,7 @@ class FrontierConfig:
         ):
             value = getattr(self, name)
             out_of_range = value < low or (high is not None and value > high)
-            if isinstance(value, bool) or not isinstance(value, int) or out_of_range:
+            if not is_integer(value) or out_of_range:
                 bound = f"in [{low}, {high}]" if high is not None else f">= {low}"
                 raise ConfigError(f"{name} must be an integer {bound}, got {value!r}")
         for name, low, high in (
@@ -210,7 +211,7 @@ class Frontier:
     matched_previous_choice: bool = False
 
     def __post_init__(self) -> None:
-        if isinstance(self.id, bool) or not isinstance(self.id, int) or self.id < 0:
+        if not is_integer(self.id) or self.id < 0:
             raise FormatError(f"frontier id must be a non-negative integer, got {self.id!r}")
         if not isinstance(self.region, FrontierRegion):
             raise FormatError(f"region must be a FrontierRegion, got {type(self.region).__name__}")
@@ -406,7 +407,7 @@ class FrontierTracker:
         Raises:
             FormatError: ``agent_xy`` is not a finite ``(2,)`` position or ``step`` is not an integer.
         """
-        if isinstance(step, bool) or not isinstance(step, (int, np.integer)):
+        if not is_integer(step):
             raise FormatError(f"step must be an integer, got {step!r}")
         agent = _as_xy(agent_xy)
         regions = extract_frontier_regions(grid, agent, self._config)

@@ -57,6 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
+from obsgraph.core.checks import is_integer, is_real
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, backproject
 from obsgraph.core.observation import Observation
@@ -146,12 +147,12 @@ class OccupancyConfig:
             )
         for name in ("point_stride_px", "occupied_min_hits"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if not is_integer(value) or value < 1:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
 
 
 def _require_finite(name: str, value: float, *, positive: bool) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_real(value) or not math.isfinite(value):
         raise ConfigError(f"{name} must be a finite number, got {value!r}")
     if positive and value <= 0.0:
         raise ConfigError(f"{name} must be positive, got {value}")

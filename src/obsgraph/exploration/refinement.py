@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, TargetNotNavigable
 from obsgraph.core.geometry import Intrinsics, Pose, backproject, heading_of
 from obsgraph.core.vocabulary import REFINEMENT_STRATEGIES, RefinementStrategy
@@ -103,7 +104,7 @@ class RefinementConfig:
                 f"RefinementConfig.min_distance_m must be a non-negative number, got {self.min_distance_m!r}"
             )
         value = self.min_region_pixels
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if not is_integer(value) or value < 1:
             raise ConfigError(f"RefinementConfig.min_region_pixels must be an integer >= 1, got {value!r}")
 
 

@@ -64,6 +64,7 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, project
 from obsgraph.exploration.occupancy import CellState, OccupancyGrid
@@ -172,7 +173,7 @@ class RoomExplorationConfig:
             )
         for name in ("min_cluster_cells", "min_projected_pixels", "map_cell_px", "map_label_size_px"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if not is_integer(value) or value < 1:
                 raise ConfigError(f"RoomExplorationConfig.{name} must be an integer >= 1, got {value!r}")
 
 

@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from obsgraph import __version__
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
 from obsgraph.core.ids import Layer, NodeId
@@ -565,7 +566,7 @@ def _read(root: Path) -> tuple[_GraphDoc, dict[str, NDArray[Any]]]:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise FormatError(f"{path} is not an obsgraph graph (format {found!r}, expected {GRAPH_FORMAT!r})")
     version = data.get("version")
-    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+    if not is_integer(version) or version < 1:
         raise FormatError(f"{path} has no valid version (got {version!r})")
     if version > GRAPH_VERSION:
         raise FormatError(

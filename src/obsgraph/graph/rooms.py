@@ -87,6 +87,7 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.special import softmax
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.ids import NodeId, room_id
@@ -492,7 +493,7 @@ def _frozen_values(values: Mapping[str, float], what: str) -> Mapping[str, float
 
 
 def _check_index(value: Any, what: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+    if not is_integer(value) or value < 0:
         raise FormatError(f"{what} must be a non-negative integer, got {value!r}")
     return int(value)
 

@@ -28,6 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
@@ -137,7 +138,7 @@ class RoomPrediction:
             raise FormatError(f"RoomPrediction.room_types {self.room_types} must be distinct keys of type_probs")
         likelihoods = {}
         for key, values in self.object_likelihoods.items():
-            if isinstance(key, bool) or not isinstance(key, (int, np.integer)):
+            if not is_integer(key):
                 raise FormatError(f"RoomPrediction.object_likelihoods keys are object keys (int), got {key!r}")
             likelihoods[int(key)] = _frozen_distribution(values, f"RoomPrediction likelihood of object {key}")
         object.__setattr__(self, "room_types", tuple(self.room_types))
@@ -183,7 +184,7 @@ def _check_view_labels(view_labels: Sequence[tuple[int, str]]) -> list[tuple[int
         if not (isinstance(pair, tuple) and len(pair) == 2):
             raise FormatError(f"view_labels entry {index} must be an (object key, label) pair, got {pair!r}")
         key, label = pair
-        if isinstance(key, bool) or not isinstance(key, (int, np.integer)) or not isinstance(label, str):
+        if not is_integer(key) or not isinstance(label, str):
             raise FormatError(f"view_labels entry {index} must be (int, str), got {pair!r}")
         checked.append((int(key), label))
     keys = [key for key, _ in checked]

@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.checks import is_integer, is_real
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 from obsgraph.core.segmentation import SegmentationResult, Segmenter
@@ -87,7 +88,7 @@ class OracleSegmenterConfig:
 
     def __post_init__(self) -> None:
         value = self.min_mask_area_px
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if not is_integer(value) or value < 1:
             raise ConfigError(f"OracleSegmenterConfig.min_mask_area_px must be an integer >= 1, got {value!r}")
 
 
@@ -119,7 +120,7 @@ class OracleSegmenter:
         self._labels: dict[int, str] = {}
         for instance, label in labels.items():
             words = description_words(label) if isinstance(label, str) else ()
-            if isinstance(instance, bool) or not isinstance(instance, (int, np.integer)) or not words:
+            if not is_integer(instance) or not words:
                 raise FormatError(
                     f"labels must map integer instance ids to non-empty labels, got {instance!r}: {label!r}"
                 )
@@ -211,7 +212,7 @@ class SamSegmenterConfig:
         if not isinstance(self.device, str) or not self.device:
             raise ConfigError(f"SamSegmenterConfig.device must be a non-empty string, got {self.device!r}")
         value = self.min_box_confidence
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+        if not is_real(value) or not 0.0 <= value <= 1.0:
             raise ConfigError(f"SamSegmenterConfig.min_box_confidence must be in [0, 1], got {value!r}")
 
 

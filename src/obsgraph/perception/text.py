@@ -39,6 +39,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 
@@ -199,7 +200,7 @@ class HashedWordEmbedder:
     """
 
     def __init__(self, dim: int = 512) -> None:
-        if isinstance(dim, bool) or not isinstance(dim, int) or dim < 1:
+        if not is_integer(dim) or dim < 1:
             raise ConfigError(f"dim must be a positive integer, got {dim!r}")
         self.dim = dim
 

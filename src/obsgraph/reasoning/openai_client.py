@@ -54,6 +54,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any, Literal, NoReturn, get_args
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, LLMError, LLMReplyError, LLMUnavailable
 from obsgraph.reasoning.images import IMAGE_DETAILS, ImageDetail, encode_jpeg
@@ -181,7 +182,7 @@ class OpenAIConfig:
         if not (0 < self.deadline_s < math.inf):
             raise ConfigError(f"OpenAIConfig.deadline_s must be positive and finite, got {self.deadline_s}")
         chars = self.max_reply_chars
-        if isinstance(chars, bool) or not isinstance(chars, int) or chars < 1:
+        if not is_integer(chars) or chars < 1:
             raise ConfigError(f"OpenAIConfig.max_reply_chars must be a positive integer, got {self.max_reply_chars!r}")
         if self.max_retries < 0:
             raise ConfigError(f"OpenAIConfig.max_retries must be non-negative, got {self.max_retries}")
@@ -598,7 +599,7 @@ def _token_count(usage: Any, key: str, where: str) -> int:
         return 0
     if isinstance(value, float) and value.is_integer():
         value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+    if not is_integer(value) or value < 0:
         raise LLMError(f"{where} is not a chat completion: usage.{key} is {_short(value)}")
     return value
 

@@ -36,6 +36,7 @@ import numpy as np
 import pydantic
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import NodeId
 from obsgraph.core.vocabulary import EXPLORATION_KINDS, REFINEMENT_STRATEGIES, ExplorationKind, RefinementStrategy
@@ -596,7 +597,7 @@ class JudgeScore:
     trace: QueryTrace | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.score, bool) or not isinstance(self.score, int) or not 1 <= self.score <= 5:
+        if not is_integer(self.score) or not 1 <= self.score <= 5:
             raise FormatError(f"an LLM-Match score is an integer from 1 to 5, got {self.score!r}")
 
     @property
@@ -859,7 +860,7 @@ def filter_selection(
 
 def check_selection_size(k: int) -> None:
     """Raise :class:`ConfigError` unless ``k`` (the most entries a selection returns) is a positive int."""
-    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+    if not is_integer(k) or k < 1:
         raise ConfigError(f"k must be a positive integer, got {k!r}")
 
 

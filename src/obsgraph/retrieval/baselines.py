@@ -24,6 +24,7 @@ from typing import TypeAlias
 
 import numpy as np
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import Layer, NodeId
 from obsgraph.graph.scene_graph import SceneGraph
@@ -68,7 +69,7 @@ class ThreeDMemRetrievalConfig:
     top_k_classes: int = 10
 
     def __post_init__(self) -> None:
-        if isinstance(self.top_k_classes, bool) or not isinstance(self.top_k_classes, int) or self.top_k_classes < 1:
+        if not is_integer(self.top_k_classes) or self.top_k_classes < 1:
             raise ConfigError(
                 f"ThreeDMemRetrievalConfig.top_k_classes must be a positive integer, got {self.top_k_classes!r}"
             )
@@ -101,7 +102,7 @@ class SnapshotRetrieval:
         for view, objects in zip(self.views, self.snapshot_objects):
             if not objects or not all(isinstance(o, NodeId) and o.layer is Layer.OBJECT for o in objects):
                 raise FormatError(f"snapshot {view} needs a non-empty tuple of object ids, got {objects!r}")
-        if isinstance(self.n_llm_calls, bool) or not isinstance(self.n_llm_calls, int) or self.n_llm_calls < 0:
+        if not is_integer(self.n_llm_calls) or self.n_llm_calls < 0:
             raise FormatError(f"SnapshotRetrieval.n_llm_calls must be a non-negative integer, got {self.n_llm_calls!r}")
 
     @property
@@ -200,9 +201,9 @@ def uniform_frames(n_frames: int, k: int) -> tuple[int, ...]:
     Raises:
         ConfigError: ``n_frames`` is negative or ``k`` is not a positive integer.
     """
-    if isinstance(n_frames, bool) or not isinstance(n_frames, int) or n_frames < 0:
+    if not is_integer(n_frames) or n_frames < 0:
         raise ConfigError(f"n_frames must be a non-negative integer, got {n_frames!r}")
-    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+    if not is_integer(k) or k < 1:
         raise ConfigError(f"k must be a positive integer, got {k!r}")
     if n_frames == 0:
         return ()

@@ -56,6 +56,7 @@ from typing import TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import project
 from obsgraph.core.ids import Layer, NodeId
@@ -122,7 +123,7 @@ class RetrievalConfig:
     def __post_init__(self) -> None:
         for name in ("k_rooms", "k_classes", "k_views", "k_objects"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            if not is_integer(value) or value < 1:
                 raise ConfigError(f"RetrievalConfig.{name} must be a positive integer, got {value!r}")
         for name in ("use_rooms", "include_crops"):
             if not isinstance(getattr(self, name), bool):
@@ -210,7 +211,7 @@ class Retrieval:
         _check_node_ids(self.objects, Layer.OBJECT, "objects")
         if not isinstance(self.classes, tuple) or not all(isinstance(c, str) and c.strip() for c in self.classes):
             raise FormatError(f"Retrieval.classes must be a tuple of non-empty strings, got {self.classes!r}")
-        if isinstance(self.n_llm_calls, bool) or not isinstance(self.n_llm_calls, int) or self.n_llm_calls < 0:
+        if not is_integer(self.n_llm_calls) or self.n_llm_calls < 0:
             raise FormatError(f"Retrieval.n_llm_calls must be a non-negative integer, got {self.n_llm_calls!r}")
 
     @property

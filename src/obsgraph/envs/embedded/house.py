@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -67,6 +66,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose
@@ -951,7 +951,7 @@ def generate_house(seed: int, config: HouseConfig = HouseConfig()) -> House:
     Raises:
         ConfigError: ``seed`` is not a non-negative integer, or no layout connects the rooms.
     """
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     seed = int(seed)
     rng = np.random.default_rng(seed)

@@ -48,6 +48,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, TargetNotNavigable, TargetUnreachable
 
 __all__ = ["NavGridConfig", "NavGrid", "NavPath", "MoveResult"]
@@ -105,7 +106,7 @@ class NavGridConfig:
             raise ConfigError(f"step_length_m must be positive and finite, got {self.step_length_m}")
         if not (math.isfinite(self.snap_radius_m) and self.snap_radius_m >= 0.0):
             raise ConfigError(f"snap_radius_m must be non-negative and finite, got {self.snap_radius_m}")
-        if isinstance(self.distance_cache_size, bool) or not isinstance(self.distance_cache_size, int):
+        if not is_integer(self.distance_cache_size):
             raise ConfigError(f"distance_cache_size must be an integer, got {self.distance_cache_size!r}")
         if self.distance_cache_size < 1:
             raise ConfigError(f"distance_cache_size must be at least 1, got {self.distance_cache_size}")

@@ -100,6 +100,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
+from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.catalog import CATEGORIES, Placement, get_category, get_room_type
 from obsgraph.envs.embedded.house import GroundTruthObject, House
@@ -1207,7 +1208,7 @@ def generate_questions(
     config = QuestionConfig() if config is None else config
     if n is not None and (isinstance(n, bool) or n < 0):
         raise ConfigError(f"n must be a non-negative integer or None, got {n!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     ctx = _Context(house, config, np.random.default_rng([seed, house.seed]))
     pools: dict[str, list[_Draft]] = {}
