@@ -157,7 +157,7 @@ def test_cli_a_eqa_prints_the_table_and_writes_the_summary(tmp_path: Path, capsy
     assert main(["bench", "a-eqa", *TINY_CLI, "--method", "obsgraph,3dmem", "--questions-per-house", "1",
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "A-EQA (houses 0..0; reasoner offline; judge exact); 2 episodes run now" in printed
+    assert "A-EQA (embedded houses 0..0; reasoner offline; judge exact); 2 episodes run now" in printed
     assert "LLM-Match" in printed and "obsgraph" in printed and "3dmem" in printed
     summary = json.loads((out / "summary.json").read_text())
     assert [m["method"] for m in summary["methods"]] == ["obsgraph", "3dmem"]

@@ -69,7 +69,7 @@ def test_the_config_is_written_and_a_different_run_refused(tmp_path: Path) -> No
     store.write_config({"suite": "embedded", "seed": 1000, "methods": ["obsgraph"]})
     store.write_config({"suite": "embedded", "seed": 1000, "methods": ["blind", "obsgraph"]})
     assert json.loads((tmp_path / "config.json").read_text())["methods"] == ["obsgraph", "blind"]
-    with pytest.raises(ConfigError, match="seed differ"):
+    with pytest.raises(ConfigError, match="seed: 1000 in the folder, 2000 now"):
         store.write_config({"suite": "embedded", "seed": 2000, "methods": ["obsgraph"]})
 
 
