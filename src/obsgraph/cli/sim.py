@@ -83,7 +83,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
     with env:
         poses = []
         for i, room in enumerate(house.rooms[: max(1, args.views)]):
-            centre = np.asarray(room.polygon_xy, dtype=np.float64).mean(axis=0)
+            centre = np.asarray(room.interior_point_xy, dtype=np.float64)  # inside an L-shaped room too
             xy = env.nav.snap_to_largest_component(centre)
             yaw = 2.0 * math.pi * i / max(1, args.views)
             obs = env.render_view(xy, yaw)
