@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import json
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -70,6 +71,7 @@ from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import GroundTruthObject, House, HouseConfig
 from obsgraph.envs.embedded.navigation import NavGrid
 from obsgraph.envs.embedded.render import RenderConfig
+from obsgraph.envs.habitat import HabitatEnv
 from obsgraph.graph.builder import GraphBuilder, RoomClassifierFn
 from obsgraph.perception.embedders import ColorHistogramEmbedder
 from obsgraph.perception.oracle import OracleDetector
@@ -343,7 +345,7 @@ def annotated_scene_perception(labels: Mapping[int, str],
 
 @contextmanager
 def open_habitat_scene(scenes: HabitatScenesConfig, scene_id: str,
-                       suite: ActiveSuiteConfig) -> Iterator[tuple[Environment, AgentPerception]]:
+                       suite: ActiveSuiteConfig) -> Iterator[tuple[HabitatEnv, AgentPerception]]:
     """The HM3D scene ``scene_id`` (``NNNNN-<hash>``) in habitat-sim with ``suite``'s rig, and its
     :func:`annotated_scene_perception`; the simulator is closed on exit.
 
@@ -499,7 +501,7 @@ def write_active_summary(root: str | Path, summaries: Sequence[object], table: s
 # --- the shared runner ---------------------------------------------------------------------------
 
 
-class ActiveRunner:
+class ActiveRunner(ABC):
     """What the A-EQA and GOAT runners share: the run folder, the reasoner factory and ledger,
     the scenes, and a resumable, locked run over them (scenes in parallel where ``workers``
     says, :mod:`obsgraph.bench.parallel`).
@@ -554,13 +556,14 @@ class ActiveRunner:
                       disable=not self.config.progress) as bar:
                 return run_houses([scene for scene, _ in todo], self, workers, rebuild, bar)
 
+    @abstractmethod
     def run_house(self, house: str, bar: tqdm | None = None) -> int:
         """Run what scene ``house`` has left (the folder must be claimed by this run); returns
         how many items ran."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _habitat_scenes(self) -> tuple[str, ...]:
-        raise NotImplementedError
+        """The Habitat suite's HM3D scenes, in run order."""
 
     def _pending_count(self, scene: str) -> int | None:
         return None

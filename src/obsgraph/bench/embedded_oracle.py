@@ -33,7 +33,7 @@ it says it cannot tell.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -48,7 +48,7 @@ from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
 from obsgraph.envs.embedded.catalog import CATEGORIES, BackgroundKind
 from obsgraph.envs.embedded.house import GroundTruthTable, House
 from obsgraph.envs.embedded.navigation import NavGrid, NavGridConfig
-from obsgraph.envs.embedded.questions import EmbeddedQuestion
+from obsgraph.envs.embedded.questions import EmbeddedQuestion, QuestionSpec
 from obsgraph.envs.embedded.visual_oracle import OracleImage, VisualOracle, VisualOracleConfig
 from obsgraph.graph.builder import FreeSpaceMap, RoomClassifierFn, RoomQuery
 from obsgraph.perception.oracle import OracleConfig, OracleDetector
@@ -89,31 +89,38 @@ _WALL_MAX_BOTTOM_Z_M = 1.5
 class OracleVisualAnswerer:
     """The visual oracle as the offline reasoner's eyes (module docstring).
 
+    It knows what each question asks by its exact text: the spec of a generated question, or one
+    given directly (a question a person wrote, as :mod:`~obsgraph.envs.embedded.question_parser`
+    read it). The oracle reads only the spec and the images, never an answer.
+
     Args:
         oracle: the house's visual oracle.
-        questions: the questions tasks may ask (matched by their exact text).
+        questions: the generated questions tasks may ask.
+        specs: further questions by text, with what each asks.
 
     Raises:
         FormatError: two questions share a text.
     """
 
-    def __init__(self, oracle: VisualOracle, questions: Sequence[EmbeddedQuestion]) -> None:
+    def __init__(self, oracle: VisualOracle, questions: Sequence[EmbeddedQuestion] = (),
+                 specs: Mapping[str, QuestionSpec] | None = None) -> None:
         self._oracle = oracle
-        self._questions: dict[str, EmbeddedQuestion] = {}
-        for question in questions:
-            if question.text in self._questions:
-                raise FormatError(f"two questions share the text {question.text!r}")
-            self._questions[question.text] = question
+        self._specs: dict[str, QuestionSpec] = {}
+        for text, spec in [*((q.text, q.spec) for q in questions), *(specs or {}).items()]:
+            if text in self._specs:
+                raise FormatError(f"two questions share the text {text!r}")
+            self._specs[text] = spec
 
     def __repr__(self) -> str:
-        return f"OracleVisualAnswerer({self._oracle!r}, {len(self._questions)} questions)"
+        return f"OracleVisualAnswerer({self._oracle!r}, {len(self._specs)} questions)"
 
-    def get_question(self, task: Task) -> EmbeddedQuestion:
-        """The question whose text is ``task``'s; raises :class:`ConfigError` for an unknown one."""
-        question = self._questions.get(task.text)
-        if question is None:
+    def spec_of(self, task: Task) -> QuestionSpec:
+        """What the question whose text is ``task``'s asks; raises :class:`ConfigError` for an
+        unknown one."""
+        spec = self._specs.get(task.text)
+        if spec is None:
             raise ConfigError(f"the oracle visual answerer was not given the question {task.text!r}")
-        return question
+        return spec
 
     def describe_goal(self, task: Task) -> str | None:
         """None: this answerer reads questions, which have no goal image."""
@@ -130,7 +137,7 @@ class OracleVisualAnswerer:
         """What the oracle reads from ``evidence``'s images about ``task`` (module docstring)."""
         if task.is_search:
             return VisualAnswer(None, 0.0, "the embedded visual oracle answers questions, not searches")
-        question = self.get_question(task)
+        spec = self.spec_of(task)
         images: list[OracleImage] = []
         sources: list[str | None] = []
         for view in evidence.views:
@@ -143,7 +150,7 @@ class OracleVisualAnswerer:
                 sources.append(None)
         if not images:
             return VisualAnswer(None, 0.0, "no image with instance ids in the evidence")
-        reply = self._oracle.answer(question, images)
+        reply = self._oracle.answer(spec, images)
         view_id = next((sources[i] for i in reply.image_indices if sources[i] is not None), None)
         return VisualAnswer(reply.answer, reply.confidence if reply.answer is not None else 0.0, reply.reason,
                             reply.limitation, view_id)

@@ -531,16 +531,16 @@ class GOATRunner(ActiveRunner):
     def _open(self, scene: str) -> Iterator[_Scene]:
         suite = self.config.suite
         if self.config.habitat is not None:
-            with open_habitat_scene(self.config.habitat, scene, suite) as (env, perception):
-                labels = env.instance_labels()  # type: ignore[attr-defined]  # a HabitatEnv
+            with open_habitat_scene(self.config.habitat, scene, suite) as (habitat_env, perception):
+                labels = habitat_env.instance_labels()
                 rig = suite.rig
-                episodes = tuple(habitat_goat_episode(e, env, rig.tilt_deg, rig.height_m)
+                episodes = tuple(habitat_goat_episode(e, habitat_env, rig.tilt_deg, rig.height_m)
                                  for e in self._habitat_episodes()[scene])
 
                 def geodesic(from_xy: NDArray[np.float64], points: NDArray[np.float64], smooth: bool) -> float:
-                    return min((env.geodesic_distance(from_xy, p) for p in points), default=math.inf)
+                    return min((habitat_env.geodesic_distance(from_xy, p) for p in points), default=math.inf)
 
-                yield _Scene(env, perception, episodes,
+                yield _Scene(habitat_env, perception, episodes,
                              tuple(i for i, name in labels.items() if name.lower() in _HM3D_BACKGROUND), labels,
                              geodesic)
             return

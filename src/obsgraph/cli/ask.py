@@ -84,7 +84,7 @@ def _answerer(graph_dir: Path, question: str,
     parsed = QuestionParser(house, text_embedder).parse(question)
     if parsed.spec is None:
         return None, parsed
-    return OracleVisualAnswerer(oracle, [parsed.as_question(house.seed)]), parsed
+    return OracleVisualAnswerer(oracle, specs={parsed.text: parsed.spec}), parsed
 
 
 def _print_examples(graph_dir: Path) -> int:

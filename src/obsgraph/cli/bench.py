@@ -138,10 +138,7 @@ def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Ac
     ledger = Accounting() if REASONERS.takes(name, "ledger") else None
     offered = {"ledger": ledger, "model": getattr(args, "model", None), "base_url": getattr(args, "base_url", None),
                "deadline_s": getattr(args, "llm_deadline", None)}
-    settings: dict[str, Any] = {}
-    for key, value in offered.items():
-        if value is not None and REASONERS.takes(name, key):
-            settings[key] = value
+    settings = REASONERS.named_in(name, {key: value for key, value in offered.items() if value is not None})
     if REASONERS.takes(name, "text_embedder"):
         settings["text_embedder"] = TEXT_EMBEDDERS.create(getattr(args, "text_embedder", "minilm"))
     if REASONERS.takes(name, "answer_prior"):

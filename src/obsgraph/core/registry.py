@@ -301,8 +301,16 @@ class Registry(Generic[T]):
             ConfigError: as :meth:`create` (e.g. a required setting is in neither).
             BackendUnavailable: the backend's extra is not installed.
         """
-        offered = {key: value for key, value in context.items() if key not in settings and self.takes(name, key)}
+        offered = {key: value for key, value in self.named_in(name, context).items() if key not in settings}
         return self.create(name, **offered, **settings)
+
+    def named_in(self, name: str, context: Mapping[str, Any]) -> dict[str, Any]:
+        """The entries of ``context`` whose keys the factory of ``name`` names (:meth:`takes`).
+
+        Raises:
+            ConfigError, BackendUnavailable: as :meth:`get_factory`.
+        """
+        return {key: value for key, value in context.items() if self.takes(name, key)}
 
 
 def _signature(factory: Callable[..., Any]) -> inspect.Signature:

@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 from helpers.perfect_evidence import perfect_views
 
+from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
 from obsgraph.core import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
 from obsgraph.envs.embedded.question_parser import (
     OUTSIDE_MESSAGE,
-    PLACEHOLDER_ANSWER,
     ParsedQuestion,
     QuestionParser,
     QuestionParserConfig,
@@ -33,6 +33,7 @@ from obsgraph.envs.embedded.questions import (
     generate_questions,
 )
 from obsgraph.envs.embedded.visual_oracle import VisualOracle
+from obsgraph.reasoning.reasoner import Evidence, Task
 
 PARAPHRASES = Path(__file__).resolve().parent / "data" / "paraphrases.json"
 
@@ -164,8 +165,6 @@ def test_outside_questions_are_refused_plainly_with_examples(text: str) -> None:
     refusal = parsed.format_refusal()
     assert refusal.startswith(f"{OUTSIDE_MESSAGE}: {parsed.reason}.")
     assert all(f"  {e}" in refusal for e in parsed.examples)
-    with pytest.raises(FormatError, match="not understood"):
-        parsed.as_question(house.seed)
 
 
 def test_rooms_by_content_size_and_neighbour() -> None:
@@ -188,13 +187,17 @@ def test_rooms_by_content_size_and_neighbour() -> None:
     assert refused.spec is None and "dining table" in refused.reason and "say which" in refused.reason
 
 
-def test_a_parse_as_an_embedded_question_carries_no_answer() -> None:
+def test_the_oracle_answerer_reads_a_parse_by_its_text() -> None:
+    """A parsed question reaches the visual oracle as its spec, by its text: no answer record is
+    made for it; a text it was not given is refused."""
     house = _house(3002)
     parsed = parse_question("What color is the couch?", house, text_embedder="words")
-    question = parsed.as_question(house.seed)
-    assert (question.text, question.spec, question.answer) == (parsed.text, parsed.spec, PLACEHOLDER_ANSWER)
-    assert question.evidence == () and question.room_index is None and question.target_instance_id is None
-    assert question.category == "attribute recognition"
+    assert parsed.spec is not None
+    answerer = OracleVisualAnswerer(VisualOracle.from_house(house), specs={parsed.text: parsed.spec})
+    assert answerer.spec_of(Task("eqa", parsed.text)) == parsed.spec
+    assert answerer.answer(Task("eqa", parsed.text), Evidence()).answer is None
+    with pytest.raises(ConfigError, match="not given the question"):
+        answerer.spec_of(Task("eqa", "What color is the sofa?"))
 
 
 def test_questions_by_kind_lists_every_generated_question() -> None:

@@ -97,12 +97,10 @@ from obsgraph.envs.embedded.catalog import (
 )
 from obsgraph.envs.embedded.house import House
 from obsgraph.envs.embedded.questions import (
-    CATEGORY_OF_KIND,
     FUNCTION_PHRASES,
     KNOWLEDGE_FACTS,
     QUESTION_KINDS,
     SYNONYMS,
-    EmbeddedQuestion,
     QuestionSpec,
     RoomDescription,
     generate_questions,
@@ -118,7 +116,6 @@ __all__ = [
     "OUTSIDE_MESSAGE",
     "PART_WORDS",
     "PHRASE_WORDS",
-    "PLACEHOLDER_ANSWER",
     "ROOM_SYNONYMS",
     "ParsedQuestion",
     "QuestionParser",
@@ -269,10 +266,6 @@ KIND_CUES: Mapping[str, tuple[str, ...]] = MappingProxyType(
     }
 )
 
-#: The answer of the :class:`~obsgraph.envs.embedded.questions.EmbeddedQuestion` record a parse
-#: becomes (:meth:`ParsedQuestion.as_question`): unknown; the oracle never reads it.
-PLACEHOLDER_ANSWER = "?"
-
 #: How a question outside the offline reasoner's reach is told (the reason follows).
 OUTSIDE_MESSAGE = "this question is outside what I can answer offline"
 
@@ -368,30 +361,6 @@ class ParsedQuestion:
     def understood(self) -> bool:
         """Whether the question was read as a spec the oracle answers."""
         return self.spec is not None
-
-    def as_question(self, house_seed: int, question_id: str | None = None) -> EmbeddedQuestion:
-        """The parse as an :class:`~obsgraph.envs.embedded.questions.EmbeddedQuestion` record (for
-        answerers that take those, e.g. the bench's ``OracleVisualAnswerer``): its text and
-        spec; the answer is :data:`PLACEHOLDER_ANSWER`, no evidence, no target, no room index
-        (all unknown; the oracle reads only the spec).
-
-        Raises:
-            FormatError: the question was not understood (no spec).
-        """
-        if self.spec is None:
-            raise FormatError(f"the question {self.text!r} was not understood: {self.reason}")
-        return EmbeddedQuestion(
-            question_id=question_id or f"{house_seed}-parsed",
-            house_seed=house_seed,
-            text=self.text,
-            answer=PLACEHOLDER_ANSWER,
-            category=CATEGORY_OF_KIND[self.spec.kind],  # type: ignore[arg-type]  # CATEGORY_OF_KIND maps to the category Literals
-            kind=self.spec.kind,
-            spec=self.spec,
-            evidence=(),
-            target_instance_id=None,
-            room_index=None,
-        )
 
     def format_refusal(self) -> str:
         """The plain refusal: :data:`OUTSIDE_MESSAGE`, the reason, and the examples, one a line."""
