@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import re
+import sys
 
 import numpy as np
+import pytest
 from markupsafe import escape
 from PIL import Image
 
@@ -65,3 +67,38 @@ def test_pick_question_prefers_hidden_colour_questions():
     questions = generate_questions(house, seed=0)
     picked = pick_question(questions, ())
     assert picked.kind == "colour" and picked == next(q for q in questions if q.kind == "colour")
+
+
+TINY_DEMO = ["demo", "--max-steps", "2", "--renderer", "numpy", "--text-embedder", "words", "--rooms", "4",
+             "--width", "64", "--height", "48"]
+
+
+def test_demo_writes_a_rerun_recording_of_the_episode(tmp_path, capsys):
+    pytest.importorskip("rerun")
+    from helpers.rrd_contents import read_recording
+
+    from obsgraph.graph.scene_graph import SceneGraph
+
+    out, recording_file = tmp_path / "demo", tmp_path / "episode.rrd"
+    assert main([*TINY_DEMO, "--out", str(out), "--rerun", str(recording_file)]) == 0
+    assert f"rerun recording: {recording_file} (open it with: rerun {recording_file})" in capsys.readouterr().out
+    trace = EpisodeTrace.from_json((out / "trace.json").read_text())
+    graph = SceneGraph.load(out / "graph")
+    recording = read_recording(recording_file)
+    steps = [s.step for s in trace.steps]
+    assert steps and [r.step for r in recording["world/episode/agent"]] == steps
+    assert [r.step for r in recording["episode/log"]] == steps
+    offered = [sum(len(r.values["Points3D:positions"]) for kind in ("frontier", "room_exploration")
+                   for r in recording[f"world/episode/options/{kind}"] if r.step == s.step) for s in trace.steps]
+    assert offered == [sum(o.kind != "view_refinement" for o in s.options) for s in trace.steps]
+    boxes = [p for p, rows in recording.items() if any("Boxes3D:centers" in r.values for r in rows)]
+    assert sorted(boxes) == sorted(f"world/objects/{o}" for o in graph.objects)
+    assert all(r.step == steps[-1] for p in boxes for r in recording[p])  # the graph at the end
+
+
+def test_demo_rerun_without_the_sdk_fails_before_the_episode(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "rerun", None)  # as if rerun-sdk were not installed
+    assert main([*TINY_DEMO, "--out", str(tmp_path / "demo"), "--rerun", str(tmp_path / "episode.rrd")]) == 1
+    captured = capsys.readouterr()
+    assert "pip install 'obsgraph[viz]'" in captured.err and "step 0" not in captured.out
+    assert not (tmp_path / "demo").exists() and not (tmp_path / "episode.rrd").exists()

@@ -248,3 +248,69 @@ def test_a_voxel_below_a_millimetre_is_a_usage_error(tour: Path, tmp_path: Path,
     """``build --voxel-size-m 1e-9`` ended in numpy's ``ValueError: invalid dims``."""
     assert main(["build", str(tour), "--voxel-size-m", "1e-9", "--out", str(tmp_path / "g"), "--no-progress"]) == 2
     assert "voxel_size_m" in capsys.readouterr().err and not (tmp_path / "g").exists()
+
+
+@pytest.fixture(scope="module")
+def small_graph(tour: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The graph of the tour's first 12 frames."""
+    out = tmp_path_factory.mktemp("small") / "graph"
+    assert main(["build", str(tour), "--out", str(out), "--max-frames", "12", "--no-progress"]) == 0
+    return out
+
+
+def test_show_writes_a_rerun_recording_of_the_graph(small_graph: Path, tmp_path: Path, capsys) -> None:
+    pytest.importorskip("rerun")
+    from helpers.rrd_contents import read_recording
+
+    recording_file = tmp_path / "recordings" / "graph.rrd"  # its folder does not exist yet
+    assert main(["show", str(small_graph), "--out", str(tmp_path / "report"), "--rerun", str(recording_file)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0] == str(tmp_path / "report" / "index.html") and (tmp_path / "report" / "index.html").is_file()
+    assert printed[1] == f"rerun recording: {recording_file} (open it with: rerun {recording_file})"
+    graph = SceneGraph.load(small_graph)
+    assert graph.objects and graph.views and graph.rooms
+    recording = read_recording(recording_file)
+
+    def having(component: str) -> list[str]:
+        return sorted(p for p, rows in recording.items() if any(component in r.values for r in rows))
+
+    assert having("Boxes3D:centers") == sorted(f"world/objects/{o}" for o in graph.objects)
+    assert sum(len(r.values["Boxes3D:centers"]) for p in having("Boxes3D:centers") for r in recording[p]) == \
+        len(graph.objects)
+    assert having("Pinhole:image_from_camera") == sorted(f"world/views/{v}" for v in graph.views)
+    assert having("EncodedImage:blob") == sorted(f"world/views/{v.id}/image" for v in graph.views.values()
+                                                  if v.image is not None)
+    assert having("LineStrips3D:strips") == sorted([*(f"world/rooms/{r}" for r in graph.rooms),
+                                                    "world/hierarchy/room_view", "world/hierarchy/view_object"])
+    (view_object,) = recording["world/hierarchy/view_object"]
+    assert len(view_object.values["LineStrips3D:strips"]) == sum(len(v.object_ids) for v in graph.views.values())
+    # the floor of build.json (0 here): every outline lies on it
+    assert all(point[2] == 0.0 for r in graph.rooms for strip in recording[f"world/rooms/{r}"][0].values[
+        "LineStrips3D:strips"] for point in strip)
+
+
+def test_a_rerun_file_that_cannot_be_written_fails_before_any_work(small_graph: Path, tmp_path: Path, capsys) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    report = tmp_path / "report"
+    assert main(["show", str(small_graph), "--out", str(report), "--rerun", str(blocker / "graph.rrd")]) == 1
+    err = capsys.readouterr().err
+    assert "a-file" in err and "not a folder" in err and not report.exists()
+    (tmp_path / "folder.rrd").mkdir()
+    assert main(["show", str(small_graph), "--out", str(report), "--rerun", str(tmp_path / "folder.rrd")]) == 1
+    assert "folder.rrd" in capsys.readouterr().err and not report.exists()
+    # the check comes first: a graph folder that does not exist is not read
+    assert main(["show", str(tmp_path / "no-graph"), "--rerun", str(blocker / "graph.rrd")]) == 1
+    err = capsys.readouterr().err
+    assert "a-file" in err and "no-graph" not in err
+    with pytest.raises(SystemExit) as exited:  # not a .rrd file: a usage error, from argparse
+        main(["show", str(small_graph), "--out", str(report), "--rerun", str(tmp_path / "graph.txt")])
+    assert exited.value.code == 2 and "is a .rrd file" in capsys.readouterr().err and not report.exists()
+
+
+def test_show_rerun_without_the_sdk_names_the_extra_before_any_work(tmp_path: Path, capsys, monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "rerun", None)  # as if rerun-sdk were not installed
+    assert main(["show", str(tmp_path / "no-graph"), "--rerun", str(tmp_path / "graph.rrd")]) == 1
+    err = capsys.readouterr().err
+    assert "pip install 'obsgraph[viz]'" in err and "no-graph" not in err and "Traceback" not in err
+    assert not (tmp_path / "graph.rrd").exists()

@@ -15,7 +15,9 @@ It prints each step (the option chosen and why, the path so far), the answer, wh
 the reference (:func:`~obsgraph.envs.embedded.questions.exact_match`) and the path length, and
 writes to ``--out``: ``report.html`` (:mod:`obsgraph.viz.episode_report`), ``episode_map.png``,
 ``trace.json`` (:class:`~obsgraph.agent.trace.EpisodeTrace`), ``graph/`` (the builder's save,
-readable by ``obsgraph show``) and ``house.json``.
+readable by ``obsgraph show``) and ``house.json``. With ``--rerun FILE.rrd`` it also writes a
+Rerun recording of the episode (:func:`~obsgraph.viz.rerun_log.write_episode_recording`: the
+steps on a ``step`` timeline, the graph at the end; open it with ``rerun FILE.rrd``).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from obsgraph.agent.trace import StepTrace
 from obsgraph.bench.active import make_agent
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
+from obsgraph.cli.main import add_rerun_option
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Observation
@@ -44,6 +47,7 @@ from obsgraph.envs.embedded.questions import EmbeddedQuestion, exact_match, gene
 from obsgraph.graph.io import GRAPH_FILE
 from obsgraph.reasoning.reasoner import Task
 from obsgraph.viz.episode_report import EpisodeOutcome, write_episode_report
+from obsgraph.viz.rerun_log import require_rerun, write_episode_recording
 
 __all__ = [
     "EXPLORATION_KINDS_FIRST",
@@ -143,12 +147,25 @@ def step_line(step: StepTrace) -> str:
     return f"step {step.step}: {what} — {reason}{offered}; path {step.path_length_m:.1f} m"
 
 
-def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[EpisodeResult, EmbeddedQuestion, House]:  # noqa: ANN001
+def run_demo(config: DemoConfig, out: Path | None = None, echo=print,  # noqa: ANN001
+             rerun: Path | None = None) -> tuple[EpisodeResult, EmbeddedQuestion, House]:
     """Run the demo episode (module docstring); ``echo`` receives each printed line.
+
+    Args:
+        config: the demo's options.
+        out: the folder of the report, the trace, the graph and the house, or None.
+        echo: receives each printed line.
+        rerun: a ``.rrd`` file for a Rerun recording of the episode, or None.
 
     Returns:
         The episode result, the question and the house.
+
+    Raises:
+        BackendUnavailable: ``rerun`` is given and the Rerun SDK is not installed (before the
+            episode runs).
     """
+    if rerun is not None:
+        require_rerun()
     house = generate_house(config.seed, config_from_dict(HouseConfig, {"n_rooms": config.n_rooms}))
     rig = {"width": config.width, "height": config.height}
     env: EmbeddedEnv = ENVIRONMENTS.create("embedded", house=house, rig=rig, render={"backend": config.renderer})
@@ -190,6 +207,9 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
         page = write_episode_report(out, result.trace, agent.graph, floor_plan(house),
                                     EpisodeOutcome(question.answer, correct), title=f"ObsGraph demo: {question.text}")
         echo(f"report: {page}")
+    if rerun is not None:
+        recording = write_episode_recording(rerun, result.trace, agent.graph, name=f"ObsGraph demo: {question.text}")
+        echo(f"rerun recording: {recording} (open it with: rerun {recording})")
     return result, question, house
 
 
@@ -209,6 +229,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     demo.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
                       help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"))
     demo.add_argument("--out", type=Path, default=Path("obsgraph-demo"), help="output folder (default obsgraph-demo)")
+    add_rerun_option(demo, "the episode (the trajectory and each step's options and choice on a 'step' timeline, "
+                           "the graph at the end)")
     demo.set_defaults(handler=_cmd_demo)
 
 
@@ -217,6 +239,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                         max_steps=args.max_steps, method=args.method, width=args.width, height=args.height,
                         renderer=args.renderer, text_embedder=args.text_embedder)
     started = time.perf_counter()
-    run_demo(config, args.out)
+    run_demo(config, args.out, rerun=args.rerun)
     print(f"done in {time.perf_counter() - started:.1f} s")
     return 0

@@ -42,7 +42,10 @@ ground truth's). A flag given to a backend whose factory does not name its setti
 error.
 
 ``obsgraph show GRAPH_DIR`` writes the report of :mod:`obsgraph.viz.graph_report` to
-``GRAPH_DIR/report`` (or ``--out``), drawn on the house plan when ``house.json`` is there.
+``GRAPH_DIR/report`` (or ``--out``), drawn on the house plan when ``house.json`` is there. With
+``--rerun FILE.rrd`` it also writes a Rerun recording of the graph
+(:func:`~obsgraph.viz.rerun_log.write_graph_recording`; open it with ``rerun FILE.rrd``), its
+floor at the ``floor_z_m`` that ``build.json`` records (0 without one).
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ from tqdm import tqdm
 
 from obsgraph import __version__
 from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
+from obsgraph.cli.main import add_rerun_option
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
@@ -77,6 +81,7 @@ from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.perception.base import Detector, Embedder
 from obsgraph.perception.rooms import RoomClassifier
 from obsgraph.viz.graph_report import write_graph_report
+from obsgraph.viz.rerun_log import RerunConfig, require_rerun, write_graph_recording
 
 __all__ = [
     "AUTO_ROOM_CLASSIFIER",
@@ -419,6 +424,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     show = subparsers.add_parser("show", help="write the HTML page and pictures of a built scene graph")
     show.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
     show.add_argument("--out", type=Path, default=None, help=f"report folder (default GRAPH_DIR/{REPORT_DIR})")
+    add_rerun_option(show, "the graph (rooms, views as camera frustums with their pictures, objects as points and "
+                           "boxes, the hierarchy's edges)")
     show.set_defaults(handler=_cmd_show)
 
 
@@ -469,12 +476,38 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
+    if args.rerun is not None:
+        require_rerun()  # a missing extra fails before any work
     graph = SceneGraph.load(args.graph)
     house_file = args.graph / HOUSE_FILE
     house = House.load(house_file) if house_file.is_file() else None
     out = args.out if args.out is not None else args.graph / REPORT_DIR
     plan = floor_plan(house) if house is not None else None
-    report = write_graph_report(graph, out, plan=plan, title=f"ObsGraph scene graph: {args.graph.name}")
+    title = f"ObsGraph scene graph: {args.graph.name}"
+    report = write_graph_report(graph, out, plan=plan, title=title)
     print(report.index_html)
+    if args.rerun is not None:
+        config = RerunConfig(floor_z_m=_recorded_floor_z_m(args.graph))
+        recording = write_graph_recording(args.rerun, graph, config, name=title)
+        print(f"rerun recording: {recording} (open it with: rerun {recording})")
     return 0
+
+
+def _recorded_floor_z_m(graph_dir: Path) -> float:
+    """The ``floor_z_m`` of the build settings in ``GRAPH_DIR/build.json``, or 0 when the folder
+    has no such file.
+
+    Raises:
+        FormatError: a ``build.json`` that is not JSON or whose floor is not a finite number.
+    """
+    path = graph_dir / BUILD_FILE
+    if not path.is_file():
+        return 0.0
+    try:
+        value = json.loads(path.read_text(encoding="utf-8")).get("build", {}).get("floor_z_m", 0.0)
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError) as exc:
+        raise FormatError(f"{path}: not a build document ({exc})") from exc
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise FormatError(f"{path}: build.floor_z_m must be a finite number, got {value!r}")
+    return float(value)
 

@@ -20,6 +20,7 @@ status      cause
 ==========  ===================================================================================
 
 A command's ``--out`` is checked for writability before the command runs (:func:`check_writable`),
+and so is the file of a ``--rerun FILE.rrd`` (:func:`add_rerun_option`, :func:`check_writable_file`),
 so a build or a benchmark is not lost to an output it cannot write.
 """
 
@@ -36,7 +37,17 @@ from pathlib import Path
 from obsgraph import __version__
 from obsgraph.core.errors import ConfigError, ObsGraphError
 
-__all__ = ["EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "check_writable", "main"]
+__all__ = [
+    "EXIT_FAILURE",
+    "EXIT_INTERRUPTED",
+    "EXIT_USAGE",
+    "RERUN_SUFFIX",
+    "add_rerun_option",
+    "build_parser",
+    "check_writable",
+    "check_writable_file",
+    "main",
+]
 
 #: Exit status of a run failure: bad data, a failed backend or call, an operating-system error.
 EXIT_FAILURE = 1
@@ -60,17 +71,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The file suffix of a ``--rerun`` recording (the Rerun viewer recognises its files by it).
+RERUN_SUFFIX = ".rrd"
+
+
 def check_writable(out: Path) -> None:
     """Fail before any work when ``out`` (a folder, or a file such as ``house.json``) cannot be
     written: the nearest existing folder on its way must take a new file. The error is the
     operating system's (exit status 1), raised now rather than after a build or a benchmark."""
-    folder = out.parent if out.suffix else out
+    _check_folder_takes_files(out.parent if out.suffix else out)
+
+
+def check_writable_file(path: Path) -> None:
+    """Fail before any work when the file ``path`` cannot be written: it must not be a folder,
+    and the nearest existing folder on its way must take a new file (:func:`check_writable`;
+    exit status 1)."""
+    if path.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "a folder, not a file that can be written", str(path))
+    _check_folder_takes_files(path.parent)
+
+
+def _check_folder_takes_files(folder: Path) -> None:
     while not folder.exists() and folder != folder.parent:
         folder = folder.parent
     if not folder.is_dir():
         raise NotADirectoryError(errno.ENOTDIR, "not a folder, so nothing can be written under it", str(folder))
     with tempfile.TemporaryFile(dir=folder):
         pass
+
+
+def _rrd_file(text: str) -> Path:
+    path = Path(text)
+    if path.suffix != RERUN_SUFFIX:
+        raise argparse.ArgumentTypeError(f"a Rerun recording is a {RERUN_SUFFIX} file, got {text!r}")
+    return path
+
+
+def add_rerun_option(parser: argparse.ArgumentParser, what: str) -> None:
+    """Add ``--rerun FILE.rrd`` (``args.rerun``, default None): also write a Rerun recording of
+    ``what`` there. A name without the ``.rrd`` suffix is a usage error; :func:`main` checks
+    that the file can be written before the command runs."""
+    parser.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
+                        help=f"also write a Rerun recording of {what} to FILE.rrd (default: none); open it with "
+                             "'rerun FILE.rrd' (needs pip install 'obsgraph[viz]')")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -88,6 +131,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = getattr(args, "out", None)
         if isinstance(out, Path):
             check_writable(out)
+        recording = getattr(args, "rerun", None)
+        if isinstance(recording, Path):
+            check_writable_file(recording)
         return int(args.handler(args) or 0)
     except ConfigError as exc:
         print(f"obsgraph: error: {exc}", file=sys.stderr)
