@@ -15,7 +15,8 @@ and from nothing else.
 ``rr.Transform3D`` (rotation and translation, parent from child, as Rerun's default relation);
 its ``rr.Pinhole`` says the camera is OpenCV's (``camera_xyz = RDF``: x right, y down, z
 forward) and takes the intrinsics as they are: Rerun measures pixel coordinates from the
-top-left corner of the top-left pixel, as :class:`~obsgraph.core.geometry.Intrinsics` does.
+top-left corner of the top-left pixel (pixel centres at +0.5, rerun-io/rerun#3896), as
+:class:`~obsgraph.core.geometry.Intrinsics` does.
 The floor sits at :attr:`RerunConfig.floor_z_m` (0 in the embedded world; a Habitat scene keeps
 HM3D's height); room outlines lie on it and the episode's markers a little above it.
 
