@@ -24,7 +24,9 @@ then replaces the target. Reading checks the header first: another ``format``, o
 newer than :data:`GRAPH_VERSION`, raises :class:`~obsgraph.core.FormatError` with the reason.
 
 :func:`export_json` gives plain JSON for people: rooms -> views -> objects, with ids as ``"R3"``,
-``"V12"``, ``"O7"``, labels, positions and the image file names of the saved layout.
+``"V12"``, ``"O7"``, labels, positions and the image file names of the saved layout. Its node
+fields (:func:`room_entry`, :func:`view_entry`, :func:`object_entry`) are also those of the
+node-link export of :mod:`obsgraph.graph.export`.
 """
 
 from __future__ import annotations
@@ -81,7 +83,10 @@ __all__ = [
     "frame_image_file",
     "load_builder_state",
     "load_graph",
+    "object_entry",
+    "room_entry",
     "save_graph",
+    "view_entry",
 ]
 
 #: The ``format`` field of graph.json.
@@ -575,8 +580,11 @@ def _read(root: Path) -> tuple[_GraphDoc, dict[str, NDArray[Any]]]:
         )
     try:
         document = _GraphDoc.model_validate(data)
-    except pydantic.ValidationError as exc:
-        raise FormatError(f"{path} is malformed: {exc}") from exc
+    except pydantic.ValidationError as exc:  # one line: the CLI prints it as its error
+        first = exc.errors()[0]
+        where = ".".join(str(part) for part in first["loc"]) or "the document"
+        raise FormatError(f"{path} is malformed: {where}: {first['msg']}"
+                          f"{f' (and {exc.error_count() - 1} more)' if exc.error_count() > 1 else ''}") from exc
     try:
         with np.load(contained_path(root, ARRAYS_FILE, "graph arrays"), allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
@@ -768,21 +776,67 @@ def _read_only(array: NDArray[Any]) -> NDArray[Any]:
 # ----------------------------------------------------------------------------------- export
 
 
+def room_entry(room: RoomNode) -> dict[str, Any]:
+    """A room's own fields in the plain exports (:func:`export_json` and
+    :func:`obsgraph.graph.export.node_link_data`), JSON-ready: ``id`` (``"R3"``), ``name``,
+    ``type`` (None when untyped), ``area_m2``, and the world-frame ``centroid_xy``, ``bbox_min_xy``
+    and ``bbox_max_xy`` of its top-down region (metres)."""
+    return {
+        "id": str(room.id),
+        "name": room.name,
+        "type": room.room_type,
+        "area_m2": room.area_m2,
+        "centroid_xy": list(room.centroid_xy),
+        "bbox_min_xy": list(room.bbox_min_xy),
+        "bbox_max_xy": list(room.bbox_max_xy),
+    }
+
+
+def view_entry(view: ViewNode) -> dict[str, Any]:
+    """A view's own fields in the plain exports, JSON-ready: ``id`` (``"V12"``), ``frame_index``,
+    ``time_s``, ``camera_position`` (``[x, y, z]``, world metres) and ``image``, the frame's file in
+    :func:`save_graph`'s layout relative to the graph folder (``images/frame_000012.png``), or None
+    when the frame store did not keep the image."""
+    image = view.image
+    return {
+        "id": str(view.id),
+        "frame_index": view.frame_index,
+        "time_s": view.time_s,
+        "camera_position": view.camera_position.tolist(),
+        "image": None if image is None else frame_image_file(view.frame_index, _RGB_SUFFIX[image.rgb_codec]),
+    }
+
+
+def object_entry(obj: ObjectNode) -> dict[str, Any]:
+    """An object's own fields in the plain exports, JSON-ready: ``id`` (``"O7"``), ``label``,
+    ``confidence``, ``center``, ``bbox_min`` and ``bbox_max`` (``[x, y, z]``, its world axis-aligned
+    box in metres), ``n_detections`` and ``crop``, its best crop's file relative to the graph
+    folder (``images/crop_O7.png``)."""
+    return {
+        "id": str(obj.id),
+        "label": obj.label,
+        "confidence": obj.confidence,
+        "center": obj.center.tolist(),
+        "bbox_min": obj.bbox_min.tolist(),
+        "bbox_max": obj.bbox_max.tolist(),
+        "n_detections": obj.n_detections,
+        "crop": crop_image_file(obj.id),
+    }
+
+
 def export_json(graph: SceneGraph) -> dict[str, Any]:
     """Plain JSON of ``graph`` for people: rooms -> views -> objects (module docstring).
 
-    Image paths are those of :func:`save_graph`'s layout (relative to the save directory), None
-    for frames whose image was not kept. Views assigned to no room are listed under
-    ``"unassigned_views"``; every object, with its box and room, under ``"objects"``.
+    Each node has its :func:`room_entry`, :func:`view_entry` or :func:`object_entry` fields and,
+    nested, what it links to: a room its ``object_ids`` and ``views``, a view the ``objects`` it
+    sees (id, label, centre), an object its ``room`` and the ``views`` that see it. Image paths
+    are those of :func:`save_graph`'s layout (relative to the save directory), None for frames
+    whose image was not kept. Views assigned to no room are listed under ``"unassigned_views"``;
+    every object, with its box and room, under ``"objects"``.
     """
-    def view_entry(view: ViewNode) -> dict[str, Any]:
-        image = view.image
+    def view_with_objects(view: ViewNode) -> dict[str, Any]:
         return {
-            "id": str(view.id),
-            "frame_index": view.frame_index,
-            "time_s": view.time_s,
-            "camera_position": view.camera_position.tolist(),
-            "image": None if image is None else frame_image_file(view.frame_index, _RGB_SUFFIX[image.rgb_codec]),
+            **view_entry(view),
             "objects": [
                 {"id": str(o), "label": graph.objects[o].label, "center": graph.objects[o].center.tolist()}
                 for o in view.object_ids
@@ -798,31 +852,18 @@ def export_json(graph: SceneGraph) -> dict[str, Any]:
         },
         "rooms": [
             {
-                "id": str(room.id),
-                "name": room.name,
-                "type": room.room_type,
-                "area_m2": room.area_m2,
-                "centroid_xy": list(room.centroid_xy),
-                "bbox_min_xy": list(room.bbox_min_xy),
-                "bbox_max_xy": list(room.bbox_max_xy),
+                **room_entry(room),
                 "object_ids": [str(o) for o in room.object_ids],
-                "views": [view_entry(graph.views[v]) for v in room.view_ids],
+                "views": [view_with_objects(graph.views[v]) for v in room.view_ids],
             }
             for room in graph.rooms.values()
         ],
-        "unassigned_views": [view_entry(view) for view in graph.views.values() if not view.room_ids],
+        "unassigned_views": [view_with_objects(view) for view in graph.views.values() if not view.room_ids],
         "objects": [
             {
-                "id": str(obj.id),
-                "label": obj.label,
-                "confidence": obj.confidence,
-                "center": obj.center.tolist(),
-                "bbox_min": obj.bbox_min.tolist(),
-                "bbox_max": obj.bbox_max.tolist(),
-                "n_detections": obj.n_detections,
+                **object_entry(obj),
                 "room": None if obj.room_id is None else str(obj.room_id),
                 "views": [str(v.id) for v in graph.views_of_object(obj.id)],
-                "crop": crop_image_file(obj.id),
             }
             for obj in graph.objects.values()
         ],
