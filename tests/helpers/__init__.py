@@ -1,4 +1,5 @@
 """Helpers the tests share: hostile inputs (rigid_cases, json_damage), file-access auditing
 (opened_files), the tiny active suite (active_cases), a synthetic two-room patch scene
-(patch_scene), the visual oracle's perfect evidence (perfect_evidence). Imported as
-``helpers.<module>`` (the tests folder is on the import path)."""
+(patch_scene), the visual oracle's perfect evidence (perfect_evidence), a small saved graph of an
+embedded tour (tour_graph). Imported as ``helpers.<module>`` (the tests folder is on the import
+path)."""
