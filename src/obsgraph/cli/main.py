@@ -47,7 +47,10 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 #: Modules that contribute sub-commands, in the order they appear in ``--help``.
-COMMAND_MODULES: tuple[str, ...] = ("obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.bench", "obsgraph.cli.ask", "obsgraph.cli.demo")
+COMMAND_MODULES: tuple[str, ...] = (
+    "obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.export", "obsgraph.cli.bench", "obsgraph.cli.ask",
+    "obsgraph.cli.demo",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
