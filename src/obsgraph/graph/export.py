@@ -49,8 +49,9 @@ stays Spark-DSG's empty ``PLACES``), as ``AgentNodeAttributes``, the attributes 
 time. Node symbols are ``NodeSymbol('R', i)``, ``NodeSymbol('V', k)`` and ``NodeSymbol('O', i)``,
 so ``symbol.str()`` is the graph's id. Typed fields:
 
-- every node: ``position`` (float64, as above); its ``metadata`` holds the node's whole
-  node-link record (float64 values, ids, files: everything that has no typed field);
+- every node: ``position`` (float64, as above); its ``metadata`` holds the node's node-link
+  attributes, all but its id (the symbol): float64 values, files, everything without a typed
+  field;
 - an object: ``name`` (its label), ``semantic_label`` (the label's index in the ``OBJECTS``
   labelspace: the graph's object labels, sorted), ``bounding_box`` (axis-aligned; Spark-DSG keeps
   it in float32 as dimensions and centre), ``semantic_feature`` (its ``(D, 1)`` fused crop
