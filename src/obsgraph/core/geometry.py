@@ -9,16 +9,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated, TypeAlias
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from obsgraph.core.documents import RecordDocument, record_document
 from obsgraph.core.errors import FormatError
 
 __all__ = [
     "Pose",
     "Intrinsics",
+    "IntrinsicsDocument",
     "backproject",
     "project",
     "transform_points",
@@ -334,8 +337,15 @@ class Intrinsics:
         return Intrinsics(self.fx * sx, self.fy * sy, self.cx * sx, self.cy * sy, width, height)
 
     def to_dict(self) -> dict[str, float | int]:
-        """A JSON-ready dict."""
-        return {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "width": self.width, "height": self.height}
+        """A JSON-ready dict: its :data:`IntrinsicsDocument`."""
+        return record_document(self)
+
+
+#: The file document of :class:`Intrinsics` (``{"fx", "fy", "cx", "cy", "width", "height"}``),
+#: shared by saved graphs and recorded episodes: as a pydantic field it reads the object into an
+#: ``Intrinsics`` (:class:`~obsgraph.core.documents.RecordDocument`); :meth:`Intrinsics.to_dict`
+#: writes it.
+IntrinsicsDocument: TypeAlias = Annotated[Intrinsics, RecordDocument()]
 
 
 def backproject(depth: NDArray[np.floating], intrinsics: Intrinsics) -> NDArray[np.float32]:

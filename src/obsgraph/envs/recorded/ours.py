@@ -16,7 +16,8 @@ Layout::
 when a frame has none, ``world_T_cam`` the 4×4 camera-to-world matrix (DESIGN §3: OpenCV camera,
 z-up world) and ``metadata`` free JSON. The intrinsics are stored exactly as
 :class:`~obsgraph.core.Intrinsics` holds them (principal point from the pixel corner, no
-half-pixel shift). Floats are written with Python's shortest round-trip repr, so poses, times
+half-pixel shift), in the :data:`~obsgraph.core.geometry.IntrinsicsDocument` that saved graphs
+use too. Floats are written with Python's shortest round-trip repr, so poses, times
 and intrinsics come back bit for bit.
 
 Depth quantisation: metres are rounded to the nearest millimetre (error ≤ 0.5 mm) and stored
@@ -51,7 +52,7 @@ from pydantic import BaseModel, ConfigDict, ValidationError
 
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import FormatError
-from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
+from obsgraph.core.geometry import Intrinsics, IntrinsicsDocument, Pose, check_rigid
 from obsgraph.core.observation import Observation
 from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
@@ -111,16 +112,6 @@ class ObsGraphEpisodeConfig:
         check_frame_selection(self.stride, self.max_frames)
 
 
-class _IntrinsicsDocument(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-
 class _FrameDocument(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
     index: int
@@ -135,7 +126,7 @@ class _EpisodeDocument(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
     format: Literal["obsgraph-episode"]
     version: Literal[1]
-    intrinsics: _IntrinsicsDocument
+    intrinsics: IntrinsicsDocument
     frames: list[_FrameDocument]
     metadata: dict[str, Any]
 
@@ -353,11 +344,6 @@ def read_obsgraph_episode(
     root = Path(path)
     document_path = contained_path(root, EPISODE_FILE, "episode index")
     document = _parse_document(document_path)
-    try:
-        k = document.intrinsics
-        intrinsics = Intrinsics(k.fx, k.fy, k.cx, k.cy, k.width, k.height)
-    except FormatError as exc:
-        raise FormatError(f"{document_path}: intrinsics: {exc}") from exc
     frames: list[RecordedFrame] = []
     seen: set[int] = set()
     for entry in document.frames:
@@ -393,7 +379,7 @@ def read_obsgraph_episode(
         name=root.resolve().name,
         source_format=FORMAT_NAME,
         root=root,
-        intrinsics=intrinsics,
+        intrinsics=document.intrinsics,
         frames=selected,
         depth_encoding=DepthEncoding(metres_per_unit=DEPTH_METRES_PER_UNIT),
         resize_rgb=False,
