@@ -119,7 +119,7 @@ from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
 from obsgraph.envs.embedded.visual_oracle import VisualOracleConfig
 from obsgraph.envs.recorded import RecordedEpisode
-from obsgraph.graph.rooms import RoomSegmentation
+from obsgraph.graph.nodes import RoomSegmentation
 from obsgraph.graph.scene_graph import ObjectNode, SceneGraph
 
 __all__ = [

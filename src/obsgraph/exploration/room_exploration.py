@@ -68,7 +68,7 @@ from obsgraph.core.checks import is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, project
 from obsgraph.exploration.occupancy import CellState, OccupancyGrid
-from obsgraph.graph.rooms import RoomSegmentation
+from obsgraph.graph.nodes import RoomSegmentation
 
 __all__ = [
     "CLUSTER_COLOURS",

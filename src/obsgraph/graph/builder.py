@@ -54,17 +54,10 @@ from obsgraph.core.geometry import Intrinsics, Pose
 from obsgraph.core.ids import NodeId, object_id, room_id, view_id
 from obsgraph.core.observation import Detection, Observation
 from obsgraph.graph.io import GraphBuilderState, StoredLayerState, load_builder_state, save_graph
-from obsgraph.graph.objects import ObjectLayer, ObjectLayerConfig, ObjectLayerState, ObjectUpdate
-from obsgraph.graph.rooms import RoomLayer, RoomLayerConfig, RoomLayerState, RoomPredictionLike, ViewRoomEvidence
-from obsgraph.graph.scene_graph import (
-    FrameImage,
-    FrameRecord,
-    ImageCodec,
-    ObjectNode,
-    RoomNode,
-    SceneGraph,
-    ViewNode,
-)
+from obsgraph.graph.nodes import FrameImage, FrameRecord, ImageCodec, ObjectNode, RoomNode, ViewNode
+from obsgraph.graph.objects import ObjectLayer, ObjectLayerConfig, ObjectUpdate
+from obsgraph.graph.rooms import RoomLayer, RoomLayerConfig, RoomPredictionLike, ViewRoomEvidence
+from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig, SnapshotMemory
 from obsgraph.graph.views import IncrementalViewLayer, ViewLayerConfig, ViewSelection, ViewSelector
 
@@ -439,10 +432,10 @@ class GraphBuilder:
         return GraphBuilderState(
             config=config_to_dict(self._config),
             graph=self._graph,
-            object_layer=StoredLayerState(dict(objects.arrays), objects.document),
-            room_layer=StoredLayerState(dict(rooms.arrays), rooms.document),
+            object_layer=objects,
+            room_layer=rooms,
             view_selector_kind=kind,
-            view_selector=StoredLayerState(dict(views.arrays), views.document),
+            view_selector=StoredLayerState(dict(views.arrays), views.document),  # any selector's state, as data
         )
 
     @classmethod
@@ -483,8 +476,8 @@ class GraphBuilder:
         restore = cast(_RestorableSelector, selector_type)  # a built-in kind, or a class with from_state (Args)
         selector = restore.from_state(state.view_selector)
         builder = cls(config, selector, room_classifier, embed_crops)
-        builder._objects = ObjectLayer.from_state(ObjectLayerState(state.object_layer.arrays, state.object_layer.document))
-        builder._rooms = RoomLayer.from_state(RoomLayerState(state.room_layer.arrays, state.room_layer.document))
+        builder._objects = ObjectLayer.from_state(state.object_layer)
+        builder._rooms = RoomLayer.from_state(state.room_layer)
         if builder._objects.config != config.objects or builder._rooms.config != config.rooms:
             raise FormatError("the saved layer states were written with another config than the builder's")
         graph = state.graph

@@ -38,7 +38,7 @@ import zipfile
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Protocol
+from typing import Annotated, Any, Literal, Protocol, TypeAlias
 
 import numpy as np
 import pydantic
@@ -47,23 +47,28 @@ from PIL import Image
 
 from obsgraph import __version__
 from obsgraph.core.checks import is_integer
+from obsgraph.core.documents import RecordDocument, record_array, record_document
 from obsgraph.core.errors import FormatError
-from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
+from obsgraph.core.geometry import IntrinsicsDocument, Pose, check_rigid
 from obsgraph.core.ids import Layer, NodeId
 from obsgraph.core.paths import contained_path
-from obsgraph.graph.objects import ClassVote, InstanceVote, ObjectCrop
-from obsgraph.graph.rooms import RoomSegmentation
-from obsgraph.graph.scene_graph import (
+from obsgraph.graph.nodes import (
+    ClassVoteDocument,
+    CropHeader,
     FrameImage,
     FrameRecord,
+    InstanceVoteDocument,
+    LayerState,
+    ObjectCrop,
     ObjectNode,
     RoomNode,
-    SceneGraph,
+    SegmentationDocument,
     ViewNode,
     decode_rgb,
     encode_instance_ids,
     encode_rgb,
 )
+from obsgraph.graph.scene_graph import SceneGraph
 
 __all__ = [
     "ARRAYS_FILE",
@@ -100,17 +105,8 @@ IMAGES_DIR = "images"
 # ----------------------------------------------------------------------------------- records
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class StoredLayerState:
-    """One layer's state as plain data (the shape of ``ObjectLayer.to_state()`` and the like).
-
-    Attributes:
-        arrays: named arrays.
-        document: JSON-ready data for everything else.
-    """
-
-    arrays: Mapping[str, NDArray[Any]]
-    document: dict[str, Any]
+#: One layer's state as plain data, as ``ObjectLayer.to_state()`` and the like return it.
+StoredLayerState: TypeAlias = LayerState
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -211,15 +207,6 @@ class _Strict(pydantic.BaseModel):
     model_config = pydantic.ConfigDict(extra="forbid")
 
 
-class _IntrinsicsDoc(_Strict):
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: pydantic.PositiveInt
-    height: pydantic.PositiveInt
-
-
 class _ImageDoc(_Strict):
     rgb: str
     rgb_codec: Literal["raw", "zlib", "jpeg"]
@@ -232,7 +219,7 @@ class _FrameDoc(_Strict):
     frame_index: pydantic.NonNegativeInt
     time_s: float
     world_T_cam: list[list[float]]
-    intrinsics: _IntrinsicsDoc
+    intrinsics: IntrinsicsDocument
     image: _ImageDoc | None
 
 
@@ -258,13 +245,10 @@ class _ViewDoc(_Strict):
     room_ids: list[str]
 
 
-class _CropDoc(_Strict):
-    frame_index: int
-    box_xyxy: tuple[int, int, int, int]
-    crop_box_xyxy: tuple[int, int, int, int]
-    mask_area_px: int
-    confidence: float
-    touches_border: bool
+@dataclass(frozen=True, slots=True, eq=False)
+class _SavedCrop(CropHeader):
+    """A best crop in graph.json: its header and the files of its pixels and instance ids."""
+
     image: str
     instance_ids: str | None
 
@@ -272,24 +256,19 @@ class _CropDoc(_Strict):
 class _ObjectDoc(_Strict):
     id: str
     label: str
-    class_votes: list[tuple[str, pydantic.PositiveInt, float]] = pydantic.Field(min_length=1)
-    instance_votes: list[tuple[int, pydantic.PositiveInt]]
+    class_votes: list[ClassVoteDocument] = pydantic.Field(min_length=1)
+    instance_votes: list[InstanceVoteDocument]
     confidence: float
     n_detections: pydantic.PositiveInt
     has_embedding: bool
     room_id: str | None
-    best_crop: _CropDoc
+    best_crop: Annotated[_SavedCrop, RecordDocument()]
 
 
 class _NodesDoc(_Strict):
     rooms: list[_RoomDoc]
     views: list[_ViewDoc]
     objects: list[_ObjectDoc]
-
-
-class _SegmentationDoc(_Strict):
-    cell_size_m: float
-    origin_xy: tuple[float, float]
 
 
 class _SelectorDoc(_Strict):
@@ -309,7 +288,7 @@ class _GraphDoc(_Strict):
     created_by: str
     config: dict[str, Any] | None
     room_types: list[str]
-    segmentation: _SegmentationDoc | None
+    segmentation: SegmentationDocument | None
     frames: list[_FrameDoc]
     nodes: _NodesDoc
     layers: _LayersDoc | None
@@ -359,7 +338,7 @@ def _write(graph: SceneGraph, state: GraphBuilderState | None, target: Path) -> 
     }
     segmentation = graph.room_segmentation
     if segmentation is not None:
-        document["segmentation"] = {"cell_size_m": segmentation.cell_size_m, "origin_xy": list(segmentation.origin_xy)}
+        document["segmentation"] = SegmentationDocument.of(segmentation).model_dump(mode="json")
         arrays["rooms.segmentation_labels"] = np.asarray(segmentation.labels, np.int32)
     if state is not None:
         layers = {"objects": state.object_layer, "rooms": state.room_layer, "views": state.view_selector}
@@ -498,22 +477,13 @@ def _write_object(obj: ObjectNode, target: Path) -> dict[str, Any]:
     return {
         "id": str(obj.id),
         "label": obj.label,
-        "class_votes": [[v.label, v.count, v.confidence_sum] for v in obj.class_votes],
-        "instance_votes": [[v.instance_id, v.count] for v in obj.instance_votes],
+        "class_votes": [record_array(vote) for vote in obj.class_votes],
+        "instance_votes": [record_array(vote) for vote in obj.instance_votes],
         "confidence": obj.confidence,
         "n_detections": obj.n_detections,
         "has_embedding": obj.embedding is not None,
         "room_id": None if obj.room_id is None else str(obj.room_id),
-        "best_crop": {
-            "frame_index": crop.frame_index,
-            "box_xyxy": list(crop.box_xyxy),
-            "crop_box_xyxy": list(crop.crop_box_xyxy),
-            "mask_area_px": crop.mask_area_px,
-            "confidence": crop.confidence,
-            "touches_border": crop.touches_border,
-            "image": crop_name,
-            "instance_ids": ids_name,
-        },
+        "best_crop": record_document(_SavedCrop(**crop.header(), image=crop_name, instance_ids=ids_name)),
     }
 
 
@@ -591,8 +561,7 @@ def _graph_from(document: _GraphDoc, arrays: Mapping[str, NDArray[Any]], root: P
     objects = _objects_from(document.nodes.objects, arrays, room_types, root)
     segmentation = None
     if document.segmentation is not None:
-        labels = _array(arrays, "rooms.segmentation_labels")
-        segmentation = RoomSegmentation(labels, document.segmentation.cell_size_m, document.segmentation.origin_xy)
+        segmentation = document.segmentation.with_labels(_array(arrays, "rooms.segmentation_labels"))
     records = {frame.frame_index: frame for frame in frames}
     views = [_view_from(view, records) for view in document.nodes.views]
     rooms = [
@@ -630,12 +599,11 @@ def _frame_from(frame: _FrameDoc, root: Path) -> FrameRecord:
             ids = _read_ids_file(_read_file(root, doc.instance_ids), doc.instance_ids, (doc.height, doc.width))
             ids_codec, ids_payload = encode_instance_ids(ids)
         image = FrameImage(frame.frame_index, doc.height, doc.width, doc.rgb_codec, payload, ids_codec, ids_payload)
-    k = frame.intrinsics
     return FrameRecord(
         frame_index=frame.frame_index,
         time_s=frame.time_s,
         world_T_cam=Pose(check_rigid(frame.world_T_cam, f"{root / GRAPH_FILE}: frame {frame.frame_index} world_T_cam")),
-        intrinsics=Intrinsics(k.fx, k.fy, k.cx, k.cy, k.width, k.height),
+        intrinsics=frame.intrinsics,
         image=image,
     )
 
@@ -689,8 +657,8 @@ def _objects_from(
             ObjectNode(
                 id=node_id,
                 label=doc.label,
-                class_votes=tuple(ClassVote(label, count, total) for label, count, total in doc.class_votes),
-                instance_votes=tuple(InstanceVote(instance, count) for instance, count in doc.instance_votes),
+                class_votes=tuple(doc.class_votes),
+                instance_votes=tuple(doc.instance_votes),
                 confidence=doc.confidence,
                 bbox_min=_read_only(bbox_min[row].copy()),
                 bbox_max=_read_only(bbox_max[row].copy()),
@@ -700,22 +668,14 @@ def _objects_from(
                 frame_indices=tuple(sorted_frames[seen_from:seen_to].tolist()),
                 room_id=None if doc.room_id is None else _parse_id(doc.room_id, Layer.ROOM),
                 room_posterior=dict(zip(room_types, posteriors[row].tolist())),
-                best_crop=ObjectCrop(
-                    frame_index=crop_doc.frame_index,
-                    box_xyxy=crop_doc.box_xyxy,
-                    crop_box_xyxy=crop_doc.crop_box_xyxy,
-                    mask_area_px=crop_doc.mask_area_px,
-                    confidence=crop_doc.confidence,
-                    touches_border=crop_doc.touches_border,
-                    pixels=pixels,
-                ),
+                best_crop=ObjectCrop.of(crop_doc, pixels),
                 crop_instance_ids=crop_ids,
             )
         )
     return nodes
 
 
-def _crop_shape(crop: _CropDoc) -> tuple[int, int]:
+def _crop_shape(crop: CropHeader) -> tuple[int, int]:
     x0, y0, x1, y1 = crop.crop_box_xyxy
     if x1 <= x0 or y1 <= y0:
         raise FormatError(f"crop box {crop.crop_box_xyxy} is empty")

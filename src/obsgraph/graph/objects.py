@@ -67,7 +67,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Annotated, Any, TypeAlias
 
 import numpy as np
 import pydantic
@@ -77,11 +77,24 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from obsgraph.core.config import config_from_dict, config_to_dict
+from obsgraph.core.documents import RecordDocument, record_document
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import backproject
 from obsgraph.core.ids import NodeId, object_id
 from obsgraph.core.observation import Detection, Observation
+from obsgraph.graph.nodes import (
+    ClassVote,
+    ClassVoteDocument,
+    CropHeader,
+    InstanceVote,
+    InstanceVoteDocument,
+    LayerState,
+    ObjectCrop,
+    StateDocument,
+    parse_state,
+)
 
+# ClassVote, InstanceVote and ObjectCrop are records of obsgraph.graph.nodes, re-exported.
 __all__ = [
     "ObjectLayerConfig",
     "ClassVote",
@@ -211,55 +224,6 @@ class ObjectLayerConfig:
             raise ConfigError(f"ObjectLayerConfig.merge_footprint must be in (0, 1], got {self.merge_footprint}")
         if self.max_depth_m <= self.min_depth_m:
             raise ConfigError(f"max_depth_m ({self.max_depth_m}) must exceed min_depth_m ({self.min_depth_m})")
-
-
-@dataclass(frozen=True, slots=True)
-class ClassVote:
-    """The detections of one label that an object received."""
-
-    label: str
-    count: int
-    confidence_sum: float
-
-
-@dataclass(frozen=True, slots=True)
-class InstanceVote:
-    """How many of an object's detections carried one ground-truth instance id (oracle input)."""
-
-    instance_id: int
-    count: int
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class ObjectCrop:
-    """The image evidence of an object: the padded box of its best detection.
-
-    Attributes:
-        frame_index: the frame the crop was cut from.
-        box_xyxy: the detection box ``(x0, y0, x1, y1)`` in pixels, exclusive upper corner.
-        crop_box_xyxy: the box grown by ``crop_padding_px`` and clipped to the image.
-        mask_area_px: mask pixels of the detection.
-        confidence: detector score.
-        touches_border: whether the detection box touches the image border.
-        pixels: ``(h, w, 3)`` uint8 copy of the crop box region (read-only).
-    """
-
-    frame_index: int
-    box_xyxy: tuple[int, int, int, int]
-    crop_box_xyxy: tuple[int, int, int, int]
-    mask_area_px: int
-    confidence: float
-    touches_border: bool
-    pixels: NDArray[np.uint8]
-
-    @property
-    def score(self) -> float:
-        """``mask_area_px × confidence``, the quantity the best crop maximises."""
-        return self.mask_area_px * self.confidence
-
-    def is_better_than(self, other: ObjectCrop) -> bool:
-        """Whether this crop beats ``other``: not touching the border first, then a higher score."""
-        return (not self.touches_border, self.score) > (not other.touches_border, other.score)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -399,18 +363,9 @@ class ObjectUpdate:
     merged: tuple[ObjectMerge, ...] = ()
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class ObjectLayerState:
-    """The whole layer as plain data, for persistence.
-
-    Attributes:
-        arrays: named arrays, ready for ``numpy.savez`` (float32 points and embeddings,
-            uint8 crop pixels, int64 counts).
-        document: JSON-ready data (numbers, strings, lists, dicts) for everything else.
-    """
-
-    arrays: Mapping[str, NDArray[Any]]
-    document: dict[str, Any]
+#: The whole layer as plain data (:meth:`ObjectLayer.to_state`): float32 points and embeddings,
+#: uint8 crop pixels and int64 counts as arrays, the rest as a JSON-ready document.
+ObjectLayerState: TypeAlias = LayerState
 
 
 def voxel_downsample(points: ArrayLike, voxel_size_m: float) -> NDArray[np.float32]:
@@ -852,15 +807,9 @@ class ObjectLayer:
                     "n_embedded": obj.n_embedded,
                     "n_detections": obj.n_detections,
                     "frame_indices": sorted(obj.frames),
-                    "best_crop": {
-                        "frame_index": obj.best_crop.frame_index,
-                        "box_xyxy": list(obj.best_crop.box_xyxy),
-                        "crop_box_xyxy": list(obj.best_crop.crop_box_xyxy),
-                        "mask_area_px": obj.best_crop.mask_area_px,
-                        "confidence": obj.best_crop.confidence,
-                        "touches_border": obj.best_crop.touches_border,
-                        "shape": list(obj.best_crop.pixels.shape),
-                    },
+                    "best_crop": record_document(
+                        _CropState(**obj.best_crop.header(), shape=obj.best_crop.pixels.shape)
+                    ),
                 }
                 for obj in objects
             ],
@@ -883,14 +832,7 @@ class ObjectLayer:
     @classmethod
     def from_state(cls, state: ObjectLayerState) -> ObjectLayer:
         """Rebuild a layer from :meth:`to_state` output; raises :class:`FormatError` if it is malformed."""
-        try:
-            document = _StateDocument.model_validate(state.document)
-        except pydantic.ValidationError as exc:
-            raise FormatError(f"not an object-layer state: {exc}") from exc
-        if document.version != STATE_VERSION:
-            raise FormatError(
-                f"object-layer state version {document.version} is not supported (expected {STATE_VERSION})"
-            )
+        document = parse_state(_StateDocument, state, "an object-layer state", STATE_VERSION)
         arrays = {name: np.asarray(state.arrays[name]) for name in _ARRAY_NAMES if name in state.arrays}
         missing = sorted(set(_ARRAY_NAMES) - set(arrays))
         if missing:
@@ -930,21 +872,13 @@ class ObjectLayer:
             crop_size = math.prod(entry.best_crop.shape)
             pixels = arrays["crop_pixels"][crop_offset : crop_offset + crop_size].reshape(entry.best_crop.shape)
             crop_offset += crop_size
-            crop = ObjectCrop(
-                frame_index=entry.best_crop.frame_index,
-                box_xyxy=entry.best_crop.box_xyxy,
-                crop_box_xyxy=entry.best_crop.crop_box_xyxy,
-                mask_area_px=entry.best_crop.mask_area_px,
-                confidence=entry.best_crop.confidence,
-                touches_border=entry.best_crop.touches_border,
-                pixels=_read_only(pixels.copy()),
-            )
+            crop = ObjectCrop.of(entry.best_crop, _read_only(pixels.copy()))
             start = int(point_ends[k] - counts[k])
             layer._objects[entry.index] = _Object(
                 index=entry.index,
                 points=arrays["object_points"][start : int(point_ends[k])].copy(),
-                votes={label: (count, total) for label, count, total in entry.class_votes},
-                instance_votes={instance: count for instance, count in entry.instance_votes},
+                votes={vote.label: (vote.count, vote.confidence_sum) for vote in entry.class_votes},
+                instance_votes={vote.instance_id: vote.count for vote in entry.instance_votes},
                 confidence=entry.confidence,
                 embedding=_read_only(arrays["object_embeddings"][k].copy()) if entry.has_embedding else None,
                 n_embedded=entry.n_embedded,
@@ -1143,28 +1077,24 @@ class ObjectLayer:
         self._visibility = None
 
 
-class _CropDocument(pydantic.BaseModel):
-    model_config = pydantic.ConfigDict(extra="forbid")
-    frame_index: int
-    box_xyxy: tuple[int, int, int, int]
-    crop_box_xyxy: tuple[int, int, int, int]
-    mask_area_px: int
-    confidence: float
-    touches_border: bool
+@dataclass(frozen=True, slots=True, eq=False)
+class _CropState(CropHeader):
+    """A best crop in the state document: its header and the shape of its pixels in ``crop_pixels``."""
+
     shape: tuple[pydantic.PositiveInt, pydantic.PositiveInt, pydantic.PositiveInt]
 
 
 class _ObjectDocument(pydantic.BaseModel):
     model_config = pydantic.ConfigDict(extra="forbid")
     index: int
-    class_votes: list[tuple[str, pydantic.PositiveInt, float]] = pydantic.Field(min_length=1)
-    instance_votes: list[tuple[int, pydantic.PositiveInt]]
+    class_votes: list[ClassVoteDocument] = pydantic.Field(min_length=1)
+    instance_votes: list[InstanceVoteDocument]
     confidence: float
     has_embedding: bool
     n_embedded: pydantic.NonNegativeInt
     n_detections: pydantic.PositiveInt
     frame_indices: list[int]
-    best_crop: _CropDocument
+    best_crop: Annotated[_CropState, RecordDocument()]
 
 
 class _SightingDocument(pydantic.BaseModel):
@@ -1179,10 +1109,7 @@ class _SightingDocument(pydantic.BaseModel):
     has_embedding: bool
 
 
-class _StateDocument(pydantic.BaseModel):
-    model_config = pydantic.ConfigDict(extra="forbid")
-    version: int
-    config: dict[str, Any]
+class _StateDocument(StateDocument):
     next_object_index: pydantic.NonNegativeInt
     embedding_dim: pydantic.PositiveInt | None
     frame_indices: list[int]

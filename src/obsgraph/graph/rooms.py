@@ -76,9 +76,9 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeAlias
 
 import numpy as np
 import pydantic
@@ -92,7 +92,17 @@ from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.ids import NodeId, room_id
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES, room_names
+from obsgraph.graph.nodes import (
+    LayerState,
+    RoomRegion,
+    RoomSegmentation,
+    SegmentationDocument,
+    StateDocument,
+    parse_state,
+    xy_pair,
+)
 
+# RoomRegion and RoomSegmentation are records of obsgraph.graph.nodes, re-exported.
 __all__ = [
     "DEFAULT_ROOM_TYPES",
     "Room",
@@ -202,176 +212,6 @@ class RoomLayerConfig:
 # ----------------------------------------------------------------------------- segmentation
 
 
-@dataclass(frozen=True, slots=True)
-class RoomRegion:
-    """One labelled region of a :class:`RoomSegmentation` (world metres, z-up frame).
-
-    Attributes:
-        label: its label in :attr:`RoomSegmentation.labels` (``>= 1``).
-        cell_count: number of cells.
-        area_m2: ``cell_count · cell_size_m²``.
-        centroid_xy: mean of its cell centres.
-        bbox_min_xy: lower-left corner of the cells' bounding box.
-        bbox_max_xy: upper-right corner of the cells' bounding box.
-    """
-
-    label: int
-    cell_count: int
-    area_m2: float
-    centroid_xy: tuple[float, float]
-    bbox_min_xy: tuple[float, float]
-    bbox_max_xy: tuple[float, float]
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class RoomSegmentation:
-    """A labelled top-down grid: ``labels[row, col]`` is the region of the cell, 0 for none.
-
-    The grid convention is the module's (rows along y, origin at the lower-left corner of cell
-    ``(0, 0)``). :attr:`regions` and the nearest-region lookup are derived from the labels.
-
-    Attributes:
-        labels: ``(H, W)`` int32, read-only; 0 = no region.
-        cell_size_m: cell edge in metres.
-        origin_xy: world ``(x, y)`` of the lower-left corner of cell ``(0, 0)``.
-        regions: one record per label present, in label order.
-    """
-
-    labels: NDArray[np.int32]
-    cell_size_m: float
-    origin_xy: tuple[float, float]
-    regions: tuple[RoomRegion, ...] = field(init=False)
-    _nearest_label: NDArray[np.int32] = field(init=False, repr=False)
-    _nearest_distance_m: NDArray[np.float64] = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        labels = np.asarray(self.labels)
-        if labels.ndim != 2 or labels.size == 0 or not np.issubdtype(labels.dtype, np.integer):
-            raise FormatError(f"segmentation labels must be a non-empty 2-D integer array, got {labels.dtype} "
-                              f"{labels.shape}")
-        if labels.min() < 0:
-            raise FormatError("segmentation labels must be non-negative")
-        cell = float(self.cell_size_m)
-        if not (math.isfinite(cell) and cell > 0.0):
-            raise FormatError(f"cell_size_m must be positive and finite, got {self.cell_size_m}")
-        origin = _as_xy(self.origin_xy, "origin_xy")
-        labels = labels.astype(np.int32)
-        labels.setflags(write=False)
-        object.__setattr__(self, "labels", labels)
-        object.__setattr__(self, "cell_size_m", cell)
-        object.__setattr__(self, "origin_xy", origin)
-        object.__setattr__(self, "regions", _regions(labels, cell, origin))
-        if labels.any():
-            distance, (rows, cols) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
-            nearest = labels[rows, cols]
-        else:
-            distance, nearest = np.full(labels.shape, np.inf), np.zeros_like(labels)
-        object.__setattr__(self, "_nearest_label", nearest)
-        object.__setattr__(self, "_nearest_distance_m", distance * cell)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """``(H, W)`` of the grid."""
-        return self.labels.shape
-
-    def has_region(self, label: int) -> bool:
-        """Whether ``label`` is a region of this segmentation."""
-        return any(region.label == label for region in self.regions)
-
-    def get_region(self, label: int) -> RoomRegion:
-        """The region labelled ``label``; raises :class:`NodeNotFound`."""
-        for region in self.regions:
-            if region.label == label:
-                return region
-        raise NodeNotFound(f"no region labelled {label} in the segmentation")
-
-    def region_mask(self, label: int) -> NDArray[np.bool_]:
-        """``(H, W)`` bool mask of the cells of region ``label``; raises :class:`NodeNotFound`."""
-        self.get_region(label)
-        mask: NDArray[np.bool_] = self.labels == label
-        return mask
-
-    def cell_centers_xy(self, rows: ArrayLike, cols: ArrayLike) -> NDArray[np.float64]:
-        """``(N, 2)`` world ``(x, y)`` centres of the cells ``(rows[i], cols[i])``."""
-        rows, cols = np.asarray(rows, np.float64), np.asarray(cols, np.float64)
-        return np.stack([self.origin_xy[0] + (cols + 0.5) * self.cell_size_m,
-                         self.origin_xy[1] + (rows + 0.5) * self.cell_size_m], axis=-1)
-
-    def label_at(self, xy: ArrayLike) -> NDArray[np.int32]:
-        """Label of the cell containing each ``(..., 2)`` world point; 0 outside the grid or regions."""
-        rows, cols, inside = self._cells(xy)
-        out = np.zeros(rows.shape, np.int32)
-        out[inside] = self.labels[rows[inside], cols[inside]]
-        return out
-
-    def locate(self, xy: ArrayLike, max_distance_m: float) -> NDArray[np.int32]:
-        """Label of the region containing each ``(..., 2)`` world point, or else of the nearest
-        labelled cell within ``max_distance_m`` (between cell centres); 0 when none is (or the
-        point is outside the grid)."""
-        rows, cols, inside = self._cells(xy)
-        out = np.zeros(rows.shape, np.int32)
-        r, c = rows[inside], cols[inside]
-        near = self._nearest_distance_m[r, c] <= max_distance_m
-        out[inside] = np.where(near, self._nearest_label[r, c], 0)
-        return out
-
-    def _cells(self, xy: ArrayLike) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]:
-        points = np.asarray(xy, np.float64)
-        if points.shape[-1:] != (2,) or not np.isfinite(points).all():
-            raise FormatError(f"world positions must be finite (..., 2) arrays, got shape {points.shape}")
-        cols = np.floor((points[..., 0] - self.origin_xy[0]) / self.cell_size_m).astype(np.intp)
-        rows = np.floor((points[..., 1] - self.origin_xy[1]) / self.cell_size_m).astype(np.intp)
-        inside = (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
-        return rows, cols, inside
-
-    def __repr__(self) -> str:
-        h, w = self.shape
-        return (f"RoomSegmentation({len(self.regions)} regions, {h}x{w} cells of {self.cell_size_m} m, "
-                f"origin {self.origin_xy})")
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, RoomSegmentation):
-            return NotImplemented
-        return (self.cell_size_m == other.cell_size_m and self.origin_xy == other.origin_xy
-                and np.array_equal(self.labels, other.labels))
-
-    __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
-
-
-def _as_xy(value: ArrayLike, name: str) -> tuple[float, float]:
-    xy = np.asarray(value, np.float64)
-    if xy.shape != (2,) or not np.isfinite(xy).all():
-        raise FormatError(f"{name} must be a finite (x, y) pair, got {value!r}")
-    return float(xy[0]), float(xy[1])
-
-
-def _regions(labels: NDArray[np.int32], cell: float, origin: tuple[float, float]) -> tuple[RoomRegion, ...]:
-    """The :class:`RoomRegion` of every label present in ``labels``."""
-    n = int(labels.max())
-    if n == 0:
-        return ()
-    rows, cols = np.indices(labels.shape)
-    flat = labels.ravel()
-    counts = np.bincount(flat, minlength=n + 1)
-    sum_x = np.bincount(flat, weights=(cols.ravel() + 0.5), minlength=n + 1)
-    sum_y = np.bincount(flat, weights=(rows.ravel() + 0.5), minlength=n + 1)
-    regions = []
-    for label, slices in enumerate(ndimage.find_objects(labels), start=1):
-        if slices is None:
-            continue
-        rs, cs = slices
-        regions.append(RoomRegion(
-            label=label,
-            cell_count=int(counts[label]),
-            area_m2=float(counts[label] * cell * cell),
-            centroid_xy=(float(origin[0] + sum_x[label] / counts[label] * cell),
-                         float(origin[1] + sum_y[label] / counts[label] * cell)),
-            bbox_min_xy=(origin[0] + cs.start * cell, origin[1] + rs.start * cell),
-            bbox_max_xy=(origin[0] + cs.stop * cell, origin[1] + rs.stop * cell),
-        ))
-    return tuple(regions)
-
-
 def _free_grid_graph(free: NDArray[np.bool_], cell: float) -> sparse.csr_matrix:
     """Undirected 8-connected graph over the cells of ``free`` (node = flat index), edge lengths
     in metres; a diagonal edge needs both cells beside it free (no corner cutting)."""
@@ -434,7 +274,7 @@ def segment_rooms(
     cell = float(cell_size_m)
     if not (math.isfinite(cell) and cell > 0.0):
         raise FormatError(f"cell_size_m must be positive and finite, got {cell_size_m}")
-    origin = _as_xy(origin_xy, "origin_xy")
+    origin = xy_pair(origin_xy, "origin_xy")
     if not free.any():
         return RoomSegmentation(np.zeros(free.shape, np.int32), cell, origin)
     clearance_m = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * cell - cell / 2.0
@@ -521,7 +361,7 @@ class ViewRoomEvidence:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "view_index", _check_index(self.view_index, "ViewRoomEvidence.view_index"))
-        object.__setattr__(self, "camera_xy", _as_xy(self.camera_xy, "ViewRoomEvidence.camera_xy"))
+        object.__setattr__(self, "camera_xy", xy_pair(self.camera_xy, "ViewRoomEvidence.camera_xy"))
         object.__setattr__(self, "type_probs", _frozen_values(self.type_probs, f"type_probs of V{self.view_index}"))
         likelihoods = {
             _check_index(key, "an object index"): _frozen_values(values, f"likelihood of O{key} in V{self.view_index}")
@@ -541,7 +381,7 @@ class ViewRoomEvidence:
     ) -> ViewRoomEvidence:
         """Evidence from a room classifier's prediction keyed by object index."""
         return cls(
-            view_index, _as_xy(camera_xy, "ViewRoomEvidence.camera_xy"), prediction.type_probs,
+            view_index, xy_pair(camera_xy, "ViewRoomEvidence.camera_xy"), prediction.type_probs,
             prediction.object_likelihoods, tuple(object_indices),
         )
 
@@ -594,17 +434,9 @@ class SegmentationUpdate:
     removed: tuple[int, ...]
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class RoomLayerState:
-    """The whole layer as plain data, for persistence.
-
-    Attributes:
-        arrays: ``{"segmentation_labels": (H, W) int32}`` (``(0, 0)`` without a segmentation).
-        document: JSON-ready data for everything else.
-    """
-
-    arrays: Mapping[str, NDArray[Any]]
-    document: dict[str, Any]
+#: The whole layer as plain data (:meth:`RoomLayer.to_state`): ``{"segmentation_labels": (H, W)
+#: int32}`` (``(0, 0)`` without a segmentation) as arrays, the rest as a JSON-ready document.
+RoomLayerState: TypeAlias = LayerState
 
 
 @dataclass(slots=True, eq=False)
@@ -824,9 +656,9 @@ class RoomLayer:
     def room_at(self, xy: ArrayLike) -> int | None:
         """The room at world ``(x, y)`` (or the nearest within ``locate_radius_m``), or None."""
         if self._segmentation is None:
-            _as_xy(xy, "xy")
+            xy_pair(xy, "xy")
             return None
-        label = int(self._segmentation.locate(_as_xy(xy, "xy"), self._config.locate_radius_m))
+        label = int(self._segmentation.locate(xy_pair(xy, "xy"), self._config.locate_radius_m))
         return self._room_of_label.get(label)
 
     # ----------------------------------------------------------------------------- persistence
@@ -840,8 +672,7 @@ class RoomLayer:
             "config": config_to_dict(self._config),
             "next_room_index": self._next_room_index,
             "segmentation": None if seg is None else {
-                "cell_size_m": seg.cell_size_m,
-                "origin_xy": list(seg.origin_xy),
+                **SegmentationDocument.of(seg).model_dump(mode="json"),
                 "room_of_label": [[label, index] for label, index in sorted(self._room_of_label.items())],
             },
             "views": [
@@ -863,14 +694,7 @@ class RoomLayer:
     @classmethod
     def from_state(cls, state: RoomLayerState) -> RoomLayer:
         """Rebuild a layer from :meth:`to_state` output; raises :class:`FormatError` if it is malformed."""
-        try:
-            document = _StateDocument.model_validate(state.document)
-        except pydantic.ValidationError as exc:
-            raise FormatError(f"not a room-layer state: {exc}") from exc
-        if document.version != STATE_VERSION:
-            raise FormatError(
-                f"room-layer state version {document.version} is not supported (expected {STATE_VERSION})"
-            )
+        document = parse_state(_StateDocument, state, "a room-layer state", STATE_VERSION)
         if "segmentation_labels" not in state.arrays:
             raise FormatError("room-layer state lacks the array segmentation_labels")
         layer = cls(config_from_dict(RoomLayerConfig, document.config))
@@ -889,8 +713,7 @@ class RoomLayer:
             )
         layer._object_centers = {o: (x, y) for o, x, y in document.object_centers}
         if document.segmentation is not None:
-            seg = RoomSegmentation(np.asarray(state.arrays["segmentation_labels"]), document.segmentation.cell_size_m,
-                                   document.segmentation.origin_xy)
+            seg = document.segmentation.with_labels(state.arrays["segmentation_labels"])
             room_of_label = dict(document.segmentation.room_of_label)
             if set(room_of_label) != {region.label for region in seg.regions}:
                 raise FormatError("the state's room_of_label does not match the segmentation's labels")
@@ -1092,10 +915,7 @@ class RoomLayer:
         return rooms
 
 
-class _SegmentationDocument(pydantic.BaseModel):
-    model_config = pydantic.ConfigDict(extra="forbid")
-    cell_size_m: pydantic.PositiveFloat
-    origin_xy: tuple[float, float]
+class _SegmentationDocument(SegmentationDocument):
     room_of_label: list[tuple[pydantic.PositiveInt, pydantic.NonNegativeInt]]
 
 
@@ -1108,10 +928,7 @@ class _ViewDocument(pydantic.BaseModel):
     object_log_likelihoods: list[tuple[pydantic.NonNegativeInt, list[float]]]
 
 
-class _StateDocument(pydantic.BaseModel):
-    model_config = pydantic.ConfigDict(extra="forbid")
-    version: int
-    config: dict[str, Any]
+class _StateDocument(StateDocument):
     next_room_index: pydantic.NonNegativeInt
     segmentation: _SegmentationDocument | None
     views: list[_ViewDocument]

@@ -58,6 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
+from obsgraph.graph.nodes import LayerState
 
 __all__ = [
     "CovisCluster",
@@ -403,17 +404,9 @@ class ViewLayerDelta:
     n_units: int
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class ViewSelectorState:
-    """A view selector as plain data, for persistence (``to_state`` / ``from_state``).
-
-    Attributes:
-        arrays: named integer arrays, ready for ``numpy.savez``.
-        document: JSON-ready data (format, version, config, sizes).
-    """
-
-    arrays: Mapping[str, NDArray[Any]]
-    document: dict[str, Any]
+#: A view selector as plain data (``to_state`` / ``from_state``): named integer arrays and a
+#: JSON-ready document (format, version, config, sizes).
+ViewSelectorState: TypeAlias = LayerState
 
 
 @runtime_checkable
