@@ -1,29 +1,22 @@
 """The graph builder: three layers wired into a SceneGraph, deltas, room queries, frame store.
 
-The synthetic scene: a kitchen (x in [0, 4] m: stove, fridge, kettle) and a bedroom (x in
-[4.2, 8.2] m: bed, lamp, wardrobe) split by a wall at x = 4.1 m; fronto-parallel patches rendered
-analytically for cameras looking along +x, one oracle detection (instance id, unit embedding) per
-visible patch. The free-space map has the wall with a 0.8 m doorway, so the default segmentation
-(doors up to 1 m) gives the two rooms.
+The synthetic scene is :mod:`helpers.two_room_scene`'s kitchen and bedroom behind a wall.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 import pytest
-from helpers.patch_scene import Patch, cast
+from helpers.two_room_scene import KETTLE, ROOM_TYPES, SCENE, E, OracleRooms, Prediction, TwoRoomScene, unit
 
 from obsgraph.core import (
     ConfigError,
     Detection,
     FormatError,
     Intrinsics,
-    Observation,
-    camera_pose_from_yaw_pitch,
     config_from_dict,
     config_to_dict,
 )
@@ -43,107 +36,10 @@ from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig, SnapshotMemory
 from obsgraph.graph.views import IncrementalViewLayer
 
-INTRINSICS = Intrinsics.from_hfov(160, 120, 90.0)
-ROOM_TYPES = ("kitchen", "bedroom")
-E = np.eye(8) + 0.05
-
-
-STOVE = Patch(2.5, (0.3, 0.9), (0.3, 0.9), "stove", 1, tuple(E[0]))
-FRIDGE = Patch(3.0, (-0.9, -0.3), (0.2, 1.6), "fridge", 2, tuple(E[1]))
-KETTLE = Patch(2.0, (-0.1, 0.15), (1.0, 1.25), "kettle", 3, tuple(E[2]))
-BED = Patch(6.5, (0.2, 1.0), (0.2, 0.7), "bed", 4, tuple(E[3]))
-LAMP = Patch(6.0, (-0.6, -0.3), (0.9, 1.3), "lamp", 5, tuple(E[4]))
-WARDROBE = Patch(7.2, (-1.2, -0.7), (0.2, 1.8), "wardrobe", 6, tuple(E[5]))
-WALL = Patch(4.1, (-3.0, 3.0), (0.0, 2.7), "wall", 100, tuple(E[7]))
-SCENE = (STOVE, FRIDGE, KETTLE, BED, LAMP, WARDROBE, WALL)
-TRUE_ROOM = {1: "kitchen", 2: "kitchen", 3: "kitchen", 4: "bedroom", 5: "bedroom", 6: "bedroom"}
-
-#: Frame index -> camera (position, yaw): frames 0, 1, 4 in the kitchen, 2, 3 in the bedroom.
-CAMERAS = {
-    0: ([0.5, 0.0, 1.0], 0.0),
-    1: ([0.7, 0.4, 1.0], -0.15),
-    2: ([4.7, 0.0, 1.0], 0.0),
-    3: ([4.9, -0.3, 1.1], 0.2),
-    4: ([0.6, -0.4, 1.1], 0.15),
-    5: ([0.5, 0.0, 1.0], math.pi),  # looking away: sees nothing
-}
+#: The scene's rendering for these tests: patch colours, no cleanup.
+SCENE_RIG = TwoRoomScene(Intrinsics.from_hfov(160, 120, 90.0))
+render, config, feed = SCENE_RIG.render, SCENE_RIG.config, SCENE_RIG.feed
 BATCHES = ((0, 1), (2, 3), (4,))
-
-
-def unit(values: tuple[float, ...]) -> np.ndarray:
-    vector = np.asarray(values, np.float32)
-    return (vector / np.linalg.norm(vector)).astype(np.float32)
-
-
-def render(frame_index: int, with_embeddings: bool = True, twist: float = 0.0) -> tuple[Observation, list[Detection]]:
-    """The frame's observation (rgb = patch colour, instance ids) and its detections (not the wall);
-    ``twist`` mixes a shared direction into every embedding (``twist = 1``: cosine 0.74 to the untwisted)."""
-    pose = camera_pose_from_yaw_pitch(*CAMERAS[frame_index])
-    depth, visible = cast(SCENE, pose, INTRINSICS)
-    k = INTRINSICS
-    rgb = np.zeros((*depth.shape, 3), np.uint8)
-    ids = np.zeros(depth.shape, np.int32)
-    detections = []
-    for index, patch in enumerate(SCENE):
-        mask = visible == index
-        if not mask.any():
-            continue
-        rgb[mask] = (np.asarray(patch.embedding[:3]) * 200 + 30).astype(np.uint8)
-        ids[mask] = patch.instance_id
-        rows, cols = np.nonzero(mask)
-        if patch.label != "wall":
-            detections.append(Detection(
-                frame_index, mask, (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1),
-                patch.label, 0.9, instance_id=patch.instance_id,
-                embedding=unit(np.asarray(patch.embedding) + twist * E[6]) if with_embeddings else None,
-            ))
-    observation = Observation(rgb, depth, pose, k, time_s=0.5 * frame_index,
-                              frame_index=frame_index, instance_ids=ids)
-    return observation, detections
-
-
-def free_space() -> FreeSpaceMap:
-    free = np.ones((40, 82), bool)  # 0.1 m cells, x in [0, 8.2], y in [-2, 2]
-    free[:, 40:42] = False  # the wall, x in [4.0, 4.2]
-    free[16:24, 40:42] = True  # a 0.8 m doorway, y in [-0.4, 0.4]
-    return FreeSpaceMap(free, (0.0, -2.0), 0.1)
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """A room prediction in the plain form the room layer reads."""
-
-    type_probs: dict[str, float]
-    object_likelihoods: dict[int, dict[str, float]]
-
-
-class OracleRooms:
-    """A room classifier from the true room of each instance: likelihood 0.9 on it, 0.1 elsewhere."""
-
-    def __init__(self) -> None:
-        self.queries: list[RoomQuery] = []
-
-    def __call__(self, query: RoomQuery) -> Prediction:
-        self.queries.append(query)
-        likelihoods = {
-            o: {t: 0.9 if TRUE_ROOM[i] == t else 0.1 for t in ROOM_TYPES} for o, i in query.instance_ids.items()
-        }
-        share = [TRUE_ROOM[i] for i in query.instance_ids.values()].count("kitchen") / max(len(query.instance_ids), 1)
-        return Prediction({"kitchen": share, "bedroom": 1.0 - share}, likelihoods)
-
-
-def config(**overrides) -> GraphBuilderConfig:
-    fields = dict(
-        objects=ObjectLayerConfig(voxel_size_m=0.02, overlap_radius_m=0.05, cleanup_every_frames=0),
-        rooms=RoomLayerConfig(room_types=ROOM_TYPES),
-    )
-    fields.update(overrides)
-    return GraphBuilderConfig(**fields)
-
-
-def feed(builder: GraphBuilder, frames: tuple[int, ...], with_embeddings: bool = True, twist: float = 0.0) -> GraphDelta:
-    rendered = [render(f, with_embeddings, twist) for f in frames]
-    return builder.update([o for o, _ in rendered], [d for _, d in rendered], free_space=free_space())
 
 
 def ids(*texts: str) -> tuple:

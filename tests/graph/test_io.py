@@ -1,114 +1,35 @@
 """Persistence and export: exact save/load round trips, resuming a builder, versions, atomic writes.
 
-A small two-room scene (a kitchen and a bedroom of fronto-parallel patches behind a wall, as in
-test_builder.py) is fused in three batches by a builder with a ground-truth room classifier.
+The two-room scene of :mod:`helpers.two_room_scene` (a kitchen and a bedroom behind a wall) is
+fused in three batches by a builder with a ground-truth room classifier.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.patch_scene import Patch, cast
+from helpers.two_room_scene import CAMERAS, ROOM_TYPES, OracleRooms, TwoRoomScene
 
 from obsgraph import __version__
-from obsgraph.core import Detection, FormatError, Intrinsics, Observation, camera_pose_from_yaw_pitch
+from obsgraph.core import FormatError, Intrinsics
 from obsgraph.core.ids import view_id
 from obsgraph.graph import io as graph_io
-from obsgraph.graph.builder import FrameStoreConfig, FreeSpaceMap, GraphBuilder, GraphBuilderConfig, RoomQuery
+from obsgraph.graph.builder import FrameStoreConfig, GraphBuilder
 from obsgraph.graph.io import GRAPH_FILE, export_json, load_builder_state, load_graph, save_graph
-from obsgraph.graph.objects import ObjectLayerConfig
-from obsgraph.graph.rooms import RoomLayerConfig
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.graph.snapshots import SnapshotConfig
 from obsgraph.graph.views import SelectedView, ViewSelection, ViewSelectorState, visibility_matrix
 
-INTRINSICS = Intrinsics.from_hfov(120, 90, 90.0)
-ROOM_TYPES = ("kitchen", "bedroom")
-E = np.eye(7) + 0.05
-
-
-SCENE = (
-    Patch(2.5, (0.3, 0.9), (0.3, 0.9), "stove", 1),
-    Patch(3.0, (-0.9, -0.3), (0.2, 1.6), "fridge", 2),
-    Patch(2.0, (-0.1, 0.15), (1.0, 1.25), "kettle", 3),
-    Patch(6.5, (0.2, 1.0), (0.2, 0.7), "bed", 4),
-    Patch(6.0, (-0.6, -0.3), (0.9, 1.3), "lamp", 5),
-    Patch(7.2, (-1.2, -0.7), (0.2, 1.8), "wardrobe", 6),
-    Patch(4.1, (-3.0, 3.0), (0.0, 2.7), "wall", 100),
-)
-TRUE_ROOM = {1: "kitchen", 2: "kitchen", 3: "kitchen", 4: "bedroom", 5: "bedroom", 6: "bedroom"}
-CAMERAS = {
-    0: ([0.5, 0.0, 1.0], 0.0), 1: ([0.7, 0.4, 1.0], -0.15), 2: ([4.7, 0.0, 1.0], 0.0),
-    3: ([4.9, -0.3, 1.1], 0.2), 4: ([0.6, -0.4, 1.1], 0.15), 5: ([5.2, 0.5, 1.0], -0.3),
-}
-BATCHES = ((0, 1), (2, 3), (4, 5))
-
-
-def render(frame_index: int, id_offset: int = 0) -> tuple[Observation, list[Detection]]:
-    """An observation with instance ids (offset by ``id_offset``) and one detection per visible object."""
-    pose = camera_pose_from_yaw_pitch(*CAMERAS[frame_index])
-    depth, visible = cast(SCENE, pose, INTRINSICS)
-    k = INTRINSICS
-    rng = np.random.default_rng(frame_index)
-    rgb = rng.integers(0, 256, (*depth.shape, 3), dtype=np.uint8)  # noise: PNG must keep every bit
-    ids = np.zeros(depth.shape, np.int32)
-    detections = []
-    for index, patch in enumerate(SCENE):
-        mask = visible == index
-        if not mask.any():
-            continue
-        ids[mask] = patch.instance_id + id_offset
-        rows, cols = np.nonzero(mask)
-        if patch.label != "wall":
-            embedding = (E[index] / np.linalg.norm(E[index])).astype(np.float32)
-            detections.append(Detection(
-                frame_index, mask, (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1),
-                patch.label, 0.8 + 0.02 * index, instance_id=patch.instance_id, embedding=embedding,
-            ))
-    observation = Observation(rgb, depth, pose, k, time_s=0.25 * frame_index,
-                              frame_index=frame_index, instance_ids=ids)
-    return observation, detections
-
-
-def free_space() -> FreeSpaceMap:
-    free = np.ones((40, 82), bool)
-    free[:, 40:42] = False
-    free[16:24, 40:42] = True
-    return FreeSpaceMap(free, (0.0, -2.0), 0.1)
-
-
-@dataclass(frozen=True)
-class Prediction:
-    """A room prediction in the plain form the room layer reads."""
-
-    type_probs: dict[str, float]
-    object_likelihoods: dict[int, dict[str, float]]
-
-
-def classify(query: RoomQuery) -> Prediction:
-    """Likelihood 0.8 on each object's true room; the view's type by majority."""
-    likelihoods = {o: {t: 0.8 if TRUE_ROOM[i] == t else 0.2 for t in ROOM_TYPES} for o, i in query.instance_ids.items()}
-    kitchen = [TRUE_ROOM[i] for i in query.instance_ids.values()].count("kitchen") / max(len(query.instance_ids), 1)
-    return Prediction({"kitchen": kitchen, "bedroom": 1.0 - kitchen}, likelihoods)
-
-
-def config(**overrides) -> GraphBuilderConfig:
-    fields = dict(
-        objects=ObjectLayerConfig(voxel_size_m=0.02, overlap_radius_m=0.05, cleanup_every_frames=4),
-        rooms=RoomLayerConfig(room_types=ROOM_TYPES),
-    )
-    fields.update(overrides)
-    return GraphBuilderConfig(**fields)
-
-
-def feed(builder: GraphBuilder, frames: tuple[int, ...], id_offset: int = 0):
-    rendered = [render(f, id_offset) for f in frames]
-    return builder.update([o for o, _ in rendered], [d for _, d in rendered], free_space=free_space())
+#: The scene's rendering for these tests: noisy colours (an image store must keep every bit),
+#: the object layer's cleanup every 4 frames.
+SCENE_RIG = TwoRoomScene(Intrinsics.from_hfov(120, 90, 90.0), noisy_rgb=True, cleanup_every_frames=4)
+render, config, feed = SCENE_RIG.render, SCENE_RIG.config, SCENE_RIG.feed
+classify = OracleRooms(likelihood=0.8)
+BATCHES = ((0, 1), (2, 3), (4, 6))
 
 
 def built(batches=BATCHES, **overrides) -> GraphBuilder:
