@@ -432,6 +432,8 @@ class EMEQARunner:
         self._ledger = ledger
         self._scenes: dict[str, _Scene] = {}
         self._questions: list[EQAQuestion] | None = None
+        #: Whether a house's tour shows its own bar below the run's (a sequential run with progress).
+        self._phase_bars = False
 
     def __repr__(self) -> str:
         return f"EMEQARunner({self.store.root}, methods={[m.name for m in self.config.methods]})"
@@ -454,6 +456,7 @@ class EMEQARunner:
         """
         with self.store.lock():
             self.store.write_config({**self.config.resolved_dict(), "judge_resolved": self.judge})
+            self._phase_bars = self.config.progress and workers.sequential
             todo = [(scene, n) for scene in self._scene_ids() if (n := len(self._pending(self._scene(scene))))]
             with tqdm(total=sum(n for _, n in todo), desc="em-eqa", unit="answer",
                       disable=not self.config.progress) as bar:
@@ -466,7 +469,7 @@ class EMEQARunner:
         pending = self._pending(scene)
         if not pending:
             return 0
-        for result in self._run_scene(scene, pending):
+        for result in self._run_scene(scene, pending, bar):
             self.store.write(result)
             if bar is not None:
                 bar.update(1)
@@ -500,7 +503,7 @@ class EMEQARunner:
                                            config=QuestionConfig())
             folder = self.store.root / "houses" / scene_id
             return _Scene(scene_id, tuple(EMEQAQuestion.from_embedded(q) for q in generated),
-                          tour_opener(house, folder / "tour", suite), house,
+                          lambda: tour_opener(house, folder / "tour", suite, progress=self._phase_bars)(), house,
                           lambda memory: folder / f"graph-{memory}")
         items = tuple(EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
                                     extra_answers=q.extra_answers)
@@ -528,11 +531,22 @@ class EMEQARunner:
             return self._build_graph(episode, memory)
         return cached_graph(folder, lambda: self._build_graph(episode, memory))
 
-    def _run_scene(self, scene: _Scene, pending: Sequence[tuple[EMEQAQuestion, MethodConfig]]) -> Iterator[QuestionResult]:
+    def _run_scene(self, scene: _Scene, pending: Sequence[tuple[EMEQAQuestion, MethodConfig]],
+                   bar: tqdm | None = None) -> Iterator[QuestionResult]:
+        """The results of the scene's pending pairs; before the first, the tour is recorded (or
+        opened) and the graphs built (or loaded), each phase named on ``bar``."""
+        def phase(text: str) -> None:
+            if bar is not None:
+                bar.set_postfix_str(f"house {scene.scene}: {text}")
+
+        phase("tour")
         episode = scene.open_episode()
         methods = {m.name: m for _, m in pending}
-        graphs: dict[str, SceneGraph] = {memory: self._graph(scene, memory, episode)
-                  for memory in sorted({m.memory for m in methods.values() if m.memory is not None})}
+        graphs: dict[str, SceneGraph] = {}
+        for memory in sorted({m.memory for m in methods.values() if m.memory is not None}):
+            phase(f"{memory} graph")
+            graphs[memory] = self._graph(scene, memory, episode)
+        phase("answering")
         answerer: VisualAnswerer = NoVisualAnswerer()
         if scene.house is not None:
             answerer = OracleVisualAnswerer(VisualOracle.from_house(scene.house),
@@ -592,14 +606,16 @@ def cached_graph(folder: Path, build: Callable[[], SceneGraph]) -> SceneGraph:
     return graph
 
 
-def tour_opener(house: House, folder: Path, suite: EmbeddedSuiteConfig) -> Callable[[], RecordedEpisode]:
+def tour_opener(house: House, folder: Path, suite: EmbeddedSuiteConfig,
+                progress: bool = False) -> Callable[[], RecordedEpisode]:
     """A callable that opens ``house``'s scripted tour in ``folder`` (recorded there with
-    ``suite``'s rig the first time; one tour per house, shared by every method)."""
+    ``suite``'s rig the first time, with a progress bar over its rooms when ``progress``; one
+    tour per house, shared by every method)."""
     def opened() -> RecordedEpisode:
         if not (folder / "episode.json").is_file():
             rig = RigConfig(width=suite.rig_width, height=suite.rig_height)
             with EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=suite.renderer))) as env:
-                record_tour(env, folder, TourConfig(look_around_views=suite.look_around_views, progress=False),
+                record_tour(env, folder, TourConfig(look_around_views=suite.look_around_views, progress=progress),
                             overwrite=True)
         return open_episode(folder)
 

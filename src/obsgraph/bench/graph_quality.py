@@ -813,6 +813,8 @@ class GraphQualityRunner:
         self.config = config
         self.store = ResultStore(out)
         self._graph_factory = graph_factory
+        #: Whether a house's tour shows its own bar below the run's (a sequential run with progress).
+        self._phase_bars = False
 
     def __repr__(self) -> str:
         return f"GraphQualityRunner({self.store.root}, memories={list(self.config.memories)})"
@@ -822,6 +824,7 @@ class GraphQualityRunner:
         (the folder is claimed while it runs: :meth:`ResultStore.lock`). Houses run where
         ``workers`` says, a parallel run on the runners ``rebuild`` makes (:mod:`obsgraph.bench.parallel`)."""
         with self.store.lock():
+            self._phase_bars = self.config.progress and workers.sequential
             document = config_to_dict(self.config)
             document["methods"] = list(document.pop("memories"))
             self.store.write_config(document)
@@ -839,9 +842,13 @@ class GraphQualityRunner:
             return 0
         spec = generate_house(seed, suite.house_config)
         folder = self.store.root / "houses" / house
-        episode = tour_opener(spec, folder / "tour", suite)()
+        if bar is not None:
+            bar.set_postfix_str(f"house {house}: tour")
+        episode = tour_opener(spec, folder / "tour", suite, progress=self._phase_bars)()
         pixels = tour_pixel_counts(episode, [o.instance_id for o in spec.objects])
         for memory in pending:
+            if bar is not None:
+                bar.set_postfix_str(f"house {house}: {memory} graph")
             graph, build_s = self._graph(folder / f"graph-{memory}", episode, memory)
             record = score_graph(graph, spec, pixels, memory, self.config, build_s)
             self.store.write_record(memory, house, record.to_json_dict())

@@ -98,7 +98,8 @@ def record_tour(env: EmbeddedEnv, out: Path, config: TourConfig | None = None, o
             writer.add(obs)
         order = plan_room_order(env)
         visited = 0
-        bar = tqdm(order, desc="tour", unit="room", disable=not config.progress)
+        # leave=None: kept on screen unless shown below another bar (a benchmark run's)
+        bar = tqdm(order, desc="tour", unit="room", disable=not config.progress, leave=None)
         for _room_index, target in bar:
             for _ in range(config.max_steps_per_room):
                 result = env.step(MoveTo(float(target[0]), float(target[1])))
