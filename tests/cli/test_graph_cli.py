@@ -247,4 +247,5 @@ def test_an_episode_without_frames_is_refused_as_such(tour: Path, tmp_path: Path
 def test_a_voxel_below_a_millimetre_is_a_usage_error(tour: Path, tmp_path: Path, capsys) -> None:
     """``build --voxel-size-m 1e-9`` ended in numpy's ``ValueError: invalid dims``."""
     assert main(["build", str(tour), "--voxel-size-m", "1e-9", "--out", str(tmp_path / "g"), "--no-progress"]) == 2
-    assert "voxel_size_m" in capsys.readouterr().err and not (tmp_path / "g").exists()
+    err = capsys.readouterr().err
+    assert "--voxel-size-m must be in [0.001" in err and "voxel_size_m" not in err and not (tmp_path / "g").exists()

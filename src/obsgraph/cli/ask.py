@@ -28,14 +28,18 @@ The reasoner is the :data:`~obsgraph.core.registry.REASONERS` entry ``--reasoner
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from PIL import Image
 
+from obsgraph import __version__
 from obsgraph.bench.em_eqa import NoVisualAnswerer
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
-from obsgraph.cli.bench import add_reasoner_options, make_reasoner_factory
+from obsgraph.cli.bench import REASONER_FLAGS, add_reasoner_options, make_reasoner_factory
 from obsgraph.cli.graph import HOUSE_FILE
+from obsgraph.cli.options import add_config_option, naming_flags
+from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
 from obsgraph.envs.embedded.house import House
@@ -46,10 +50,12 @@ from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.reasoner import Task
 from obsgraph.retrieval.hierarchical import HierarchicalRetriever, RetrievalConfig
 
-__all__ = ["ASK_DIR", "register"]
+__all__ = ["ANSWER_FILE", "ASK_DIR", "register"]
 
 #: Default output folder of the retrieved images, inside GRAPH_DIR.
 ASK_DIR = "ask"
+#: What ``ask`` writes beside the images: the question, the answer, what was retrieved and the settings.
+ANSWER_FILE = "answer.json"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -60,12 +66,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask.add_argument("--examples", action="store_true",
                      help="list the questions the offline reasoner answers about the graph's house, by kind")
     ask.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
-                     help="the offline reasoner's text similarity, for retrieval and for reading the question "
-                          "(words needs no model)")
-    ask.add_argument("--out", type=Path, default=None, help=f"folder of the retrieved images (default GRAPH_DIR/{ASK_DIR})")
+                     help="the offline reasoner's text similarity, for retrieval and for reading the question: "
+                          + TEXT_EMBEDDERS.describe(default="minilm"))
+    ask.add_argument("--out", type=Path, default=None, metavar="DIR",
+                     help=f"folder of the retrieved images and {ANSWER_FILE}, the answer and the settings "
+                          f"(default GRAPH_DIR/{ASK_DIR})")
     ask.add_argument("--no-rooms", action="store_true", help="skip the room layer (ablation R1)")
     ask.add_argument("--no-crops", action="store_true", help="no object crops (ablation R3)")
     add_reasoner_options(ask)
+    add_config_option(ask)
     ask.set_defaults(handler=_cmd_ask)
 
 
@@ -111,7 +120,8 @@ def _cmd_ask(args: argparse.Namespace) -> int:
     if args.question is None:
         raise ConfigError("ask: a question is needed (or --examples to list the questions it answers)")
     graph = SceneGraph.load(args.graph)
-    make_reasoner, _ledger, description = make_reasoner_factory(args)
+    with naming_flags(REASONER_FLAGS):
+        make_reasoner, _ledger, description = make_reasoner_factory(args)
     needs_eyes = REASONERS.takes(args.reasoner, "visual_answerer")
     answerer, parsed = _answerer(args.graph, args.question, args.text_embedder) if needs_eyes else (None, None)
     reasoner = make_reasoner(answerer if answerer is not None else NoVisualAnswerer())
@@ -152,5 +162,12 @@ def _cmd_ask(args: argparse.Namespace) -> int:
         if obj.crop is not None:
             Image.fromarray(obj.crop).save(out / f"{obj.object_id}.png")
             written += 1
-    print(f"{written} images written to {out}")
+    document = {"format": "obsgraph-ask", "version": 1, "created_by": f"obsgraph {__version__}",
+                "graph": str(args.graph.resolve()), "question": args.question, "answer": answer.text,
+                "reason": answer.reason, "reasoner": description, "text_embedder": args.text_embedder,
+                "retrieval": config_to_dict(config), "rooms": [room.room_id for room in evidence.rooms],
+                "views": [view.view_id for view in evidence.views],
+                "objects": [obj.object_id for obj in evidence.objects]}
+    (out / ANSWER_FILE).write_text(json.dumps(document, indent=1, default=str))
+    print(f"{written} images written to {out}, with {ANSWER_FILE}")
     return 0

@@ -56,10 +56,12 @@ from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.parallel import RAY_LOCAL, Workers
 from obsgraph.bench.results import format_table, summarise, write_summary
-from obsgraph.cli.graph import BuildConfig, add_detector_options, build_scene_graph, detector_settings
+from obsgraph.cli.graph import BUILD_FLAGS, BuildConfig, add_detector_options, build_scene_graph, detector_settings
+from obsgraph.cli.options import add_config_option, naming_flags
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
+from obsgraph.envs.embedded.house import HouseConfig
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.reasoning.llm import Accounting
@@ -76,6 +78,8 @@ class _Runner(Protocol):
 R = TypeVar("R", bound=_Runner)
 
 __all__ = [
+    "BENCH_FLAGS",
+    "REASONER_FLAGS",
     "add_reasoner_options",
     "aeqa_runner",
     "backend_identity",
@@ -93,11 +97,15 @@ __all__ = [
 def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
     """The ``--reasoner``, ``--model``, ``--base-url`` and ``--llm-deadline`` options (shared with
     ``obsgraph ask``)."""
+    openai = OpenAIConfig()
     parser.add_argument("--reasoner", choices=REASONERS.names(), default="offline",
-                        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server)")
-    parser.add_argument("--model", default="gpt-4o", help="model name for --reasoner openai (default gpt-4o)")
+                        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server) "
+                             "(default %(default)s)")
+    parser.add_argument("--model", default=openai.model,
+                        help="model name for --reasoner openai (default %(default)s)")
     parser.add_argument("--base-url", default=None, metavar="URL",
-                        help="server of --reasoner openai (vLLM, Ollama...); default OpenAI's; key from OPENAI_API_KEY")
+                        help=f"server of --reasoner openai (vLLM, Ollama...) (default OpenAI's); key from "
+                             f"{openai.api_key_env}")
 
     def positive_seconds(text: str) -> float:
         try:
@@ -110,7 +118,7 @@ def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--llm-deadline", type=positive_seconds, default=None, metavar="SECONDS",
                         help="most seconds one LLM call of --reasoner openai may take, retries and back-off "
-                             "included (default 120)")
+                             f"included (default {openai.deadline_s:g})")
 
 
 def backend_identity(config: OpenAIConfig, reasoner: LLMReasoner) -> str:
@@ -194,28 +202,52 @@ def _add_house_options(
 ) -> None:
     """The generated houses and the camera: ``--houses --seed --rooms --object-density --width
     --height --renderer`` with ``defaults``' values (``camera`` names the images in the help)."""
-    parser.add_argument("--houses", type=int, default=defaults.houses,
-                        help=f"number of generated houses (default {defaults.houses})")
-    parser.add_argument("--seed", type=int, default=defaults.seed,
-                        help=f"first house seed (default {defaults.seed}: development houses; the README's tables use "
+    parser.add_argument("--houses", type=int, metavar="N", default=defaults.houses,
+                        help="number of generated houses (default %(default)s)")
+    parser.add_argument("--seed", type=int, default=defaults.seed, metavar="S",
+                        help=f"first house seed (default %(default)s: development houses; the README's tables use "
                              f"{REPORTING_SEED})")
-    parser.add_argument("--rooms", type=int, default=None, help="rooms per house (default: seeded draw)")
-    parser.add_argument("--object-density", type=float, default=defaults.object_density,
-                        help=f"scales the house preset's objects per room (default {defaults.object_density:g})")
-    parser.add_argument("--width", type=int, default=defaults.rig_width,
-                        help=f"{camera} image width in pixels (default {defaults.rig_width})")
-    parser.add_argument("--height", type=int, default=defaults.rig_height,
-                        help=f"{camera} image height in pixels (default {defaults.rig_height})")
+    parser.add_argument("--rooms", type=int, default=None, metavar="N",
+                        help="rooms per house (default: drawn from each house's seed)")
+    parser.add_argument("--object-density", type=float, metavar="X", default=defaults.object_density,
+                        help="scales the house preset's objects per room (default %(default)s)")
+    parser.add_argument("--width", type=int, default=defaults.rig_width, metavar="PX",
+                        help=f"{camera} image width in pixels (default %(default)s)")
+    parser.add_argument("--height", type=int, default=defaults.rig_height, metavar="PX",
+                        help=f"{camera} image height in pixels (default %(default)s)")
     parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer,
-                        help="auto (MuJoCo through EGL, else the numpy ray caster; default), mujoco or numpy")
+                        help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)")
 
 
 #: The dense embedded suite: houses of the ``hm3d`` preset (8–20 rooms, ~40 objects a room).
 HM3D_SUITE = "embedded-hm3d"
 #: The embedded suites and the house preset each generates.
 EMBEDDED_SUITES: dict[str, str] = {EMBEDDED_SUITE: "default", HM3D_SUITE: "hm3d"}
+_HM3D_ROOMS = HouseConfig.hm3d().n_rooms_range
 _EMBEDDED_HELP = (f"{EMBEDDED_SUITE}: generated houses (default); {HM3D_SUITE}: denser houses as full as HM3D's "
-                  "(8-20 rooms, open plan, ~40 objects a room with small things on and in furniture)")
+                  f"({_HM3D_ROOMS[0]}-{_HM3D_ROOMS[1]} rooms, open plan, ~40 objects a room with small things on and "
+                  "in furniture)")
+
+#: The flags of the benchmark settings, by the config field (or phrase of a message) each sets,
+#: for errors (:func:`~obsgraph.cli.options.naming_flags`); the reasoner's and the detector's too.
+BENCH_FLAGS: dict[str, str] = {
+    "houses": "--houses", "seed": "--seed", "n_rooms": "--rooms", "object_density": "--object-density",
+    "rig_width": "--width", "rig_height": "--height", "rig images": "--width and --height",
+    "questions_per_house": "--questions-per-house", "question_seed": "--question-seed",
+    "look_around_views": "--look-around-views", "max_questions": "--max-questions", "max_steps": "--max-steps",
+    "start_seed": "--start-seed", "subtasks_per_episode": "--subtasks", "goal_seed": "--goal-seed",
+    "success_distance_m": "--success-distance", "min_pixels": "--min-pixels", "room_iou": "--room-iou",
+    "max_episodes": "--max-episodes", "Workers.n": "--workers", "Workers.ray": "--ray", "gpus >= 0": "--ray-gpus >= 0",
+    "local workers (n > 1)": "--workers N", "openeqa_root": "--openeqa-root",
+    " and max_steps_per_room >= 1": "",  # the tour's own setting, no flag's
+    **BUILD_FLAGS,
+}
+#: The reasoner's flags, by the setting each gives (``obsgraph ask`` and the benchmarks).
+REASONER_FLAGS: dict[str, str] = {
+    "OpenAIConfig.model": "--model", "OpenAIConfig.base_url": "--base-url", "OpenAIConfig.deadline_s": "--llm-deadline",
+    "or pass api_key=...; for another server set OpenAIConfig.base_url": "or, for another server, pass --base-url URL",
+}
+BENCH_FLAGS.update(REASONER_FLAGS)
 
 #: The real suites of ``a-eqa`` and ``goat`` (run in habitat-sim) and what each reads.
 AEQA_SUITES: dict[str, str] = {"aeqa184": "184", "aeqa41": "41"}
@@ -234,20 +266,21 @@ def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str,
                         help="habitat: the HM3D v0.2 folder (train/, val/, hm3d_annotated_basis.scene_dataset_config.json)")
     parser.add_argument("--data", type=Path, default=None, metavar="DATA_DIR",
                         help="habitat: the benchmark files (open-eqa/..., goat-bench/val_unseen/content/; README)")
-    parser.add_argument("--scene", action="append", default=[], metavar="SCENE",
-                        help="habitat: run only this scene (NNNNN-hash; repeatable)")
+    parser.add_argument("--scene", action="append", default=None, metavar="SCENE",
+                        help="habitat: run only this scene (NNNNN-hash; repeatable; default: every scene)")
     parser.add_argument("--max-episodes", type=int, default=None, metavar="N",
                         help="habitat: run at most N episodes (default all)")
-    parser.add_argument("--gpu-device-id", type=int, default=0, help="habitat: habitat-sim's GPU (default 0)")
+    parser.add_argument("--gpu-device-id", type=int, default=0, metavar="N",
+                        help="habitat: habitat-sim's GPU (default %(default)s)")
     parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
-                        help="agent methods, or all (default): " + "; ".join(
+                        help="agent methods, or all (default %(default)s): " + "; ".join(
                             f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("active")))
     parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(parser, defaults, "rig")
-    parser.add_argument("--max-steps", type=int, default=defaults.max_steps,
-                        help=f"move budget {budget_of} (default {defaults.max_steps})")
+    parser.add_argument("--max-steps", type=int, metavar="N", default=defaults.max_steps,
+                        help=f"move budget {budget_of} (default %(default)s)")
     parser.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
-                        help="the offline reasoner's text similarity (words needs no model)")
+                        help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"))
     _add_room_classifier_option(parser)
     add_reasoner_options(parser)
     _add_worker_options(parser)
@@ -264,7 +297,7 @@ def habitat_scenes(args: argparse.Namespace) -> HabitatScenesConfig | None:
     """
     env = args.env or ("embedded" if args.suite in EMBEDDED_SUITES else "habitat")
     if args.suite in EMBEDDED_SUITES:
-        if env != "embedded" or args.scenes is not None or args.data is not None or args.scene:
+        if env != "embedded" or args.scenes is not None or args.data is not None or args.scene is not None:
             raise ConfigError("--suite embedded runs in the embedded simulator; --env habitat, --scenes, --data and "
                               "--scene are for the real suites (--suite " + " or ".join(
                                   [*AEQA_SUITES, *GOAT_SUITES]) + ")")
@@ -282,33 +315,41 @@ def habitat_scenes(args: argparse.Namespace) -> HabitatScenesConfig | None:
         from obsgraph.envs.habitat import HABITAT_INSTALL_HINT
 
         raise BackendUnavailable("habitat_sim", "habitat", install=HABITAT_INSTALL_HINT)
-    return HabitatScenesConfig(str(args.scenes.resolve()), str(args.data.resolve()), tuple(args.scene),
+    return HabitatScenesConfig(str(args.scenes.resolve()), str(args.data.resolve()), tuple(args.scene or ()),
                                args.max_episodes, args.gpu_device_id)
 
 
 def _add_worker_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="run the houses in N local processes (default 1: one after the other); the records "
-                             "are the same as a sequential run's")
+                        help="run the houses in N local processes (default %(default)s: one after the other); the "
+                             "records are the same as a sequential run's")
     parser.add_argument("--ray", nargs="?", const=RAY_LOCAL, default=None, metavar="ADDRESS",
                         help="run each house as a Ray task: on a Ray instance started here (no ADDRESS) or on the "
                              "cluster at ADDRESS (e.g. auto); needs pip install 'obsgraph[ray]'")
     parser.add_argument("--ray-gpus", type=float, default=0.0, metavar="G",
-                        help="GPUs each Ray task asks for (e.g. 1 per Habitat worker; default 0)")
+                        help="GPUs each Ray task asks for, e.g. 1 per Habitat worker (default %(default)s)")
 
 
 def _run_where_asked(args: argparse.Namespace, make_runner: Callable[[argparse.Namespace], R]) -> tuple[R, int]:
     """The runner of ``args`` and how many records its run made now, its houses run where
     ``--workers`` / ``--ray`` say; each worker rebuilds the runner with ``make_runner``."""
-    workers = Workers(n=args.workers, ray=args.ray, gpus_per_task=args.ray_gpus)
-    runner = make_runner(args)
+    with naming_flags(BENCH_FLAGS):
+        workers = Workers(n=args.workers, ray=args.ray, gpus_per_task=args.ray_gpus)
+        runner = make_runner(args)
     return runner, runner.run(workers, partial(make_runner, args))
+
+
+def _phase_bars(args: argparse.Namespace) -> bool:
+    """Whether a run shows a bar for each long phase of a house (its tour, its graphs) below the
+    run's bar: with progress shown and the houses run here, one after the other (a parallel run's
+    workers show none)."""
+    return not args.no_progress and args.workers == 1 and args.ray is None
 
 
 def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--room-classifier", choices=ROOM_CLASSIFIER_KINDS, default="minilm",
-                        help="room types from the detected labels (minilm, default) or the ground truth (oracle, an "
-                             "ablation)")
+                        help="room types from the detected labels (minilm) or the ground truth (oracle, an ablation) "
+                             "(default %(default)s)")
 
 
 def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
@@ -324,73 +365,77 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     tasks = bench.add_subparsers(dest="bench_task", metavar="TASK", required=True)
     em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
     em.add_argument("--suite", choices=[*EMBEDDED_SUITES, OPENEQA_SUITE], default=EMBEDDED_SUITE,
-                    help=f"{_EMBEDDED_HELP}, toured; {OPENEQA_SUITE}: OpenEQA's recorded histories (--openeqa-root)")
+                    help=f"{_EMBEDDED_HELP}, each toured once; {OPENEQA_SUITE}: OpenEQA's recorded histories "
+                         "(--openeqa-root)")
     em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",
-                    help="methods (default obsgraph), or all: " + "; ".join(
+                    help="methods (default %(default)s), or all: " + "; ".join(
                         f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("em-eqa")))
     em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     defaults = EmbeddedSuiteConfig()
     _add_house_options(em, defaults, "embedded: tour")
-    em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house,
-                    help=f"questions generated per house (default {defaults.questions_per_house})")
-    em.add_argument("--question-seed", type=int, default=defaults.question_seed,
-                    help=f"seed of the question draw (default {defaults.question_seed})")
-    em.add_argument("--look-around-views", type=int, default=defaults.look_around_views,
-                    help=f"views the tour takes turning in place in each room (default {defaults.look_around_views})")
+    em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house, metavar="N",
+                    help="questions generated per house (default %(default)s)")
+    em.add_argument("--question-seed", type=int, default=defaults.question_seed, metavar="S",
+                    help="seed of the question draw (default %(default)s)")
+    em.add_argument("--look-around-views", type=int, default=defaults.look_around_views, metavar="N",
+                    help="views the tour takes turning in place in each room (default %(default)s)")
     em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
                     help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
-    em.add_argument("--max-questions", type=int, default=None, help="openeqa: answer at most this many")
+    em.add_argument("--max-questions", type=int, default=None, metavar="N",
+                    help="openeqa: answer at most N questions (default: all)")
     add_detector_options(em)
     _add_room_classifier_option(em)
     em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
-                    help="auto: LLM-Match with an LLM, else exact answers (embedded)")
+                    help="auto: LLM-Match with an LLM, else exact answers (embedded) (default %(default)s)")
     add_reasoner_options(em)
     _add_worker_options(em)
-    em.add_argument("--no-progress", action="store_true", help="no progress bar")
+    em.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_config_option(em)
     em.set_defaults(handler=_cmd_em_eqa)
     aeqa = tasks.add_parser("a-eqa", help="active EQA: explore a house to answer a question")
     _add_active_options(aeqa, tuple(AEQA_SUITES), "per episode")
     aeqa_defaults = AEQAConfig()
-    aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house,
-                      help=f"embedded: questions generated per house; those without evidence are dropped "
-                           f"(default {aeqa_defaults.questions_per_house})")
-    aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed,
-                      help=f"embedded: seed of the question draw (default {aeqa_defaults.question_seed})")
-    aeqa.add_argument("--start-seed", type=int, default=aeqa_defaults.start_seed,
-                      help=f"embedded: seed of the start poses (default {aeqa_defaults.start_seed})")
+    aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house, metavar="N",
+                      help="embedded: questions generated per house; those without evidence are dropped "
+                           "(default %(default)s)")
+    aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed, metavar="S",
+                      help="embedded: seed of the question draw (default %(default)s)")
+    aeqa.add_argument("--start-seed", type=int, metavar="S", default=aeqa_defaults.start_seed,
+                      help="embedded: seed of the start poses (default %(default)s)")
     aeqa.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
-                      help="auto: LLM-Match with an LLM, else exact answers")
+                      help="auto: LLM-Match with an LLM, else exact answers (default %(default)s)")
+    add_config_option(aeqa)
     aeqa.set_defaults(handler=_cmd_a_eqa)
     goat = tasks.add_parser("goat", help="GOAT: find a sequence of goals (category, description, image)")
     _add_active_options(goat, GOAT_SUITES, "per subtask")
     goat_defaults = GOATConfig()
-    goat.add_argument("--subtasks", type=int, default=goat_defaults.subtasks_per_episode,
-                      help="subtasks per episode (default 3)")
-    goat.add_argument("--goal-seed", type=int, default=goat_defaults.goal_seed,
-                      help=f"embedded: seed of the goal draw (default {goat_defaults.goal_seed})")
-    goat.add_argument("--success-distance", type=float, default=goat_defaults.success_distance_m,
-                      help=f"success threshold in metres (default 1.0, as 3D-Mem; Habitat runs also report "
+    goat.add_argument("--subtasks", type=int, metavar="N", default=goat_defaults.subtasks_per_episode,
+                      help="subtasks per episode (default %(default)s)")
+    goat.add_argument("--goal-seed", type=int, metavar="S", default=goat_defaults.goal_seed,
+                      help="embedded: seed of the goal draw (default %(default)s)")
+    goat.add_argument("--success-distance", type=float, metavar="M", default=goat_defaults.success_distance_m,
+                      help=f"success threshold in metres (default %(default)s, as 3D-Mem; Habitat runs also report "
                            f"{OFFICIAL_SUCCESS_DISTANCE_M:g} m, GOAT-Bench's)")
     goat.add_argument("--episodes", choices=["first", "all"], default="first",
-                      help="goat-val-unseen: each scene's first episode (default; 3D-Mem's 1/10 subset, 36 episodes) "
-                           "or all 360")
+                      help="goat-val-unseen: each scene's first episode (first: 3D-Mem's 1/10 subset, 36 episodes) "
+                           "or all 360 (default %(default)s)")
+    add_config_option(goat)
     goat.set_defaults(handler=_cmd_goat)
     graph = tasks.add_parser("graph", help="graph quality: score the scene graphs against the house's ground truth")
     graph_defaults = GraphQualityConfig()
     graph.add_argument("--suite", choices=list(EMBEDDED_SUITES), default=EMBEDDED_SUITE, help=_EMBEDDED_HELP)
     graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(graph, graph_defaults, "tour")
-    graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views,
-                       help=f"views the tour takes turning in place in each room (default "
-                            f"{graph_defaults.look_around_views})")
-    graph.add_argument("--min-pixels", type=int, default=graph_defaults.min_pixels,
-                       help=f"pixels in a tour frame for an object to count as seen (default "
-                            f"{graph_defaults.min_pixels})")
-    graph.add_argument("--room-iou", type=float, default=graph_defaults.room_iou,
-                       help=f"floor IoU for a graph room to match a real room (default {graph_defaults.room_iou})")
+    graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views, metavar="N",
+                       help="views the tour takes turning in place in each room (default %(default)s)")
+    graph.add_argument("--min-pixels", type=int, metavar="N", default=graph_defaults.min_pixels,
+                       help="pixels in a tour frame for an object to count as seen (default %(default)s)")
+    graph.add_argument("--room-iou", type=float, metavar="IOU", default=graph_defaults.room_iou,
+                       help="floor IoU for a graph room to match a real room (default %(default)s)")
     _add_room_classifier_option(graph)
     _add_worker_options(graph)
-    graph.add_argument("--no-progress", action="store_true", help="no progress bar")
+    graph.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_config_option(graph)
     graph.set_defaults(handler=_cmd_graph)
 
 
@@ -411,7 +456,8 @@ def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
         progress=not args.no_progress,
     )
     perception = BuildConfig(**detector_settings(args), room_classifier=args.room_classifier)
-    return EMEQARunner(config, args.out, make_reasoner, make_graph_factory(perception=perception), ledger=ledger)
+    factory = make_graph_factory(progress=_phase_bars(args), perception=perception)
+    return EMEQARunner(config, args.out, make_reasoner, factory, ledger=ledger)
 
 
 def _cmd_em_eqa(args: argparse.Namespace) -> int:

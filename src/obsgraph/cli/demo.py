@@ -15,12 +15,18 @@ It prints each step (the option chosen and why, the path so far), the answer, wh
 the reference (:func:`~obsgraph.envs.embedded.questions.exact_match`) and the path length, and
 writes to ``--out``: ``report.html`` (:mod:`obsgraph.viz.episode_report`), ``episode_map.png``,
 ``trace.json`` (:class:`~obsgraph.agent.trace.EpisodeTrace`), ``graph/`` (the builder's save,
-readable by ``obsgraph show``) and ``house.json``.
+readable by ``obsgraph show``), ``house.json`` and ``demo.json`` (:data:`DEMO_FILE`: the
+settings it ran with, the question and the outcome).
+
+**One seed, one house?** The demo's house always has ``--rooms`` rooms (5 by default), whereas
+``obsgraph sim`` draws the room count from the seed; so ``demo --seed S`` is the house of ``sim
+house --seed S --rooms 5``, not of ``sim house --seed S`` (both help texts say so).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import time
 from collections.abc import Sequence
@@ -28,16 +34,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+from obsgraph import __version__
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import StepTrace
 from obsgraph.bench.active import make_agent
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
-from obsgraph.core.config import config_from_dict
+from obsgraph.cli.options import add_config_option, naming_flags
+from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Observation
 from obsgraph.core.registry import ENVIRONMENTS, REASONERS, TEXT_EMBEDDERS
-from obsgraph.envs.embedded.env import EmbeddedEnv
+from obsgraph.envs.embedded.env import EmbeddedEnv, RigConfig
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.envs.embedded.plan import floor_plan
 from obsgraph.envs.embedded.questions import EmbeddedQuestion, exact_match, generate_questions
@@ -46,6 +54,8 @@ from obsgraph.reasoning.reasoner import Task
 from obsgraph.viz.episode_report import EpisodeOutcome, write_episode_report
 
 __all__ = [
+    "DEMO_FILE",
+    "DEMO_FLAGS",
     "EXPLORATION_KINDS_FIRST",
     "DemoConfig",
     "pick_question",
@@ -53,6 +63,9 @@ __all__ = [
     "run_demo",
     "step_line",
 ]
+
+#: What the demo writes beside its report: the settings it ran with, the question and the outcome.
+DEMO_FILE = "demo.json"
 
 #: Question kinds the demo prefers: a colour or state needs a close look at one object.
 EXPLORATION_KINDS_FIRST: tuple[str, ...] = ("colour", "state")
@@ -99,6 +112,8 @@ class DemoConfig:
         if self.method not in METHODS:
             raise ConfigError(f"method must be one of {METHODS}, got {self.method!r}")
         TEXT_EMBEDDERS.get_entry(self.text_embedder)  # an unknown name lists the known ones
+        HouseConfig(n_rooms=self.n_rooms)  # checked now, not after the house is made
+        RigConfig(width=self.width, height=self.height)
 
 
 def _visible_from(observations: Sequence[Observation], instance_id: int | None) -> bool:
@@ -187,6 +202,12 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
         agent.builder.save(graph_dir)
         house.save(out / "house.json")
         result.trace.write(out / "trace.json")
+        document = {"format": "obsgraph-demo", "version": 1, "created_by": f"obsgraph {__version__}",
+                    "settings": config_to_dict(config), "house_rooms": len(house.rooms),
+                    "question": {"text": question.text, "kind": question.kind, "answer": question.answer},
+                    "answer": result.answer, "correct": correct, "steps": result.steps,
+                    "path_length_m": result.path_length_m, "stopped_by": result.stopped_by}
+        (out / DEMO_FILE).write_text(json.dumps(document, indent=1))
         page = write_episode_report(out, result.trace, agent.graph, floor_plan(house),
                                     EpisodeOutcome(question.answer, correct), title=f"ObsGraph demo: {question.text}")
         echo(f"report: {page}")
@@ -195,27 +216,44 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print) -> tuple[E
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``obsgraph demo``."""
+    defaults = DemoConfig()
     demo = subparsers.add_parser("demo", help="run one active episode in a generated house and write its report")
-    demo.add_argument("--seed", type=int, default=0, help="house and question seed (default 0)")
-    demo.add_argument("--rooms", type=int, default=5, help="rooms of the house (default 5)")
-    demo.add_argument("--question-index", type=int, default=None,
+    demo.add_argument("--seed", type=int, metavar="S", default=defaults.seed,
+                      help="house and question seed (default %(default)s)")
+    demo.add_argument("--rooms", type=int, metavar="N", default=defaults.n_rooms,
+                      help="rooms of the house (default %(default)s for every seed; obsgraph sim draws the number "
+                           "from the seed instead, so demo --seed S is the house of sim --seed S --rooms %(default)s)")
+    demo.add_argument("--question-index", type=int, default=None, metavar="N",
                       help="which generated question (default: one whose target is not visible from the start)")
-    demo.add_argument("--max-steps", type=int, default=DemoConfig().max_steps, help="move budget (default 50, as 3D-Mem)")
-    demo.add_argument("--method", choices=list(METHODS), default="obsgraph", help="agent method (default obsgraph)")
-    demo.add_argument("--width", type=int, default=DemoConfig().width, help="rig image width (default 240)")
-    demo.add_argument("--height", type=int, default=DemoConfig().height, help="rig image height (default 180)")
-    demo.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto",
-                      help="auto: MuJoCo with a numpy fallback (default)")
-    demo.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
+    demo.add_argument("--max-steps", type=int, metavar="N", default=defaults.max_steps,
+                      help="move budget (default %(default)s, as 3D-Mem)")
+    demo.add_argument("--method", choices=list(METHODS), default=defaults.method,
+                      help="agent method (default %(default)s)")
+    demo.add_argument("--width", type=int, metavar="PX", default=defaults.width, help="rig image width in pixels (default %(default)s)")
+    demo.add_argument("--height", type=int, metavar="PX", default=defaults.height,
+                      help="rig image height in pixels (default %(default)s)")
+    demo.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer,
+                      help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)")
+    demo.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default=defaults.text_embedder,
                       help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"))
-    demo.add_argument("--out", type=Path, default=Path("obsgraph-demo"), help="output folder (default obsgraph-demo)")
+    demo.add_argument("--out", type=Path, default=Path("obsgraph-demo"), metavar="DIR",
+                      help=f"output folder: the report, the trace, the graph, the house and {DEMO_FILE} (the "
+                           "settings) (default %(default)s)")
+    add_config_option(demo)
     demo.set_defaults(handler=_cmd_demo)
 
 
+#: The flags of :class:`DemoConfig`'s fields (and of the house and rig settings it checks), for errors.
+DEMO_FLAGS: dict[str, str] = {"seed": "--seed", "n_rooms": "--rooms", "question_index": "--question-index",
+                              "max_steps": "--max-steps", "method": "--method", "rig images": "--width and --height",
+                              "text_embedder": "--text-embedder", " or None": ""}
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
-    config = DemoConfig(seed=args.seed, n_rooms=args.rooms, question_index=args.question_index,
-                        max_steps=args.max_steps, method=args.method, width=args.width, height=args.height,
-                        renderer=args.renderer, text_embedder=args.text_embedder)
+    with naming_flags(DEMO_FLAGS):
+        config = DemoConfig(seed=args.seed, n_rooms=args.rooms, question_index=args.question_index,
+                            max_steps=args.max_steps, method=args.method, width=args.width, height=args.height,
+                            renderer=args.renderer, text_embedder=args.text_embedder)
     started = time.perf_counter()
     run_demo(config, args.out)
     print(f"done in {time.perf_counter() - started:.1f} s")

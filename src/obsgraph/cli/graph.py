@@ -61,6 +61,7 @@ from tqdm import tqdm
 
 from obsgraph import __version__
 from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
+from obsgraph.cli.options import add_config_option, naming_flags
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
@@ -81,6 +82,7 @@ from obsgraph.viz.graph_report import write_graph_report
 __all__ = [
     "AUTO_ROOM_CLASSIFIER",
     "BUILD_FILE",
+    "BUILD_FLAGS",
     "HOUSE_FILE",
     "NO_INSTANCE_IDS_MESSAGE",
     "PLAIN_EXPORT_FILE",
@@ -109,6 +111,16 @@ _COARSE_VOXEL_SIZE_M = 0.025
 
 #: The ``--room-classifier`` choice that picks the oracle or MiniLM by the episode (:func:`resolved_config`).
 AUTO_ROOM_CLASSIFIER = "auto"
+
+#: The flags of the build settings, by the config field (or phrase of a backend's message) each
+#: sets, for errors (:func:`~obsgraph.cli.options.naming_flags`).
+BUILD_FLAGS: dict[str, str] = {
+    "weights_path": "--detector-weights", "sam_weights_path": "--sam-weights",
+    "YoloWorldDetectorConfig.classes": "--detector-classes", "OpenClipEmbedder": "--embedder clip",
+    "pretrained=": "--embedder-weights ", " (with model_name='ViT-B-32')": "", "voxel_size_m": "--voxel-size-m",
+    "steps_of": "--steps-of", "floor_z_m": "--floor-z-m", "stride": "--stride", "max_frames": "--max-frames",
+    " or None": "",
+}
 
 #: What ``build`` says about an episode without instance ids and the oracle detector.
 NO_INSTANCE_IDS_MESSAGE = (
@@ -170,6 +182,8 @@ class BuildConfig:
             raise ConfigError(f"--embedder-weights is for --embedder clip; the {self.embedder} embedder has no weights")
         if self.voxel_size_m is not None and not (math.isfinite(self.voxel_size_m) and self.voxel_size_m > 0.0):
             raise ConfigError(f"voxel_size_m must be positive, got {self.voxel_size_m}")
+        if self.voxel_size_m is not None:
+            ObjectLayerConfig(voxel_size_m=self.voxel_size_m)  # its range, checked before any work
         if self.steps_of < 1:
             raise ConfigError(f"steps_of must be at least 1, got {self.steps_of}")
         if not math.isfinite(self.floor_z_m):
@@ -319,13 +333,14 @@ def build_scene_graph(
         raise FormatError(f"the episode in {episode.root} has no frames: there is nothing to build a graph from")
     house = episode_house(episode)
     table = episode_label_table(episode, house)
-    detector = _detector(config, episode, table)
-    config = resolved_config(config, episode, table is not None)
-    embedder = _embedder(config)
-    assert config.voxel_size_m is not None  # resolved_config chose one
-    builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
-                                        view_selector=config.view_layer)
-    classifier = _room_classifier(config, table, builder_config.rooms.room_types)
+    with naming_flags(BUILD_FLAGS):  # the backends' errors name the flags that set them
+        detector = _detector(config, episode, table)
+        config = resolved_config(config, episode, table is not None)
+        embedder = _embedder(config)
+        assert config.voxel_size_m is not None  # resolved_config chose one
+        builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
+                                            view_selector=config.view_layer)
+        classifier = _room_classifier(config, table, builder_config.rooms.room_types)
     builder = GraphBuilder(builder_config, room_classifier=as_room_query_fn(classifier),
                            embed_crops=embedder.embed_crops)
     occupancy = None
@@ -334,7 +349,8 @@ def build_scene_graph(
         occupancy_config = OccupancyConfig(floor_z_m=config.floor_z_m)
         occupancy = OccupancyGrid.covering(camera_xy, occupancy_config.max_range_m, occupancy_config)
     house_space = None if house is None else house_free_space(house)
-    with tqdm(total=len(episode), desc="build", unit="frame", disable=not progress) as bar:
+    # leave=None: kept on screen unless shown below another bar (a benchmark run's)
+    with tqdm(total=len(episode), desc="build", unit="frame", disable=not progress, leave=None) as bar:
         for start in range(0, len(episode), config.steps_of):
             observations = [episode.frame(p) for p in range(start, min(start + config.steps_of, len(episode)))]
             detections: list[list[Detection]] = [detector.detect(o) for o in observations]
@@ -369,8 +385,9 @@ def _summary_line(graph: SceneGraph) -> str:
 def add_detector_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--detector``, ``--detector-weights``, ``--detector-classes`` and ``--sam-weights``
     (read back by :func:`detector_settings`)."""
-    parser.add_argument("--detector", choices=DETECTORS.names(), default="oracle",
-                        help=DETECTORS.describe(default="oracle"))
+    default = BuildConfig().detector
+    parser.add_argument("--detector", choices=DETECTORS.names(), default=default,
+                        help=DETECTORS.describe(default=default))
     parser.add_argument("--detector-weights", default=None, metavar="FILE",
                         help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
     parser.add_argument("--detector-classes", default=None, metavar="FILE",
@@ -387,38 +404,48 @@ def detector_settings(args: argparse.Namespace) -> dict[str, Any]:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``obsgraph build`` and ``obsgraph show``."""
+    defaults = BuildConfig()
     build = subparsers.add_parser("build", help="build the scene graph of a recorded episode")
     build.add_argument("episode", type=Path, metavar="EPISODE_DIR", help="recorded episode folder")
-    build.add_argument("--out", type=Path, required=True, metavar="GRAPH_DIR", help="output graph folder")
+    build.add_argument("--out", type=Path, required=True, metavar="GRAPH_DIR",
+                       help=f"output graph folder (the graph, {PLAIN_EXPORT_FILE} and {BUILD_FILE}: the episode and "
+                            "the resolved settings)")
     build.add_argument("--format", choices=["auto", *(name for name, _ in SUPPORTED_LAYOUTS)], default="auto",
-                       help="episode layout (default: recognised from the folder)")
-    build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default 1)")
-    build.add_argument("--max-frames", type=int, default=None, help="use at most this many frames (after --stride)")
+                       help="episode layout (default %(default)s: recognised from the folder)")
+    build.add_argument("--stride", type=int, default=1, metavar="N", help="use every N-th frame (default %(default)s)")
+    build.add_argument("--max-frames", type=int, default=None, metavar="N",
+                       help="use at most N frames, after --stride (default: all)")
     add_detector_options(build)
-    build.add_argument("--embedder", choices=CROP_EMBEDDERS.names(), default="histogram",
+    build.add_argument("--embedder", choices=CROP_EMBEDDERS.names(), default=defaults.embedder,
                        help="crop embedder (clip needs --embedder-weights): "
-                            + CROP_EMBEDDERS.describe(default="histogram"))
+                            + CROP_EMBEDDERS.describe(default=defaults.embedder))
     build.add_argument("--embedder-weights", default=None, metavar="FILE",
-                       help="local open_clip weights: a checkpoint file or local-dir:FOLDER")
+                       help="clip: local open_clip weights, a checkpoint file or local-dir:FOLDER (nothing is "
+                            "downloaded)")
     build.add_argument("--room-classifier", choices=[AUTO_ROOM_CLASSIFIER, *ROOM_CLASSIFIERS.names()],
-                       default=AUTO_ROOM_CLASSIFIER,
-                       help="auto (default): oracle when the episode has a ground truth, else minilm; "
-                            + ROOM_CLASSIFIERS.describe())
-    build.add_argument("--view-layer", choices=["obsgraph", "3dmem"], default="obsgraph",
-                       help="obsgraph: co-visibility view layer (default); 3dmem: 3D-Mem snapshots")
-    build.add_argument("--voxel-size-m", type=float, default=None,
-                       help="object voxel edge (default 0.025 m for frames up to 640 px wide, else 0.01 m)")
-    build.add_argument("--steps-of", type=int, default=3, metavar="N",
-                       help="frames per builder update (default 3: an embedded tour step's views)")
-    build.add_argument("--floor-z-m", type=float, default=0.0,
-                       help="world z of the floor for the occupancy map of episodes without a house (default 0)")
+                       default=defaults.room_classifier,
+                       help=f"{AUTO_ROOM_CLASSIFIER} (default): oracle when the episode has a ground truth, else "
+                            "minilm; " + ROOM_CLASSIFIERS.describe())
+    build.add_argument("--view-layer", choices=["obsgraph", "3dmem"], default=defaults.view_layer,
+                       help="obsgraph: co-visibility view layer; 3dmem: 3D-Mem snapshots (default %(default)s)")
+    build.add_argument("--voxel-size-m", type=float, default=defaults.voxel_size_m, metavar="M",
+                       help=f"object voxel edge in metres (default {default_voxel_size_m(_COARSE_VOXEL_MAX_WIDTH_PX)} "
+                            f"for frames up to {_COARSE_VOXEL_MAX_WIDTH_PX} px wide, else "
+                            f"{default_voxel_size_m(_COARSE_VOXEL_MAX_WIDTH_PX + 1)})")
+    build.add_argument("--steps-of", type=int, default=defaults.steps_of, metavar="N",
+                       help="frames per builder update (default %(default)s: an embedded tour step's views)")
+    build.add_argument("--floor-z-m", type=float, default=defaults.floor_z_m, metavar="Z",
+                       help="world z of the floor in metres, for the occupancy map of episodes without a house "
+                            "(default %(default)s)")
     build.add_argument("--overwrite", action="store_true", help="replace an existing graph folder")
     build.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_config_option(build)
     build.set_defaults(handler=_cmd_build)
 
     show = subparsers.add_parser("show", help="write the HTML page and pictures of a built scene graph")
     show.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
-    show.add_argument("--out", type=Path, default=None, help=f"report folder (default GRAPH_DIR/{REPORT_DIR})")
+    show.add_argument("--out", type=Path, default=None, metavar="DIR",
+                      help=f"report folder (default GRAPH_DIR/{REPORT_DIR})")
     show.set_defaults(handler=_cmd_show)
 
 
@@ -436,12 +463,13 @@ def _check_output(out: Path, overwrite: bool) -> None:
 
 def _cmd_build(args: argparse.Namespace) -> int:
     _check_output(args.out, args.overwrite)
-    config = BuildConfig(
-        **detector_settings(args), embedder=args.embedder,
-        embedder_weights=args.embedder_weights, room_classifier=args.room_classifier, view_layer=args.view_layer,
-        voxel_size_m=args.voxel_size_m, steps_of=args.steps_of, floor_z_m=args.floor_z_m,
-    )
-    episode = open_episode(args.episode, args.format, stride=args.stride, max_frames=args.max_frames)
+    with naming_flags(BUILD_FLAGS):
+        config = BuildConfig(
+            **detector_settings(args), embedder=args.embedder,
+            embedder_weights=args.embedder_weights, room_classifier=args.room_classifier, view_layer=args.view_layer,
+            voxel_size_m=args.voxel_size_m, steps_of=args.steps_of, floor_z_m=args.floor_z_m,
+        )
+        episode = open_episode(args.episode, args.format, stride=args.stride, max_frames=args.max_frames)
     print(f"episode {episode.name} ({episode.source_format}): {len(episode)} frames, "
           f"{episode.intrinsics.width}x{episode.intrinsics.height}")
     builder, resolved = build_scene_graph(episode, config, progress=not args.no_progress)

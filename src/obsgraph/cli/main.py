@@ -34,6 +34,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from obsgraph import __version__
+from obsgraph.cli.options import parse_command_line
 from obsgraph.core.errors import ConfigError, ObsGraphError
 
 __all__ = ["EXIT_FAILURE", "EXIT_INTERRUPTED", "EXIT_USAGE", "build_parser", "check_writable", "main"]
@@ -46,13 +47,20 @@ EXIT_USAGE = 2
 #: Exit status after Ctrl-C (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
 
+#: What ``obsgraph --help`` says the program is.
+_DESCRIPTION = ("ObsGraph: observation-centric hierarchical scene graphs (room, view, object) for embodied question "
+               "answering, with an embedded simulator, benchmarks and an offline reasoner.")
+#: What ``obsgraph --help`` says after the commands.
+_EPILOG = ("Each command's --help lists its options and their defaults; a command with settings also reads them "
+          "from --config FILE.toml. Exit status: 0 success, 1 a run failure, 2 a usage error, 130 interrupted.")
+
 #: Modules that contribute sub-commands, in the order they appear in ``--help``.
 COMMAND_MODULES: tuple[str, ...] = ("obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.bench", "obsgraph.cli.ask", "obsgraph.cli.demo")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser with every registered sub-command."""
-    parser = argparse.ArgumentParser(prog="obsgraph", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="obsgraph", description=_DESCRIPTION, epilog=_EPILOG)
     parser.add_argument("--version", action="version", version=f"obsgraph {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
@@ -77,10 +85,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the process exit status (module doc: 0, 1, 2 or 130).
 
     A command line argparse refuses exits with status 2 from within ``parse_args``
-    (:class:`SystemExit`), as argparse does.
+    (:class:`SystemExit`), as argparse does; so does a ``--config`` file that cannot be used
+    (:mod:`obsgraph.cli.options`), with a one-line message.
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        parser, args = parse_command_line(build_parser, argv)
+    except ConfigError as exc:
+        print(f"obsgraph: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     if getattr(args, "handler", None) is None:
         parser.print_help(sys.stderr)
         return EXIT_USAGE

@@ -1,0 +1,286 @@
+"""What every command's options share: ``--config FILE.toml`` and errors that name flags.
+
+**Settings files.** A command that has settings takes ``--config FILE.toml`` (:func:`add_config_option`):
+a TOML file whose keys are the command's long option names without the leading dashes
+(``questions-per-house = 2`` for ``--questions-per-house 2``; a flag such as ``--no-progress`` is
+``no-progress = true``, a repeatable option such as ``--scene`` takes a list). The file's values
+replace the defaults and a flag given on the command line overrides the file.
+:func:`parse_command_line` reads the file with :mod:`tomllib`, checks each key against the
+command's options and each value against the option's type and choices, then parses the command
+line again on top of those defaults. An unknown key, a value of the wrong type, an unreadable file
+or one that is not TOML is a :class:`~obsgraph.core.errors.ConfigError` naming the key and the file
+(exit status 2).
+
+**Errors that name flags.** The library's configs name their Python fields in their errors
+(``n_rooms must be in [1, 40]``), as a library caller needs. A command builds those configs from
+its flags inside :func:`naming_flags`, which rewrites such an error's message at the CLI's
+boundary so that it names the flag instead (``--rooms must be in [1, 40]``); the library's own
+errors are unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import re
+import sys
+import tomllib
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from obsgraph.core.errors import ConfigError, FormatError
+
+__all__ = [
+    "CONFIG_OPTION",
+    "add_config_option",
+    "flag_message",
+    "load_config_file",
+    "naming_flags",
+    "parse_command_line",
+]
+
+#: The settings-file option every command with settings takes.
+CONFIG_OPTION = "--config"
+
+#: ``dest`` of the ``--config`` option in a parsed namespace.
+_CONFIG_DEST = "config_file"
+
+
+def add_config_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config FILE.toml`` to a command's parser (module docstring); called after the
+    command's other options, so that the help's example is one of them."""
+    parser.add_argument(CONFIG_OPTION, dest=_CONFIG_DEST, type=Path, default=None, metavar="FILE.toml",
+                        help="read settings from a TOML file whose keys are this command's long option names "
+                             f"without the dashes ({_example(parser)}); flags given on the command line override "
+                             "the file")
+
+
+def _example(parser: argparse.ArgumentParser) -> str:
+    """A line or two of a settings file for ``parser``, for its help: an option with a number and
+    a flag, as far as it has them."""
+    actions = _settable(parser)
+    lines = []
+    numbers = [(k, a) for k, a in actions.items() if a.type in (int, float) and a.default is not None]
+    number = next((n for n in numbers if n[0] in ("houses", "seed")), numbers[0] if numbers else None)
+    if number is not None:
+        lines.append(f"{number[0]} = {number[1].default}")
+    else:
+        text = next(((k, a) for k, a in actions.items() if isinstance(a.default, str)), None)
+        if text is not None:
+            lines.append(f'{text[0]} = "{text[1].default}"')
+    flag = next((k for k, a in actions.items() if isinstance(a, argparse._StoreTrueAction)), None)
+    if flag is not None:
+        lines.append(f"{flag} = true")
+    return "e.g. " + ", ".join(lines) if lines else "e.g. out = \"DIR\""
+
+
+# ------------------------------------------------------------------------------ settings files
+
+
+def _settable(parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
+    """``{key: action}`` of the options a settings file may set: every long option but
+    ``--help`` and ``--config``, keyed by its name without the dashes."""
+    keys: dict[str, argparse.Action] = {}
+    for action in parser._actions:
+        if isinstance(action, (argparse._HelpAction, argparse._VersionAction, argparse._SubParsersAction)):
+            continue
+        if action.dest == _CONFIG_DEST:
+            continue
+        for option in action.option_strings:
+            if option.startswith("--"):
+                keys[option[2:]] = action
+    return keys
+
+
+def _kind(action: argparse.Action) -> str:
+    """What a settings file must give for ``action``, for messages."""
+    if action.type is int:
+        return "an integer"
+    if action.type is float:
+        return "a number"
+    if action.nargs == 0:
+        return "true or false"
+    return "a string"
+
+
+def _scalar(action: argparse.Action, key: str, value: Any, where: str) -> Any:
+    """One value of ``key`` converted as the option converts its text, or a ConfigError."""
+    wrong = ConfigError(f"{where}: {key} = {value!r}: expected {_kind(action)} (as --{key} takes)")
+    if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+        raise wrong
+    kind = action.type
+    if kind is int:
+        if not isinstance(value, int):
+            raise wrong
+        converted: Any = value
+    elif kind is float:
+        converted = float(value)
+    elif kind is None or kind is str or kind is Path:
+        if not isinstance(value, str):
+            raise wrong
+        converted = value if kind is None else kind(value)
+    elif callable(kind):
+        try:
+            converted = kind(str(value))
+        except (argparse.ArgumentTypeError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{where}: {key} = {value!r}: {exc}") from exc
+    else:  # pragma: no cover - argparse types are callables
+        raise wrong
+    if action.choices is not None and converted not in action.choices:
+        choices = ", ".join(repr(c) for c in action.choices)
+        raise ConfigError(f"{where}: {key} = {value!r}: not one of {choices}")
+    return converted
+
+
+def _value(action: argparse.Action, key: str, value: Any, where: str) -> Any:
+    """The namespace value ``key = value`` in a settings file gives ``action``."""
+    if action.nargs == 0:  # store_true / store_false / store_const
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: {key} = {value!r}: expected true or false (--{key} takes no value)")
+        if isinstance(action, argparse._StoreFalseAction):
+            return not value
+        return action.const if value else action.default
+    if isinstance(action, argparse._AppendAction):
+        if not isinstance(value, list):
+            raise ConfigError(f"{where}: {key} = {value!r}: expected a list (--{key} may be given several times)")
+        return [_scalar(action, key, v, where) for v in value]
+    if action.nargs == "?" and isinstance(value, bool):  # an option with an optional value (--ray [ADDRESS])
+        return action.const if value else None
+    return _scalar(action, key, value, where)
+
+
+def load_config_file(path: Path, parser: argparse.ArgumentParser, command: str) -> dict[str, Any]:
+    """The ``{dest: value}`` defaults a settings file gives ``parser``'s options (module docstring).
+
+    Args:
+        path: the TOML file.
+        parser: the command's parser.
+        command: the command's name for messages (``"obsgraph bench em-eqa"``).
+
+    Raises:
+        ConfigError: the file cannot be read or is not TOML; a key is no option of the command;
+            a value has the wrong type or is not one of the option's choices.
+    """
+    try:
+        document = tomllib.loads(Path(path).expanduser().read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read {CONFIG_OPTION} {path}: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{CONFIG_OPTION} {path} is not a UTF-8 text file: {exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{CONFIG_OPTION} {path} is not valid TOML: {exc}") from exc
+    settable = _settable(parser)
+    defaults: dict[str, Any] = {}
+    for key, value in document.items():
+        action = settable.get(key)
+        if action is None:
+            hint = ""
+            close = difflib.get_close_matches(key.replace("_", "-"), list(settable), n=1)
+            if close:
+                hint = f" (did you mean {close[0]!r}?)"
+            raise ConfigError(f"{path}: unknown key {key!r}{hint}: {command} has no option --{key}; the keys are its "
+                              f"long options without the dashes ({command} --help)")
+        defaults[action.dest] = _value(action, key, value, str(path))
+    return defaults
+
+
+def _wants_config(argv: Sequence[str]) -> bool:
+    return any(token == CONFIG_OPTION or token.startswith(CONFIG_OPTION + "=") for token in argv)
+
+
+def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> tuple[argparse.ArgumentParser, str]:
+    """The (sub-)command parser that parsed ``args``, and its name, following each sub-command
+    choice recorded in ``args``."""
+    name = parser.prog
+    while True:
+        subparsers = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+        chosen = None if subparsers is None else getattr(args, subparsers.dest, None)
+        if subparsers is None or chosen is None:
+            return parser, name
+        parser = subparsers.choices[chosen]
+        name = f"{name} {chosen}"
+
+
+def _without_required(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """``parser`` and its sub-commands with no option required (to find ``--config`` first)."""
+    for action in parser._actions:
+        action.required = False
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _without_required(sub)
+    return parser
+
+
+def parse_command_line(make_parser: Callable[[], argparse.ArgumentParser],
+                       argv: Sequence[str] | None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
+    """Parse ``argv`` with the parser ``make_parser`` builds, with a ``--config`` file's values
+    as the command's defaults (module docstring); returns the parser and the namespace.
+
+    A command line with ``--config`` is parsed twice: first without required options (an
+    ``--out`` the file gives), to find the command and the file, then on top of the file's
+    values. argparse's own refusals exit with status 2 (:class:`SystemExit`), as it does.
+
+    Raises:
+        ConfigError: the settings file cannot be used (:func:`load_config_file`).
+    """
+    tokens = list(sys.argv[1:] if argv is None else argv)
+    parser = make_parser()
+    if _wants_config(tokens):  # the help, if asked for, comes from the second parse, with the file's defaults
+        first = _without_required(make_parser()).parse_args([t for t in tokens if t not in ("-h", "--help")])
+    else:
+        first = parser.parse_args(tokens)
+        if getattr(first, _CONFIG_DEST, None) is None:
+            return parser, first
+    path = getattr(first, _CONFIG_DEST, None)
+    if path is None:
+        return parser, parser.parse_args(tokens)
+    command, name = _command(parser, first)
+    defaults = load_config_file(path, command, name)
+    for action in command._actions:
+        if action.dest in defaults:
+            action.required = False
+    command.set_defaults(**defaults)
+    return parser, parser.parse_args(tokens)
+
+
+# ------------------------------------------------------------------------------ flag names
+
+
+def flag_message(message: str, fields: Mapping[str, str]) -> str:
+    """``message`` with each config field of ``fields`` replaced by its flag (``{"n_rooms":
+    "--rooms"}``), also where the field is written ``SomeConfig.field``. A field is matched as a
+    whole name (``rooms`` is not a field of ``n_rooms_range``); a key may also be a phrase, such
+    as ``" or None"`` mapped to ``""`` (a flag left out is None).
+
+    >>> flag_message("HouseConfig.n_rooms must be in [1, 40] or None, got 99", {"n_rooms": "--rooms", " or None": ""})
+    '--rooms must be in [1, 40], got 99'
+    """
+    if not fields:
+        return message
+    keys = sorted(fields, key=len, reverse=True)
+    alternatives = []
+    for i, key in enumerate(keys):
+        before = r"(?<![\w.-])(?:[A-Z]\w*\.)?" if re.match(r"\w", key) else ""
+        after = r"(?![\w-])" if re.search(r"\w$", key) else ""
+        alternatives.append(f"{before}(?P<k{i}>{re.escape(key)}){after}")
+    pattern = re.compile("|".join(alternatives))
+    return pattern.sub(lambda match: fields[keys[int(str(match.lastgroup)[1:])]], message)
+
+
+@contextmanager
+def naming_flags(fields: Mapping[str, str]) -> Iterator[None]:
+    """Build configs from flags inside this block: a :class:`ConfigError` (or a
+    :class:`FormatError`, such as a writer's refusal to replace what is there) raised in it is
+    raised again, of the same class, with :func:`flag_message`'s message, naming the flags of
+    ``fields`` (field -> flag)."""
+    try:
+        yield
+    except (ConfigError, FormatError) as exc:
+        renamed = flag_message(str(exc), fields)
+        if renamed != str(exc):  # a config's class, where config_from_dict names it, means nothing on a command line
+            renamed = re.sub(r"^[A-Z]\w*Config: ", "", renamed)
+        if renamed == str(exc):
+            raise
+        raise (ConfigError if isinstance(exc, ConfigError) else FormatError)(renamed) from exc
