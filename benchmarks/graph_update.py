@@ -1,7 +1,7 @@
 """Cost and quality of the scene-graph update on embedded houses of about 100, 300 and 1000 objects.
 
 Usage: ``python benchmarks/graph_update.py [--quick] [--json] [--renderer auto|mujoco|numpy]
-[--seed S] [--max-frames N] [--full-every K]``
+[--seed S] [--max-frames N] [--full-every K] [--no-progress]``
 
 For each house (``generate_house(seed, config)``; ``--quick`` keeps the smallest, on a short walk)
 the rig (320x240, the default hfov) walks through every room in the tour's greedy room order
@@ -16,6 +16,10 @@ embeddings, and then:
   per-(frame, object) crop embeddings the graph builder passes;
 - **full**: :func:`build_view_layer` (co-visibility clustering and representative views on the
   whole visibility) on the same inputs, every ``--full-every``-th step and at the last step.
+
+While it runs it says on stderr what it is doing: a line per house, a bar over the rooms of the
+walk and one over the graph updates (``--no-progress``: the lines only); the table or the JSON
+goes to stdout.
 
 Times are process CPU time (``time.process_time``) with the BLAS/OpenMP pools limited to one
 thread, so they are one-core figures. The table gives the median fusion time per frame, the mean
@@ -32,6 +36,7 @@ import dataclasses
 import json
 import math
 import statistics
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -39,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
+from tqdm import tqdm
 
 from obsgraph.core.actions import MoveTo
 from obsgraph.core.observation import Observation
@@ -117,16 +123,19 @@ class HouseResult:
     full_coverage: float
 
 
-def walk(env: EmbeddedEnv, max_frames: int | None) -> list[tuple[Observation, ...]]:
-    """The frames of a walk through every room (module docstring), grouped by step."""
+def walk(env: EmbeddedEnv, max_frames: int | None, progress: bool = False) -> list[tuple[Observation, ...]]:
+    """The frames of a walk through every room (module docstring), grouped by step; with
+    ``progress``, a bar over the rooms on stderr."""
     steps = [env.reset()]
-    for _, target in plan_room_order(env):
-        for _ in range(MAX_STEPS_PER_ROOM):
-            if max_frames is not None and sum(map(len, steps)) >= max_frames:
-                return steps
-            steps.append(env.step(MoveTo(float(target[0]), float(target[1]))).observations)
-            if np.linalg.norm(env.position_xy - target) < 1e-3:
-                break
+    with tqdm(plan_room_order(env), desc="  walk", unit="room", file=sys.stderr, disable=not progress,
+              leave=False) as rooms:
+        for _, target in rooms:
+            for _ in range(MAX_STEPS_PER_ROOM):
+                if max_frames is not None and sum(map(len, steps)) >= max_frames:
+                    return steps
+                steps.append(env.step(MoveTo(float(target[0]), float(target[1]))).observations)
+                if np.linalg.norm(env.position_xy - target) < 1e-3:
+                    break
     return steps
 
 
@@ -140,15 +149,23 @@ def _cpu_ms(start: float) -> float:
     return 1e3 * (time.process_time() - start)
 
 
+def _say(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
 def run_house(name: str, config: HouseConfig, seed: int, renderer: str, max_frames: int | None,
-              full_every: int) -> HouseResult:
-    """Walk one house and time fusion, incremental update and full rebuild (module docstring)."""
+              full_every: int, progress: bool = False) -> HouseResult:
+    """Walk one house and time fusion, incremental update and full rebuild (module docstring);
+    with ``progress``, bars over the walk's rooms and the updates on stderr."""
     house = generate_house(seed, config)
     rig = RigConfig(width=320, height=240)
+    _say(f"{name}: {len(house.rooms)} rooms, {len(house.objects)} objects; rendering the walk"
+         + (f" (up to {max_frames} frames)" if max_frames is not None else ""))
     start = time.perf_counter()
     with EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=renderer))) as env:  # type: ignore[arg-type]  # argparse choices
-        steps = walk(env, max_frames)
+        steps = walk(env, max_frames, progress)
     render_s = time.perf_counter() - start
+    _say(f"{name}: {sum(map(len, steps))} frames in {len(steps)} steps rendered in {render_s:.0f} s; updating the graph")
 
     detector = OracleDetector(house.instance_labels)
     embedder = ColorHistogramEmbedder()
@@ -158,6 +175,7 @@ def run_house(name: str, config: HouseConfig, seed: int, renderer: str, max_fram
     perception_ms, fusion_ms, incremental_ms = [], [], []
     compared: list[tuple[float, float]] = []
     full_views: tuple[int, ...] = ()
+    bar = tqdm(total=len(steps), desc="  update", unit="step", file=sys.stderr, disable=not progress, leave=False)
     for step, observations in enumerate(steps):
         for observation in observations:
             tick = time.process_time()
@@ -177,6 +195,8 @@ def run_house(name: str, config: HouseConfig, seed: int, renderer: str, max_fram
             full = build_view_layer(visibility, embedding, view_config)
             compared.append((incremental_ms[-1], _cpu_ms(tick)))
             full_views = full.selected_views
+        bar.update(1)  # outside the timed parts
+    bar.close()
     incremental_views = incremental.selection.view_indices
     incremental_mean = statistics.fmean(i for i, _ in compared)
     full_mean = statistics.fmean(f for _, f in compared)
@@ -224,11 +244,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help=f"only the ~100-object house, {QUICK_FRAMES} frames (CI size)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
-    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto")
+    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto",
+                        help="auto: MuJoCo through EGL, else the numpy ray caster (default auto)")
     parser.add_argument("--seed", type=int, default=0, help="house seed (default 0)")
     parser.add_argument("--max-frames", type=int, default=0,
                         help="stop the walk of the largest house after about N frames (default 0: the whole walk)")
     parser.add_argument("--full-every", type=int, default=5, help="time the full rebuild every K-th step (default 5)")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress bars on stderr (the line per house stays)")
     args = parser.parse_args(argv)
     if args.max_frames < 0 or args.full_every < 1:
         parser.error("--max-frames must be >= 0 and --full-every >= 1")
@@ -240,7 +263,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 cap: int | None = QUICK_FRAMES
             else:
                 cap = (args.max_frames or None) if k == len(houses) - 1 else None
-            results.append(run_house(name, config, args.seed, args.renderer, cap, args.full_every))
+            results.append(run_house(name, config, args.seed, args.renderer, cap, args.full_every,
+                                     progress=not args.no_progress))
+            _say(f"{name}: done ({k + 1} of {len(houses)} houses)")
     if args.json:
         print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
     else:
