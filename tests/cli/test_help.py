@@ -84,3 +84,19 @@ def test_no_help_page_has_doc_markup(path: str, capsys: pytest.CaptureFixture[st
         main([*argv, "--help"])
     text = capsys.readouterr().out
     assert "``" not in text and ":class:" not in text and ":data:" not in text and "%(" not in text
+
+
+def test_starting_the_cli_imports_no_heavy_module() -> None:
+    """``obsgraph --help`` and the commands that need no model start without torch, the MiniLM
+    packages, MuJoCo, matplotlib, jinja2 (pages import it when they are written) or scipy.stats
+    (the bootstrap imports it); about half a second of ``scipy.stats`` used to be paid by every
+    command."""
+    import subprocess
+    import sys
+
+    heavy = ["torch", "sentence_transformers", "transformers", "mujoco", "matplotlib", "jinja2", "scipy.stats",
+             "open_clip", "ultralytics", "openai", "ray"]
+    code = ("import sys; from obsgraph.cli.main import build_parser; build_parser(); "
+            f"print([m for m in {heavy!r} if m in sys.modules])")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]", result.stdout

@@ -34,7 +34,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.stats
 from numpy.typing import ArrayLike, NDArray
 
 from obsgraph.bench.datasets import GOAT_KINDS, GOATKind
@@ -433,6 +432,8 @@ def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float =
         raise ConfigError(f"alpha must be in (0, 1), got {alpha}")
     if sample.size == 1:
         return float(sample[0]), float(sample[0])
+    import scipy.stats  # imported here: about half a second, which no command needs to start
+
     result = scipy.stats.bootstrap((sample,), np.mean, n_resamples=int(n), confidence_level=1.0 - alpha,
                                    method="percentile", vectorized=True, random_state=np.random.default_rng(seed),
                                    batch=max(1, _BOOTSTRAP_CHUNK_ELEMENTS // sample.size))

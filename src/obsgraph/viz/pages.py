@@ -16,14 +16,16 @@ import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import jinja2
 import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
 from obsgraph.core.errors import ConfigError
+
+if TYPE_CHECKING:
+    import jinja2
 
 __all__ = [
     "IMAGES_DIR",
@@ -98,6 +100,8 @@ def fitted(pixels: NDArray[np.uint8], side_px: int) -> Image.Image:
 
 @functools.cache
 def _environment() -> jinja2.Environment:
+    import jinja2  # imported when a page is written, not when the CLI starts
+
     return jinja2.Environment(
         loader=jinja2.PackageLoader("obsgraph.viz", "templates"),
         autoescape=True,
