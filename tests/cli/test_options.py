@@ -202,3 +202,15 @@ def test_sim_record_names_overwrite(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main(args) == 1
     err = capsys.readouterr().err
     assert "already holds an episode" in err and "pass --overwrite to replace it" in err and "=True" not in err
+
+
+def test_a_7scenes_sequence_without_gravity_says_what_to_do_not_which_argument(tmp_path: Path, capsys) -> None:
+    from PIL import Image
+
+    np.savetxt(tmp_path / "frame-000000.pose.txt", np.eye(4))
+    Image.fromarray(np.zeros((12, 16, 3), np.uint8)).save(tmp_path / "frame-000000.color.png")
+    Image.fromarray(np.full((12, 16), 1000, np.uint16)).save(tmp_path / "frame-000000.depth.png")
+    assert main(["build", str(tmp_path), "--out", str(tmp_path / "graph")]) == 1
+    err = capsys.readouterr().err
+    assert "no gravity-direction.txt" in err and "write the source world's gravity direction" in err
+    assert "gravity_world" not in err and "align_gravity" not in err

@@ -120,6 +120,9 @@ BUILD_FLAGS: dict[str, str] = {
     "pretrained=": "--embedder-weights ", " (with model_name='ViT-B-32')": "", "voxel_size_m": "--voxel-size-m",
     "steps_of": "--steps-of", "floor_z_m": "--floor-z-m", "stride": "--stride", "max_frames": "--max-frames",
     " or None": "",
+    # a 7-Scenes sequence without its gravity file: build has no flag for the reader's settings
+    "pass gravity_world=(gx, gy, gz) or align_gravity=False to keep the source world":
+        "write the source world's gravity direction (three numbers) to gravity-direction.txt there",
 }
 
 #: What ``build`` says about an episode without instance ids and the oracle detector.
