@@ -3,8 +3,10 @@
 **Settings files.** A command that has settings takes ``--config FILE.toml`` (:func:`add_config_option`):
 a TOML file whose keys are the command's long option names without the leading dashes
 (``questions-per-house = 2`` for ``--questions-per-house 2``; a flag such as ``--no-progress`` is
-``no-progress = true``, a repeatable option such as ``--scene`` takes a list). The file's values
-replace the defaults and a flag given on the command line overrides the file.
+``no-progress = true``, a repeatable option such as ``--scene`` takes a list, to which the
+command line's ``--scene`` adds). The file's values replace the defaults and a flag given on the
+command line overrides the file; a path in the file is read as on the command line (relative to
+the current folder). Positional arguments (``EPISODE_DIR``) are not settings.
 :func:`parse_command_line` reads the file with :mod:`tomllib`, checks each key against the
 command's options and each value against the option's type and choices, then parses the command
 line again on top of those defaults. An unknown key, a value of the wrong type, an unreadable file
