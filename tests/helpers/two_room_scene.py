@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from helpers.patch_scene import Patch, cast
 
+from helpers.patch_scene import Patch, cast
 from obsgraph.core import Detection, Intrinsics, Observation, camera_pose_from_yaw_pitch
 from obsgraph.graph.builder import FreeSpaceMap, GraphBuilder, GraphBuilderConfig, GraphDelta, RoomQuery
 from obsgraph.graph.objects import ObjectLayerConfig

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from obsgraph.cli.options import add_config_option
 from obsgraph.core.errors import FormatError
 from obsgraph.graph.export import EXPORT_FORMATS, SPARK_DSG_EXTENSIONS, write_export
 from obsgraph.graph.scene_graph import SceneGraph
@@ -42,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="the file to write (required, no default)")
     export.add_argument("--overwrite", action="store_true",
                         help="replace an existing --out file (default: refuse to)")
+    add_config_option(export)
     export.set_defaults(handler=_cmd_export)
 
 
