@@ -196,6 +196,7 @@ def test_cli_goat_prints_the_table(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["bench", "goat", *TINY_CLI, "--method", "E2", "--subtasks", "2", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "2 subtasks run now" in printed and "description S/SPL" in printed and "E2" in printed
+    assert "success within 0.25 m (GOAT-Bench's threshold)" in printed  # beside 3D-Mem's 1 m
     assert (out / "summary.md").read_text().startswith("```")
     assert main(["bench", "goat", *TINY_CLI, "--method", "blind", "--out", str(out)]) == 2  # a usage error
     assert "unknown agent method(s) ['blind']" in (err := capsys.readouterr().err) and "EM-EQA" in err

@@ -414,7 +414,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     goat.add_argument("--goal-seed", type=int, metavar="S", default=goat_defaults.goal_seed,
                       help="embedded: seed of the goal draw (default %(default)s)")
     goat.add_argument("--success-distance", type=float, metavar="M", default=goat_defaults.success_distance_m,
-                      help=f"success threshold in metres (default %(default)s, as 3D-Mem; Habitat runs also report "
+                      help=f"success threshold in metres (default %(default)s, as 3D-Mem; every run also reports "
                            f"{OFFICIAL_SUCCESS_DISTANCE_M:g} m, GOAT-Bench's)")
     goat.add_argument("--episodes", choices=["first", "all"], default="first",
                       help="goat-val-unseen: each scene's first episode (first: 3D-Mem's 1/10 subset, 36 episodes) "
@@ -522,7 +522,7 @@ def _cmd_goat(args: argparse.Namespace) -> int:
     results = runner.results()
     summaries = summarise_goat(results, GOATMetricsConfig(config.success_distance_m), seed=config.suite.seed)
     table = format_goat_table(summaries)
-    if config.habitat is not None and config.success_distance_m != OFFICIAL_SUCCESS_DISTANCE_M:
+    if config.success_distance_m != OFFICIAL_SUCCESS_DISTANCE_M:
         official = summarise_goat(results, GOATMetricsConfig(OFFICIAL_SUCCESS_DISTANCE_M), seed=config.suite.seed)
         table += (f"\n\nsuccess within {OFFICIAL_SUCCESS_DISTANCE_M:g} m (GOAT-Bench's threshold):\n"
                   + format_goat_table(official))
