@@ -487,6 +487,8 @@ class AEQAMethodSummary:
         queries_per_step: reasoner queries per agent step.
         llm_calls_per_step: ledger LLM calls per agent step (0 offline).
         budget_outs: episodes that ended because the step budget ran out (``stopped_by == "budget"``).
+        seconds_per_episode: mean wall-clock seconds of an episode (the whole agent loop, the
+            reasoner's time included).
         vs_reference: the per-episode paired comparison of the LLM-Match points ``25·(s − 1)`` with
             :data:`~obsgraph.bench.results.REFERENCE_METHOD` on the questions both ran
             (:func:`~obsgraph.bench.metrics.paired_comparison`); None for the reference itself, or
@@ -507,6 +509,7 @@ class AEQAMethodSummary:
     queries_per_step: float
     llm_calls_per_step: float
     budget_outs: int
+    seconds_per_episode: float
     vs_reference: PairedComparison | None = None
 
 
@@ -537,7 +540,9 @@ def summarise_aeqa(
             method, len(results), len({r.scene for r in results}), metrics.llm_match, float(low), float(high),
             metrics.llm_spl, metrics.answered_count, float(np.mean([r.steps for r in results])),
             float(np.mean([r.agent_path_length_m for r in results])), images, queries, calls,
-            budget_outs=sum(r.budget_out for r in results), vs_reference=paired_against_reference(method, points, seed=seed)))
+            budget_outs=sum(r.budget_out for r in results),
+            seconds_per_episode=float(np.mean([r.latency_s for r in results])),
+            vs_reference=paired_against_reference(method, points, seed=seed)))
     return tuple(summaries)
 
 
@@ -551,10 +556,10 @@ def format_aeqa_table(summaries: Sequence[AEQAMethodSummary]) -> str:
     if not summaries:
         return "no results"
     header = ["method", "n", "LLM-Match", "95% CI", "vs ObsGraph", "LLM-SPL", "answered", "budget-outs", "steps",
-              "path m", "img/VLM q", "queries/step", "calls/step"]
+              "path m", "img/VLM q", "queries/step", "calls/step", "s/episode"]
     rows = [[s.method, str(s.n_questions), f"{s.llm_match:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
              format_vs_reference(s.vs_reference), f"{s.llm_spl:.1f}", str(s.answered), str(s.budget_outs),
              f"{s.steps_per_episode:.1f}", f"{s.path_length_m_per_episode:.1f}", f"{s.images_per_vlm_query:.1f}",
-             f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"]
+             f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}", f"{s.seconds_per_episode:.1f}"]
             for s in summaries]
     return aligned_table(header, rows)

@@ -632,6 +632,8 @@ class GOATMethodSummary:
         queries_per_step: reasoner queries per agent step.
         llm_calls_per_step: ledger LLM calls per agent step.
         budget_outs: subtasks that ended because the step budget ran out (``stopped_by == "budget"``).
+        seconds_per_subtask: mean wall-clock seconds of a subtask (the whole agent loop, the
+            reasoner's time included).
         vs_reference: the per-subtask paired comparison of success (100 or 0) with
             :data:`~obsgraph.bench.results.REFERENCE_METHOD` on the subtasks both ran
             (:func:`~obsgraph.bench.metrics.paired_comparison`); None for the reference itself, or
@@ -651,6 +653,7 @@ class GOATMethodSummary:
     queries_per_step: float
     llm_calls_per_step: float
     budget_outs: int
+    seconds_per_subtask: float
     vs_reference: PairedComparison | None = None
 
 
@@ -680,7 +683,9 @@ def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
             tuple((k.name, k.spl_pct) for k in metrics.per_kind),
             float(np.mean([r.steps for r in results])), float(np.mean([r.agent_path_length_m for r in results])),
             images, queries, calls,
-            budget_outs=sum(r.stopped_by == BUDGET_STOP for r in results), vs_reference=paired_against_reference(method, success, seed=seed)))
+            budget_outs=sum(r.stopped_by == BUDGET_STOP for r in results),
+            seconds_per_subtask=float(np.mean([r.latency_s for r in results])),
+            vs_reference=paired_against_reference(method, success, seed=seed)))
     return tuple(summaries)
 
 
@@ -695,7 +700,7 @@ def format_goat_table(summaries: Sequence[GOATMethodSummary]) -> str:
         return "no results"
     kinds = [k for k in _GOAT_CYCLE if any(k == name for s in summaries for name, _ in s.success_pct_by_kind)]
     header = ["method", "n", "success", "SPL", "vs ObsGraph", *[f"{k} S/SPL" for k in kinds], "budget-outs", "steps",
-              "path m", "img/VLM q", "queries/step", "calls/step"]
+              "path m", "img/VLM q", "queries/step", "calls/step", "s/subtask"]
     rows = []
     for s in summaries:
         success, spl = dict(s.success_pct_by_kind), dict(s.spl_pct_by_kind)
@@ -703,5 +708,6 @@ def format_goat_table(summaries: Sequence[GOATMethodSummary]) -> str:
         rows.append([s.method, str(s.n_subtasks), f"{s.success_pct:.1f}", f"{s.spl_pct:.1f}",
                      format_vs_reference(s.vs_reference), *per_kind, str(s.budget_outs),
                      f"{s.steps_per_subtask:.1f}", f"{s.path_length_m_per_subtask:.1f}",
-                     f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}"])
+                     f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}",
+                     f"{s.seconds_per_subtask:.1f}"])
     return aligned_table(header, rows)

@@ -644,7 +644,7 @@ def _short_category(category: str) -> str:
 def _rows(summaries: Sequence[MethodSummary]) -> tuple[list[str], list[list[str]]]:
     categories = sorted({c.category for s in summaries for c in s.categories})
     header = ["method", "n", "score", "95% CI", "vs ObsGraph", *[_short_category(c) for c in categories],
-              "frames/q", "queries/q", "calls/q", "tokens/q"]
+              "frames/q", "queries/q", "calls/q", "tokens/q", "s/q"]
     rows = []
     for s in summaries:
         cells = [s.method, str(s.n_questions), f"{s.score:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
@@ -653,7 +653,7 @@ def _rows(summaries: Sequence[MethodSummary]) -> tuple[list[str], list[list[str]
             found = s.find_category(c)
             cells.append("-" if found is None else f"{found.score:.1f}")
         cells += [f"{s.frames_per_question:.1f}", f"{s.queries_per_question:.1f}",
-                  f"{s.llm_calls_per_question:.1f}", f"{s.tokens_per_question:.0f}"]
+                  f"{s.llm_calls_per_question:.1f}", f"{s.tokens_per_question:.0f}", f"{s.latency_s_per_question:.2f}"]
         rows.append(cells)
     return header, rows
 
