@@ -122,6 +122,6 @@ def test_ray_without_the_extra_names_it_and_bad_worker_counts_are_usage_errors(
     assert main(["bench", "a-eqa", *CLI, "--ray", "--out", str(tmp_path / "a")]) == 1
     assert "pip install 'obsgraph[ray]'" in capsys.readouterr().err
     assert main(["bench", "a-eqa", *CLI, "--workers", "0", "--out", str(tmp_path / "b")]) == 2
-    assert "--workers must be a positive integer" in capsys.readouterr().err  # the flag, not Workers.n
+    assert "--workers must be an integer >= 1, got 0" in capsys.readouterr().err  # the flag, not Workers.n
     assert main(["bench", "a-eqa", *CLI, "--workers", "2", "--ray", "--out", str(tmp_path / "c")]) == 2
     assert "not both" in capsys.readouterr().err

@@ -248,7 +248,7 @@ def test_a_voxel_below_a_millimetre_is_a_usage_error(tour: Path, tmp_path: Path,
     """``build --voxel-size-m 1e-9`` ended in numpy's ``ValueError: invalid dims``."""
     assert main(["build", str(tour), "--voxel-size-m", "1e-9", "--out", str(tmp_path / "g"), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert "--voxel-size-m must be in [0.001" in err and "voxel_size_m" not in err and not (tmp_path / "g").exists()
+    assert "--voxel-size-m must be a number in [0.001, 0.5], got 1e-09" in err and "voxel_size_m" not in err and not (tmp_path / "g").exists()
 
 
 @pytest.fixture(scope="module")

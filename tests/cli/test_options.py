@@ -134,8 +134,8 @@ def test_the_demo_and_sim_say_which_house_a_seed_is(capsys) -> None:
 
 def test_flag_message_replaces_whole_field_names_only() -> None:
     fields = {"n_rooms": "--rooms", "seed": "--seed", " or None": ""}
-    assert flag_message("HouseConfig.n_rooms must be in [1, 40] or None, got 0", fields) == \
-        "--rooms must be in [1, 40], got 0"
+    assert flag_message("HouseConfig.n_rooms must be an integer in [1, 40] or None, got 0", fields) == \
+        "--rooms must be an integer in [1, 40], got 0"
     assert flag_message("n_rooms_range and question_seed and --seed", fields) == \
         "n_rooms_range and question_seed and --seed"
 
@@ -150,16 +150,16 @@ def test_naming_flags_leaves_other_errors_alone() -> None:
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["demo", "--max-steps", "-1"], "--max-steps must be non-negative, got -1"),
-    (["demo", "--rooms", "0"], "--rooms must be in [1, 40], got 0"),
-    (["sim", "render", "--hfov-deg", "5", "--out", "R"], "--hfov-deg must be in [10, 170], got 5.0"),
-    (["sim", "render", "--width", "100000", "--out", "R"], "--width and --height must be 8 to 4096 pixels a side"),
-    (["bench", "em-eqa", "--houses", "0", "--out", "R"], "--houses and --questions-per-house must be >= 1"),
-    (["bench", "em-eqa", "--look-around-views", "-1", "--out", "R"], "--look-around-views must be >= 0"),
-    (["bench", "em-eqa", "--workers", "0", "--out", "R"], "--workers must be a positive integer, got 0"),
-    (["bench", "goat", "--subtasks", "0", "--out", "R"], "--subtasks must be >= 1 and --goal-seed >= 0"),
-    (["bench", "graph", "--room-iou", "2", "--out", "R"], "--room-iou must be in (0, 1], got 2.0"),
-    (["build", "EPISODE", "--steps-of", "0", "--out", "R"], "--steps-of must be at least 1, got 0"),
+    (["demo", "--max-steps", "-1"], "--max-steps must be an integer >= 0, got -1"),
+    (["demo", "--rooms", "0"], "--rooms must be an integer in [1, 40], got 0"),
+    (["sim", "render", "--hfov-deg", "5", "--out", "R"], "--hfov-deg must be a number in [10, 170], got 5.0"),
+    (["sim", "render", "--width", "100000", "--out", "R"], "--width must be an integer in [8, 4096], got 100000"),
+    (["bench", "em-eqa", "--houses", "0", "--out", "R"], "--houses must be an integer >= 1, got 0"),
+    (["bench", "em-eqa", "--look-around-views", "-1", "--out", "R"], "--look-around-views must be an integer >= 0, got -1"),
+    (["bench", "em-eqa", "--workers", "0", "--out", "R"], "--workers must be an integer >= 1, got 0"),
+    (["bench", "goat", "--subtasks", "0", "--out", "R"], "--subtasks must be an integer >= 1, got 0"),
+    (["bench", "graph", "--room-iou", "2", "--out", "R"], "--room-iou must be a number in (0, 1], got 2.0"),
+    (["build", "EPISODE", "--steps-of", "0", "--out", "R"], "--steps-of must be an integer >= 1, got 0"),
 ])
 def test_a_bad_flag_value_names_the_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch,
                                          argv: list[str], message: str) -> None:
@@ -178,7 +178,7 @@ def test_an_openai_reasoner_without_a_key_names_the_flag(tmp_path: Path, capsys,
     assert "set the environment variable OPENAI_API_KEY or, for another server, pass --base-url URL" in err
     assert "api_key=" not in err and "OpenAIConfig" not in err
     assert main(["bench", "a-eqa", "--reasoner", "openai", "--model", "", "--out", str(tmp_path / "run")]) == 2
-    assert "--model must not be empty" in capsys.readouterr().err
+    assert "--model must be a non-empty string, got ''" in capsys.readouterr().err
 
 
 def test_the_learned_detector_without_weights_names_the_flag(tmp_path: Path, capsys) -> None:

@@ -92,7 +92,7 @@ from obsgraph.agent.trace import (
     ledger_delta,
 )
 from obsgraph.core.actions import MoveTo, Stop
-from obsgraph.core.checks import is_integer, is_real
+from obsgraph.core.checks import check_choice, check_int, check_real, is_integer
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
 from obsgraph.core.geometry import Pose, heading_of
@@ -197,8 +197,7 @@ class AgentPreset:
                    "evidence": ("graph", "frames", "blind"), "policy": ("options", "snapshot_or_frontier"),
                    "crops": ("retrieved", "searches")}
         for name, values in allowed.items():
-            if getattr(self, name) not in values:
-                raise ConfigError(f"AgentPreset.{name} must be one of {values}, got {getattr(self, name)!r}")
+            check_choice("AgentPreset", name, getattr(self, name), values)
         if not self.tasks or any(t not in get_args(MethodTask) for t in self.tasks):
             raise ConfigError(f"AgentPreset.tasks must be a non-empty subset of {get_args(MethodTask)}, got "
                               f"{self.tasks!r}")
@@ -309,14 +308,9 @@ class AgentConfig:
 
     def __post_init__(self) -> None:
         _known_method(self.method, "AgentConfig.method")
-        if not is_integer(self.max_steps) or self.max_steps < 0:
-            raise ConfigError(f"AgentConfig.max_steps must be a non-negative integer, got {self.max_steps!r}")
+        check_int("AgentConfig", "max_steps", self.max_steps, at_least=0)
         for name in ("goal_reach_distance_m", "target_reached_m", "min_progress_m", "snapshot_observe_distance_m"):
-            distance = getattr(self, name)
-            if not is_real(distance) or not (
-                math.isfinite(distance) and distance > 0
-            ):
-                raise ConfigError(f"AgentConfig.{name} must be positive, got {distance!r}")
+            check_real("AgentConfig", name, getattr(self, name), low=0, low_open=True)
 
     @property
     def preset(self) -> AgentPreset:

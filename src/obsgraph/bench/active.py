@@ -62,6 +62,7 @@ from obsgraph.bench.embedded_oracle import (
 )
 from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import ResultStore, atomic_write_text
+from obsgraph.core.checks import check_choice, check_int
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.registry import DETECTORS, ENVIRONMENTS, ROOM_CLASSIFIERS, SEGMENTERS
@@ -146,11 +147,10 @@ class ActiveSuiteConfig:
 
     def __post_init__(self) -> None:
         check_room_classifier_kind(self.room_classifier, "ActiveSuiteConfig")
-        if self.houses < 1 or self.seed < 0 or self.max_steps < 1:
-            raise ConfigError(f"houses and max_steps must be >= 1 and seed >= 0, got {self.houses}, "
-                              f"{self.max_steps}, {self.seed}")
-        if self.renderer not in ("auto", "mujoco", "numpy"):
-            raise ConfigError(f"renderer must be 'auto', 'mujoco' or 'numpy', got {self.renderer!r}")
+        for name in ("houses", "max_steps"):
+            check_int("ActiveSuiteConfig", name, getattr(self, name), at_least=1)
+        check_int("ActiveSuiteConfig", "seed", self.seed, at_least=0)
+        check_choice("ActiveSuiteConfig", "renderer", self.renderer, ("auto", "mujoco", "numpy"))
         self.env_config
         self.house_config
 
@@ -207,8 +207,7 @@ class HabitatScenesConfig:
     def __post_init__(self) -> None:
         if not self.scenes_root or not self.data_root:
             raise ConfigError("a Habitat run needs the HM3D scenes folder (--scenes) and the data folder (--data)")
-        if self.max_episodes is not None and self.max_episodes < 1:
-            raise ConfigError(f"max_episodes must be None or >= 1, got {self.max_episodes}")
+        check_int("HabitatScenesConfig", "max_episodes", self.max_episodes, at_least=1, or_none=True)
 
 
 def check_methods(methods: Sequence[str]) -> None:

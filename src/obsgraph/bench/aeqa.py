@@ -39,7 +39,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 from tqdm import tqdm
@@ -72,6 +72,7 @@ from obsgraph.bench.results import (
     paired_against_reference,
     scores_by_id,
 )
+from obsgraph.core.checks import check_choice, check_int, check_real
 from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import Pose, base_pose
 from obsgraph.envs.base import Environment
@@ -144,12 +145,11 @@ class AEQAConfig:
         check_methods(self.methods)
         if self.subset is not None and self.subset not in AEQA_QUESTION_FILES:
             raise ConfigError(f"unknown A-EQA subset {self.subset!r}; known: {sorted(AEQA_QUESTION_FILES)}")
-        if self.questions_per_house < 1 or self.question_seed < 0 or self.start_seed < 0:
-            raise ConfigError("questions_per_house must be >= 1, question_seed and start_seed >= 0")
-        if not (math.isfinite(self.evidence_radius_m) and self.evidence_radius_m > 0):
-            raise ConfigError(f"evidence_radius_m must be positive, got {self.evidence_radius_m}")
-        if self.judge not in ("auto", "exact", "llm-match"):
-            raise ConfigError(f"judge must be 'auto', 'exact' or 'llm-match', got {self.judge!r}")
+        check_int("AEQAConfig", "questions_per_house", self.questions_per_house, at_least=1)
+        for name in ("question_seed", "start_seed"):
+            check_int("AEQAConfig", name, getattr(self, name), at_least=0)
+        check_real("AEQAConfig", "evidence_radius_m", self.evidence_radius_m, low=0, low_open=True)
+        check_choice("AEQAConfig", "judge", self.judge, get_args(JudgeKind))
 
 
 

@@ -44,7 +44,7 @@ import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Final, Literal, cast
+from typing import Any, Final, Literal, cast, get_args
 
 import numpy as np
 from numpy.typing import NDArray
@@ -55,6 +55,7 @@ from obsgraph.bench.embedded_oracle import OracleVisualAnswerer, RoomClassifierK
 from obsgraph.bench.methods import MemoryKind, MethodConfig
 from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import JudgeKind, QueryRecord, QuestionResult, ResultStore
+from obsgraph.core.checks import check_choice, check_int
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.paths import contained_path
@@ -154,11 +155,11 @@ class EmbeddedSuiteConfig:
     house_preset: str = "default"
 
     def __post_init__(self) -> None:
-        if self.houses < 1 or self.seed < 0 or self.questions_per_house < 1 or self.question_seed < 0:
-            raise ConfigError("houses and questions_per_house must be >= 1, seed and question_seed >= 0, got "
-                              f"{self.houses}, {self.questions_per_house}, {self.seed}, {self.question_seed}")
-        if self.renderer not in ("auto", "mujoco", "numpy"):
-            raise ConfigError(f"renderer must be 'auto', 'mujoco' or 'numpy', got {self.renderer!r}")
+        for name in ("houses", "questions_per_house"):
+            check_int("EmbeddedSuiteConfig", name, getattr(self, name), at_least=1)
+        for name in ("seed", "question_seed"):
+            check_int("EmbeddedSuiteConfig", name, getattr(self, name), at_least=0)
+        check_choice("EmbeddedSuiteConfig", "renderer", self.renderer, ("auto", "mujoco", "numpy"))
         RigConfig(width=self.rig_width, height=self.rig_height)
         TourConfig(look_around_views=self.look_around_views)
         self.house_config
@@ -205,18 +206,15 @@ class EMEQAConfig:
 
     def __post_init__(self) -> None:
         check_room_classifier_kind(self.room_classifier, "EMEQAConfig")
-        if self.suite not in (EMBEDDED_SUITE, OPENEQA_SUITE):
-            raise ConfigError(f"suite must be 'embedded' or 'openeqa', got {self.suite!r}")
+        check_choice("EMEQAConfig", "suite", self.suite, (EMBEDDED_SUITE, OPENEQA_SUITE))
         if not self.methods:
             raise ConfigError("an EM-EQA run needs at least one method")
         if self.suite == OPENEQA_SUITE and self.openeqa_root is None:
             raise ConfigError("the openeqa suite needs --openeqa-root DIR (OpenEQA's data folder)")
-        if self.judge not in ("auto", "exact", "llm-match"):
-            raise ConfigError(f"judge must be 'auto', 'exact' or 'llm-match', got {self.judge!r}")
+        check_choice("EMEQAConfig", "judge", self.judge, get_args(JudgeKind))
         if self.suite == OPENEQA_SUITE and self.judge == "exact":
             raise ConfigError("the exact judge needs embedded questions; OpenEQA is scored with LLM-Match")
-        if self.max_questions is not None and self.max_questions < 1:
-            raise ConfigError(f"max_questions must be >= 1 or None, got {self.max_questions}")
+        check_int("EMEQAConfig", "max_questions", self.max_questions, at_least=1, or_none=True)
 
     def resolved_dict(self) -> dict[str, Any]:
         """The config as plain JSON data, methods by name and in full."""

@@ -40,6 +40,7 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import check_choice
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.registry import DETECTORS, ROOM_CLASSIFIERS, SEGMENTERS
@@ -220,8 +221,7 @@ def embedded_perception(
 def check_room_classifier_kind(kind: object, owner: str) -> None:
     """Raise :class:`ConfigError` unless ``kind`` is a :data:`RoomClassifierKind` (``owner``
     names the config in the message)."""
-    if kind not in ROOM_CLASSIFIER_KINDS:
-        raise ConfigError(f"{owner}.room_classifier must be one of {ROOM_CLASSIFIER_KINDS}, got {kind!r}")
+    check_choice(owner, "room_classifier", kind, ROOM_CLASSIFIER_KINDS)
 
 
 def ground_truth_room_types(table: GroundTruthTable) -> dict[int, str]:

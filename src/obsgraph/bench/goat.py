@@ -83,6 +83,7 @@ from obsgraph.bench.metrics import (
     goat_success,
 )
 from obsgraph.bench.results import aligned_table, format_vs_reference, paired_against_reference, scores_by_id
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, camera_pose_from_yaw_pitch
 from obsgraph.envs.base import Environment
@@ -165,14 +166,11 @@ class GOATConfig:
 
     def __post_init__(self) -> None:
         check_methods(self.methods)
-        if self.split_index is not None and self.split_index < 0:
-            raise ConfigError(f"split_index must be None or >= 0, got {self.split_index}")
-        if self.subtasks_per_episode < 1 or self.goal_seed < 0:
-            raise ConfigError(f"subtasks_per_episode must be >= 1 and goal_seed >= 0, got "
-                              f"{self.subtasks_per_episode}, {self.goal_seed}")
+        check_int("GOATConfig", "split_index", self.split_index, at_least=0, or_none=True)
+        check_int("GOATConfig", "subtasks_per_episode", self.subtasks_per_episode, at_least=1)
+        check_int("GOATConfig", "goal_seed", self.goal_seed, at_least=0)
         for name in ("view_radius_m", "min_goal_size_m"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
+            check_real("GOATConfig", name, getattr(self, name), low=0, low_open=True)
         GOATMetricsConfig(self.success_distance_m)
 
 

@@ -114,6 +114,7 @@ from obsgraph.bench.em_eqa import DEVELOPMENT_SEED, EmbeddedSuiteConfig, GraphFa
 from obsgraph.bench.embedded_oracle import RoomClassifierKind, check_room_classifier_kind
 from obsgraph.bench.parallel import Workers, run_houses
 from obsgraph.bench.results import ResultStore, aligned_table
+from obsgraph.core.checks import check_fraction, check_int
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.house import House, generate_house
@@ -207,10 +208,8 @@ class GraphQualityConfig:
     house_preset: str = "default"
 
     def __post_init__(self) -> None:
-        if self.min_pixels < 1:
-            raise ConfigError(f"min_pixels must be at least 1, got {self.min_pixels}")
-        if not (math.isfinite(self.room_iou) and 0.0 < self.room_iou <= 1.0):
-            raise ConfigError(f"room_iou must be in (0, 1], got {self.room_iou}")
+        check_int("GraphQualityConfig", "min_pixels", self.min_pixels, at_least=1)
+        check_fraction("GraphQualityConfig", "room_iou", self.room_iou, low_open=True)
         if not self.memories:
             raise ConfigError(f"a graph-quality run needs at least one memory kind ({', '.join(MEMORIES)})")
         unknown = [m for m in self.memories if m not in MEMORIES]

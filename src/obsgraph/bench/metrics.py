@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from obsgraph.bench.datasets import GOAT_KINDS, GOATKind
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_real, is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 
 __all__ = [
@@ -267,8 +267,7 @@ class GOATMetricsConfig:
     success_distance_m: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.success_distance_m) and self.success_distance_m > 0.0):
-            raise ConfigError(f"success_distance_m must be positive and finite, got {self.success_distance_m}")
+        check_real("GOATMetricsConfig", "success_distance_m", self.success_distance_m, low=0, low_open=True)
 
 
 @dataclass(frozen=True, slots=True)

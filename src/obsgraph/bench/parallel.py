@@ -33,7 +33,7 @@ from typing import Protocol
 
 from tqdm import tqdm
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 
 __all__ = ["HouseRunner", "RAY_LOCAL", "Workers", "run_house_in_worker", "run_houses"]
@@ -69,15 +69,13 @@ class Workers:
     gpus_per_task: float = 0.0
 
     def __post_init__(self) -> None:
-        if not is_integer(self.n) or self.n < 1:
-            raise ConfigError(f"Workers.n must be a positive integer, got {self.n!r}")
+        check_int("Workers", "n", self.n, at_least=1)
         if self.ray is not None and (not isinstance(self.ray, str) or not self.ray.strip()):
             raise ConfigError(f"Workers.ray must be None, {RAY_LOCAL!r} or a cluster address, got {self.ray!r}")
         if self.ray is not None and self.n != 1:
             raise ConfigError("give either local workers (n > 1) or Ray, not both: Ray decides how many tasks run at once")
-        if not self.cpus_per_task > 0 or not self.gpus_per_task >= 0:
-            raise ConfigError(f"Ray task resources must be cpus > 0 and gpus >= 0, got {self.cpus_per_task}, "
-                              f"{self.gpus_per_task}")
+        check_real("Workers", "cpus_per_task", self.cpus_per_task, low=0, low_open=True, finite=False)
+        check_real("Workers", "gpus_per_task", self.gpus_per_task, low=0, finite=False)
 
     @property
     def sequential(self) -> bool:

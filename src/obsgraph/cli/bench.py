@@ -232,14 +232,13 @@ _EMBEDDED_HELP = (f"{EMBEDDED_SUITE}: generated houses (default); {HM3D_SUITE}: 
 #: for errors (:func:`~obsgraph.cli.options.naming_flags`); the reasoner's and the detector's too.
 BENCH_FLAGS: dict[str, str] = {
     "houses": "--houses", "seed": "--seed", "n_rooms": "--rooms", "object_density": "--object-density",
-    "rig_width": "--width", "rig_height": "--height", "rig images": "--width and --height",
+    "rig_width": "--width", "rig_height": "--height", "RigConfig.width": "--width", "RigConfig.height": "--height",
     "questions_per_house": "--questions-per-house", "question_seed": "--question-seed",
     "look_around_views": "--look-around-views", "max_questions": "--max-questions", "max_steps": "--max-steps",
     "start_seed": "--start-seed", "subtasks_per_episode": "--subtasks", "goal_seed": "--goal-seed",
     "success_distance_m": "--success-distance", "min_pixels": "--min-pixels", "room_iou": "--room-iou",
-    "max_episodes": "--max-episodes", "Workers.n": "--workers", "Workers.ray": "--ray", "gpus >= 0": "--ray-gpus >= 0",
-    "local workers (n > 1)": "--workers N", "openeqa_root": "--openeqa-root",
-    " and max_steps_per_room >= 1": "",  # the tour's own setting, no flag's
+    "max_episodes": "--max-episodes", "Workers.n": "--workers", "Workers.ray": "--ray",
+    "Workers.gpus_per_task": "--ray-gpus", "local workers (n > 1)": "--workers N", "openeqa_root": "--openeqa-root",
     **BUILD_FLAGS,
 }
 #: The reasoner's flags, by the setting each gives (``obsgraph ask`` and the benchmarks).

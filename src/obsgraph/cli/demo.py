@@ -44,6 +44,7 @@ from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
 from obsgraph.cli.main import add_rerun_option
 from obsgraph.cli.options import add_config_option, naming_flags
+from obsgraph.core.checks import check_choice, check_int
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Observation
@@ -107,14 +108,10 @@ class DemoConfig:
     text_embedder: str = "minilm"
 
     def __post_init__(self) -> None:
-        if self.seed < 0:
-            raise ConfigError(f"seed must be non-negative, got {self.seed}")
-        if self.max_steps < 0:
-            raise ConfigError(f"max_steps must be non-negative, got {self.max_steps}")
-        if self.question_index is not None and self.question_index < 0:
-            raise ConfigError(f"question_index must be non-negative, got {self.question_index}")
-        if self.method not in METHODS:
-            raise ConfigError(f"method must be one of {METHODS}, got {self.method!r}")
+        for name in ("seed", "max_steps"):
+            check_int("DemoConfig", name, getattr(self, name), at_least=0)
+        check_int("DemoConfig", "question_index", self.question_index, at_least=0, or_none=True)
+        check_choice("DemoConfig", "method", self.method, METHODS)
         TEXT_EMBEDDERS.get_entry(self.text_embedder)  # an unknown name lists the known ones
         HouseConfig(n_rooms=self.n_rooms)  # checked now, not after the house is made
         RigConfig(width=self.width, height=self.height)
@@ -267,8 +264,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 #: The flags of :class:`DemoConfig`'s fields (and of the house and rig settings it checks), for errors.
 DEMO_FLAGS: dict[str, str] = {"seed": "--seed", "n_rooms": "--rooms", "question_index": "--question-index",
-                              "max_steps": "--max-steps", "method": "--method", "rig images": "--width and --height",
-                              "text_embedder": "--text-embedder", " or None": ""}
+                              "max_steps": "--max-steps", "method": "--method", "RigConfig.width": "--width",
+                              "RigConfig.height": "--height", "text_embedder": "--text-embedder", " or None": ""}
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:

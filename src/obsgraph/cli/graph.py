@@ -66,6 +66,7 @@ from obsgraph import __version__
 from obsgraph.bench.embedded_oracle import as_room_query_fn, ground_truth_room_types, house_free_space
 from obsgraph.cli.main import add_rerun_option
 from obsgraph.cli.options import add_config_option, naming_flags
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
@@ -188,14 +189,11 @@ class BuildConfig:
             raise ConfigError(f"{', '.join(refused)}: not a setting of --detector {self.detector}")
         if self.embedder_weights is not None and not CROP_EMBEDDERS.takes(self.embedder, "pretrained"):
             raise ConfigError(f"--embedder-weights is for --embedder clip; the {self.embedder} embedder has no weights")
-        if self.voxel_size_m is not None and not (math.isfinite(self.voxel_size_m) and self.voxel_size_m > 0.0):
-            raise ConfigError(f"voxel_size_m must be positive, got {self.voxel_size_m}")
+        check_real("BuildConfig", "voxel_size_m", self.voxel_size_m, low=0, low_open=True, or_none=True)
         if self.voxel_size_m is not None:
             ObjectLayerConfig(voxel_size_m=self.voxel_size_m)  # its range, checked before any work
-        if self.steps_of < 1:
-            raise ConfigError(f"steps_of must be at least 1, got {self.steps_of}")
-        if not math.isfinite(self.floor_z_m):
-            raise ConfigError(f"floor_z_m must be finite, got {self.floor_z_m}")
+        check_int("BuildConfig", "steps_of", self.steps_of, at_least=1)
+        check_real("BuildConfig", "floor_z_m", self.floor_z_m)
 
     def _detector_flags(self) -> tuple[tuple[str, str, str | None], ...]:
         """``(flag, the detector setting it gives, its value)`` of the learned-detector flags."""

@@ -13,11 +13,12 @@ line again on top of those defaults. An unknown key, a value of the wrong type, 
 or one that is not TOML is a :class:`~obsgraph.core.errors.ConfigError` naming the key and the file
 (exit status 2).
 
-**Errors that name flags.** The library's configs name their Python fields in their errors
-(``n_rooms must be in [1, 40]``), as a library caller needs. A command builds those configs from
-its flags inside :func:`naming_flags`, which rewrites such an error's message at the CLI's
-boundary so that it names the flag instead (``--rooms must be in [1, 40]``); the library's own
-errors are unchanged.
+**Errors that name flags.** The library's configs name their class and Python field in their
+errors (``HouseConfig.n_rooms must be an integer in [1, 40] or None, got 99``;
+:mod:`obsgraph.core.checks`), as a library caller needs. A command builds those configs from its
+flags inside :func:`naming_flags`, which rewrites such an error's message at the CLI's boundary
+so that it names the flag instead (``--rooms must be an integer in [1, 40], got 99``); the
+library's own errors are unchanged.
 """
 
 from __future__ import annotations
@@ -256,8 +257,9 @@ def flag_message(message: str, fields: Mapping[str, str]) -> str:
     whole name (``rooms`` is not a field of ``n_rooms_range``); a key may also be a phrase, such
     as ``" or None"`` mapped to ``""`` (a flag left out is None).
 
-    >>> flag_message("HouseConfig.n_rooms must be in [1, 40] or None, got 99", {"n_rooms": "--rooms", " or None": ""})
-    '--rooms must be in [1, 40], got 99'
+    >>> flag_message("HouseConfig.n_rooms must be an integer in [1, 40] or None, got 99",
+    ...              {"n_rooms": "--rooms", " or None": ""})
+    '--rooms must be an integer in [1, 40], got 99'
     """
     if not fields:
         return message

@@ -29,8 +29,8 @@ RENDER_FILE = "render.json"
 
 #: The flags of the house and camera settings, by the config field each sets (for errors).
 HOUSE_FLAGS: dict[str, str] = {"n_rooms": "--rooms", "object_density": "--density", "hfov_deg": "--hfov-deg",
-                               "rig images": "--width and --height", "overwrite=True": "--overwrite",
-                               " or None": ""}
+                               "RigConfig.width": "--width", "RigConfig.height": "--height",
+                               "overwrite=True": "--overwrite", " or None": ""}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

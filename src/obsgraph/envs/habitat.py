@@ -50,6 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from obsgraph.core.actions import Action, MoveTo
+from obsgraph.core.checks import check_choice, check_int, check_real, check_text
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import (
     BackendUnavailable,
@@ -149,24 +150,16 @@ class HabitatConfig:
     step_duration_s: float = 1.0
 
     def __post_init__(self) -> None:
-        if not self.scene_dataset_root:
-            raise ConfigError("scene_dataset_root must name the HM3D root folder")
+        check_text("HabitatConfig", "scene_dataset_root", self.scene_dataset_root)
         if _SCENE_ID_PATTERN.match(self.scene_id) is None:
             raise ConfigError(f"scene_id must be an HM3D folder name like '00800-TEEsavR23oF', got {self.scene_id!r}")
-        if self.split not in ("auto", "train", "val"):
-            raise ConfigError(f"split must be 'auto', 'train' or 'val', got {self.split!r}")
-        if self.semantic not in (True, False, "auto"):
-            raise ConfigError(f"semantic must be true, false or 'auto', got {self.semantic!r}")
-        if not (math.isfinite(self.step_length_m) and self.step_length_m > 0.0):
-            raise ConfigError(f"step_length_m must be positive and finite, got {self.step_length_m}")
-        if not (math.isfinite(self.snap_radius_m) and self.snap_radius_m >= 0.0):
-            raise ConfigError(f"snap_radius_m must be non-negative and finite, got {self.snap_radius_m}")
-        if self.gpu_device_id < -1:
-            raise ConfigError(f"gpu_device_id must be a device index or -1, got {self.gpu_device_id}")
-        if self.seed < 0:
-            raise ConfigError(f"seed must be non-negative, got {self.seed}")
-        if not (math.isfinite(self.step_duration_s) and self.step_duration_s >= 0.0):
-            raise ConfigError(f"step_duration_s must be non-negative and finite, got {self.step_duration_s}")
+        check_choice("HabitatConfig", "split", self.split, ("auto", "train", "val"))
+        check_choice("HabitatConfig", "semantic", self.semantic, (True, False, "auto"))
+        check_real("HabitatConfig", "step_length_m", self.step_length_m, low=0, low_open=True)
+        for name in ("snap_radius_m", "step_duration_s"):
+            check_real("HabitatConfig", name, getattr(self, name), low=0)
+        check_int("HabitatConfig", "gpu_device_id", self.gpu_device_id, at_least=-1)  # -1: EGL without NVIDIA
+        check_int("HabitatConfig", "seed", self.seed, at_least=0)
 
     @property
     def scene_dataset_config_path(self) -> Path:

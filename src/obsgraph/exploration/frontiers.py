@@ -51,8 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
-from obsgraph.core.checks import is_integer
-from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
+from obsgraph.core.checks import check_fraction, check_int, check_real, is_integer
+from obsgraph.core.errors import FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose, camera_pose_from_yaw_pitch
 from obsgraph.exploration.occupancy import OccupancyGrid
 
@@ -104,40 +104,18 @@ class FrontierConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        low: float  # integer bounds first, then float ones
-        high: float | None
-        for name, low, high in (
-            ("min_unexplored_neighbours", 1, 9),
-            ("min_frontier_cells", 1, None),
-            ("seed", 0, None),
-        ):
-            value = getattr(self, name)
-            out_of_range = value < low or (high is not None and value > high)
-            if not is_integer(value) or out_of_range:
-                bound = f"in [{low}, {high}]" if high is not None else f">= {low}"
-                raise ConfigError(f"{name} must be an integer {bound}, got {value!r}")
-        for name, low, high in (
-            ("max_frontier_angle_range_deg", 0.0, 360.0),
-            ("view_tilt_deg", -89.0, 89.0),
-            ("iou_same_id", 0.0, 1.0),
-            ("iou_keep_image", 0.0, 1.0),
-            ("match_angle_deg", 0.0, 180.0),
-        ):
-            value = getattr(self, name)
-            if not _is_number(value) or not low <= value <= high:
-                raise ConfigError(f"{name} must be a number in [{low}, {high}], got {value!r}")
-        if self.max_frontier_angle_range_deg == 0.0:
-            raise ConfigError("max_frontier_angle_range_deg must be positive")
+        check_int("FrontierConfig", "min_unexplored_neighbours", self.min_unexplored_neighbours, at_least=1, at_most=9)
+        check_int("FrontierConfig", "min_frontier_cells", self.min_frontier_cells, at_least=1)
+        check_int("FrontierConfig", "seed", self.seed, at_least=0)
+        check_real("FrontierConfig", "max_frontier_angle_range_deg", self.max_frontier_angle_range_deg, low=0,
+                   high=360, low_open=True)
+        check_real("FrontierConfig", "view_tilt_deg", self.view_tilt_deg, low=-89, high=89)
+        for name in ("iou_same_id", "iou_keep_image"):
+            check_fraction("FrontierConfig", name, getattr(self, name))
+        check_real("FrontierConfig", "match_angle_deg", self.match_angle_deg, low=0, high=180)
         for name in ("view_height_m", "match_distance_m"):
-            value = getattr(self, name)
-            if not _is_number(value) or value < 0.0:
-                raise ConfigError(f"{name} must be a non-negative finite number, got {value!r}")
-        if not _is_number(self.floor_z_m):
-            raise ConfigError(f"floor_z_m must be a finite number, got {self.floor_z_m!r}")
-
-
-def _is_number(value: object) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+            check_real("FrontierConfig", name, getattr(self, name), low=0)
+        check_real("FrontierConfig", "floor_z_m", self.floor_z_m)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

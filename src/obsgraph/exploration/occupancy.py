@@ -57,7 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import ndimage
 
-from obsgraph.core.checks import is_integer, is_real
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, backproject
 from obsgraph.core.observation import Observation
@@ -125,9 +125,9 @@ class OccupancyConfig:
     agent_snap_radius_m: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("cell_size_m", "obstacle_min_height_m", "max_range_m"):
-            _require_finite(name, getattr(self, name), positive=True)
-        _require_finite("floor_z_m", self.floor_z_m, positive=False)
+        for name in ("cell_size_m", "obstacle_min_height_m", "obstacle_max_height_m", "max_range_m"):
+            check_real("OccupancyConfig", name, getattr(self, name), low=0, low_open=True)
+        check_real("OccupancyConfig", "floor_z_m", self.floor_z_m)
         for name in (
             "floor_tolerance_m",
             "explored_radius_m",
@@ -136,26 +136,14 @@ class OccupancyConfig:
             "agent_radius_m",
             "agent_snap_radius_m",
         ):
-            _require_finite(name, getattr(self, name), positive=False)
-            if getattr(self, name) < 0.0:
-                raise ConfigError(f"{name} must be non-negative, got {getattr(self, name)}")
-        _require_finite("obstacle_max_height_m", self.obstacle_max_height_m, positive=True)
+            check_real("OccupancyConfig", name, getattr(self, name), low=0)
         if self.obstacle_max_height_m <= self.obstacle_min_height_m:
             raise ConfigError(
                 f"obstacle_max_height_m ({self.obstacle_max_height_m}) must exceed "
                 f"obstacle_min_height_m ({self.obstacle_min_height_m})"
             )
         for name in ("point_stride_px", "occupied_min_hits"):
-            value = getattr(self, name)
-            if not is_integer(value) or value < 1:
-                raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
-
-
-def _require_finite(name: str, value: float, *, positive: bool) -> None:
-    if not is_real(value) or not math.isfinite(value):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
-    if positive and value <= 0.0:
-        raise ConfigError(f"{name} must be positive, got {value}")
+            check_int("OccupancyConfig", name, getattr(self, name), at_least=1)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

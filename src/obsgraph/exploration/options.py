@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from obsgraph.core.actions import MoveTo
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_int
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, NodeNotFound
 from obsgraph.core.ids import Layer, NodeId
 from obsgraph.core.observation import Observation
@@ -164,9 +164,7 @@ class OptionSetConfig:
     refinement: RefinementConfig = RefinementConfig()
 
     def __post_init__(self) -> None:
-        value = self.max_room_views
-        if not is_integer(value) or value < 0:
-            raise ConfigError(f"OptionSetConfig.max_room_views must be a non-negative integer, got {value!r}")
+        check_int("OptionSetConfig", "max_room_views", self.max_room_views, at_least=0)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

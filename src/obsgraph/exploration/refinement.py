@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_int, check_real
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, TargetNotNavigable
 from obsgraph.core.geometry import Intrinsics, Pose, backproject, heading_of
 from obsgraph.core.vocabulary import REFINEMENT_STRATEGIES, RefinementStrategy
@@ -91,25 +91,12 @@ class RefinementConfig:
     min_region_pixels: int = 10
 
     def __post_init__(self) -> None:
-        if not _is_number(self.closer_factor) or not 0.0 < self.closer_factor < 1.0:
-            raise ConfigError(f"RefinementConfig.closer_factor must be in (0, 1), got {self.closer_factor!r}")
-        if not _is_number(self.angle_deg) or not 0.0 < self.angle_deg < 180.0:
-            raise ConfigError(f"RefinementConfig.angle_deg must be in (0, 180), got {self.angle_deg!r}")
+        check_fraction("RefinementConfig", "closer_factor", self.closer_factor, low_open=True, high_open=True)
+        check_real("RefinementConfig", "angle_deg", self.angle_deg, low=0, high=180, low_open=True, high_open=True)
         for name in ("wider_step_m", "snap_radius_m"):
-            value = getattr(self, name)
-            if not _is_number(value) or value <= 0.0:
-                raise ConfigError(f"RefinementConfig.{name} must be a positive number, got {value!r}")
-        if not _is_number(self.min_distance_m) or self.min_distance_m < 0.0:
-            raise ConfigError(
-                f"RefinementConfig.min_distance_m must be a non-negative number, got {self.min_distance_m!r}"
-            )
-        value = self.min_region_pixels
-        if not is_integer(value) or value < 1:
-            raise ConfigError(f"RefinementConfig.min_region_pixels must be an integer >= 1, got {value!r}")
-
-
-def _is_number(value: object) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
+            check_real("RefinementConfig", name, getattr(self, name), low=0, low_open=True)
+        check_real("RefinementConfig", "min_distance_m", self.min_distance_m, low=0)
+        check_int("RefinementConfig", "min_region_pixels", self.min_region_pixels, at_least=1)
 
 
 @dataclass(frozen=True, slots=True)

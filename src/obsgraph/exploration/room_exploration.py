@@ -64,7 +64,7 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_int, check_real
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, project
 from obsgraph.exploration.occupancy import CellState, OccupancyGrid
@@ -152,29 +152,20 @@ class RoomExplorationConfig:
     map_label_size_px: int = 16
 
     def __post_init__(self) -> None:
-        for name in ("max_cluster_size_m", "observe_distance_m", "label_height_fraction"):
-            value = getattr(self, name)
-            if not _is_number(value) or value <= 0.0:
-                raise ConfigError(f"RoomExplorationConfig.{name} must be a positive number, got {value!r}")
+        for name in ("max_cluster_size_m", "observe_distance_m"):
+            check_real("RoomExplorationConfig", name, getattr(self, name), low=0, low_open=True)
         for name in ("min_observe_distance_m", "occlusion_tolerance_m", "map_margin_m"):
-            value = getattr(self, name)
-            if not _is_number(value) or value < 0.0:
-                raise ConfigError(f"RoomExplorationConfig.{name} must be a non-negative number, got {value!r}")
+            check_real("RoomExplorationConfig", name, getattr(self, name), low=0)
         if self.min_observe_distance_m >= self.observe_distance_m:
             raise ConfigError(
                 f"RoomExplorationConfig.min_observe_distance_m ({self.min_observe_distance_m}) must be below "
                 f"observe_distance_m ({self.observe_distance_m})"
             )
-        if not _is_number(self.fill_opacity) or not 0.0 <= self.fill_opacity <= 1.0:
-            raise ConfigError(f"RoomExplorationConfig.fill_opacity must be in [0, 1], got {self.fill_opacity!r}")
-        if self.label_height_fraction > 0.5:
-            raise ConfigError(
-                f"RoomExplorationConfig.label_height_fraction must be at most 0.5, got {self.label_height_fraction}"
-            )
+        check_fraction("RoomExplorationConfig", "fill_opacity", self.fill_opacity)
+        check_real("RoomExplorationConfig", "label_height_fraction", self.label_height_fraction, low=0, high=0.5,
+                   low_open=True)
         for name in ("min_cluster_cells", "min_projected_pixels", "map_cell_px", "map_label_size_px"):
-            value = getattr(self, name)
-            if not is_integer(value) or value < 1:
-                raise ConfigError(f"RoomExplorationConfig.{name} must be an integer >= 1, got {value!r}")
+            check_int("RoomExplorationConfig", name, getattr(self, name), at_least=1)
 
 
 def _is_number(value: object) -> bool:

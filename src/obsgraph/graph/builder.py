@@ -48,6 +48,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from obsgraph.core.checks import check_choice, check_int
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Intrinsics, Pose
@@ -101,14 +102,10 @@ class FrameStoreConfig:
     max_frames: int = 0
 
     def __post_init__(self) -> None:
-        if self.keep not in ("all", "with_objects"):
-            raise ConfigError(f"FrameStoreConfig.keep must be 'all' or 'with_objects', got {self.keep!r}")
-        if self.codec not in ("raw", "zlib", "jpeg"):
-            raise ConfigError(f"FrameStoreConfig.codec must be 'raw', 'zlib' or 'jpeg', got {self.codec!r}")
-        if not 1 <= self.jpeg_quality <= 95:
-            raise ConfigError(f"FrameStoreConfig.jpeg_quality must be in [1, 95], got {self.jpeg_quality}")
-        if self.max_frames < 0:
-            raise ConfigError(f"FrameStoreConfig.max_frames must be non-negative, got {self.max_frames}")
+        check_choice("FrameStoreConfig", "keep", self.keep, ("all", "with_objects"))
+        check_choice("FrameStoreConfig", "codec", self.codec, ("raw", "zlib", "jpeg"))
+        check_int("FrameStoreConfig", "jpeg_quality", self.jpeg_quality, at_least=1, at_most=95)
+        check_int("FrameStoreConfig", "max_frames", self.max_frames, at_least=0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -135,8 +132,7 @@ class GraphBuilderConfig:
     frames: FrameStoreConfig = field(default_factory=FrameStoreConfig)
 
     def __post_init__(self) -> None:
-        if self.view_selector not in ("obsgraph", "3dmem"):
-            raise ConfigError(f"GraphBuilderConfig.view_selector must be 'obsgraph' or '3dmem', got {self.view_selector!r}")
+        check_choice("GraphBuilderConfig", "view_selector", self.view_selector, ("obsgraph", "3dmem"))
 
 
 # ---------------------------------------------------------------------------------- records

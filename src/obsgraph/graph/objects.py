@@ -76,6 +76,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from obsgraph.core.checks import check_fraction, check_int, check_real
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.documents import RecordDocument, record_document
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
@@ -203,25 +204,17 @@ class ObjectLayerConfig:
     crop_padding_px: int = 20
 
     def __post_init__(self) -> None:
-        positive = ("voxel_size_m", "dbscan_eps_m", "overlap_radius_m", "merge_radius_m", "max_depth_m")
-        non_negative = (
-            "dbscan_cell_m", "min_depth_m", "box_expand_m", "max_detection_distance_m", "merge_stack_gap_m",
-            "filter_far_distance_m", "cleanup_every_frames", "filter_far_min_detections", "crop_padding_px",
-        )
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"ObjectLayerConfig.{name} must be positive, got {getattr(self, name)}")
-        if not MIN_VOXEL_SIZE_M <= self.voxel_size_m <= MAX_VOXEL_SIZE_M:
-            raise ConfigError(f"ObjectLayerConfig.voxel_size_m must be in [{MIN_VOXEL_SIZE_M}, {MAX_VOXEL_SIZE_M}] m, "
-                              f"got {self.voxel_size_m}")
-        for name in non_negative:
-            if not getattr(self, name) >= 0:
-                raise ConfigError(f"ObjectLayerConfig.{name} must be non-negative, got {getattr(self, name)}")
+        check_real("ObjectLayerConfig", "voxel_size_m", self.voxel_size_m, low=MIN_VOXEL_SIZE_M, high=MAX_VOXEL_SIZE_M)
+        for name in ("dbscan_eps_m", "overlap_radius_m", "merge_radius_m", "max_depth_m"):
+            check_real("ObjectLayerConfig", name, getattr(self, name), low=0, low_open=True, finite=False)
+        for name in ("dbscan_cell_m", "min_depth_m", "box_expand_m", "max_detection_distance_m", "merge_stack_gap_m",
+                     "filter_far_distance_m"):
+            check_real("ObjectLayerConfig", name, getattr(self, name), low=0, finite=False)
+        for name in ("cleanup_every_frames", "filter_far_min_detections", "crop_padding_px"):
+            check_int("ObjectLayerConfig", name, getattr(self, name), at_least=0)
         for name in ("dbscan_min_points", "max_points_per_detection", "min_points"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"ObjectLayerConfig.{name} must be at least 1, got {getattr(self, name)}")
-        if not 0.0 < self.merge_footprint <= 1.0:
-            raise ConfigError(f"ObjectLayerConfig.merge_footprint must be in (0, 1], got {self.merge_footprint}")
+            check_int("ObjectLayerConfig", name, getattr(self, name), at_least=1)
+        check_fraction("ObjectLayerConfig", "merge_footprint", self.merge_footprint, low_open=True)
         if self.max_depth_m <= self.min_depth_m:
             raise ConfigError(f"max_depth_m ({self.max_depth_m}) must exceed min_depth_m ({self.min_depth_m})")
 

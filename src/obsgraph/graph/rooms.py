@@ -87,7 +87,7 @@ from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.special import softmax
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_real, is_integer
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.ids import NodeId, room_id
@@ -140,12 +140,8 @@ class RoomSegmentationConfig:
     min_room_area_m2: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.door_width_m) and self.door_width_m > 0.0):
-            raise ConfigError(f"RoomSegmentationConfig.door_width_m must be positive, got {self.door_width_m}")
-        if not (math.isfinite(self.min_room_area_m2) and self.min_room_area_m2 >= 0.0):
-            raise ConfigError(
-                f"RoomSegmentationConfig.min_room_area_m2 must be non-negative, got {self.min_room_area_m2}"
-            )
+        check_real("RoomSegmentationConfig", "door_width_m", self.door_width_m, low=0, low_open=True)
+        check_real("RoomSegmentationConfig", "min_room_area_m2", self.min_room_area_m2, low=0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -190,16 +186,11 @@ class RoomLayerConfig:
             if not all(math.isfinite(p) and p > 0.0 for p in self.prior):
                 raise ConfigError(f"RoomLayerConfig.prior values must be positive and finite, got {self.prior}")
         for name in ("min_view_prob", "min_object_posterior"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"RoomLayerConfig.{name} must be in [0, 1], got {getattr(self, name)}")
-        if not 0.0 < self.likelihood_floor < 1.0:
-            raise ConfigError(f"RoomLayerConfig.likelihood_floor must be in (0, 1), got {self.likelihood_floor}")
+            check_fraction("RoomLayerConfig", name, getattr(self, name))
+        check_fraction("RoomLayerConfig", "likelihood_floor", self.likelihood_floor, low_open=True, high_open=True)
         for name in ("view_type_weight", "object_type_weight", "locate_radius_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"RoomLayerConfig.{name} must be non-negative, got {value}")
-        if not 0.0 < self.match_iou <= 1.0:
-            raise ConfigError(f"RoomLayerConfig.match_iou must be in (0, 1], got {self.match_iou}")
+            check_real("RoomLayerConfig", name, getattr(self, name), low=0)
+        check_fraction("RoomLayerConfig", "match_iou", self.match_iou, low_open=True)
 
     @property
     def log_prior(self) -> NDArray[np.float64]:

@@ -38,8 +38,9 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.config import config_from_dict
-from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.errors import FormatError
 from obsgraph.graph.views import (
     CropEmbeddings,
     SelectedView,
@@ -74,12 +75,9 @@ class SnapshotConfig:
     kmeans_seed: int = 66
 
     def __post_init__(self) -> None:
-        if not np.isfinite(self.target_radius_m) or self.target_radius_m < 0:
-            raise ConfigError(f"target_radius_m must be a non-negative number, got {self.target_radius_m}")
-        if self.min_detections < 1:
-            raise ConfigError(f"min_detections must be >= 1, got {self.min_detections}")
-        if self.kmeans_n_init < 1:
-            raise ConfigError(f"kmeans_n_init must be >= 1, got {self.kmeans_n_init}")
+        check_real("SnapshotConfig", "target_radius_m", self.target_radius_m, low=0)
+        for name in ("min_detections", "kmeans_n_init"):
+            check_int("SnapshotConfig", name, getattr(self, name), at_least=1)
 
 
 @dataclass(frozen=True, slots=True)

@@ -56,8 +56,9 @@ import pydantic
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
+from obsgraph.core.checks import check_fraction, check_int
 from obsgraph.core.config import config_from_dict, config_to_dict
-from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
+from obsgraph.core.errors import FormatError, NodeNotFound
 from obsgraph.graph.nodes import LayerState
 
 __all__ = [
@@ -211,10 +212,8 @@ class ViewLayerConfig:
     fixed_height: int = 3
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.similarity_threshold <= 1.0:
-            raise ConfigError(f"similarity_threshold must be in [0, 1], got {self.similarity_threshold}")
-        if self.fixed_height < 1:
-            raise ConfigError(f"fixed_height must be >= 1, got {self.fixed_height}")
+        check_fraction("ViewLayerConfig", "similarity_threshold", self.similarity_threshold)
+        check_int("ViewLayerConfig", "fixed_height", self.fixed_height, at_least=1)
 
 
 @dataclass(frozen=True, slots=True)

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.checks import check_int
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.core.observation import Detection
@@ -66,10 +67,8 @@ class OpenClipConfig:
     batch_size: int = 32
 
     def __post_init__(self) -> None:
-        if self.crop_padding_px < 0:
-            raise ConfigError(f"OpenClipConfig.crop_padding_px must be non-negative, got {self.crop_padding_px}")
-        if self.batch_size < 1:
-            raise ConfigError(f"OpenClipConfig.batch_size must be at least 1, got {self.batch_size}")
+        check_int("OpenClipConfig", "crop_padding_px", self.crop_padding_px, at_least=0)
+        check_int("OpenClipConfig", "batch_size", self.batch_size, at_least=1)
 
 
 def _weights_source(pretrained: str | None) -> tuple[Path, bool]:

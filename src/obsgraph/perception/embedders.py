@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.checks import check_choice, check_fraction, check_int
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection
@@ -66,18 +67,15 @@ class ColorHistogramConfig:
     label_dims: int = 64
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.label_weight < 1.0:
-            raise ConfigError(f"ColorHistogramConfig.label_weight must be in [0, 1), got {self.label_weight}")
-        if self.label_dims < 1:
-            raise ConfigError(f"ColorHistogramConfig.label_dims must be at least 1, got {self.label_dims}")
-        if self.color_space not in ("hsv", "rgb"):
-            raise ConfigError(f"ColorHistogramConfig.color_space must be 'hsv' or 'rgb', got {self.color_space!r}")
+        check_fraction("ColorHistogramConfig", "label_weight", self.label_weight, high_open=True)
+        check_int("ColorHistogramConfig", "label_dims", self.label_dims, at_least=1)
+        check_choice("ColorHistogramConfig", "color_space", self.color_space, ("hsv", "rgb"))
         if len(self.bins_per_channel) != 3 or not all(1 <= b <= 256 for b in self.bins_per_channel):
             raise ConfigError(
                 f"ColorHistogramConfig.bins_per_channel must be 3 values in [1, 256], got {self.bins_per_channel}"
             )
-        if self.grid_rows < 1 or self.grid_cols < 1:
-            raise ConfigError(f"ColorHistogramConfig grid must be at least 1x1, got {self.grid_rows}x{self.grid_cols}")
+        for name in ("grid_rows", "grid_cols"):
+            check_int("ColorHistogramConfig", name, getattr(self, name), at_least=1)
 
     @property
     def cell_count(self) -> int:

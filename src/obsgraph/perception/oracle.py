@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from obsgraph.core.checks import check_fraction, check_int
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
@@ -75,16 +76,11 @@ class OracleConfig:
     min_confidence: float = 0.4
 
     def __post_init__(self) -> None:
-        if self.seed < 0:
-            raise ConfigError(f"OracleConfig.seed must be non-negative, got {self.seed}")
+        check_int("OracleConfig", "seed", self.seed, at_least=0)
         for name in ("miss_rate", "confusion_rate", "min_confidence"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise ConfigError(f"OracleConfig.{name} must be in [0, 1], got {value}")
-        if self.min_mask_area_px < 1:
-            raise ConfigError(f"OracleConfig.min_mask_area_px must be at least 1, got {self.min_mask_area_px}")
-        if not 0.0 <= self.min_mask_area_ratio < 1.0:
-            raise ConfigError(f"OracleConfig.min_mask_area_ratio must be in [0, 1), got {self.min_mask_area_ratio}")
+            check_fraction("OracleConfig", name, getattr(self, name))
+        check_int("OracleConfig", "min_mask_area_px", self.min_mask_area_px, at_least=1)
+        check_fraction("OracleConfig", "min_mask_area_ratio", self.min_mask_area_ratio, high_open=True)
         low, high = self.confidence_range
         if not 0.0 <= low <= high <= 1.0:
             raise ConfigError(

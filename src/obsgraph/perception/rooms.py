@@ -28,7 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_int, check_real, is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
@@ -225,14 +225,10 @@ class OracleRoomClassifierConfig:
     min_type_share: float = 0.3
 
     def __post_init__(self) -> None:
-        if self.seed < 0:
-            raise ConfigError(f"OracleRoomClassifierConfig.seed must be non-negative, got {self.seed}")
-        if not 0.0 <= self.noise <= 1.0:
-            raise ConfigError(f"OracleRoomClassifierConfig.noise must be in [0, 1], got {self.noise}")
-        if not 0.0 < self.confidence <= 1.0:
-            raise ConfigError(f"OracleRoomClassifierConfig.confidence must be in (0, 1], got {self.confidence}")
-        if not 0.0 <= self.min_type_share <= 1.0:
-            raise ConfigError(f"OracleRoomClassifierConfig.min_type_share must be in [0, 1], got {self.min_type_share}")
+        check_int("OracleRoomClassifierConfig", "seed", self.seed, at_least=0)
+        for name in ("noise", "min_type_share"):
+            check_fraction("OracleRoomClassifierConfig", name, getattr(self, name))
+        check_fraction("OracleRoomClassifierConfig", "confidence", self.confidence, low_open=True)
 
 
 class OracleRoomClassifier:
@@ -348,14 +344,12 @@ class MiniLMRoomClassifierConfig:
     embedder: MiniLMConfig = MiniLMConfig()
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.temperature) and self.temperature > 0.0):
-            raise ConfigError(f"MiniLMRoomClassifierConfig.temperature must be positive, got {self.temperature}")
+        check_real("MiniLMRoomClassifierConfig", "temperature", self.temperature, low=0, low_open=True)
         if "{label}" not in self.label_template:
             raise ConfigError(
                 f"MiniLMRoomClassifierConfig.label_template must contain '{{label}}', got {self.label_template!r}"
             )
-        if not 0.0 <= self.min_type_prob <= 1.0:
-            raise ConfigError(f"MiniLMRoomClassifierConfig.min_type_prob must be in [0, 1], got {self.min_type_prob}")
+        check_fraction("MiniLMRoomClassifierConfig", "min_type_prob", self.min_type_prob)
 
 
 class MiniLMRoomClassifier:

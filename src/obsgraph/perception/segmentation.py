@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-from obsgraph.core.checks import is_integer, is_real
+from obsgraph.core.checks import check_fraction, check_int, check_text, is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 from obsgraph.core.segmentation import SegmentationResult, Segmenter
@@ -87,9 +87,7 @@ class OracleSegmenterConfig:
     min_mask_area_px: int = 10
 
     def __post_init__(self) -> None:
-        value = self.min_mask_area_px
-        if not is_integer(value) or value < 1:
-            raise ConfigError(f"OracleSegmenterConfig.min_mask_area_px must be an integer >= 1, got {value!r}")
+        check_int("OracleSegmenterConfig", "min_mask_area_px", self.min_mask_area_px, at_least=1)
 
 
 class OracleSegmenter:
@@ -209,11 +207,8 @@ class SamSegmenterConfig:
     min_box_confidence: float = 0.05
 
     def __post_init__(self) -> None:
-        if not isinstance(self.device, str) or not self.device:
-            raise ConfigError(f"SamSegmenterConfig.device must be a non-empty string, got {self.device!r}")
-        value = self.min_box_confidence
-        if not is_real(value) or not 0.0 <= value <= 1.0:
-            raise ConfigError(f"SamSegmenterConfig.min_box_confidence must be in [0, 1], got {value!r}")
+        check_text("SamSegmenterConfig", "device", self.device)
+        check_fraction("SamSegmenterConfig", "min_box_confidence", self.min_box_confidence)
 
 
 class SamSegmenter:

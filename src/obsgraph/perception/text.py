@@ -39,7 +39,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_int, check_text, is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 
@@ -86,12 +86,9 @@ class MiniLMConfig:
     max_cached_texts: int = 10_000
 
     def __post_init__(self) -> None:
-        if not self.device:
-            raise ConfigError("MiniLMConfig.device must name a torch device, e.g. 'cpu'")
-        if self.batch_size < 1:
-            raise ConfigError(f"MiniLMConfig.batch_size must be at least 1, got {self.batch_size}")
-        if self.max_cached_texts < 0:
-            raise ConfigError(f"MiniLMConfig.max_cached_texts must be non-negative, got {self.max_cached_texts}")
+        check_text("MiniLMConfig", "device", self.device)
+        check_int("MiniLMConfig", "batch_size", self.batch_size, at_least=1)
+        check_int("MiniLMConfig", "max_cached_texts", self.max_cached_texts, at_least=0)
 
 
 @functools.cache

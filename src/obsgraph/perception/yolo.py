@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.checks import check_fraction, check_int, check_real, check_text, is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError
 from obsgraph.core.observation import Detection, Observation
@@ -63,14 +64,6 @@ __all__ = [
 
 #: YOLO-World's largest stride; ultralytics rounds other input sizes up to a multiple of it.
 _STRIDE_PX = 32
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
-
-
-def _is_real(value: object) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,9 +99,7 @@ class YoloWorldDetectorConfig:
 
     def __post_init__(self) -> None:
         for name in ("weights_path", "sam_weights_path"):
-            path = getattr(self, name)
-            if path is not None and (not isinstance(path, str) or not path):
-                raise ConfigError(f"YoloWorldDetectorConfig.{name} must be None or a non-empty path, got {path!r}")
+            check_text("YoloWorldDetectorConfig", name, getattr(self, name), or_none=True)
         if not isinstance(self.classes, tuple) or not self.classes:
             raise ConfigError(
                 f"YoloWorldDetectorConfig.classes must be a non-empty tuple of names, got {self.classes!r}"
@@ -122,20 +113,13 @@ class YoloWorldDetectorConfig:
         duplicates = sorted({name for name in self.classes if self.classes.count(name) > 1})
         if duplicates:
             raise ConfigError(f"YoloWorldDetectorConfig.classes has duplicates: {duplicates}")
-        if not isinstance(self.device, str) or not self.device:
-            raise ConfigError(f"YoloWorldDetectorConfig.device must be a non-empty string, got {self.device!r}")
-        if not _is_real(self.min_confidence) or not 0.0 <= self.min_confidence <= 1.0:
-            raise ConfigError(f"YoloWorldDetectorConfig.min_confidence must be in [0, 1], got {self.min_confidence!r}")
+        check_text("YoloWorldDetectorConfig", "device", self.device)
+        check_fraction("YoloWorldDetectorConfig", "min_confidence", self.min_confidence)
         for name in ("max_detections", "min_mask_area_px"):
-            value = getattr(self, name)
-            if not _is_int(value) or value < 1:
-                raise ConfigError(f"YoloWorldDetectorConfig.{name} must be an integer >= 1, got {value!r}")
-        if not _is_real(self.depth_band_m) or not (math.isfinite(self.depth_band_m) and self.depth_band_m > 0.0):
-            raise ConfigError(
-                f"YoloWorldDetectorConfig.depth_band_m must be positive and finite, got {self.depth_band_m!r}"
-            )
+            check_int("YoloWorldDetectorConfig", name, getattr(self, name), at_least=1)
+        check_real("YoloWorldDetectorConfig", "depth_band_m", self.depth_band_m, low=0, low_open=True)
         size = self.image_size_px
-        if not _is_int(size) or size < _STRIDE_PX or size % _STRIDE_PX:
+        if not is_integer(size) or size < _STRIDE_PX or size % _STRIDE_PX:
             raise ConfigError(
                 f"YoloWorldDetectorConfig.image_size_px must be a multiple of {_STRIDE_PX}, at least {_STRIDE_PX}, "
                 f"got {size!r}"

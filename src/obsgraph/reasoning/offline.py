@@ -83,6 +83,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import check_fraction, check_real
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.vocabulary import DEFAULT_ROOM_TYPES
@@ -258,11 +259,9 @@ class OfflineReasonerConfig:
 
     def __post_init__(self) -> None:
         for name in ("stop_confidence", "partial_match_f1"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"OfflineReasonerConfig.{name} must be in [0, 1], got {getattr(self, name)}")
+            check_fraction("OfflineReasonerConfig", name, getattr(self, name))
         for name in ("word_match_boost", "room_type_weight", "selection_margin", "frontier_switch_margin"):
-            if getattr(self, name) < 0.0:
-                raise ConfigError(f"OfflineReasonerConfig.{name} must be non-negative, got {getattr(self, name)}")
+            check_real("OfflineReasonerConfig", name, getattr(self, name), low=0, finite=False)
         if any(len(group) < 2 for group in self.synonyms):
             raise ConfigError("OfflineReasonerConfig.synonyms: every group needs at least two entries")
 

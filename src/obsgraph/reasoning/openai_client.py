@@ -54,7 +54,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any, Literal, NoReturn, get_args
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_choice, check_fraction, check_int, check_real, check_text, is_integer
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import BackendUnavailable, ConfigError, LLMError, LLMReplyError, LLMUnavailable
 from obsgraph.reasoning.images import IMAGE_DETAILS, ImageDetail, encode_jpeg
@@ -170,45 +170,26 @@ class OpenAIConfig:
     max_reply_chars: int = 100_000
 
     def __post_init__(self) -> None:
-        if not self.model:
-            raise ConfigError("OpenAIConfig.model must not be empty")
+        check_text("OpenAIConfig", "model", self.model)
         if self.base_url is not None and not self.base_url.startswith(("http://", "https://")):
             raise ConfigError(f"OpenAIConfig.base_url must start with http:// or https://, got "
                               f"{redacted_url(self.base_url)!r}")
-        if not self.api_key_env:
-            raise ConfigError("OpenAIConfig.api_key_env must name an environment variable")
-        if not self.timeout_s > 0:
-            raise ConfigError(f"OpenAIConfig.timeout_s must be positive, got {self.timeout_s}")
-        if not (0 < self.deadline_s < math.inf):
-            raise ConfigError(f"OpenAIConfig.deadline_s must be positive and finite, got {self.deadline_s}")
-        chars = self.max_reply_chars
-        if not is_integer(chars) or chars < 1:
-            raise ConfigError(f"OpenAIConfig.max_reply_chars must be a positive integer, got {self.max_reply_chars!r}")
-        if self.max_retries < 0:
-            raise ConfigError(f"OpenAIConfig.max_retries must be non-negative, got {self.max_retries}")
+        check_text("OpenAIConfig", "api_key_env", self.api_key_env)
+        check_real("OpenAIConfig", "timeout_s", self.timeout_s, low=0, low_open=True, finite=False)
+        check_real("OpenAIConfig", "deadline_s", self.deadline_s, low=0, low_open=True)
+        check_int("OpenAIConfig", "max_reply_chars", self.max_reply_chars, at_least=1)
+        check_int("OpenAIConfig", "max_retries", self.max_retries, at_least=0)
         if not 0 <= self.backoff_initial_s <= self.backoff_max_s:
             raise ConfigError(
                 "OpenAIConfig needs 0 <= backoff_initial_s <= backoff_max_s, "
                 f"got {self.backoff_initial_s} and {self.backoff_max_s}"
             )
-        if not 0.0 <= self.backoff_jitter <= 1.0:
-            raise ConfigError(f"OpenAIConfig.backoff_jitter must be in [0, 1], got {self.backoff_jitter}")
-        if self.image_max_side_px < 1:
-            raise ConfigError(f"OpenAIConfig.image_max_side_px must be at least 1, got {self.image_max_side_px}")
-        if self.image_detail not in IMAGE_DETAILS:
-            raise ConfigError(f"OpenAIConfig.image_detail must be one of {IMAGE_DETAILS}, got {self.image_detail!r}")
-        if not 1 <= self.jpeg_quality <= 95:
-            raise ConfigError(f"OpenAIConfig.jpeg_quality must be in [1, 95], got {self.jpeg_quality}")
-        if self.response_format not in get_args(ResponseFormatMode):
-            raise ConfigError(
-                f"OpenAIConfig.response_format must be one of {get_args(ResponseFormatMode)}, "
-                f"got {self.response_format!r}"
-            )
-        if self.max_tokens_field not in get_args(MaxTokensField):
-            raise ConfigError(
-                f"OpenAIConfig.max_tokens_field must be one of {get_args(MaxTokensField)}, "
-                f"got {self.max_tokens_field!r}"
-            )
+        check_fraction("OpenAIConfig", "backoff_jitter", self.backoff_jitter)
+        check_int("OpenAIConfig", "image_max_side_px", self.image_max_side_px, at_least=1)
+        check_choice("OpenAIConfig", "image_detail", self.image_detail, IMAGE_DETAILS)
+        check_int("OpenAIConfig", "jpeg_quality", self.jpeg_quality, at_least=1, at_most=95)
+        check_choice("OpenAIConfig", "response_format", self.response_format, get_args(ResponseFormatMode))
+        check_choice("OpenAIConfig", "max_tokens_field", self.max_tokens_field, get_args(MaxTokensField))
 
     @property
     def max_response_bytes(self) -> int:

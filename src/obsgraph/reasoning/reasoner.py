@@ -36,7 +36,7 @@ import numpy as np
 import pydantic
 from numpy.typing import NDArray
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_int, check_real, is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import NodeId
 from obsgraph.core.vocabulary import EXPLORATION_KINDS, REFINEMENT_STRATEGIES, ExplorationKind, RefinementStrategy
@@ -1075,18 +1075,12 @@ class LLMReasonerConfig:
     prompts_dir: str | None = None
 
     def __post_init__(self) -> None:
-        if self.max_attempts < 1:
-            raise ConfigError(f"LLMReasonerConfig.max_attempts must be at least 1, got {self.max_attempts}")
+        for name in ("max_attempts", "max_output_tokens", "judge_max_output_tokens"):
+            check_int("LLMReasonerConfig", name, getattr(self, name), at_least=1)
         for name in ("temperature", "judge_temperature"):
-            if not 0.0 <= getattr(self, name) <= 2.0:
-                raise ConfigError(f"LLMReasonerConfig.{name} must be in [0, 2], got {getattr(self, name)}")
-        for name in ("max_output_tokens", "judge_max_output_tokens"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"LLMReasonerConfig.{name} must be positive, got {getattr(self, name)}")
-        if not 0.0 < self.min_room_likelihood < 1.0:
-            raise ConfigError(
-                f"LLMReasonerConfig.min_room_likelihood must be in (0, 1), got {self.min_room_likelihood}"
-            )
+            check_real("LLMReasonerConfig", name, getattr(self, name), low=0, high=2)
+        check_fraction("LLMReasonerConfig", "min_room_likelihood", self.min_room_likelihood, low_open=True,
+                       high_open=True)
 
 
 #: The prompt files :class:`LLMReasoner` uses.

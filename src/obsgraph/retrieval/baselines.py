@@ -24,7 +24,7 @@ from typing import TypeAlias
 
 import numpy as np
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_int, is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.ids import Layer, NodeId
 from obsgraph.graph.scene_graph import SceneGraph
@@ -69,10 +69,7 @@ class ThreeDMemRetrievalConfig:
     top_k_classes: int = 10
 
     def __post_init__(self) -> None:
-        if not is_integer(self.top_k_classes) or self.top_k_classes < 1:
-            raise ConfigError(
-                f"ThreeDMemRetrievalConfig.top_k_classes must be a positive integer, got {self.top_k_classes!r}"
-            )
+        check_int("ThreeDMemRetrievalConfig", "top_k_classes", self.top_k_classes, at_least=1)
 
 
 @dataclass(frozen=True, slots=True)

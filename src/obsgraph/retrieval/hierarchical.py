@@ -56,7 +56,7 @@ from typing import TypeAlias
 import numpy as np
 from numpy.typing import NDArray
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_int, is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import project
 from obsgraph.core.ids import Layer, NodeId
@@ -122,9 +122,7 @@ class RetrievalConfig:
 
     def __post_init__(self) -> None:
         for name in ("k_rooms", "k_classes", "k_views", "k_objects"):
-            value = getattr(self, name)
-            if not is_integer(value) or value < 1:
-                raise ConfigError(f"RetrievalConfig.{name} must be a positive integer, got {value!r}")
+            check_int("RetrievalConfig", name, getattr(self, name), at_least=1)
         for name in ("use_rooms", "include_crops"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"RetrievalConfig.{name} must be true or false, got {getattr(self, name)!r}")

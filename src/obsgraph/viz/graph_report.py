@@ -39,7 +39,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 from scipy import ndimage
 
-from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.checks import check_int, check_real
+from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Pose
 from obsgraph.core.ids import NodeId
 from obsgraph.core.plan import FloorPlan
@@ -127,19 +128,14 @@ class GraphReportConfig:
     page_crop_px: int = 128
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.pixels_per_m) and self.pixels_per_m > 0.0):
-            raise ConfigError(f"GraphReportConfig.pixels_per_m must be positive, got {self.pixels_per_m}")
-        if not (math.isfinite(self.arrow_length_m) and self.arrow_length_m > 0.0):
-            raise ConfigError(f"GraphReportConfig.arrow_length_m must be positive, got {self.arrow_length_m}")
+        for name in ("pixels_per_m", "arrow_length_m"):
+            check_real("GraphReportConfig", name, getattr(self, name), low=0, low_open=True)
         for name in ("label_size_px", "thumbnail_width_px", "crop_size_px", "crops_per_row", "page_thumbnail_width_px",
                      "page_crop_px"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"GraphReportConfig.{name} must be at least 1, got {getattr(self, name)}")
+            check_int("GraphReportConfig", name, getattr(self, name), at_least=1)
         for name in ("margin_px", "max_views_per_room_png"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"GraphReportConfig.{name} must be non-negative, got {getattr(self, name)}")
-        if not 1 <= self.jpeg_quality <= 95:
-            raise ConfigError(f"GraphReportConfig.jpeg_quality must be in [1, 95], got {self.jpeg_quality}")
+            check_int("GraphReportConfig", name, getattr(self, name), at_least=0)
+        check_int("GraphReportConfig", "jpeg_quality", self.jpeg_quality, at_least=1, at_most=95)
 
 
 @dataclass(frozen=True, slots=True)

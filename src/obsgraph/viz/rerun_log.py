@@ -88,7 +88,8 @@ from numpy.typing import NDArray
 from PIL import Image
 
 from obsgraph.agent.trace import EpisodeTrace, OptionRecord, StepTrace
-from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError, NodeNotFound
+from obsgraph.core.checks import check_int, check_real
+from obsgraph.core.errors import BackendUnavailable, FormatError, NodeNotFound
 from obsgraph.core.vocabulary import EXPLORATION_KINDS
 from obsgraph.graph.rooms import RoomSegmentation
 from obsgraph.graph.scene_graph import ObjectNode, RoomNode, SceneGraph, ViewNode
@@ -160,16 +161,11 @@ class RerunConfig:
 
     def __post_init__(self) -> None:
         for name in ("floor_z_m", "marker_height_m"):
-            if not math.isfinite(getattr(self, name)):
-                raise ConfigError(f"RerunConfig.{name} must be finite, got {getattr(self, name)}")
+            check_real("RerunConfig", name, getattr(self, name))
         for name in ("point_radius_m", "image_plane_distance_m", "marker_radius_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigError(f"RerunConfig.{name} must be positive, got {value}")
-        if self.max_points_per_object < 0:
-            raise ConfigError(f"RerunConfig.max_points_per_object must be non-negative, got {self.max_points_per_object}")
-        if not 1 <= self.jpeg_quality <= 95:
-            raise ConfigError(f"RerunConfig.jpeg_quality must be in [1, 95], got {self.jpeg_quality}")
+            check_real("RerunConfig", name, getattr(self, name), low=0, low_open=True)
+        check_int("RerunConfig", "max_points_per_object", self.max_points_per_object, at_least=0)
+        check_int("RerunConfig", "jpeg_quality", self.jpeg_quality, at_least=1, at_most=95)
 
 
 def require_rerun() -> ModuleType:

@@ -17,8 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from obsgraph.core.actions import Action, MoveTo
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.config import config_from_dict
-from obsgraph.core.errors import ConfigError
 from obsgraph.core.geometry import (
     Intrinsics,
     Pose,
@@ -59,16 +59,13 @@ class RigConfig:
     first_step_spacing_deg: float = 40.0
 
     def __post_init__(self) -> None:
-        if not (8 <= self.width <= MAX_RIG_SIDE_PX and 8 <= self.height <= MAX_RIG_SIDE_PX):
-            raise ConfigError(f"rig images must be 8 to {MAX_RIG_SIDE_PX} pixels a side, got {self.width}x{self.height}")
-        if not 10.0 <= self.hfov_deg <= 170.0:
-            raise ConfigError(f"hfov_deg must be in [10, 170], got {self.hfov_deg}")
-        if not 0.1 <= self.height_m <= 2.5:
-            raise ConfigError(f"height_m must be in [0.1, 2.5], got {self.height_m}")
-        if not -89.0 <= self.tilt_deg <= 89.0:
-            raise ConfigError(f"tilt_deg must be in [-89, 89], got {self.tilt_deg}")
-        if self.views_per_step < 1 or self.first_step_views < 1:
-            raise ConfigError("a step takes at least one view")
+        for name in ("width", "height"):
+            check_int("RigConfig", name, getattr(self, name), at_least=8, at_most=MAX_RIG_SIDE_PX)
+        check_real("RigConfig", "hfov_deg", self.hfov_deg, low=10, high=170)
+        check_real("RigConfig", "height_m", self.height_m, low=0.1, high=2.5)
+        check_real("RigConfig", "tilt_deg", self.tilt_deg, low=-89, high=89)
+        for name in ("views_per_step", "first_step_views"):
+            check_int("RigConfig", name, getattr(self, name), at_least=1)
 
     @classmethod
     def threedmem(cls) -> RigConfig:

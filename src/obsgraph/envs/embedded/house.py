@@ -66,7 +66,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_int, check_real, is_integer
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.core.geometry import Pose
@@ -241,37 +241,26 @@ class HouseConfig:
         lo, hi = self.n_rooms_range
         if not 1 <= lo <= hi <= 40:
             raise ConfigError(f"n_rooms_range must satisfy 1 <= low <= high <= 40, got {self.n_rooms_range}")
-        if self.n_rooms is not None and not 1 <= self.n_rooms <= 40:
-            raise ConfigError(f"n_rooms must be in [1, 40] or None, got {self.n_rooms}")
-        if not 0.0 <= self.object_density <= 50.0:
-            raise ConfigError(f"object_density must be in [0, 50], got {self.object_density}")
-        if not 0.5 <= self.room_area_scale <= 3.0:
-            raise ConfigError(f"room_area_scale must be in [0.5, 3], got {self.room_area_scale}")
-        if not 0.1 <= self.wall_thickness_m <= 0.15:
-            raise ConfigError(f"wall_thickness_m must be in [0.1, 0.15], got {self.wall_thickness_m}")
-        if not 0.8 <= self.doorway_width_m <= 1.2:
-            raise ConfigError(f"doorway_width_m must be in [0.8, 1.2], got {self.doorway_width_m}")
+        check_int("HouseConfig", "n_rooms", self.n_rooms, at_least=1, at_most=40, or_none=True)
+        check_real("HouseConfig", "object_density", self.object_density, low=0, high=50)
+        check_real("HouseConfig", "room_area_scale", self.room_area_scale, low=0.5, high=3)
+        check_real("HouseConfig", "wall_thickness_m", self.wall_thickness_m, low=0.1, high=0.15)
+        check_real("HouseConfig", "doorway_width_m", self.doorway_width_m, low=0.8, high=1.2)
         if not 1.9 <= self.doorway_height_m <= self.wall_height_m - 0.2:
             raise ConfigError(
                 f"doorway_height_m must be in [1.9, wall_height_m - 0.2], got {self.doorway_height_m} "
                 f"with wall_height_m={self.wall_height_m}"
             )
-        for name in ("door_probability", "extra_doorway_probability", "extra_door_closed_probability"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not 0.0 <= self.clearance_m <= 0.5 or not 0.1 <= self.agent_radius_m <= 0.4:
-            raise ConfigError(f"clearance_m in [0, 0.5] and agent_radius_m in [0.1, 0.4] required, got "
-                              f"{self.clearance_m}, {self.agent_radius_m}")
-        if not 0.9 <= self.doorway_clear_depth_m <= 2.0:
-            raise ConfigError(f"doorway_clear_depth_m must be in [0.9, 2], got {self.doorway_clear_depth_m}")
-        if min(self.anchor_attempts, self.extra_attempts, self.layout_attempts) < 1:
-            raise ConfigError("anchor_attempts, extra_attempts and layout_attempts must be >= 1")
-        for name in ("l_shape_probability", "kitchen_island_probability", "floating_sofa_probability",
+        for name in ("door_probability", "extra_doorway_probability", "extra_door_closed_probability",
+                     "l_shape_probability", "kitchen_island_probability", "floating_sofa_probability",
                      "half_open_door_probability"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
-        if not 0.0 <= self.clutter_per_m2 <= 40.0:
-            raise ConfigError(f"clutter_per_m2 must be in [0, 40], got {self.clutter_per_m2}")
+            check_fraction("HouseConfig", name, getattr(self, name))
+        check_real("HouseConfig", "clearance_m", self.clearance_m, low=0, high=0.5)
+        check_real("HouseConfig", "agent_radius_m", self.agent_radius_m, low=0.1, high=0.4)
+        check_real("HouseConfig", "doorway_clear_depth_m", self.doorway_clear_depth_m, low=0.9, high=2)
+        for name in ("anchor_attempts", "extra_attempts", "layout_attempts"):
+            check_int("HouseConfig", name, getattr(self, name), at_least=1)
+        check_real("HouseConfig", "clutter_per_m2", self.clutter_per_m2, low=0, high=40)
         if self.clutter_per_m2 > 0.0 and not self.long_tail:
             raise ConfigError("clutter_per_m2 > 0 needs long_tail=True (clutter is drawn from the dense catalogue)")
 

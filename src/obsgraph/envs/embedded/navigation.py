@@ -48,7 +48,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_int, check_real
 from obsgraph.core.errors import ConfigError, FormatError, NavigationError, TargetNotNavigable, TargetUnreachable
 
 __all__ = ["NavGridConfig", "NavGrid", "NavPath", "MoveResult"]
@@ -98,18 +98,11 @@ class NavGridConfig:
     distance_cache_size: int = 8
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.cell_size_m) and self.cell_size_m > 0.0):
-            raise ConfigError(f"cell_size_m must be positive and finite, got {self.cell_size_m}")
-        if not (math.isfinite(self.agent_radius_m) and self.agent_radius_m >= 0.0):
-            raise ConfigError(f"agent_radius_m must be non-negative and finite, got {self.agent_radius_m}")
-        if not (math.isfinite(self.step_length_m) and self.step_length_m > 0.0):
-            raise ConfigError(f"step_length_m must be positive and finite, got {self.step_length_m}")
-        if not (math.isfinite(self.snap_radius_m) and self.snap_radius_m >= 0.0):
-            raise ConfigError(f"snap_radius_m must be non-negative and finite, got {self.snap_radius_m}")
-        if not is_integer(self.distance_cache_size):
-            raise ConfigError(f"distance_cache_size must be an integer, got {self.distance_cache_size!r}")
-        if self.distance_cache_size < 1:
-            raise ConfigError(f"distance_cache_size must be at least 1, got {self.distance_cache_size}")
+        for name in ("cell_size_m", "step_length_m"):
+            check_real("NavGridConfig", name, getattr(self, name), low=0, low_open=True)
+        for name in ("agent_radius_m", "snap_radius_m"):
+            check_real("NavGridConfig", name, getattr(self, name), low=0)
+        check_int("NavGridConfig", "distance_cache_size", self.distance_cache_size, at_least=1)
 
 
 @dataclass(frozen=True, slots=True, eq=False)

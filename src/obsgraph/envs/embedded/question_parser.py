@@ -87,7 +87,8 @@ from typing import Any
 
 import numpy as np
 
-from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.checks import check_fraction, check_int, check_real
+from obsgraph.core.errors import FormatError
 from obsgraph.envs.embedded.catalog import (
     CATEGORIES,
     ROOM_TYPES,
@@ -325,12 +326,9 @@ class QuestionParserConfig:
 
     def __post_init__(self) -> None:
         for name in ("similarity_weight", "min_similarity", "min_phrase_share"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"QuestionParserConfig.{name} must be in [0, 1], got {getattr(self, name)}")
-        if self.phrase_bonus < 0.0:
-            raise ConfigError(f"QuestionParserConfig.phrase_bonus must be non-negative, got {self.phrase_bonus}")
-        if self.n_examples < 0:
-            raise ConfigError(f"QuestionParserConfig.n_examples must be non-negative, got {self.n_examples}")
+            check_fraction("QuestionParserConfig", name, getattr(self, name))
+        check_real("QuestionParserConfig", "phrase_bonus", self.phrase_bonus, low=0, finite=False)
+        check_int("QuestionParserConfig", "n_examples", self.n_examples, at_least=0)
 
 
 @dataclass(frozen=True, slots=True)

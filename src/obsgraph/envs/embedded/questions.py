@@ -100,7 +100,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from obsgraph.core.checks import is_integer
+from obsgraph.core.checks import check_fraction, check_int, check_real, is_integer
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.envs.embedded.catalog import CATEGORIES, Placement, get_category, get_room_type
 from obsgraph.envs.embedded.house import GroundTruthObject, House
@@ -495,23 +495,19 @@ class QuestionConfig:
         unknown = [k for k in self.kinds if k not in QUESTION_KINDS]
         if not self.kinds or unknown or len(set(self.kinds)) != len(self.kinds):
             raise ConfigError(f"kinds must be distinct kinds of {QUESTION_KINDS}, got {self.kinds}")
-        if self.max_per_kind < 1:
-            raise ConfigError(f"max_per_kind must be >= 1, got {self.max_per_kind}")
+        check_int("QuestionConfig", "max_per_kind", self.max_per_kind, at_least=1)
         for name in ("min_attribute_size_m", "small_object_size_m", "next_to_radius_m", "above_margin_m",
                      "above_max_gap_m"):
-            if not 0.0 <= getattr(self, name) <= 5.0:
-                raise ConfigError(f"{name} must be in [0, 5] metres, got {getattr(self, name)}")
+            check_real("QuestionConfig", name, getattr(self, name), low=0, high=5)
         for name in ("optional_room_probability", "absent_fraction"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+            check_fraction("QuestionConfig", name, getattr(self, name))
         if not 1 <= self.min_count <= self.max_count <= len(NUMBER_WORDS) - 1:
             raise ConfigError(f"counts need 1 <= min_count <= max_count <= {len(NUMBER_WORDS) - 1}, got "
                               f"{self.min_count}, {self.max_count}")
         unknown_categories = [c for c in self.excluded_categories if c not in {s.name for s in CATEGORIES}]
         if unknown_categories:
             raise ConfigError(f"excluded_categories names unknown categories {unknown_categories}")
-        if not 1.0 < self.room_size_ratio <= 10.0:
-            raise ConfigError(f"room_size_ratio must be in (1, 10], got {self.room_size_ratio}")
+        check_real("QuestionConfig", "room_size_ratio", self.room_size_ratio, low=1, high=10, low_open=True)
 
 
 @dataclass(frozen=True, slots=True)

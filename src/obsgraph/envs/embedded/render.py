@@ -32,6 +32,7 @@ from typing import Literal, Protocol, Self, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import check_choice, check_real
 from obsgraph.core.errors import BackendUnavailable, ConfigError, FormatError, RenderError
 from obsgraph.core.geometry import Intrinsics, Pose
 from obsgraph.envs.embedded.scene import SceneBox
@@ -76,17 +77,13 @@ class RenderConfig:
     far_m: float = 100.0
 
     def __post_init__(self) -> None:
-        if self.backend not in ("auto", "mujoco", "numpy"):
-            raise ConfigError(f"backend must be 'auto', 'mujoco' or 'numpy', got {self.backend!r}")
+        check_choice("RenderConfig", "backend", self.backend, ("auto", "mujoco", "numpy"))
         for name in ("ambient", "headlight", "sun"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"{name} must be a finite intensity >= 0, got {value!r}")
+            check_real("RenderConfig", name, getattr(self, name), low=0)
         direction = np.asarray(self.sun_direction, dtype=np.float64)
         if direction.shape != (3,) or not np.isfinite(direction).all() or np.linalg.norm(direction) < 1e-9:
             raise ConfigError(f"sun_direction must be a non-zero (x, y, z) vector, got {self.sun_direction!r}")
-        if not (math.isfinite(self.near_m) and self.near_m > 0.0):
-            raise ConfigError(f"near_m must be > 0, got {self.near_m!r}")
+        check_real("RenderConfig", "near_m", self.near_m, low=0, low_open=True)
         if not (math.isfinite(self.far_m) and self.far_m > self.near_m):
             raise ConfigError(f"far_m must be finite and > near_m = {self.near_m}, got {self.far_m!r}")
 

@@ -16,7 +16,7 @@ import numpy as np
 from tqdm import tqdm
 
 from obsgraph.core.actions import MoveTo
-from obsgraph.core.errors import ConfigError
+from obsgraph.core.checks import check_int
 from obsgraph.envs.embedded.env import EmbeddedEnv
 from obsgraph.envs.recorded.ours import EpisodeWriter
 
@@ -38,8 +38,8 @@ class TourConfig:
     progress: bool = True
 
     def __post_init__(self) -> None:
-        if self.look_around_views < 0 or self.max_steps_per_room < 1:
-            raise ConfigError("look_around_views must be >= 0 and max_steps_per_room >= 1")
+        check_int("TourConfig", "look_around_views", self.look_around_views, at_least=0)
+        check_int("TourConfig", "max_steps_per_room", self.max_steps_per_room, at_least=1)
 
 
 @dataclass(frozen=True, slots=True)

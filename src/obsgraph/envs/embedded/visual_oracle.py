@@ -72,6 +72,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
+from obsgraph.core.checks import check_fraction, check_int, check_real
 from obsgraph.core.errors import ConfigError, FormatError, NodeNotFound
 from obsgraph.envs.embedded.house import GroundTruthObject, GroundTruthRoom, GroundTruthTable, House
 from obsgraph.envs.embedded.questions import (
@@ -213,20 +214,16 @@ class VisualOracleConfig:
 
     def __post_init__(self) -> None:
         for name in ("view_max_side_px", "crop_max_side_px"):
-            value = getattr(self, name)
-            if value is not None and value < 8:
-                raise ConfigError(f"{name} must be at least 8 or None, got {value}")
+            check_int("VisualOracleConfig", name, getattr(self, name), at_least=8, or_none=True)
         if not 1 <= self.presence_px <= self.colour_px <= self.state_px:
             raise ConfigError(f"need 1 <= presence_px <= colour_px <= state_px, got {self.presence_px}, "
                               f"{self.colour_px}, {self.state_px}")
         for name in ("confident", "conflicting", "coverage_per_view", "coverage_max"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+            check_fraction("VisualOracleConfig", name, getattr(self, name))
         if self.conflicting > self.confident:
             raise ConfigError(f"conflicting ({self.conflicting}) must not exceed confident ({self.confident})")
         for name in ("next_to_radius_m", "above_margin_m", "above_max_gap_m"):
-            if not 0.0 <= getattr(self, name) <= 5.0:
-                raise ConfigError(f"{name} must be in [0, 5] metres, got {getattr(self, name)}")
+            check_real("VisualOracleConfig", name, getattr(self, name), low=0, high=5)
 
 
 #: How reasons word each relation.

@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from PIL import Image
 
-from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.checks import check_int, check_real
+from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Intrinsics, Pose, check_rigid
 from obsgraph.core.observation import Observation
 
@@ -69,8 +70,7 @@ class DepthEncoding:
     invalid_values: tuple[int, ...] = (0,)
 
     def __post_init__(self) -> None:
-        if not self.metres_per_unit > 0.0:
-            raise ConfigError(f"metres_per_unit must be positive, got {self.metres_per_unit}")
+        check_real("DepthEncoding", "metres_per_unit", self.metres_per_unit, low=0, low_open=True, finite=False)
 
     def decode(self, stored: NDArray[np.integer]) -> NDArray[np.float32]:
         """``(H, W)`` stored integers -> ``(H, W)`` float32 metres, 0 where invalid."""
@@ -298,12 +298,11 @@ def require_files(paths: Sequence[Path]) -> None:
         raise FormatError(f"missing frame file {missing[0]}{more}")
 
 
-def check_frame_selection(stride: int, max_frames: int | None) -> None:
-    """Validate the ``stride`` / ``max_frames`` options every reader config has."""
-    if stride < 1:
-        raise ConfigError(f"stride must be at least 1, got {stride}")
-    if max_frames is not None and max_frames < 1:
-        raise ConfigError(f"max_frames must be at least 1 or None, got {max_frames}")
+def check_frame_selection(owner: str, stride: int, max_frames: int | None) -> None:
+    """Validate the ``stride`` / ``max_frames`` options every reader config has (``owner``: the
+    config's class name, for the message)."""
+    check_int(owner, "stride", stride, at_least=1)
+    check_int(owner, "max_frames", max_frames, at_least=1, or_none=True)
 
 
 def select_frames(frames: Sequence[RecordedFrame], stride: int, max_frames: int | None) -> tuple[RecordedFrame, ...]:

@@ -43,8 +43,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from obsgraph.core.checks import check_real
 from obsgraph.core.config import config_from_dict
-from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Intrinsics, Pose
 from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
@@ -106,11 +107,9 @@ class OpenEQAConfig:
     frame_rate_hz: float = 30.0
 
     def __post_init__(self) -> None:
-        check_frame_selection(self.stride, self.max_frames)
-        if not 0.0 < self.hm3d_hfov_deg < 180.0:
-            raise ConfigError(f"hm3d_hfov_deg must be in (0, 180), got {self.hm3d_hfov_deg}")
-        if not self.frame_rate_hz > 0.0:
-            raise ConfigError(f"frame_rate_hz must be positive, got {self.frame_rate_hz}")
+        check_frame_selection("OpenEQAConfig", self.stride, self.max_frames)
+        check_real("OpenEQAConfig", "hm3d_hfov_deg", self.hm3d_hfov_deg, low=0, high=180, low_open=True, high_open=True)
+        check_real("OpenEQAConfig", "frame_rate_hz", self.frame_rate_hz, low=0, low_open=True, finite=False)
 
 
 def world_T_cam_from_habitat(habitat_T_glcam: NDArray[np.float64]) -> Pose:

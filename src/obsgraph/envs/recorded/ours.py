@@ -109,7 +109,7 @@ class ObsGraphEpisodeConfig:
     max_frames: int | None = None
 
     def __post_init__(self) -> None:
-        check_frame_selection(self.stride, self.max_frames)
+        check_frame_selection("ObsGraphEpisodeConfig", self.stride, self.max_frames)
 
 
 class _FrameDocument(BaseModel):

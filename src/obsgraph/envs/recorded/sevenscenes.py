@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from obsgraph.core.checks import check_real
 from obsgraph.core.config import config_from_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.geometry import Pose
@@ -91,11 +92,10 @@ class SevenScenesConfig:
     frame_rate_hz: float = 30.0
 
     def __post_init__(self) -> None:
-        check_frame_selection(self.stride, self.max_frames)
+        check_frame_selection("SevenScenesConfig", self.stride, self.max_frames)
         if self.gravity_world is not None and not np.linalg.norm(self.gravity_world) > 1e-9:
             raise ConfigError(f"gravity_world must be a non-zero vector, got {self.gravity_world}")
-        if not self.frame_rate_hz > 0.0:
-            raise ConfigError(f"frame_rate_hz must be positive, got {self.frame_rate_hz}")
+        check_real("SevenScenesConfig", "frame_rate_hz", self.frame_rate_hz, low=0, low_open=True, finite=False)
 
 
 def _has_pose_files(folder: Path) -> bool:

@@ -35,8 +35,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from obsgraph.core.checks import check_real
 from obsgraph.core.config import config_from_dict
-from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.errors import FormatError
 from obsgraph.core.geometry import Pose, normalised_quaternion
 from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded.episode import (
@@ -96,11 +97,9 @@ class TumConfig:
     intrinsics_fx_fy_cx_cy: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        check_frame_selection(self.stride, self.max_frames)
-        if not self.depth_scale > 0.0:
-            raise ConfigError(f"depth_scale must be positive, got {self.depth_scale}")
-        if not self.max_time_difference_s > 0.0:
-            raise ConfigError(f"max_time_difference_s must be positive, got {self.max_time_difference_s}")
+        check_frame_selection("TumConfig", self.stride, self.max_frames)
+        for name in ("depth_scale", "max_time_difference_s"):
+            check_real("TumConfig", name, getattr(self, name), low=0, low_open=True, finite=False)
 
 
 def _camera_matrix(fx_fy_cx_cy: tuple[float, float, float, float]) -> NDArray[np.float64]:
