@@ -13,7 +13,7 @@ reasoner made by the bench's reasoner factory, MiniLM text similarity by default
 embedded simulator at the 320x240 rig (:class:`~obsgraph.bench.active.ActiveSuiteConfig`'s),
 from the house's default start (``env.reset()``), on a question generated for the house
 (:func:`~obsgraph.envs.embedded.questions.generate_questions`, picked as ``obsgraph demo``
-picks one: :func:`~obsgraph.cli.demo.pick_question`, a target not visible from the start). The
+picks one: :func:`~obsgraph.bench.demo.pick_question`, a target not visible from the start). The
 episode runs through :func:`~obsgraph.bench.episode.continue_episode` with a budget of ``N − 1``
 moves, i.e. ``N`` agent steps (``--steps``, default 20), the last one the budget's answer. When the
 agent answers earlier, the next question of the house (same order) is given with
@@ -86,10 +86,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from obsgraph.bench.active import ActiveSuiteConfig, make_agent, open_embedded_house
+from obsgraph.bench.demo import pick_question
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import continue_episode
-from obsgraph.cli.bench import make_reasoner_factory
-from obsgraph.cli.demo import pick_question
+from obsgraph.bench.reasoners import make_reasoner_factory
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
 from obsgraph.envs.embedded.questions import generate_questions
 from obsgraph.reasoning.reasoner import Task
@@ -380,7 +380,7 @@ def run_house(name: str, config: HouseConfig, seed: int, steps: int, renderer: s
     house = generate_house(seed, config)
     suite = ActiveSuiteConfig(renderer=renderer)  # type: ignore[arg-type]
     questions = generate_questions(house, seed=seed)
-    factory, _, _ = make_reasoner_factory(argparse.Namespace(reasoner="offline", text_embedder=text_embedder))
+    factory, _, _ = make_reasoner_factory("offline", text_embedder=text_embedder)
     clock = StepClock()
     rows: list[dict[str, float]] = []
     asked: list[str] = []

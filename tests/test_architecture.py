@@ -68,19 +68,21 @@ def _subpackage(path: Path) -> str | None:
     return rel[0] if len(rel) > 1 else None
 
 
-def _obsgraph_imports(tree: ast.AST) -> list[tuple[str, int]]:
+def _module_imports(tree: ast.AST) -> list[tuple[str, int]]:
+    """``(module, line)`` of every absolute import in ``tree``."""
     found = []
     for node in ast.walk(tree):
-        names: list[str] = []
         if isinstance(node, ast.Import):
-            names = [alias.name for alias in node.names]
+            found.extend((alias.name, node.lineno) for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names = [node.module]
-        for name in names:
-            parts = name.split(".")
-            if parts[0] == "obsgraph" and len(parts) > 1:
-                found.append((parts[1], node.lineno))
+            found.append((node.module, node.lineno))
     return found
+
+
+def _obsgraph_imports(tree: ast.AST) -> list[tuple[str, int]]:
+    """``(subpackage, line)`` of every import of an obsgraph subpackage in ``tree``."""
+    return [(name.split(".")[1], lineno) for name, lineno in _module_imports(tree)
+            if name.split(".")[0] == "obsgraph" and "." in name]
 
 
 def test_every_subpackage_has_a_tier() -> None:
@@ -98,6 +100,29 @@ def test_layers_import_downward_only() -> None:
         for target, lineno in _obsgraph_imports(tree):
             if target != sub and target not in ALLOWED[sub]:
                 violations.append(f"{path.relative_to(PACKAGE_ROOT)}:{lineno} imports obsgraph.{target}")
+    assert not violations, "\n".join(violations)
+
+
+#: The cli modules a cli module may import: the shared option helpers and main's (a command's
+#: library code lives below cli, DESIGN §2).
+CLI_HELPER_MODULES = {"obsgraph.cli.options", "obsgraph.cli.main"}
+
+
+def test_cli_modules_import_each_other_only_for_cli_helpers() -> None:
+    violations = []
+    for path in sorted((PACKAGE_ROOT / "cli").glob("*.py")):
+        own = f"obsgraph.cli.{path.stem}"
+        for name, lineno in _module_imports(ast.parse(path.read_text(), filename=str(path))):
+            if name.startswith("obsgraph.cli") and name not in CLI_HELPER_MODULES | {own}:
+                violations.append(f"cli/{path.name}:{lineno} imports {name}")
+    assert not violations, "\n".join(violations)
+
+
+def test_benchmark_scripts_use_the_library_not_the_cli() -> None:
+    benchmarks = PACKAGE_ROOT.parents[1] / "benchmarks"
+    violations = [f"{path.name}:{lineno} imports {name}" for path in sorted(benchmarks.glob("*.py"))
+                  for name, lineno in _module_imports(ast.parse(path.read_text(), filename=str(path)))
+                  if name.startswith("obsgraph.cli")]
     assert not violations, "\n".join(violations)
 
 

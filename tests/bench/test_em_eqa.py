@@ -17,8 +17,8 @@ from obsgraph.bench.em_eqa import (
     frame_evidence,
 )
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
+from obsgraph.bench.graph_build import BuildConfig, build_scene_graph
 from obsgraph.bench.methods import em_eqa_methods, parse_methods
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.core.errors import ConfigError
 from obsgraph.envs.embedded.house import generate_house
 from obsgraph.envs.embedded.questions import generate_questions

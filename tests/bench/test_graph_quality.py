@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from obsgraph.bench.graph_build import BuildConfig, build_scene_graph
 from obsgraph.bench.graph_quality import (
     GraphQualityConfig,
     GraphQualityRecord,
@@ -22,7 +23,6 @@ from obsgraph.bench.graph_quality import (
     summarise_graph_quality,
 )
 from obsgraph.bench.results import CHECKSUM_KEY, record_checksum
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
 

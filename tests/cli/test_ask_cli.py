@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from sklearn.feature_extraction.text import HashingVectorizer
 
-import obsgraph.cli.bench as bench_cli
-from obsgraph.cli.graph import HOUSE_FILE, BuildConfig, build_scene_graph
+import obsgraph.cli.ask as ask_cli
+from obsgraph.bench.graph_build import HOUSE_FILE, BuildConfig, build_scene_graph
 from obsgraph.cli.main import main
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
@@ -38,10 +38,10 @@ def graph_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(autouse=True)
 def offline_hashing(monkeypatch: pytest.MonkeyPatch) -> None:
-    def factory(args):
+    def factory(reasoner, **settings):
         return (lambda answerer: OfflineReasoner(lambda t: _HASHER.transform(list(t)).toarray(), answerer)), None, "offline"
 
-    monkeypatch.setattr(bench_cli, "make_reasoner_factory", factory)
+    monkeypatch.setattr(ask_cli, "make_reasoner_factory", factory)
 
 
 def test_ask_prints_the_retrieval_and_writes_its_images(graph_dir: Path, tmp_path: Path,

@@ -11,8 +11,9 @@ from PIL import Image
 from sklearn.feature_extraction.text import HashingVectorizer
 
 import obsgraph.cli.bench as bench_cli
-from obsgraph.cli.graph import NO_INSTANCE_IDS_MESSAGE
+from obsgraph.bench.graph_build import NO_INSTANCE_IDS_MESSAGE
 from obsgraph.cli.main import main
+from obsgraph.cli.options import BUILD_FLAGS, flag_message
 from obsgraph.core import camera_pose_from_yaw_pitch
 from obsgraph.reasoning.offline import OfflineReasoner
 
@@ -24,7 +25,7 @@ TINY = ["--houses", "1", "--seed", "5", "--questions-per-house", "2", "--width",
 @pytest.fixture
 def offline_hashing(monkeypatch: pytest.MonkeyPatch) -> None:
     """The offline reasoner on character-trigram hashing instead of MiniLM (fast, deterministic)."""
-    def factory(args):
+    def factory(reasoner, **settings):
         return (lambda answerer: OfflineReasoner(lambda t: _HASHER.transform(list(t)).toarray(), answerer)), None, "offline"
 
     monkeypatch.setattr(bench_cli, "make_reasoner_factory", factory)
@@ -60,7 +61,7 @@ def test_openeqa_loads_questions_and_episodes_then_asks_for_a_learned_detector(
     root = _openeqa_root(tmp_path / "data")
     code = main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "obsgraph",
                  "--out", str(tmp_path / "run"), "--no-progress"])
-    assert code == 2 and NO_INSTANCE_IDS_MESSAGE in capsys.readouterr().err
+    assert code == 2 and flag_message(NO_INSTANCE_IDS_MESSAGE, BUILD_FLAGS) in capsys.readouterr().err
     code = main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "obsgraph",
                  "--detector", "yolo-world", "--out", str(tmp_path / "run"), "--no-progress"])
     assert code == 2 and "yolov8s-worldv2.pt" in capsys.readouterr().err  # the learned detector needs its weights

@@ -12,7 +12,7 @@ from markupsafe import escape
 from PIL import Image
 
 from obsgraph.agent.trace import EpisodeTrace
-from obsgraph.cli.demo import pick_question
+from obsgraph.bench.demo import pick_question
 from obsgraph.cli.main import main
 from obsgraph.perception.text import HashedWordEmbedder
 

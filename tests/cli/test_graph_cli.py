@@ -17,7 +17,7 @@ import pytest
 from PIL import Image
 
 from obsgraph.bench.embedded_oracle import house_free_space
-from obsgraph.cli.graph import (
+from obsgraph.bench.graph_build import (
     BUILD_FILE,
     HOUSE_FILE,
     NO_INSTANCE_IDS_MESSAGE,
@@ -26,6 +26,7 @@ from obsgraph.cli.graph import (
     detector_vocabulary,
 )
 from obsgraph.cli.main import main
+from obsgraph.cli.options import BUILD_FLAGS, flag_message
 from obsgraph.core import ConfigError, Intrinsics, Observation, Pose
 from obsgraph.envs.embedded.catalog import CATEGORIES
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
@@ -154,7 +155,11 @@ def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys, m
     out = tmp_path / "graph"
     assert main(["build", str(tmp_path / "episode"), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.strip() == f"obsgraph: error: {NO_INSTANCE_IDS_MESSAGE}"
+    assert err.strip() == f"obsgraph: error: {flag_message(NO_INSTANCE_IDS_MESSAGE, BUILD_FLAGS)}"
+    assert err.strip() == (  # the library's advice in flags
+        "obsgraph: error: this episode has no instance ids, which the oracle detector needs; for real RGB-D use the "
+        "learned open-vocabulary detector: --detector yolo-world --detector-weights yolov8s-worldv2.pt "
+        "[--sam-weights sam2.1_b.pt] [--detector-classes FILE] (pip install 'obsgraph[perception]')")
     assert "Traceback" not in err and not out.exists()
     assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world"]) == 2
     err = capsys.readouterr().err

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import obsgraph.core.registry as registry_module
-from obsgraph.cli.graph import BuildConfig
+from obsgraph.bench.graph_build import BuildConfig
 from obsgraph.cli.main import main
 from obsgraph.core.errors import BackendUnavailable, ConfigError
 from obsgraph.core.registry import (

@@ -17,8 +17,8 @@ from helpers.json_damage import damaged
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from obsgraph.bench.graph_build import BuildConfig, build_scene_graph
 from obsgraph.bench.results import CHECKSUM_KEY, QueryRecord, QuestionResult, ResultStore
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
 from obsgraph.core.errors import ObsGraphError
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house

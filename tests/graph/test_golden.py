@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
+from obsgraph.bench.graph_build import BuildConfig, build_scene_graph
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
 from obsgraph.envs.embedded.render import RenderConfig

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from obsgraph.cli.graph import BuildConfig, build_scene_graph
+from obsgraph.bench.graph_build import BuildConfig, build_scene_graph
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
 from obsgraph.envs.embedded.house import HouseConfig, generate_house
 from obsgraph.envs.embedded.render import RenderConfig

@@ -319,7 +319,7 @@ def test_credentials_never_reach_messages_or_records() -> None:
 
 
 def test_the_recorded_backend_names_model_server_and_prompts() -> None:
-    from obsgraph.cli.bench import backend_identity
+    from obsgraph.bench.reasoners import backend_identity
     from obsgraph.reasoning.reasoner import LLMReasoner
 
     class Client:

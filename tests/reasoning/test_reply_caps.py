@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 import pytest
 from pydantic import BaseModel
 
-from obsgraph.cli.bench import add_reasoner_options, make_reasoner_factory
+from obsgraph.bench.reasoners import make_reasoner_factory
+from obsgraph.cli.options import add_reasoner_options, reasoner_settings
 from obsgraph.core import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, LLMReplyError
 from obsgraph.reasoning.llm import (
@@ -132,10 +133,10 @@ def test_llm_deadline_flag_reaches_the_client() -> None:
     args = _parser().parse_args(
         ["--reasoner", "openai", "--base-url", "http://127.0.0.1:9/v1", "--model", "m", "--llm-deadline", "4"]
     )
-    make_reasoner, ledger, description = make_reasoner_factory(args)
+    make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     reasoner = make_reasoner(None)
     assert ledger is not None and description.startswith("openai:m@http://127.0.0.1:9/v1 prompts:")
     assert reasoner._client.config.deadline_s == 4.0  # noqa: SLF001 - the factory's client
     plain = _parser().parse_args(["--reasoner", "openai", "--base-url", "http://127.0.0.1:9/v1"])
-    default = make_reasoner_factory(plain)
+    default = make_reasoner_factory(**reasoner_settings(plain))
     assert default[0](None)._client.config.deadline_s == OpenAIConfig().deadline_s  # noqa: SLF001

@@ -120,7 +120,7 @@ class AEQAConfig:
         evidence_radius_m: evidence points lie within this distance of an evidence object's box.
         judge: ``"auto"``, ``"exact"`` or ``"llm-match"`` (module doc).
         reasoner: the reasoner's identity (``"offline"``, or the model, server and prompts digest of
-            :func:`~obsgraph.cli.bench.backend_identity`), compared when a run resumes.
+            :func:`~obsgraph.bench.reasoners.backend_identity`), compared when a run resumes.
         progress: show a progress bar.
         habitat: the HM3D scenes and benchmark files of a Habitat run; None: the embedded suite.
         subset: the A-EQA question list of a Habitat run

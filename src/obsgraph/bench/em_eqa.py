@@ -188,7 +188,7 @@ class EMEQAConfig:
         max_questions: answer at most this many questions (openeqa; None: all).
         judge: the judge (module doc).
         reasoner: the reasoner's identity (``"offline"``, or the model, server and prompts digest of
-            :func:`~obsgraph.cli.bench.backend_identity`), compared when a run resumes.
+            :func:`~obsgraph.bench.reasoners.backend_identity`), compared when a run resumes.
         room_classifier: where the graph factory's room types come from (``"minilm"``: the
             detected labels; ``"oracle"``: ground truth), recorded with the run.
         progress: show a progress bar.

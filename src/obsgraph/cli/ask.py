@@ -21,7 +21,7 @@ prints is still real. ``--examples`` lists the questions the generator asks abou
 house, by kind (paraphrases of them work too). Use ``--reasoner openai`` for anything else.
 
 The reasoner is the :data:`~obsgraph.core.registry.REASONERS` entry ``--reasoner`` names
-(:func:`~obsgraph.cli.bench.make_reasoner_factory`); one whose factory takes a
+(:func:`~obsgraph.bench.reasoners.make_reasoner_factory`); one whose factory takes a
 ``visual_answerer`` (the offline one) is given the embedded visual oracle when it can answer.
 """
 
@@ -36,9 +36,15 @@ from PIL import Image
 from obsgraph import __version__
 from obsgraph.bench.em_eqa import NoVisualAnswerer
 from obsgraph.bench.embedded_oracle import OracleVisualAnswerer
-from obsgraph.cli.bench import REASONER_FLAGS, add_reasoner_options, make_reasoner_factory
-from obsgraph.cli.graph import HOUSE_FILE
-from obsgraph.cli.options import add_config_option, naming_flags
+from obsgraph.bench.graph_build import HOUSE_FILE
+from obsgraph.bench.reasoners import make_reasoner_factory
+from obsgraph.cli.options import (
+    REASONER_FLAGS,
+    add_config_option,
+    add_reasoner_options,
+    naming_flags,
+    reasoner_settings,
+)
 from obsgraph.core.config import config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
 from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
@@ -121,7 +127,7 @@ def _cmd_ask(args: argparse.Namespace) -> int:
         raise ConfigError("ask: a question is needed (or --examples to list the questions it answers)")
     graph = SceneGraph.load(args.graph)
     with naming_flags(REASONER_FLAGS):
-        make_reasoner, _ledger, description = make_reasoner_factory(args)
+        make_reasoner, _ledger, description = make_reasoner_factory(**reasoner_settings(args))
     needs_eyes = REASONERS.takes(args.reasoner, "visual_answerer")
     answerer, parsed = _answerer(args.graph, args.question, args.text_embedder) if needs_eyes else (None, None)
     reasoner = make_reasoner(answerer if answerer is not None else NoVisualAnswerer())

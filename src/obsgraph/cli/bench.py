@@ -1,19 +1,20 @@
 """``obsgraph bench em-eqa|a-eqa|goat|graph``: the EM-EQA benchmark (:mod:`obsgraph.bench.em_eqa`) and the
 active A-EQA and GOAT benchmarks (:mod:`obsgraph.bench.active`) from the command line.
 
-The composition root of the benchmark: it builds the reasoner (``--reasoner offline``: the
+It reads the flags into the benchmark's configs, its reasoner factory
+(:func:`~obsgraph.bench.reasoners.make_reasoner_factory`; ``--reasoner offline``: the
 :class:`~obsgraph.reasoning.offline.OfflineReasoner` on MiniLM text embeddings with the embedded
 visual oracle as its eyes; ``--reasoner openai``: an :class:`~obsgraph.reasoning.reasoner.LLMReasoner`
-on an OpenAI-compatible server, key from ``OPENAI_API_KEY``) and the scene-graph factory
-(:func:`obsgraph.cli.graph.build_scene_graph` with oracle perception, or ``--detector yolo-world
---detector-weights FILE`` for OpenEQA's frames, which have no instance ids), runs every method into
+on an OpenAI-compatible server, key from ``OPENAI_API_KEY``) and its scene-graph factory
+(:func:`~obsgraph.bench.graph_build.make_graph_factory` with oracle perception, or ``--detector
+yolo-world --detector-weights FILE`` for OpenEQA's frames, which have no instance ids), runs every method into
 ``--out``, prints the summary table and writes ``summary.json`` / ``summary.md`` there. A re-run
 with the same ``--out`` skips the questions already answered.
 
 ``a-eqa`` and ``goat`` (``--suite embedded``) run the agent methods (``obsgraph``, ``3dmem``,
 ``E1``, ``E2``; ``--method all``) in generated houses with oracle perception; their offline
 reasoner's text similarity is MiniLM, or with ``--text-embedder words`` the model-free
-:class:`~obsgraph.cli.demo.HashedWordEmbedder`.
+:class:`~obsgraph.perception.text.HashedWordEmbedder`.
 
 ``graph`` (``--suite embedded``) scores the scene graphs themselves against the generated houses'
 ground truth (:mod:`obsgraph.bench.graph_quality`): object precision, recall, duplicates, rooms
@@ -23,10 +24,8 @@ matched by floor IoU, view-room assignment, for both memory kinds built by the s
 from __future__ import annotations
 
 import argparse
-import hashlib
 import importlib.util
 from collections.abc import Callable
-from dataclasses import replace
 from functools import partial
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
@@ -42,10 +41,10 @@ from obsgraph.bench.em_eqa import (
     EMEQAConfig,
     EMEQARunner,
     GraphFactory,
-    ReasonerFactory,
 )
 from obsgraph.bench.embedded_oracle import ROOM_CLASSIFIER_KINDS
 from obsgraph.bench.goat import OFFICIAL_SUCCESS_DISTANCE_M, GOATConfig, GOATRunner, format_goat_table, summarise_goat
+from obsgraph.bench.graph_build import BuildConfig, make_graph_factory
 from obsgraph.bench.graph_quality import (
     GraphQualityConfig,
     GraphQualityRunner,
@@ -55,19 +54,23 @@ from obsgraph.bench.graph_quality import (
 from obsgraph.bench.methods import MemoryKind, parse_methods
 from obsgraph.bench.metrics import GOATMetricsConfig
 from obsgraph.bench.parallel import RAY_LOCAL, Workers
+from obsgraph.bench.reasoners import make_reasoner_factory
 from obsgraph.bench.results import format_table, summarise, write_summary
-from obsgraph.cli.graph import BUILD_FLAGS, BuildConfig, add_detector_options, build_scene_graph, detector_settings
-from obsgraph.cli.options import add_config_option, naming_flags
-from obsgraph.core.config import config_from_dict
+from obsgraph.cli.options import (
+    BUILD_FLAGS,
+    REASONER_FLAGS,
+    add_config_option,
+    add_detector_options,
+    add_reasoner_options,
+    detector_settings,
+    naming_flags,
+    reasoner_settings,
+)
 from obsgraph.core.errors import BackendUnavailable, ConfigError
-from obsgraph.core.registry import REASONERS, TEXT_EMBEDDERS
+from obsgraph.core.registry import TEXT_EMBEDDERS
 from obsgraph.envs.embedded.house import HouseConfig
 from obsgraph.envs.recorded import RecordedEpisode
 from obsgraph.graph.scene_graph import SceneGraph
-from obsgraph.reasoning.llm import Accounting
-from obsgraph.reasoning.openai_client import OpenAIConfig
-from obsgraph.reasoning.priors import load_answer_prior
-from obsgraph.reasoning.reasoner import LLMReasoner, Reasoner, VisualAnswerer
 
 
 class _Runner(Protocol):
@@ -79,101 +82,26 @@ R = TypeVar("R", bound=_Runner)
 
 __all__ = [
     "BENCH_FLAGS",
-    "REASONER_FLAGS",
-    "add_reasoner_options",
     "aeqa_runner",
-    "backend_identity",
     "em_eqa_runner",
     "goat_runner",
     "graph_runner",
     "habitat_scenes",
-    "make_graph_factory",
-    "make_reasoner_factory",
     "parse_agent_methods",
     "register",
 ]
 
 
-def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
-    """The ``--reasoner``, ``--model``, ``--base-url`` and ``--llm-deadline`` options (shared with
-    ``obsgraph ask``)."""
-    openai = OpenAIConfig()
-    parser.add_argument("--reasoner", choices=REASONERS.names(), default="offline",
-                        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server) "
-                             "(default %(default)s)")
-    parser.add_argument("--model", default=openai.model,
-                        help="model name for --reasoner openai (default %(default)s)")
-    parser.add_argument("--base-url", default=None, metavar="URL",
-                        help=f"server of --reasoner openai (vLLM, Ollama...) (default OpenAI's); key from "
-                             f"{openai.api_key_env}")
+def _graph_factory(perception: BuildConfig, progress: bool = False) -> GraphFactory:
+    """:func:`~obsgraph.bench.graph_build.make_graph_factory`'s graphs, their build errors naming
+    the flags (:data:`~obsgraph.cli.options.BUILD_FLAGS`): a run builds them after parsing."""
+    build = make_graph_factory(progress=progress, perception=perception)
 
-    def positive_seconds(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-        if not 0 < value < float("inf"):
-            raise argparse.ArgumentTypeError(f"must be a positive, finite number of seconds, got {text!r}")
-        return value
+    def named(episode: RecordedEpisode, memory: MemoryKind) -> SceneGraph:
+        with naming_flags(BUILD_FLAGS):
+            return build(episode, memory)
 
-    parser.add_argument("--llm-deadline", type=positive_seconds, default=None, metavar="SECONDS",
-                        help="most seconds one LLM call of --reasoner openai may take, retries and back-off "
-                             f"included (default {openai.deadline_s:g})")
-
-
-def backend_identity(config: OpenAIConfig, reasoner: LLMReasoner) -> str:
-    """What a run records as its reasoner, and a resumed run must match: the model, the server
-    (credentials redacted) and a digest of the prompts' hashes, e.g.
-    ``"openai:gpt-4o@https://api.openai.com/v1 prompts:3f2a9c1b0d4e"``; results of another
-    server or other prompts never mix into one run folder."""
-    prompts = hashlib.sha256("".join(p.sha256 for p in reasoner.prompts).encode("ascii")).hexdigest()[:12]
-    return f"openai:{config.model}@{config.display_base_url} prompts:{prompts}"
-
-
-def make_reasoner_factory(args: argparse.Namespace) -> tuple[ReasonerFactory, Accounting | None, str]:
-    """The reasoner factory of ``args``, its LLM ledger (None offline) and a description.
-
-    The reasoner is the :data:`~obsgraph.core.registry.REASONERS` entry ``args.reasoner``; its
-    factory is offered, when it names them, ``text_embedder`` (the
-    :data:`~obsgraph.core.registry.TEXT_EMBEDDERS` entry ``args.text_embedder``, default MiniLM),
-    ``answer_prior`` (the shipped development-house prior, :mod:`obsgraph.reasoning.priors`: what
-    a blind offline answer says), ``ledger`` (a fresh :class:`Accounting`), ``model``,
-    ``base_url`` and ``deadline_s`` (``args.llm_deadline``, when set). A reasoner whose factory
-    names ``visual_answerer`` is made for each answerer the factory is called with (the offline
-    one); any other once. The description is the reasoner's name, for ``openai``
-    :func:`backend_identity`."""
-    name = args.reasoner
-    ledger = Accounting() if REASONERS.takes(name, "ledger") else None
-    offered = {"ledger": ledger, "model": getattr(args, "model", None), "base_url": getattr(args, "base_url", None),
-               "deadline_s": getattr(args, "llm_deadline", None)}
-    settings = REASONERS.named_in(name, {key: value for key, value in offered.items() if value is not None})
-    if REASONERS.takes(name, "text_embedder"):
-        settings["text_embedder"] = TEXT_EMBEDDERS.create(getattr(args, "text_embedder", "minilm"))
-    if REASONERS.takes(name, "answer_prior"):
-        settings["answer_prior"] = load_answer_prior()
-    if REASONERS.takes(name, "visual_answerer"):
-        def per_answerer(answerer: VisualAnswerer) -> Reasoner:
-            reasoner: Reasoner = REASONERS.create(name, visual_answerer=answerer, **settings)
-            return reasoner
-
-        return per_answerer, ledger, name
-    reasoner = REASONERS.create(name, **settings)
-    description = name
-    if name == "openai":
-        identity: dict[str, Any] = {key: settings[key] for key in ("model", "base_url") if key in settings}
-        description = backend_identity(config_from_dict(OpenAIConfig, identity), reasoner)
-    return (lambda _answerer: reasoner), ledger, description
-
-
-def make_graph_factory(progress: bool = False, perception: BuildConfig = BuildConfig()) -> GraphFactory:
-    """Scene graphs built by :func:`~obsgraph.cli.graph.build_scene_graph` with ``perception``'s
-    detector, embedder and room classifier (default: the oracle, for embedded tours; a learned
-    detector for episodes without instance ids), the memory kind as its view layer."""
-    def build(episode: RecordedEpisode, memory: MemoryKind) -> SceneGraph:
-        builder, _ = build_scene_graph(episode, replace(perception, view_layer=memory), progress=progress)
-        return builder.graph
-
-    return build
+    return named
 
 
 def parse_agent_methods(text: str) -> tuple[str, ...]:
@@ -240,11 +168,6 @@ BENCH_FLAGS: dict[str, str] = {
     "max_episodes": "--max-episodes", "Workers.n": "--workers", "Workers.ray": "--ray",
     "Workers.gpus_per_task": "--ray-gpus", "local workers (n > 1)": "--workers N", "openeqa_root": "--openeqa-root",
     **BUILD_FLAGS,
-}
-#: The reasoner's flags, by the setting each gives (``obsgraph ask`` and the benchmarks).
-REASONER_FLAGS: dict[str, str] = {
-    "OpenAIConfig.model": "--model", "OpenAIConfig.base_url": "--base-url", "OpenAIConfig.deadline_s": "--llm-deadline",
-    "or pass api_key=...; for another server set OpenAIConfig.base_url": "or, for another server, pass --base-url URL",
 }
 BENCH_FLAGS.update(REASONER_FLAGS)
 
@@ -447,7 +370,7 @@ def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
                                 renderer=args.renderer, look_around_views=args.look_around_views,
                                 n_rooms=args.rooms, object_density=args.object_density,
                                 house_preset=EMBEDDED_SUITES.get(args.suite, "default"))
-    make_reasoner, ledger, description = make_reasoner_factory(args)
+    make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     config = EMEQAConfig(
         suite=EMBEDDED_SUITE if args.suite in EMBEDDED_SUITES else args.suite, methods=methods, embedded=suite,
         openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
@@ -455,7 +378,7 @@ def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
         progress=not args.no_progress,
     )
     perception = BuildConfig(**detector_settings(args), room_classifier=args.room_classifier)
-    factory = make_graph_factory(progress=_phase_bars(args), perception=perception)
+    factory = _graph_factory(perception, progress=_phase_bars(args))
     return EMEQARunner(config, args.out, make_reasoner, factory, ledger=ledger)
 
 
@@ -474,7 +397,7 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
 
 def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
     """The A-EQA runner of parsed ``bench a-eqa`` arguments (also what each parallel worker builds)."""
-    make_reasoner, ledger, description = make_reasoner_factory(args)
+    make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     habitat = habitat_scenes(args)
     config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
                         questions_per_house=args.questions_per_house, question_seed=args.question_seed,
@@ -505,7 +428,7 @@ def _scope(args: argparse.Namespace, scenes: tuple[str, ...]) -> str:
 
 def goat_runner(args: argparse.Namespace) -> GOATRunner:
     """The GOAT runner of parsed ``bench goat`` arguments (also what each parallel worker builds)."""
-    make_reasoner, ledger, description = make_reasoner_factory(args)
+    make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     habitat = habitat_scenes(args)
     config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
                         subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
@@ -540,7 +463,7 @@ def graph_runner(args: argparse.Namespace) -> GraphQualityRunner:
                                 object_density=args.object_density, min_pixels=args.min_pixels,
                                 room_iou=args.room_iou, room_classifier=args.room_classifier,
                                 progress=not args.no_progress, house_preset=EMBEDDED_SUITES[args.suite])
-    factory = make_graph_factory(perception=BuildConfig(room_classifier=args.room_classifier))
+    factory = _graph_factory(BuildConfig(room_classifier=args.room_classifier))
     return GraphQualityRunner(config, args.out, factory)
 
 

@@ -1,7 +1,8 @@
 """``obsgraph demo``: one active episode end to end, on a CPU, in seconds.
 
-The command generates a small embedded house (``--rooms``, default 5), generates its questions,
-picks one that has to be explored for (:func:`pick_question`), and runs the ObsGraph loop
+The command generates a small embedded house (``--rooms``, default
+:data:`~obsgraph.bench.demo.DEMO_ROOMS`), generates its questions, picks one that has to be
+explored for (:func:`~obsgraph.bench.demo.pick_question`), and runs the ObsGraph loop
 (:class:`~obsgraph.agent.loop.Agent`) with oracle perception
 (:func:`~obsgraph.bench.embedded_oracle.embedded_perception`) and the offline reasoner. The
 reasoner's text similarity is MiniLM (:class:`~obsgraph.perception.text.MiniLMTextEmbedder`,
@@ -31,7 +32,6 @@ import argparse
 import json
 import shutil
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -40,6 +40,7 @@ from obsgraph import __version__
 from obsgraph.agent.loop import METHODS
 from obsgraph.agent.trace import StepTrace
 from obsgraph.bench.active import make_agent
+from obsgraph.bench.demo import DEMO_ROOMS, pick_question
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
 from obsgraph.cli.main import add_rerun_option
@@ -47,7 +48,6 @@ from obsgraph.cli.options import add_config_option, naming_flags
 from obsgraph.core.checks import check_choice, check_int
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.core.errors import ConfigError, FormatError
-from obsgraph.core.observation import Observation
 from obsgraph.core.registry import ENVIRONMENTS, REASONERS, TEXT_EMBEDDERS
 from obsgraph.envs.embedded.env import EmbeddedEnv, RigConfig
 from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
@@ -61,9 +61,7 @@ from obsgraph.viz.rerun_log import require_rerun, write_episode_recording
 __all__ = [
     "DEMO_FILE",
     "DEMO_FLAGS",
-    "EXPLORATION_KINDS_FIRST",
     "DemoConfig",
-    "pick_question",
     "register",
     "run_demo",
     "step_line",
@@ -71,13 +69,6 @@ __all__ = [
 
 #: What the demo writes beside its report: the settings it ran with, the question and the outcome.
 DEMO_FILE = "demo.json"
-
-#: Question kinds the demo prefers: a colour or state needs a close look at one object.
-EXPLORATION_KINDS_FIRST: tuple[str, ...] = ("colour", "state")
-
-#: Pixels of an instance in a start view above which it counts as visible from the start (the
-#: visual oracle's presence threshold at 360 px).
-_VISIBLE_PX = 150
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,7 +78,8 @@ class DemoConfig:
     Attributes:
         seed: house seed (and question seed).
         n_rooms: rooms of the house.
-        question_index: the question (position in the generated list), or None: :func:`pick_question`.
+        question_index: the question (position in the generated list), or None:
+            :func:`~obsgraph.bench.demo.pick_question`.
         max_steps: the agent's move budget.
         method: the agent's method.
         width: rig image width in pixels.
@@ -98,7 +90,7 @@ class DemoConfig:
     """
 
     seed: int = 0
-    n_rooms: int = 5
+    n_rooms: int = DEMO_ROOMS
     question_index: int | None = None
     max_steps: int = 50
     method: Literal["obsgraph", "3dmem", "E1", "E2"] = "obsgraph"
@@ -115,32 +107,6 @@ class DemoConfig:
         TEXT_EMBEDDERS.get_entry(self.text_embedder)  # an unknown name lists the known ones
         HouseConfig(n_rooms=self.n_rooms)  # checked now, not after the house is made
         RigConfig(width=self.width, height=self.height)
-
-
-def _visible_from(observations: Sequence[Observation], instance_id: int | None) -> bool:
-    if instance_id is None:
-        return False
-    return any(o.instance_ids is not None and int((o.instance_ids == instance_id).sum()) >= _VISIBLE_PX
-               for o in observations)
-
-
-def pick_question(questions: Sequence[EmbeddedQuestion], start_views: Sequence[Observation]) -> EmbeddedQuestion:
-    """The first question of a preferred kind (:data:`EXPLORATION_KINDS_FIRST`, in that order)
-    whose target is not visible from the start views, else the first question of any kind whose
-    target is not, else the first question.
-
-    Raises:
-        ConfigError: no questions.
-    """
-    if not questions:
-        raise ConfigError("the house has no questions")
-    hidden = [q for q in questions if q.target_instance_id is not None
-              and not _visible_from(start_views, q.target_instance_id)]
-    for kind in EXPLORATION_KINDS_FIRST:
-        preferred = next((q for q in hidden if q.kind == kind), None)
-        if preferred is not None:
-            return preferred
-    return hidden[0] if hidden else questions[0]
 
 
 def step_line(step: StepTrace) -> str:

@@ -1,4 +1,5 @@
-"""What every command's options share: ``--config FILE.toml`` and errors that name flags.
+"""What the commands' options share: ``--config FILE.toml``, errors that name flags, and the
+options that choose backends.
 
 **Settings files.** A command that has settings takes ``--config FILE.toml`` (:func:`add_config_option`):
 a TOML file whose keys are the command's long option names without the leading dashes
@@ -19,6 +20,12 @@ errors (``HouseConfig.n_rooms must be an integer in [1, 40] or None, got 99``;
 flags inside :func:`naming_flags`, which rewrites such an error's message at the CLI's boundary
 so that it names the flag instead (``--rooms must be an integer in [1, 40], got 99``); the
 library's own errors are unchanged.
+
+**Backend options.** The reasoner's options (:func:`add_reasoner_options`, read back by
+:func:`reasoner_settings` for :func:`~obsgraph.bench.reasoners.make_reasoner_factory`; flags
+:data:`REASONER_FLAGS`) are shared by ``ask`` and the benchmarks, the detector's
+(:func:`add_detector_options`, :func:`detector_settings`; flags with the other build settings'
+in :data:`BUILD_FLAGS`) by ``build`` and ``bench em-eqa``.
 """
 
 from __future__ import annotations
@@ -33,15 +40,24 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from obsgraph.bench.graph_build import LEARNED_DETECTOR_SETTINGS, BuildConfig
 from obsgraph.core.errors import ConfigError, FormatError
+from obsgraph.core.registry import DETECTORS, REASONERS
+from obsgraph.reasoning.openai_client import OpenAIConfig
 
 __all__ = [
+    "BUILD_FLAGS",
     "CONFIG_OPTION",
+    "REASONER_FLAGS",
     "add_config_option",
+    "add_detector_options",
+    "add_reasoner_options",
+    "detector_settings",
     "flag_message",
     "load_config_file",
     "naming_flags",
     "parse_command_line",
+    "reasoner_settings",
 ]
 
 #: The settings-file option every command with settings takes.
@@ -288,3 +304,86 @@ def naming_flags(fields: Mapping[str, str]) -> Iterator[None]:
         if renamed == str(exc):
             raise
         raise (ConfigError if isinstance(exc, ConfigError) else FormatError)(renamed) from exc
+
+
+# ------------------------------------------------------------------------------ backend options
+
+#: The flags of the build settings (:class:`~obsgraph.bench.graph_build.BuildConfig`), by the
+#: config field (or phrase of a backend's message) each sets, for errors (:func:`naming_flags`).
+BUILD_FLAGS: dict[str, str] = {
+    LEARNED_DETECTOR_SETTINGS: "--detector yolo-world --detector-weights yolov8s-worldv2.pt [--sam-weights sam2.1_b.pt] "
+                               "[--detector-classes FILE]",
+    "the learned detector (yolo-world)": "the learned detector (--detector yolo-world)",
+    "detector_weights": "--detector-weights", "detector_classes": "--detector-classes", "sam_weights": "--sam-weights",
+    "embedder_weights": "--embedder-weights", "room_classifier": "--room-classifier",
+    "weights_path": "--detector-weights", "sam_weights_path": "--sam-weights",
+    "YoloWorldDetectorConfig.classes": "--detector-classes", "OpenClipEmbedder": "--embedder clip",
+    "pretrained=": "--embedder-weights ", " (with model_name='ViT-B-32')": "", "voxel_size_m": "--voxel-size-m",
+    "steps_of": "--steps-of", "floor_z_m": "--floor-z-m", "stride": "--stride", "max_frames": "--max-frames",
+    " or None": "",
+    # a 7-Scenes sequence without its gravity file: build has no flag for the reader's settings
+    "pass gravity_world=(gx, gy, gz) or align_gravity=False to keep the source world":
+        "write the source world's gravity direction (three numbers) to gravity-direction.txt there",
+}
+
+#: The reasoner's flags, by the setting each gives (``obsgraph ask`` and the benchmarks).
+REASONER_FLAGS: dict[str, str] = {
+    "OpenAIConfig.model": "--model", "OpenAIConfig.base_url": "--base-url", "OpenAIConfig.deadline_s": "--llm-deadline",
+    "or pass api_key=...; for another server set OpenAIConfig.base_url": "or, for another server, pass --base-url URL",
+}
+
+
+def add_detector_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--detector``, ``--detector-weights``, ``--detector-classes`` and ``--sam-weights``
+    (read back by :func:`detector_settings`)."""
+    default = BuildConfig().detector
+    parser.add_argument("--detector", choices=DETECTORS.names(), default=default,
+                        help=DETECTORS.describe(default=default))
+    parser.add_argument("--detector-weights", default=None, metavar="FILE",
+                        help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
+    parser.add_argument("--detector-classes", default=None, metavar="FILE",
+                        help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
+    parser.add_argument("--sam-weights", default=None, metavar="FILE",
+                        help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
+
+
+def detector_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The :class:`~obsgraph.bench.graph_build.BuildConfig` fields of :func:`add_detector_options`' options."""
+    return {"detector": args.detector, "detector_weights": args.detector_weights,
+            "detector_classes": args.detector_classes, "sam_weights": args.sam_weights}
+
+
+def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
+    """The ``--reasoner``, ``--model``, ``--base-url`` and ``--llm-deadline`` options (shared by
+    ``obsgraph ask`` and the benchmarks; read back by :func:`reasoner_settings`)."""
+    openai = OpenAIConfig()
+    parser.add_argument("--reasoner", choices=REASONERS.names(), default="offline",
+                        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server) "
+                             "(default %(default)s)")
+    parser.add_argument("--model", default=openai.model,
+                        help="model name for --reasoner openai (default %(default)s)")
+    parser.add_argument("--base-url", default=None, metavar="URL",
+                        help=f"server of --reasoner openai (vLLM, Ollama...) (default OpenAI's); key from "
+                             f"{openai.api_key_env}")
+
+    def positive_seconds(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+        if not 0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(f"must be a positive, finite number of seconds, got {text!r}")
+        return value
+
+    parser.add_argument("--llm-deadline", type=positive_seconds, default=None, metavar="SECONDS",
+                        help="most seconds one LLM call of --reasoner openai may take, retries and back-off "
+                             f"included (default {openai.deadline_s:g})")
+
+
+def reasoner_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The arguments of :func:`~obsgraph.bench.reasoners.make_reasoner_factory` that parsed options
+    give: those of :func:`add_reasoner_options` and, where the command has it, ``--text-embedder``
+    (else MiniLM)."""
+    return {"reasoner": args.reasoner, "text_embedder": getattr(args, "text_embedder", "minilm"),
+            "model": getattr(args, "model", None), "base_url": getattr(args, "base_url", None),
+            "deadline_s": getattr(args, "llm_deadline", None)}

@@ -11,7 +11,7 @@ import numpy as np
 from PIL import Image
 
 from obsgraph import __version__
-from obsgraph.cli.demo import DemoConfig
+from obsgraph.bench.demo import DEMO_ROOMS
 from obsgraph.cli.options import add_config_option, naming_flags
 from obsgraph.core.config import config_from_dict, config_to_dict
 from obsgraph.envs.embedded.env import EmbeddedEnv, EmbeddedEnvConfig, RigConfig
@@ -68,8 +68,7 @@ def _house_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, metavar="S", default=0, help="house seed (default %(default)s)")
     parser.add_argument("--rooms", type=int, metavar="N", default=None,
                         help=f"number of rooms (default: drawn from the seed, {low} to {high}; obsgraph demo fixes "
-                             f"{DemoConfig().n_rooms}, so demo --seed S is the house of sim --seed S --rooms "
-                             f"{DemoConfig().n_rooms})")
+                             f"{DEMO_ROOMS}, so demo --seed S is the house of sim --seed S --rooms {DEMO_ROOMS})")
     parser.add_argument("--density", type=float, metavar="X", default=HouseConfig().object_density,
                         help="scales the objects per room (default %(default)s)")
 
