@@ -317,9 +317,12 @@ def cluster_unexplored(
     pairs = cKDTree(candidates).sparse_distance_matrix(
         cKDTree(points), max_cluster_size_m / 2.0 + _RIM_EPS_M, output_type="ndarray"
     )
-    cover = sparse.csr_matrix(
-        (np.ones(len(pairs), dtype=np.int32), (pairs["i"], pairs["j"])), shape=(len(candidates), n)
-    )
+    # The (candidate, cell) pairs are distinct: sorted by candidate, then cell (one int64 key),
+    # they are the canonical CSR matrix that building it from coordinates would give.
+    keys = np.sort(pairs["i"] * n + pairs["j"])
+    indptr = np.zeros(len(candidates) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(pairs["i"], minlength=len(candidates)), out=indptr[1:])
+    cover = sparse.csr_matrix((np.ones(len(pairs), dtype=np.int32), keys % n, indptr), shape=(len(candidates), n))
     cover_by_cell = cover.tocsc()
     classic = _greedy_cover(cover, cover_by_cell, anchors=None)
     anchored = _greedy_cover(cover, cover_by_cell, anchors=np.lexsort((points[:, 0], points[:, 1])))
@@ -496,9 +499,10 @@ def has_line_of_sight(
     samples = starts[:, None, :] + fraction[..., None] * offsets[:, None, :]
     considered = lengths[:, None] - along >= ignore_within_m
     cells = grid.world_to_cell(samples)
-    inside = np.all((cells >= 0) & (cells < grid.shape), axis=-1)
+    rows, cols = cells[..., 0], cells[..., 1]
+    inside = (rows >= 0) & (rows < grid.shape[0]) & (cols >= 0) & (cols < grid.shape[1])  # faster than all(axis=-1)
     occupied = np.zeros(inside.shape, dtype=bool)
-    occupied[inside] = grid.state[cells[inside][:, 0], cells[inside][:, 1]] == CellState.OCCUPIED
+    occupied[inside] = grid.state[rows[inside], cols[inside]] == CellState.OCCUPIED
     return ~np.any(occupied & considered, axis=1)
 
 
@@ -623,23 +627,30 @@ def project_targets_onto_view(
     pixel_labels[~keep[pixel_labels]] = 0
 
     palette = np.array([(0, 0, 0), *(_colour(k) for k in range(len(targets)))], dtype=np.float64)
-    image = rgb.astype(np.float64)
-    filled = pixel_labels > 0
-    image[filled] = (1.0 - config.fill_opacity) * image[filled] + config.fill_opacity * palette[pixel_labels[filled]]
-    outline = filled & (
-        ndimage.maximum_filter(pixel_labels, size=5, mode="nearest")
-        != ndimage.minimum_filter(pixel_labels, size=5, mode="nearest")
-    )
-    image[outline] = palette[pixel_labels[outline]]
-    annotated = Image.fromarray(np.clip(np.rint(image), 0, 255).astype(np.uint8))
+    # Only the filled pixels change: they are blended (and rounded) on their own, the rest of the
+    # image is copied as it is.
+    filled_rows, filled_cols = np.nonzero(pixel_labels)
+    filled_labels = pixel_labels[filled_rows, filled_cols]
+    pixels = rgb.copy()
+    blend = (1.0 - config.fill_opacity) * rgb[filled_rows, filled_cols].astype(np.float64)
+    blend += config.fill_opacity * palette[filled_labels]
+    pixels[filled_rows, filled_cols] = np.clip(np.rint(blend), 0, 255).astype(np.uint8)
+    if len(filled_labels):
+        # The 5x5 filters on the filled pixels' bounding box grown by their 2-pixel reach (clipped
+        # to the image, where "nearest" pads both alike) give what they give on the whole image there.
+        top, left = max(int(filled_rows.min()) - 2, 0), max(int(filled_cols.min()) - 2, 0)
+        box = pixel_labels[top : int(filled_rows.max()) + 3, left : int(filled_cols.max()) + 3]
+        edge = ndimage.maximum_filter(box, size=5, mode="nearest") != ndimage.minimum_filter(box, size=5, mode="nearest")
+        on_edge = edge[filled_rows - top, filled_cols - left]
+        pixels[filled_rows[on_edge], filled_cols[on_edge]] = palette[filled_labels[on_edge]].astype(np.uint8)
+    annotated = Image.fromarray(pixels)
     draw = ImageDraw.Draw(annotated)
     label_px = max(12, round(config.label_height_fraction * height))
     font = ImageFont.load_default(size=label_px)
     dot_px = max(3, round(0.015 * height))
-    rows, cols = np.indices((height, width))
-    flat = pixel_labels.ravel()
-    mean_col = np.bincount(flat, weights=cols.ravel(), minlength=len(targets) + 1)
-    mean_row = np.bincount(flat, weights=rows.ravel(), minlength=len(targets) + 1)
+    # Label positions: per cluster, the sums of its pixels' columns and rows (added in raster order).
+    mean_col = np.bincount(filled_labels, weights=filled_cols, minlength=len(targets) + 1)
+    mean_row = np.bincount(filled_labels, weights=filled_rows, minlength=len(targets) + 1)
     cam_T_world = world_T_cam.inverse()
     floor_z = grid.config.floor_z_m
     for k in shown:
@@ -667,11 +678,8 @@ def _floor_cluster_pixels(
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Per pixel: ``k + 1`` when its ray meets the floor in a cell of cluster ``k`` (else 0), and
     the z-depth of that floor point (NaN where the ray does not go down to the floor)."""
-    cluster_grid = np.zeros(grid.shape, dtype=np.int64)
-    for k, target in enumerate(targets):
-        cells = grid.world_to_cell(target.cells_xy)
-        inside = np.all((cells >= 0) & (cells < grid.shape), axis=-1)
-        cluster_grid[cells[inside, 0], cells[inside, 1]] = k + 1
+    target_cells = [grid.world_to_cell(target.cells_xy) for target in targets]
+    target_cells = [cells[np.all((cells >= 0) & (cells < grid.shape), axis=-1)] for cells in target_cells]
     u = (np.arange(intrinsics.width) + 0.5 - intrinsics.cx) / intrinsics.fx
     v = (np.arange(intrinsics.height) + 0.5 - intrinsics.cy) / intrinsics.fy
     rotation = world_T_cam.rotation
@@ -684,11 +692,24 @@ def _floor_cluster_pixels(
         floor_depth = (grid.config.floor_z_m - camera[2]) / ray_z
     hits = (ray_z < -1e-12) & (floor_depth > 0.0)
     floor_depth = np.where(hits, floor_depth, np.nan)
-    xy = np.stack([camera[0] + floor_depth * ray_x, camera[1] + floor_depth * ray_y], axis=-1)
     labels = np.zeros(floor_depth.shape, dtype=np.int64)
-    cells = grid.world_to_cell(np.where(hits[..., None], xy, grid.origin_xy))
-    inside = hits & np.all((cells >= 0) & (cells < grid.shape), axis=-1)
-    labels[inside] = cluster_grid[cells[inside][:, 0], cells[inside][:, 1]]
+    present = [cells for cells in target_cells if len(cells)]
+    if not present:
+        return labels, floor_depth
+    # The cluster lookup covers only the clusters' bounding window of the grid, and floor points
+    # are computed for the pixels that reach the floor only (flat indices): a pixel whose floor
+    # cell is outside the window is 0, as it would be on a whole-grid lookup.
+    low = np.min([cells.min(axis=0) for cells in present], axis=0)
+    high = np.max([cells.max(axis=0) for cells in present], axis=0) + 1
+    window = np.zeros(high - low, dtype=np.int64)
+    for k, cells in enumerate(target_cells):  # a later cluster wins a shared cell
+        window[cells[:, 0] - low[0], cells[:, 1] - low[1]] = k + 1
+    hit = np.flatnonzero(hits)
+    depth = floor_depth.ravel()[hit]
+    xy = np.stack([camera[0] + depth * ray_x.ravel()[hit], camera[1] + depth * ray_y.ravel()[hit]], axis=-1)
+    rows, cols = (grid.world_to_cell(xy) - low).T
+    inside = (rows >= 0) & (rows < window.shape[0]) & (cols >= 0) & (cols < window.shape[1])
+    labels.ravel()[hit[inside]] = window[rows[inside], cols[inside]]
     return labels, floor_depth
 
 

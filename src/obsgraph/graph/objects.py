@@ -1002,9 +1002,12 @@ class ObjectLayer:
             )
             best_index, best_similarity = None, config.sim_threshold
             for j in hits:
-                similarity = existing[j].overlap_of(candidate.points, config.overlap_radius_m) + _cosine(
-                    candidate.embedding, embeddings[j]
-                )
+                cosine = _cosine(candidate.embedding, embeddings[j])
+                # The overlap is at most 1, and rounding is monotone: when 1 + cosine cannot beat
+                # the best so far, overlap + cosine cannot either, and the KD-tree query is skipped.
+                if 1.0 + cosine <= best_similarity:
+                    continue
+                similarity = existing[j].overlap_of(candidate.points, config.overlap_radius_m) + cosine
                 if similarity > best_similarity:
                     best_index, best_similarity = existing[j].index, similarity
             targets.append(best_index)
