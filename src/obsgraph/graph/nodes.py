@@ -164,6 +164,12 @@ def _values_equal(a: Any, b: Any) -> bool:
     """Exact equality of record fields: arrays by dtype, shape and value; poses and crops by content."""
     if a is b:
         return True
+    kind = type(a)
+    if kind is type(b):  # the common fields first: ids, labels, numbers and tuples of them
+        if kind in _PLAIN_TYPES:
+            return bool(a == b)
+        if kind is tuple:
+            return len(a) == len(b) and all(_values_equal(x, y) for x, y in zip(a, b))
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)):
             return False
@@ -181,6 +187,10 @@ def _values_equal(a: Any, b: Any) -> bool:
             return False
         return all(_values_equal(x, y) for x, y in zip(a, b))
     return bool(a == b)
+
+
+#: Field types :func:`_values_equal` compares with ``==`` (none is an array, pose, crop, mapping or tuple).
+_PLAIN_TYPES = frozenset({NodeId, str, int, float, bool, type(None)})
 
 
 def _records_equal(a: Any, b: Any) -> bool:

@@ -484,6 +484,7 @@ class RoomLayer:
         self._room_of_label: dict[int, int] = {}
         self._next_room_index = 0
         self._log_evidence: dict[int, NDArray[np.float64]] | None = None
+        self._posteriors: dict[int, NDArray[np.float64]] = {}  # per object, for the current evidence
         self._derived: _Derived | None = None
 
     @property
@@ -786,12 +787,20 @@ class RoomLayer:
                 for o, ll in view.object_log_likelihoods.items():
                     sums[o] = sums[o] + ll if o in sums else ll.copy()
             self._log_evidence = sums
+            self._posteriors = {}
         return self._log_evidence
 
     def _posterior(self, object_index: int) -> NDArray[np.float64]:
-        log_evidence = self._evidence().get(object_index)
-        log_post = self._log_prior if log_evidence is None else self._log_prior + log_evidence
-        return softmax(log_post)
+        """The object's posterior (read-only: one array per object until the evidence changes)."""
+        evidence = self._evidence()
+        posterior = self._posteriors.get(object_index)
+        if posterior is None:
+            log_evidence = evidence.get(object_index)
+            log_post = self._log_prior if log_evidence is None else self._log_prior + log_evidence
+            posterior = softmax(log_post)
+            posterior.setflags(write=False)
+            self._posteriors[object_index] = posterior
+        return posterior
 
     def _object_type_index(self, object_index: int) -> int | None:
         if object_index not in self._evidence():

@@ -122,8 +122,9 @@ def _instance_regions(instance_ids: NDArray[np.int32], valid_depth: NDArray[np.b
     """Group the ``(H, W)`` id buffer by instance; ``valid_depth`` is the ``(H, W)`` usable-depth mask."""
     if instance_ids.size and int(instance_ids.min()) < 0:
         raise FormatError(f"instance ids must be non-negative (0 = none), got {int(instance_ids.min())}")
-    values, inverse = np.unique(instance_ids, return_inverse=True)
-    inverse = inverse.reshape(instance_ids.shape)
+    values = np.unique(instance_ids)
+    # Each id's position among the sorted distinct ids: np.unique's inverse, without its argsort.
+    inverse = np.searchsorted(values, instance_ids)
     counts = np.bincount(inverse.ravel(), minlength=values.size)
     valid = np.bincount(inverse.ravel(), weights=valid_depth.ravel(), minlength=values.size).astype(np.int64)
     if values.size and values[0] == 0:
