@@ -250,11 +250,15 @@ class MujocoBoxRenderer(Renderer):
     def _decode_segments(self, segment_rgb: NDArray[np.uint8]) -> NDArray[np.int32]:
         """Segmentation colours (``segid + 1`` as 24-bit RGB, 0 = nothing) to instance ids."""
         scene_geoms = self._scene.geoms[: self._scene.ngeom]
-        lookup = np.zeros(len(scene_geoms) + 1, dtype=np.int32)
-        geom_type = self._mujoco.mjtObj.mjOBJ_GEOM
-        for geom in scene_geoms:
-            if geom.objtype == geom_type and 0 <= geom.segid < len(scene_geoms):
-                lookup[geom.segid + 1] = self._table.instance_ids[geom.objid]
+        n = len(scene_geoms)
+        # The enum as a plain int: comparing an int with the pybind11 enum costs a microsecond, and
+        # the scene has a geom per box. segid + 1 -> box index (a later geom wins a repeated
+        # segid), then one gather of the boxes' instance ids.
+        geom_type = int(self._mujoco.mjtObj.mjOBJ_GEOM)
+        boxes = {geom.segid + 1: geom.objid for geom in scene_geoms if geom.objtype == geom_type and 0 <= geom.segid < n}
+        lookup = np.zeros(n + 1, dtype=np.int32)
+        codes = np.fromiter(boxes.keys(), np.int64, len(boxes))
+        lookup[codes] = self._table.instance_ids[np.fromiter(boxes.values(), np.int64, len(boxes))]
         channels = segment_rgb.astype(np.int64)
         code = channels[..., 0] | (channels[..., 1] << 8) | (channels[..., 2] << 16)
         return np.where(code < lookup.shape[0], lookup[np.minimum(code, lookup.shape[0] - 1)], 0).astype(np.int32)
