@@ -1,7 +1,7 @@
 """Cost of one ObsGraph agent step, stage by stage, on embedded houses of about 100, 300 and 1000 objects.
 
 Usage: ``python benchmarks/agent_step.py [--quick] [--steps N] [--renderer auto|mujoco|numpy]
-[--text-embedder minilm|words] [--seed S] [--json]``
+[--text-embedder minilm|words] [--seed S] [--json] [--clock wall|cpu]``
 
 **What runs.** For each house of ``benchmarks/graph_update.py``'s :data:`HOUSES`
 (``generate_house(seed, config)``; ``--quick`` keeps the smallest and :data:`QUICK_STEPS` steps)
@@ -52,7 +52,8 @@ wrapped in timing proxies (instance attributes that call the original bound meth
   *rest* is own work less the stages above it (progress checks, accounting, the step's trace);
 - *step total*: render + ``Agent.step``.
 
-Stage times are wall-clock (``time.perf_counter``) with the BLAS/OpenMP pools limited to one
+Stage times are wall-clock (``time.perf_counter``; ``--clock cpu``: the process's CPU time,
+``time.process_time``, for a loaded machine) with the BLAS/OpenMP pools limited to one
 thread (``threadpoolctl``) and torch's intra-op pool set to one thread, so on a quiet machine
 they are one-core figures; on a loaded machine they are inflated. The table gives, per stage and
 house, the median and 90th percentile milliseconds per step over the steps the stage ran in; below
@@ -98,6 +99,12 @@ from obsgraph.reasoning.reasoner import Task
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from graph_update import HOUSES
 
+#: The stage clocks of ``--clock``: wall time, or the process's CPU time (all its threads), which
+#: a loaded machine inflates less.
+CLOCKS: dict[str, Callable[[], float]] = {"wall": time.perf_counter, "cpu": time.process_time}
+#: The clock every stage is timed with (set from ``--clock``; setup, episode and save times are
+#: always wall time).
+stage_clock: Callable[[], float] = time.perf_counter
 #: Agent steps of the ``--quick`` run (smallest house only).
 QUICK_STEPS = 5
 #: A progress line every this many steps (and at the last).
@@ -154,11 +161,11 @@ class StepClock:
     def timed(self, stage: str, fn: Callable[..., Any], *, per_frame: bool = False) -> Callable[..., Any]:
         """``fn`` timed into ``stage``, less the reasoner time spent inside it."""
         def wrapper(*args: Any, **kwargs: Any) -> Any:
-            r0, t0 = self.reasoner_s, time.perf_counter()
+            r0, t0 = self.reasoner_s, stage_clock()
             try:
                 return fn(*args, **kwargs)
             finally:
-                seconds = time.perf_counter() - t0 - (self.reasoner_s - r0)
+                seconds = stage_clock() - t0 - (self.reasoner_s - r0)
                 self.add(stage, seconds)
                 if per_frame:
                     self.frame_fusion_ms.append(1e3 * seconds)
@@ -171,11 +178,11 @@ class StepClock:
             if self._reasoner_depth:
                 return fn(*args, **kwargs)
             self._reasoner_depth += 1
-            t0 = time.perf_counter()
+            t0 = stage_clock()
             try:
                 return fn(*args, **kwargs)
             finally:
-                seconds = time.perf_counter() - t0
+                seconds = stage_clock() - t0
                 self._reasoner_depth -= 1
                 self.reasoner_s += seconds
                 self.reasoner_calls += 1
@@ -226,11 +233,11 @@ def instrument_env(env: Any, clock: StepClock) -> None:
         original = getattr(env, name)
 
         def frames(*args: Any, _original: Callable[..., Any] = original, **kwargs: Any) -> Any:
-            t0 = time.perf_counter()
+            t0 = stage_clock()
             try:
                 return _original(*args, **kwargs)
             finally:
-                clock.pending_render_s += time.perf_counter() - t0
+                clock.pending_render_s += stage_clock() - t0
 
         setattr(env, name, frames)
     env.render_pose = clock.timed("frontier_render", env.render_pose)
@@ -254,11 +261,11 @@ def instrument_agent(agent: Any, clock: StepClock, on_step: Callable[[dict[str, 
     retrieve = agent._retriever.retrieve
 
     def timed_retrieve(*args: Any, **kwargs: Any) -> Any:
-        r0, t0 = clock.reasoner_s, time.perf_counter()
+        r0, t0 = clock.reasoner_s, stage_clock()
         try:
             return retrieve(*args, **kwargs)
         finally:
-            t1 = time.perf_counter()
+            t1 = stage_clock()
             clock.add("retrieval", t1 - t0 - (clock.reasoner_s - r0))
             marks["retrieved"] = (t1, clock.reasoner_s)
 
@@ -266,14 +273,14 @@ def instrument_agent(agent: Any, clock: StepClock, on_step: Callable[[dict[str, 
     option_set = agent._option_set
 
     def timed_option_set(*args: Any, **kwargs: Any) -> Any:
-        r0, t0 = clock.reasoner_s, time.perf_counter()
+        r0, t0 = clock.reasoner_s, stage_clock()
         if "retrieved" in marks:
             t, r = marks.pop("retrieved")
             clock.add("termination", t0 - t - (r0 - r))
         try:
             return option_set(*args, **kwargs)
         finally:
-            t1 = time.perf_counter()
+            t1 = stage_clock()
             clock.add("options", t1 - t0 - (clock.reasoner_s - r0))
             marks["options_done"] = (t1, clock.reasoner_s)
 
@@ -283,11 +290,11 @@ def instrument_agent(agent: Any, clock: StepClock, on_step: Callable[[dict[str, 
     def timed_step(*args: Any, **kwargs: Any) -> Any:
         clock.stages = {"render": clock.pending_render_s}
         clock.pending_render_s = 0.0
-        calls0, r0, t0 = clock.reasoner_calls, clock.reasoner_s, time.perf_counter()
+        calls0, r0, t0 = clock.reasoner_calls, clock.reasoner_s, stage_clock()
         try:
             return step(*args, **kwargs)
         finally:
-            t1 = time.perf_counter()
+            t1 = stage_clock()
             reasoner_s = clock.reasoner_s - r0
             for mark, stage in (("retrieved", "termination"), ("options_done", "choice")):
                 if mark in marks:
@@ -485,7 +492,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="the offline reasoner's text similarity (default minilm)")
     parser.add_argument("--seed", type=int, default=0, help="house and question seed (default 0)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
+                        help="stage clock: wall time, or the process's CPU time for a loaded machine (default wall)")
     args = parser.parse_args(argv)
+    global stage_clock
+    stage_clock = CLOCKS[args.clock]
     steps = args.steps if args.steps is not None else (QUICK_STEPS if args.quick else 20)
     if steps < 1:
         parser.error("--steps must be >= 1")
