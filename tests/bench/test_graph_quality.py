@@ -133,7 +133,8 @@ def _fractions(record: GraphQualityRecord) -> dict[str, float | None]:
     o, r, v = record.objects, record.rooms, record.views
     values = {name: getattr(o, name) for name in ("precision", "recall", "label_accuracy")}
     values.update({name: getattr(r, name) for name in ("room_precision", "room_recall", "room_f1",
-                                                        "room_type_accuracy", "floor_coverage")})
+                                                        "room_type_accuracy", "floor_coverage",
+                                                        "object_room_share", "object_room_accuracy")})
     values.update({name: getattr(v, name) for name in ("view_room_accuracy", "view_room_contains", "size_kept")})
     for size in o.by_size:
         values[f"{size.size} precision"], values[f"{size.size} recall"] = size.precision, size.recall
@@ -158,6 +159,9 @@ def test_a_tiny_run_writes_one_record_per_house_and_memory(run) -> None:
         assert sum(s.n_nodes for s in o.by_size) == o.n_nodes
         assert sum(s.n_real_seen for s in o.by_size) == o.n_real_seen
         assert record.rooms.n_real_rooms == 2 and record.rooms.n_matched <= 2
+        # ground-truth room types: some objects get a room, and each one gets its own room's node
+        assert record.rooms.object_room_share is not None and record.rooms.object_room_share > 0.0
+        assert record.rooms.object_room_accuracy == 1.0
         assert 0 < record.views.n_views <= record.views.n_frames
     # Same object layer under both memories; only the views differ.
     obsgraph, threedmem = (runner.results()[m][0] for m in ("obsgraph", "3dmem"))

@@ -72,6 +72,12 @@ a view to 360 px, so P is a looser bar here):
 - Diagnostics: ``split_rooms``, real rooms of which at least two graph rooms each hold
   ≥ :data:`FRAGMENT_SHARE` (20 %) of the floor region; ``merged_rooms``, graph rooms of which at
   least two real rooms each make up ≥ 20 % of the floor region; ``room_pairs``, the matched pairs.
+- *Objects in rooms*: ``object_room_share``, the object nodes whose majority instance is a real
+  object that have a room (the room layer leaves an object unassigned when its room posterior
+  disagrees with the type of the region it stands in, :mod:`obsgraph.graph.rooms`; retrieval's
+  room step lists only assigned objects) / such nodes; ``object_room_accuracy``, the assigned ones
+  whose room is the graph room matched to their object's real room / assigned ones (an object in
+  an unmatched real room counts as wrong).
 
 *Views.*
 
@@ -510,6 +516,10 @@ class RoomQuality:
         split_rooms: real rooms that at least two graph rooms each hold ≥ 20 % of.
         merged_rooms: graph rooms that at least two real rooms each make ≥ 20 % of.
         pairs: the matched pairs, best IoU first.
+        object_room_share: object nodes of a real object that the room layer assigned to a room /
+            object nodes of a real object (the rest are hidden from the room step of retrieval).
+        object_room_accuracy: of those assigned, the ones whose room is the graph room matched to
+            their object's real room.
     """
 
     n_graph_rooms: int
@@ -523,10 +533,13 @@ class RoomQuality:
     split_rooms: int
     merged_rooms: int
     pairs: tuple[RoomPair, ...] = ()
+    object_room_share: float | None = None
+    object_room_accuracy: float | None = None
 
     def __post_init__(self) -> None:
         _check_counts("rooms", self, ("n_graph_rooms", "n_real_rooms", "n_matched", "split_rooms", "merged_rooms"))
-        for name in ("room_precision", "room_recall", "room_f1", "room_type_accuracy", "floor_coverage"):
+        for name in ("room_precision", "room_recall", "room_f1", "room_type_accuracy", "floor_coverage",
+                     "object_room_share", "object_room_accuracy"):
             _check_fraction("rooms", name, getattr(self, name))
 
 
@@ -722,14 +735,20 @@ def _room_quality(graph: SceneGraph, house: House, room_iou: float) -> tuple[Roo
     precision = len(matches) / n_graph if n_graph else None
     recall = len(matches) / n_real if n_real else None
     types = sum(room_of_label[m.predicted].room_type == house.rooms[m.true - 1].room_type for m in matches)
+    graph_room_of_real = {p.real_room: p.graph_room for p in pairs}
+    real_objects = {o.instance_id: o for o in house.objects}
+    of_real = [(n, real_objects[n.instance_id]) for n in graph.objects.values() if n.instance_id in real_objects]
+    assigned = [(n, o) for n, o in of_real if n.room_id is not None]
+    in_true_room = sum(str(n.room_id) == graph_room_of_real.get(o.room_index) for n, o in assigned)
     quality = RoomQuality(
         n_graph_rooms=n_graph, n_real_rooms=n_real, n_matched=len(matches), room_precision=precision,
         room_recall=recall, room_f1=f1_score(precision, recall),
         room_type_accuracy=types / len(matches) if matches else None,
         floor_coverage=covered / real_floor if real_floor else None, split_rooms=int(split), merged_rooms=int(merged),
-        pairs=pairs,
+        pairs=pairs, object_room_share=len(assigned) / len(of_real) if of_real else None,
+        object_room_accuracy=in_true_room / len(assigned) if assigned else None,
     )
-    return quality, {p.real_room: p.graph_room for p in pairs}
+    return quality, graph_room_of_real
 
 
 def _view_quality(graph: SceneGraph, house: House, graph_room_of_real: Mapping[int, str],
@@ -912,6 +931,8 @@ class GraphQualitySummary:
     floor_coverage: float | None
     split_rooms: float
     merged_rooms: float
+    object_room_share: float | None
+    object_room_accuracy: float | None
     n_views: float
     n_frames: float
     view_room_accuracy: float | None
@@ -977,7 +998,8 @@ def summarise_graph_quality(
             room_precision=mean_of(rooms, "room_precision"), room_recall=mean_of(rooms, "room_recall"),
             room_f1=mean_of(rooms, "room_f1"), room_type_accuracy=mean_of(rooms, "room_type_accuracy"),
             floor_coverage=mean_of(rooms, "floor_coverage"), split_rooms=count_of(rooms, "split_rooms"),
-            merged_rooms=count_of(rooms, "merged_rooms"), n_views=count_of(views, "n_views"),
+            merged_rooms=count_of(rooms, "merged_rooms"), object_room_share=mean_of(rooms, "object_room_share"),
+            object_room_accuracy=mean_of(rooms, "object_room_accuracy"), n_views=count_of(views, "n_views"),
             n_frames=count_of(views, "n_frames"), view_room_accuracy=mean_of(views, "view_room_accuracy"),
             view_room_contains=mean_of(views, "view_room_contains"), size_kept=mean_of(views, "size_kept"),
             build_s=count_of(records, "build_s"),
@@ -997,15 +1019,16 @@ def format_graph_quality_table(summaries: Sequence[GraphQualitySummary], top_cat
     Columns: houses; object nodes and seen real objects per house; object precision, recall,
     duplicates (``dup``), label accuracy, centre error (m, xyz); precision/recall/duplicates per
     size class (``S``/``M``/``L`` ``P/R/D``); graph and real rooms per house; room precision,
-    recall, F1, type accuracy, floor coverage, split and merged rooms per house; views and frames
-    per house; view-room accuracy (first room; any room in brackets); size kept.
+    recall, F1, type accuracy, floor coverage, split and merged rooms per house; the share of object
+    nodes with a room (``obj room``) and, in brackets, the share of those in their true room; views
+    and frames per house; view-room accuracy (first room; any room in brackets); size kept.
     """
     if not summaries:
         return "no results"
     sizes = [name for name, _ in SIZE_CLASSES]
     header = ["memory", "houses", "nodes", "seen", "obj P", "obj R", "dup", "label", "ctr m",
               *[f"{name[0].upper()} P/R/D" for name in sizes], "rooms g/r", "room P", "room R", "room F1", "type",
-              "floor", "split/merged", "views", "frames", "view room", "size kept"]
+              "floor", "split/merged", "obj room", "views", "frames", "view room", "size kept"]
     rows = []
     for s in summaries:
         per_size = []
@@ -1017,7 +1040,8 @@ def format_graph_quality_table(summaries: Sequence[GraphQualitySummary], top_cat
                      _cell(s.recall), _cell(s.duplicates), _cell(s.label_accuracy), _cell(s.centre_error_m),
                      *per_size, f"{s.n_graph_rooms:.1f}/{s.n_real_rooms:.1f}", _cell(s.room_precision),
                      _cell(s.room_recall), _cell(s.room_f1), _cell(s.room_type_accuracy), _cell(s.floor_coverage),
-                     f"{s.split_rooms:.1f}/{s.merged_rooms:.1f}", f"{s.n_views:.1f}", f"{s.n_frames:.1f}",
+                     f"{s.split_rooms:.1f}/{s.merged_rooms:.1f}",
+                     f"{_cell(s.object_room_share)} [{_cell(s.object_room_accuracy)}]", f"{s.n_views:.1f}", f"{s.n_frames:.1f}",
                      f"{_cell(s.view_room_accuracy)} [{_cell(s.view_room_contains)}]", _cell(s.size_kept)])
     lines = [aligned_table(header, rows),
              "S/M/L: objects < 0.3 m, < 1.0 m, >= 1.0 m across; counts are per house; ctr m: xyz centre error"]
