@@ -110,8 +110,18 @@ QUICK_STEPS = 5
 #: A progress line every this many steps (and at the last).
 PRINT_EVERY = 5
 #: The reasoner's public methods that count as reasoner time.
-REASONER_METHODS = ("classify_room", "select_rooms", "select_classes", "prefilter_classes", "select_objects",
-                    "check_termination", "answer", "choose_exploration", "choose_snapshot", "judge")
+REASONER_METHODS = (
+    "classify_room",
+    "select_rooms",
+    "select_classes",
+    "prefilter_classes",
+    "select_objects",
+    "check_termination",
+    "answer",
+    "choose_exploration",
+    "choose_snapshot",
+    "judge",
+)
 #: The table's rows: (key, label), in order.
 STAGES: tuple[tuple[str, str], ...] = (
     ("render", "render (env frames)"),
@@ -160,6 +170,7 @@ class StepClock:
 
     def timed(self, stage: str, fn: Callable[..., Any], *, per_frame: bool = False) -> Callable[..., Any]:
         """``fn`` timed into ``stage``, less the reasoner time spent inside it."""
+
         def wrapper(*args: Any, **kwargs: Any) -> Any:
             r0, t0 = self.reasoner_s, stage_clock()
             try:
@@ -174,6 +185,7 @@ class StepClock:
 
     def reasoner_call(self, name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
         """``fn`` counted as reasoner time (top-level calls only)."""
+
         def wrapper(*args: Any, **kwargs: Any) -> Any:
             if self._reasoner_depth:
                 return fn(*args, **kwargs)
@@ -380,8 +392,9 @@ def directory_bytes(path: Path) -> int:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
-def run_house(name: str, config: HouseConfig, seed: int, steps: int, renderer: str, text_embedder: str,
-              out: Any) -> HouseResult:
+def run_house(
+    name: str, config: HouseConfig, seed: int, steps: int, renderer: str, text_embedder: str, out: Any
+) -> HouseResult:
     """One house's episode (module docstring)."""
     started = time.perf_counter()
     house = generate_house(seed, config)
@@ -399,11 +412,21 @@ def run_house(name: str, config: HouseConfig, seed: int, steps: int, renderer: s
         frames = env.reset()
         first = pick_question(questions, frames)
         order = [first, *(q for q in questions if q is not first)]
-        agent = make_agent(env, "obsgraph", steps - 1, reasoner, perception,  # type: ignore[arg-type]
-                           floor_z_m=float(env.agent_pose.translation[2]))
+        agent = make_agent(
+            env,
+            "obsgraph",
+            steps - 1,
+            reasoner,
+            perception,  # type: ignore[arg-type]
+            floor_z_m=float(env.agent_pose.translation[2]),
+        )
         setup_s = time.perf_counter() - started
-        print(f"{name}: {len(house.rooms)} rooms, {len(house.objects)} objects; setup {setup_s:.1f} s; "
-              f"question: {first.text}", file=out, flush=True)
+        print(
+            f"{name}: {len(house.rooms)} rooms, {len(house.objects)} objects; setup {setup_s:.1f} s; "
+            f"question: {first.text}",
+            file=out,
+            flush=True,
+        )
         episode_start = time.perf_counter()
 
         def on_step(row: dict[str, float]) -> None:
@@ -411,12 +434,15 @@ def run_house(name: str, config: HouseConfig, seed: int, steps: int, renderer: s
             k = len(rows)
             if k % PRINT_EVERY == 0 or k == 1 or k == steps:
                 g = agent.graph.summary()
-                print(f"  {name} step {k:>3}/{steps}: {g.objects} objects, {g.views} views, {g.rooms} rooms; "
-                      f"own {row['own']:.0f} ms (fusion {row.get('fusion', 0):.0f}, view {row.get('view', 0):.0f}, "
-                      f"room {row.get('room', 0):.0f}, options {row.get('options', 0):.0f}), "
-                      f"reasoner {row['reasoner']:.0f} ms / {row['reasoner_calls']:.0f} calls, "
-                      f"render {row['render']:.0f} ms; {time.perf_counter() - episode_start:.0f} s",
-                      file=out, flush=True)
+                print(
+                    f"  {name} step {k:>3}/{steps}: {g.objects} objects, {g.views} views, {g.rooms} rooms; "
+                    f"own {row['own']:.0f} ms (fusion {row.get('fusion', 0):.0f}, view {row.get('view', 0):.0f}, "
+                    f"room {row.get('room', 0):.0f}, options {row.get('options', 0):.0f}), "
+                    f"reasoner {row['reasoner']:.0f} ms / {row['reasoner_calls']:.0f} calls, "
+                    f"render {row['render']:.0f} ms; {time.perf_counter() - episode_start:.0f} s",
+                    file=out,
+                    flush=True,
+                )
 
         instrument_agent(agent, clock, on_step)
         agent.reset(Task("eqa", first.text), env.scene_bounds_xy, steps - 1)
@@ -428,8 +454,12 @@ def run_house(name: str, config: HouseConfig, seed: int, steps: int, renderer: s
             left = steps - len(rows)
             if left <= 0:
                 break
-            print(f"  {name}: the agent stopped ({result.stopped_by}) after {len(rows)} steps; next question: "
-                  f"{question.text}", file=out, flush=True)
+            print(
+                f"  {name}: the agent stopped ({result.stopped_by}) after {len(rows)} steps; next question: "
+                f"{question.text}",
+                file=out,
+                flush=True,
+            )
             agent.next_task(Task("eqa", question.text), left - 1)
             asked.append(question.text)
             result = continue_episode(env, agent, (), left - 1)
@@ -450,16 +480,31 @@ def run_house(name: str, config: HouseConfig, seed: int, steps: int, renderer: s
     frame_median, frame_p90, n_frames = stats(clock.frame_fusion_ms)
     summary["fusion_per_frame"] = {"median_ms": frame_median, "p90_ms": frame_p90, "frames": n_frames}
     warm = [ms for step, _, ms in clock.call_ms if step > 0]
-    summary["reasoner_per_call"] = {"median_ms": statistics.median(warm) if warm else float("nan"),
-                                    "p90_ms": float(np.percentile(warm, 90)) if warm else float("nan"),
-                                    "calls": len(warm)}
+    summary["reasoner_per_call"] = {
+        "median_ms": statistics.median(warm) if warm else float("nan"),
+        "p90_ms": float(np.percentile(warm, 90)) if warm else float("nan"),
+        "calls": len(warm),
+    }
     return HouseResult(
-        house=name, rooms=len(house.rooms), house_objects=len(house.objects), steps=len(rows),
-        questions=tuple(asked), stopped_by=tuple(stops), frames=graph.frames_seen, graph_objects=graph.objects,
-        graph_views=graph.views, graph_rooms=graph.rooms, setup_s=setup_s, episode_s=episode_s, per_step=per_step,
-        fusion_frame_ms=clock.frame_fusion_ms, reasoner_call_ms=clock.call_ms,
-        peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, saved_graph_mb=saved / 2**20,
-        save_s=save_s, summary=summary,
+        house=name,
+        rooms=len(house.rooms),
+        house_objects=len(house.objects),
+        steps=len(rows),
+        questions=tuple(asked),
+        stopped_by=tuple(stops),
+        frames=graph.frames_seen,
+        graph_objects=graph.objects,
+        graph_views=graph.views,
+        graph_rooms=graph.rooms,
+        setup_s=setup_s,
+        episode_s=episode_s,
+        per_step=per_step,
+        fusion_frame_ms=clock.frame_fusion_ms,
+        reasoner_call_ms=clock.call_ms,
+        peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        saved_graph_mb=saved / 2**20,
+        save_s=save_s,
+        summary=summary,
     )
 
 
@@ -485,15 +530,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and print the table (or JSON)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help=f"only the ~100-object house, {QUICK_STEPS} steps")
-    parser.add_argument("--steps", type=int, default=None, help="agent steps per house (default 20; --quick: "
-                        f"{QUICK_STEPS})")
+    parser.add_argument(
+        "--steps", type=int, default=None, help=f"agent steps per house (default 20; --quick: {QUICK_STEPS})"
+    )
     parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto")
-    parser.add_argument("--text-embedder", choices=["minilm", "words"], default="minilm",
-                        help="the offline reasoner's text similarity (default minilm)")
+    parser.add_argument(
+        "--text-embedder",
+        choices=["minilm", "words"],
+        default="minilm",
+        help="the offline reasoner's text similarity (default minilm)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="house and question seed (default 0)")
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
-    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall",
-                        help="stage clock: wall time, or the process's CPU time for a loaded machine (default wall)")
+    parser.add_argument(
+        "--clock",
+        choices=sorted(CLOCKS),
+        default="wall",
+        help="stage clock: wall time, or the process's CPU time for a loaded machine (default wall)",
+    )
     args = parser.parse_args(argv)
     global stage_clock
     stage_clock = CLOCKS[args.clock]
@@ -515,22 +569,36 @@ def main(argv: Sequence[str] | None = None) -> int:
             results.append(run_house(name, config, args.seed, steps, args.renderer, args.text_embedder, out))
     wall_s = time.perf_counter() - started
     if args.json:
-        print(json.dumps({"wall_s": wall_s, "steps": steps, "renderer": args.renderer,
-                          "text_embedder": args.text_embedder, "seed": args.seed,
-                          "houses": [asdict(r) for r in results]}, indent=1))
+        print(
+            json.dumps(
+                {
+                    "wall_s": wall_s,
+                    "steps": steps,
+                    "renderer": args.renderer,
+                    "text_embedder": args.text_embedder,
+                    "seed": args.seed,
+                    "houses": [asdict(r) for r in results],
+                },
+                indent=1,
+            )
+        )
         return 0
-    print(f"\nhouses: generate_house({args.seed}, ...); method obsgraph; offline reasoner, {args.text_embedder} text "
-          f"embeddings; 320x240 rig; renderer {args.renderer}; {steps} agent steps; wall clock, one thread; "
-          f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}")
+    print(
+        f"\nhouses: generate_house({args.seed}, ...); method obsgraph; offline reasoner, {args.text_embedder} text "
+        f"embeddings; 320x240 rig; renderer {args.renderer}; {steps} agent steps; wall clock, one thread; "
+        f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}"
+    )
     print(format_table(results))
     for r in results:
         f, c = r.summary["fusion_per_frame"], r.summary["reasoner_per_call"]
-        print(f"{r.house}: {r.rooms} rooms, {r.house_objects} objects; graph {r.graph_objects} objects, "
-              f"{r.graph_views} views, {r.graph_rooms} rooms from {r.frames} frames; fusion per frame median "
-              f"{f['median_ms']:.1f} ms, p90 {f['p90_ms']:.1f} ms; reasoner per call after step 0 median "
-              f"{c['median_ms']:.1f} ms, p90 {c['p90_ms']:.1f} ms ({c['calls']} calls); peak RSS "
-              f"{r.peak_rss_mb:.0f} MiB; saved graph {r.saved_graph_mb:.1f} MiB (save {r.save_s:.1f} s); "
-              f"setup {r.setup_s:.0f} s, episode {r.episode_s:.0f} s; stopped by {', '.join(map(str, r.stopped_by))}")
+        print(
+            f"{r.house}: {r.rooms} rooms, {r.house_objects} objects; graph {r.graph_objects} objects, "
+            f"{r.graph_views} views, {r.graph_rooms} rooms from {r.frames} frames; fusion per frame median "
+            f"{f['median_ms']:.1f} ms, p90 {f['p90_ms']:.1f} ms; reasoner per call after step 0 median "
+            f"{c['median_ms']:.1f} ms, p90 {c['p90_ms']:.1f} ms ({c['calls']} calls); peak RSS "
+            f"{r.peak_rss_mb:.0f} MiB; saved graph {r.saved_graph_mb:.1f} MiB (save {r.save_s:.1f} s); "
+            f"setup {r.setup_s:.0f} s, episode {r.episode_s:.0f} s; stopped by {', '.join(map(str, r.stopped_by))}"
+        )
     print(f"wall time {wall_s:.0f} s")
     return 0
 

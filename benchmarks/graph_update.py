@@ -127,8 +127,9 @@ def walk(env: EmbeddedEnv, max_frames: int | None, progress: bool = False) -> li
     """The frames of a walk through every room (module docstring), grouped by step; with
     ``progress``, a bar over the rooms on stderr."""
     steps = [env.reset()]
-    with tqdm(plan_room_order(env), desc="  walk", unit="room", file=sys.stderr, disable=not progress,
-              leave=False) as rooms:
+    with tqdm(
+        plan_room_order(env), desc="  walk", unit="room", file=sys.stderr, disable=not progress, leave=False
+    ) as rooms:
         for _, target in rooms:
             for _ in range(MAX_STEPS_PER_ROOM):
                 if max_frames is not None and sum(map(len, steps)) >= max_frames:
@@ -153,19 +154,30 @@ def _say(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def run_house(name: str, config: HouseConfig, seed: int, renderer: str, max_frames: int | None,
-              full_every: int, progress: bool = False) -> HouseResult:
+def run_house(
+    name: str,
+    config: HouseConfig,
+    seed: int,
+    renderer: str,
+    max_frames: int | None,
+    full_every: int,
+    progress: bool = False,
+) -> HouseResult:
     """Walk one house and time fusion, incremental update and full rebuild (module docstring);
     with ``progress``, bars over the walk's rooms and the updates on stderr."""
     house = generate_house(seed, config)
     rig = RigConfig(width=320, height=240)
-    _say(f"{name}: {len(house.rooms)} rooms, {len(house.objects)} objects; rendering the walk"
-         + (f" (up to {max_frames} frames)" if max_frames is not None else ""))
+    _say(
+        f"{name}: {len(house.rooms)} rooms, {len(house.objects)} objects; rendering the walk"
+        + (f" (up to {max_frames} frames)" if max_frames is not None else "")
+    )
     start = time.perf_counter()
     with EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=renderer))) as env:  # type: ignore[arg-type]  # argparse choices
         steps = walk(env, max_frames, progress)
     render_s = time.perf_counter() - start
-    _say(f"{name}: {sum(map(len, steps))} frames in {len(steps)} steps rendered in {render_s:.0f} s; updating the graph")
+    _say(
+        f"{name}: {sum(map(len, steps))} frames in {len(steps)} steps rendered in {render_s:.0f} s; updating the graph"
+    )
 
     detector = OracleDetector(house.instance_labels)
     embedder = ColorHistogramEmbedder()
@@ -225,9 +237,11 @@ def run_house(name: str, config: HouseConfig, seed: int, renderer: str, max_fram
 
 def format_table(results: Sequence[HouseResult]) -> str:
     """The results as a fixed-width text table."""
-    header = (f"{'house':<14} {'rooms':>5} {'objs':>5} {'frames':>6} {'steps':>5} {'fused':>5} "
-              f"{'fuse ms/fr':>10} {'p90':>6} {'incr ms/st':>10} {'full ms/st':>10} {'x':>6} "
-              f"{'views i/f':>9} {'cover i/f %':>11}")
+    header = (
+        f"{'house':<14} {'rooms':>5} {'objs':>5} {'frames':>6} {'steps':>5} {'fused':>5} "
+        f"{'fuse ms/fr':>10} {'p90':>6} {'incr ms/st':>10} {'full ms/st':>10} {'x':>6} "
+        f"{'views i/f':>9} {'cover i/f %':>11}"
+    )
     lines = [header]
     for r in results:
         lines.append(
@@ -242,16 +256,27 @@ def format_table(results: Sequence[HouseResult]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark and print the table (or JSON)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help=f"only the ~100-object house, {QUICK_FRAMES} frames (CI size)")
+    parser.add_argument(
+        "--quick", action="store_true", help=f"only the ~100-object house, {QUICK_FRAMES} frames (CI size)"
+    )
     parser.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
-    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default="auto",
-                        help="auto: MuJoCo through EGL, else the numpy ray caster (default auto)")
+    parser.add_argument(
+        "--renderer",
+        choices=["auto", "mujoco", "numpy"],
+        default="auto",
+        help="auto: MuJoCo through EGL, else the numpy ray caster (default auto)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="house seed (default 0)")
-    parser.add_argument("--max-frames", type=int, default=0,
-                        help="stop the walk of the largest house after about N frames (default 0: the whole walk)")
+    parser.add_argument(
+        "--max-frames",
+        type=int,
+        default=0,
+        help="stop the walk of the largest house after about N frames (default 0: the whole walk)",
+    )
     parser.add_argument("--full-every", type=int, default=5, help="time the full rebuild every K-th step (default 5)")
-    parser.add_argument("--no-progress", action="store_true",
-                        help="no progress bars on stderr (the line per house stays)")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bars on stderr (the line per house stays)"
+    )
     args = parser.parse_args(argv)
     if args.max_frames < 0 or args.full_every < 1:
         parser.error("--max-frames must be >= 0 and --full-every >= 1")
@@ -263,18 +288,23 @@ def main(argv: Sequence[str] | None = None) -> int:
                 cap: int | None = QUICK_FRAMES
             else:
                 cap = (args.max_frames or None) if k == len(houses) - 1 else None
-            results.append(run_house(name, config, args.seed, args.renderer, cap, args.full_every,
-                                     progress=not args.no_progress))
+            results.append(
+                run_house(name, config, args.seed, args.renderer, cap, args.full_every, progress=not args.no_progress)
+            )
             _say(f"{name}: done ({k + 1} of {len(houses)} houses)")
     if args.json:
         print(json.dumps([dataclasses.asdict(r) for r in results], indent=1))
     else:
-        print(f"houses: generate_house({args.seed}, ...); 320x240 rig; voxel {VOXEL_SIZE_M} m; "
-              f"histogram embeddings; oracle detections; one thread; full rebuild every {args.full_every} steps")
+        print(
+            f"houses: generate_house({args.seed}, ...); 320x240 rig; voxel {VOXEL_SIZE_M} m; "
+            f"histogram embeddings; oracle detections; one thread; full rebuild every {args.full_every} steps"
+        )
         print(format_table(results))
         for r in results:
-            print(f"{r.house}: render {r.render_s:.0f} s, perception {r.perception_ms_per_frame:.1f} ms/frame, "
-                  f"incremental over all {r.steps} steps {r.incremental_all_ms_per_step:.1f} ms/step")
+            print(
+                f"{r.house}: render {r.render_s:.0f} s, perception {r.perception_ms_per_frame:.1f} ms/frame, "
+                f"incremental over all {r.steps} steps {r.incremental_all_ms_per_step:.1f} ms/step"
+            )
     return 0
 
 

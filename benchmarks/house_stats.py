@@ -205,8 +205,9 @@ def summary_rows(stats: Sequence[HouseStats]) -> dict[str, str]:
         "median px @2 m (oracle 360)": f"{np.median(model):.0f}",
         f"< presence {oracle.presence_px} px %": f"{100 * np.mean(model < oracle.presence_px):.0f}",
         f"< colour {oracle.colour_px} px %": f"{100 * np.mean(model < oracle.colour_px):.0f}",
-        f"< state {oracle.state_px} px % (stateful)":
-            f"{100 * np.mean(model[stateful] < oracle.state_px):.0f}" if stateful.any() else "-",
+        f"< state {oracle.state_px} px % (stateful)": f"{100 * np.mean(model[stateful] < oracle.state_px):.0f}"
+        if stateful.any()
+        else "-",
         "generation CPU s mean / max": f"{statistics.fmean(times):.2f} / {max(times):.2f}",
     }
 
@@ -214,8 +215,10 @@ def summary_rows(stats: Sequence[HouseStats]) -> dict[str, str]:
 def format_table(columns: dict[str, dict[str, str]]) -> str:
     """The measured presets' columns beside the quoted datasets, as fixed-width text."""
     names = list(next(iter(columns.values())))
-    quoted = {name: {"rooms/house mean (min-max)": rooms, "objects/room mean / median": objects}
-              for name, rooms, objects in QUOTED}
+    quoted = {
+        name: {"rooms/house mean (min-max)": rooms, "objects/room mean / median": objects}
+        for name, rooms, objects in QUOTED
+    }
     headers = [f"{p} (measured)" for p in columns] + [f"{q} (quoted)" for q in quoted]
     width = max(len(n) for n in names) + 2
     cells = [list(columns[p].values()) for p in columns] + [[quoted[q].get(n, "") for n in names] for q in quoted]
@@ -234,8 +237,10 @@ def render_timings(house: House, frames: int, seed: int = 0) -> dict[str, str]:
     """Wall-clock ms (median / p90) and CPU ms (median) of one 640×480 rig frame with each backend."""
     env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RIG, render=RenderConfig(backend="numpy")))
     rng = np.random.default_rng(seed)
-    poses = [env.camera_pose(env.nav.random_navigable_point(rng), float(rng.uniform(-math.pi, math.pi)))
-             for _ in range(frames)]
+    poses = [
+        env.camera_pose(env.nav.random_navigable_point(rng), float(rng.uniform(-math.pi, math.pi)))
+        for _ in range(frames)
+    ]
     out = {}
     for backend in ("numpy", "mujoco"):
         try:
@@ -312,26 +317,36 @@ def main(argv: Sequence[str] | None = None) -> int:
             house, s = house_stats(seed, config)
             first_houses.setdefault(preset, house)
             stats.append(s)
-            print(f"[{preset} {i}/{len(seeds)}] house {seed}: {s.rooms} rooms, {sum(s.objects_per_room)} objects "
-                  f"({sum(s.objects_per_room) / s.rooms:.1f}/room), {s.categories} categories, generated in "
-                  f"{s.generation_s:.2f} s, median {np.median(s.pixels):.0f} px at 2 m", flush=True)
+            print(
+                f"[{preset} {i}/{len(seeds)}] house {seed}: {s.rooms} rooms, {sum(s.objects_per_room)} objects "
+                f"({sum(s.objects_per_room) / s.rooms:.1f}/room), {s.categories} categories, generated in "
+                f"{s.generation_s:.2f} s, median {np.median(s.pixels):.0f} px at 2 m",
+                flush=True,
+            )
         columns[preset] = summary_rows(stats)
     print()
-    print("Houses (measured) beside the scan datasets (quoted from the HM3DSem paper, Table 1, not measured); "
-          f"sizes: each object alone, {RIG.width}x{RIG.height} {RIG.hfov_deg:.0f} deg hfov camera 1.5 m high, "
-          f"{DISTANCE_M:.0f} m in front of it; oracle thresholds at its 360 px view resolution")
+    print(
+        "Houses (measured) beside the scan datasets (quoted from the HM3DSem paper, Table 1, not measured); "
+        f"sizes: each object alone, {RIG.width}x{RIG.height} {RIG.hfov_deg:.0f} deg hfov camera 1.5 m high, "
+        f"{DISTANCE_M:.0f} m in front of it; oracle thresholds at its 360 px view resolution"
+    )
     print(format_table(columns))
     if not args.no_timing:
         print()
-        print(f"Timing on the first house of each preset: {RIG.width}x{RIG.height} frames, wall ms median / p90 "
-              f"(CPU ms median) over {args.timing_frames} frames; fusion CPU ms median / p90 (one thread, voxel "
-              f"{VOXEL_SIZE_M} m); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+        print(
+            f"Timing on the first house of each preset: {RIG.width}x{RIG.height} frames, wall ms median / p90 "
+            f"(CPU ms median) over {args.timing_frames} frames; fusion CPU ms median / p90 (one thread, voxel "
+            f"{VOXEL_SIZE_M} m); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
+        )
         for preset, house in first_houses.items():
             print(f"[{preset}] timing house {house.seed} ({len(house.boxes())} boxes) ...", file=sys.stderr, flush=True)
             renders = render_timings(house, args.timing_frames)
             fusion = fusion_timing(house, args.fusion_frames)
-            print(f"{preset:<8} house {house.seed}: {len(house.objects)} objects, {len(house.boxes())} boxes | "
-                  f"render numpy {renders['numpy']} | render mujoco {renders['mujoco']} | fusion {fusion}", flush=True)
+            print(
+                f"{preset:<8} house {house.seed}: {len(house.objects)} objects, {len(house.boxes())} boxes | "
+                f"render numpy {renders['numpy']} | render mujoco {renders['mujoco']} | fusion {fusion}",
+                flush=True,
+            )
     return 0
 
 

@@ -52,8 +52,21 @@ def main() -> int:
     parser.add_argument("--no-ray", action="store_true")
     parser.add_argument("--keep", type=Path, default=None, help="write the run folders here instead of a temporary one")
     options = parser.parse_args()
-    common = ["--suite", "embedded", "--houses", str(options.houses), "--seed", "3000", "--method", "obsgraph,E2",
-              "--questions-per-house", "2", "--max-steps", "20", "--no-progress"]
+    common = [
+        "--suite",
+        "embedded",
+        "--houses",
+        str(options.houses),
+        "--seed",
+        "3000",
+        "--method",
+        "obsgraph,E2",
+        "--questions-per-house",
+        "2",
+        "--max-steps",
+        "20",
+        "--no-progress",
+    ]
     variants = [("sequential", []), (f"--workers {options.workers}", ["--workers", str(options.workers)])]
     if not options.no_ray and importlib.util.find_spec("ray") is not None:
         variants.append(("--ray (local instance)", ["--ray"]))

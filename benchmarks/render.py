@@ -88,9 +88,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     house = generate_house(args.seed)
     boxes = house.boxes()
     poses = free_poses(house, WARMUP_FRAMES + args.frames, np.random.default_rng(args.seed))
-    print(f"house: generate_house({args.seed}), {len(house.rooms)} rooms, {len(boxes)} boxes; "
-          f"{args.frames} frames after {WARMUP_FRAMES} warm-up; "
-          f"{os.cpu_count()} CPUs; MUJOCO_GL={os.environ.get('MUJOCO_GL', 'unset (the renderer sets egl)')}")
+    print(
+        f"house: generate_house({args.seed}), {len(house.rooms)} rooms, {len(boxes)} boxes; "
+        f"{args.frames} frames after {WARMUP_FRAMES} warm-up; "
+        f"{os.cpu_count()} CPUs; MUJOCO_GL={os.environ.get('MUJOCO_GL', 'unset (the renderer sets egl)')}"
+    )
     print(f"{'backend':<8} {'resolution':>10} {'build s':>8} {'wall ms/frame':>14} {'fps':>6} {'CPU ms/frame':>13}")
     for width, height in RESOLUTIONS:
         for backend in ("mujoco", "numpy"):
@@ -99,8 +101,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             except (BackendUnavailable, RenderError) as exc:
                 print(f"{backend:<8} {f'{width}x{height}':>10}  unavailable: {exc}")
                 continue
-            print(f"{row.backend:<8} {f'{row.width}x{row.height}':>10} {row.build_s:>8.2f} {row.wall_ms:>14.1f} "
-                  f"{1e3 / row.wall_ms:>6.1f} {row.cpu_ms:>13.1f}")
+            print(
+                f"{row.backend:<8} {f'{row.width}x{row.height}':>10} {row.build_s:>8.2f} {row.wall_ms:>14.1f} "
+                f"{1e3 / row.wall_ms:>6.1f} {row.cpu_ms:>13.1f}"
+            )
     return 0
 
 

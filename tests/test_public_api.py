@@ -34,15 +34,18 @@ def test_the_public_api_is_the_golden_one() -> None:
     current = public_api()
     added = {m: sorted(set(n) - set(golden.get(m, []))) for m, n in current.items()}
     removed = {m: sorted(set(n) - set(current.get(m, []))) for m, n in golden.items()}
-    changes = [f"{m}: +{names}" for m, names in added.items() if names] + \
-              [f"{m}: -{names}" for m, names in removed.items() if names]
-    assert not changes, "public API changed (regenerate with python tests/test_public_api.py if intended):\n" + \
-        "\n".join(changes)
+    changes = [f"{m}: +{names}" for m, names in added.items() if names] + [
+        f"{m}: -{names}" for m, names in removed.items() if names
+    ]
+    assert not changes, (
+        "public API changed (regenerate with python tests/test_public_api.py if intended):\n" + "\n".join(changes)
+    )
 
 
 def test_every_public_name_exists() -> None:
-    missing = [f"{m}.{n}" for m, names in public_api().items() for n in names
-               if not hasattr(importlib.import_module(m), n)]
+    missing = [
+        f"{m}.{n}" for m, names in public_api().items() for n in names if not hasattr(importlib.import_module(m), n)
+    ]
     assert not missing
 
 

@@ -75,20 +75,35 @@ def make_agent(world, method, ledger=None, render=None, wrap=None, config=None):
     if wrap is not None:
         reasoner = wrap(reasoner)
     config = method_preset(method, max_steps=STEPS) if config is None else config
-    builder_config = config_from_dict(GraphBuilderConfig, {"view_selector": builder_config_for(method).view_selector,
-                                                           "objects": {"voxel_size_m": 0.05}})
-    builder = GraphBuilder(builder_config, room_classifier=perception.room_classifier,
-                           embed_crops=ColorHistogramEmbedder().embed_crops)
-    retriever = HierarchicalRetriever(reasoner, config.retrieval) if method != "3dmem" else ThreeDMemRetriever(
-        reasoner, config.threedmem_retrieval)
-    return Agent(config, reasoner, perception.detector, builder, retriever, perception.segmenter,
-                 render_view=render, accounting=ledger)
+    builder_config = config_from_dict(
+        GraphBuilderConfig,
+        {"view_selector": builder_config_for(method).view_selector, "objects": {"voxel_size_m": 0.05}},
+    )
+    builder = GraphBuilder(
+        builder_config, room_classifier=perception.room_classifier, embed_crops=ColorHistogramEmbedder().embed_crops
+    )
+    retriever = (
+        HierarchicalRetriever(reasoner, config.retrieval)
+        if method != "3dmem"
+        else ThreeDMemRetriever(reasoner, config.threedmem_retrieval)
+    )
+    return Agent(
+        config,
+        reasoner,
+        perception.detector,
+        builder,
+        retriever,
+        perception.segmenter,
+        render_view=render,
+        accounting=ledger,
+    )
 
 
 def run(world, method, question_kind="colour", ledger=None):
     house, questions = world
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72),
-                                               render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72), render=RenderConfig(backend="numpy"))
+    )
     agent = make_agent(world, method, ledger, render=env.render_pose)
     question = next(q for q in questions if q.kind == question_kind)
     agent.reset(Task("eqa", question.text), house.bounds_xy)
@@ -191,7 +206,9 @@ def test_obsgraph_offers_room_exploration_and_refinement(obsgraph_run):
 
 def test_budget_zero_answers_at_once(world):
     house, questions = world
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=64, height=48), render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=64, height=48), render=RenderConfig(backend="numpy"))
+    )
     agent = make_agent(world, "obsgraph")
     question = next(q for q in questions if q.kind == "state")
     agent.reset(Task("eqa", question.text), house.bounds_xy, max_steps=0)
@@ -252,7 +269,9 @@ class GoalReasoner:
 @pytest.mark.parametrize("method", ["obsgraph", "3dmem"])
 def test_a_found_search_goal_is_walked_to_before_stopping(world, method):
     house, questions = world
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72), render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72), render=RenderConfig(backend="numpy"))
+    )
     wrapped = []
     agent = make_agent(world, method, wrap=lambda inner: wrapped.append(GoalReasoner(inner)) or wrapped[0])
     reasoner = wrapped[0]
@@ -261,8 +280,17 @@ def test_a_found_search_goal_is_walked_to_before_stopping(world, method):
     observations = env.reset()
     decision = agent.step(observations, env.agent_pose)
     goal = agent.graph.get_object(reasoner.goal)
-    start_gap = float(np.hypot(*np.maximum(np.maximum(goal.bbox_min[:2] - env.agent_pose.translation[:2],
-                                                      env.agent_pose.translation[:2] - goal.bbox_max[:2]), 0.0)))
+    start_gap = float(
+        np.hypot(
+            *np.maximum(
+                np.maximum(
+                    goal.bbox_min[:2] - env.agent_pose.translation[:2],
+                    env.agent_pose.translation[:2] - goal.bbox_max[:2],
+                ),
+                0.0,
+            )
+        )
+    )
     assert start_gap > agent.config.goal_reach_distance_m  # the goal is not at hand: walk first
     for _ in range(30):
         if isinstance(decision.action, Stop):
@@ -285,7 +313,9 @@ def answerable_runs(world):
     """Every method on a question answerable from the start (the living room's TV), 160 × 120."""
     house, questions = world
     question = next(q for q in questions if q.kind == "function_object" and q.answer == "tv")
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy"))
+    )
     runs = {}
     for method in METHODS:
         agent = make_agent(world, method, render=env.render_pose)
@@ -310,14 +340,16 @@ def test_3dmem_walks_to_the_snapshot_it_chose_before_it_stops(answerable_runs):
     assert chosen < len(steps) - 1  # it walked: the stop came at a later step
     assert float(np.hypot(*(np.array(steps[chosen].agent_xy) - target))) > agent.config.target_reached_m
     assert float(np.hypot(*(np.array(steps[-1].agent_xy) - target))) <= agent.config.target_reached_m
-    assert all(not s.queries and s.retrieval is None for s in steps[chosen + 1:])  # no queries while walking
+    assert all(not s.queries and s.retrieval is None for s in steps[chosen + 1 :])  # no queries while walking
     assert steps[-1].action.answer == "tv" and steps[-1].stop_reason == "snapshot"  # the answer given at the choice
 
 
 def test_3dmem_that_cannot_reach_its_snapshot_in_time_is_a_budget_out(world):
     house, questions = world
     question = next(q for q in questions if q.kind == "function_object" and q.answer == "tv")
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy"))
+    )
     agent = make_agent(world, "3dmem", render=env.render_pose)
     result = run_episode(env, agent, Task("eqa", question.text), max_steps=0)
     assert result.trace.stopped_by == "budget" and result.answer == "tv"  # answered, but not where 3D-Mem counts it
@@ -366,7 +398,9 @@ def test_no_frontier_ping_pong_where_it_used_to_happen(method):
         result = continue_episode(env, agent, env.reset(spec.start_pose), 50)
     frontiers = [s.choice.option_id for s in result.trace.steps if s.choice is not None and s.choice.kind == "frontier"]
     assert frontiers and _longest_alternation(frontiers) <= 3, frontiers
-    assert result.trace.stopped_by != "budget" and exact_answer_match(result.trace.answer, spec.answer, spec.extra_answers)
+    assert result.trace.stopped_by != "budget" and exact_answer_match(
+        result.trace.answer, spec.answer, spec.extra_answers
+    )
 
 
 def test_3dmem_without_frontiers_still_chooses_among_its_snapshots(world):
@@ -378,7 +412,9 @@ def test_3dmem_without_frontiers_still_chooses_among_its_snapshots(world):
 
     house, questions = world
     question = next(q for q in questions if q.kind == "function_object" and q.answer == "tv")
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy"))
+    )
     no_frontiers = replace(method_preset("3dmem", STEPS), frontiers=FrontierConfig(min_frontier_cells=10**9))
     agent = make_agent(world, "3dmem", render=env.render_pose, config=no_frontiers)
     result = run_episode(env, agent, Task("eqa", question.text), max_steps=12)
@@ -399,11 +435,15 @@ def test_a_new_method_is_one_registry_entry(tmp_path) -> None:
     try:
         with pytest.raises(ConfigError, match="new"):
             register_agent_method("frontiers", AgentPreset("again"))
-        suite = ActiveSuiteConfig(houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy",
-                                  max_steps=3)
+        suite = ActiveSuiteConfig(
+            houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy", max_steps=3
+        )
         embed = HashedWordEmbedder()
-        runner = AEQARunner(AEQAConfig(methods=("frontiers",), suite=suite, questions_per_house=1, progress=False),
-                            tmp_path, lambda answerer: OfflineReasoner(embed, visual_answerer=answerer))
+        runner = AEQARunner(
+            AEQAConfig(methods=("frontiers",), suite=suite, questions_per_house=1, progress=False),
+            tmp_path,
+            lambda answerer: OfflineReasoner(embed, visual_answerer=answerer),
+        )
         assert runner.run() == 1
         (result,) = runner.results()["frontiers"]
         trace = json.loads((tmp_path / "frontiers" / "traces" / f"{result.question_id}.json").read_text())
@@ -439,11 +479,15 @@ def test_a_new_retrieval_method_is_one_class_and_one_registry_line(tmp_path) -> 
     RETRIEVERS["latest"] = lambda config, reasoner: _LatestViews()
     try:
         register_agent_method("latest", AgentPreset("the latest views", retrieval="latest", tasks=("active",)))
-        suite = ActiveSuiteConfig(houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy",
-                                  max_steps=3)
+        suite = ActiveSuiteConfig(
+            houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy", max_steps=3
+        )
         embed = HashedWordEmbedder()
-        runner = AEQARunner(AEQAConfig(methods=("latest",), suite=suite, questions_per_house=1, progress=False),
-                            tmp_path, lambda answerer: OfflineReasoner(embed, visual_answerer=answerer))
+        runner = AEQARunner(
+            AEQAConfig(methods=("latest",), suite=suite, questions_per_house=1, progress=False),
+            tmp_path,
+            lambda answerer: OfflineReasoner(embed, visual_answerer=answerer),
+        )
         assert runner.run() == 1
         (result,) = runner.results()["latest"]
         trace = json.loads((tmp_path / "latest" / "traces" / f"{result.question_id}.json").read_text())

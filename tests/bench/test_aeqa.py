@@ -37,7 +37,8 @@ def test_aeqa_starts_away_from_the_evidence_with_a_positive_reference(house) -> 
     specs = aeqa_episodes(house, nav, questions, config)
     again = aeqa_episodes(house, nav, questions, config)
     assert specs and [(s.question_id, s.start_xy, s.reference_path_length_m) for s in specs] == [
-        (s.question_id, s.start_xy, s.reference_path_length_m) for s in again]
+        (s.question_id, s.start_xy, s.reference_path_length_m) for s in again
+    ]
     by_id = {q.question_id: q for q in questions}
     assert [by_id[s.question_id] for s in specs] == [q for q in questions if q.evidence]
     for spec in specs:
@@ -56,8 +57,9 @@ def test_aeqa_starts_away_from_the_evidence_with_a_positive_reference(house) -> 
 
 @pytest.fixture(scope="module")
 def aeqa_run(tmp_path_factory: pytest.TempPathFactory) -> AEQARunner:
-    runner = AEQARunner(AEQAConfig(suite=SUITE, questions_per_house=1, progress=False),
-                        tmp_path_factory.mktemp("aeqa"), _offline)
+    runner = AEQARunner(
+        AEQAConfig(suite=SUITE, questions_per_house=1, progress=False), tmp_path_factory.mktemp("aeqa"), _offline
+    )
     assert runner.run() == len(METHODS)
     return runner
 
@@ -96,8 +98,9 @@ def test_aeqa_resumes_and_refuses_other_settings(aeqa_run: AEQARunner) -> None:
     assert aeqa_run.run() == 1
     (redone,) = aeqa_run.results()["E1"]
     assert replace(redone, latency_s=0.0) == replace(result, latency_s=0.0)
-    other = AEQARunner(AEQAConfig(suite=SUITE, questions_per_house=2, progress=False), aeqa_run.store.results.root,
-                       _offline)
+    other = AEQARunner(
+        AEQAConfig(suite=SUITE, questions_per_house=2, progress=False), aeqa_run.store.results.root, _offline
+    )
     with pytest.raises(ConfigError):
         other.run()
 
@@ -116,22 +119,49 @@ def test_an_edited_aeqa_record_is_not_trusted_but_run_again(aeqa_run: AEQARunner
     assert replace(redone, latency_s=0.0) == replace(result, latency_s=0.0)
 
 
-def _aeqa_result(question_id: str, method: str, raw_score: int, stopped_by: str | None = "termination",
-                 steps: int = 4) -> AEQAResult:
+def _aeqa_result(
+    question_id: str, method: str, raw_score: int, stopped_by: str | None = "termination", steps: int = 4
+) -> AEQAResult:
     return AEQAResult(
-        question_id=question_id, method=method, scene="0", question="What colour is the sofa?",
-        category="attribute recognition", kind="colour", answer="red" if raw_score == 5 else "blue",
-        scored_answer="red" if raw_score == 5 else "blue", reference="red", judge="exact", raw_score=raw_score,
-        correct=raw_score == 5, reference_path_length_m=2.0,
-        agent_path_length_m=3.0, start_xy=(1.0, 1.0), steps=steps, stopped_by=stopped_by, move_failures=0,
-        agent_error=None, n_queries=steps, n_image_queries=1, n_images=2, llm_calls=0, latency_s=0.1)
+        question_id=question_id,
+        method=method,
+        scene="0",
+        question="What colour is the sofa?",
+        category="attribute recognition",
+        kind="colour",
+        answer="red" if raw_score == 5 else "blue",
+        scored_answer="red" if raw_score == 5 else "blue",
+        reference="red",
+        judge="exact",
+        raw_score=raw_score,
+        correct=raw_score == 5,
+        reference_path_length_m=2.0,
+        agent_path_length_m=3.0,
+        start_xy=(1.0, 1.0),
+        steps=steps,
+        stopped_by=stopped_by,
+        move_failures=0,
+        agent_error=None,
+        n_queries=steps,
+        n_image_queries=1,
+        n_images=2,
+        llm_calls=0,
+        latency_s=0.1,
+    )
 
 
 def test_aeqa_summary_compares_with_obsgraph_and_counts_budget_outs() -> None:
-    ours = [_aeqa_result("0-000", "obsgraph", 5), _aeqa_result("0-001", "obsgraph", 3, "budget"),
-            _aeqa_result("0-002", "obsgraph", 1)]
-    theirs = [_aeqa_result("0-000", "3dmem", 1, "budget"), _aeqa_result("0-001", "3dmem", 3, "budget"),
-              _aeqa_result("0-002", "3dmem", 2, None), _aeqa_result("0-009", "3dmem", 5)]
+    ours = [
+        _aeqa_result("0-000", "obsgraph", 5),
+        _aeqa_result("0-001", "obsgraph", 3, "budget"),
+        _aeqa_result("0-002", "obsgraph", 1),
+    ]
+    theirs = [
+        _aeqa_result("0-000", "3dmem", 1, "budget"),
+        _aeqa_result("0-001", "3dmem", 3, "budget"),
+        _aeqa_result("0-002", "3dmem", 2, None),
+        _aeqa_result("0-009", "3dmem", 5),
+    ]
     summaries = summarise_aeqa({"3dmem": theirs, "obsgraph": ours, "E1": []}, seed=3)
     assert [s.method for s in summaries] == ["3dmem", "obsgraph"]
     them, us = summaries
@@ -140,22 +170,27 @@ def test_aeqa_summary_compares_with_obsgraph_and_counts_budget_outs() -> None:
     # Points 25·(s − 1) on the shared questions: 0 vs 100, 50 vs 50, 25 vs 0 -> 1 win, 1 loss, 1 tie, mean −25.
     vs = them.vs_reference
     assert (vs.n_pairs, vs.wins, vs.losses, vs.ties) == (3, 1, 1, 1) and vs.mean_difference == pytest.approx(-25.0)
-    assert vs == paired_comparison({"0-000": 0.0, "0-001": 50.0, "0-002": 25.0},
-                                   {"0-000": 100.0, "0-001": 50.0, "0-002": 0.0}, seed=3)
+    assert vs == paired_comparison(
+        {"0-000": 0.0, "0-001": 50.0, "0-002": 25.0}, {"0-000": 100.0, "0-001": 50.0, "0-002": 0.0}, seed=3
+    )
     assert summarise_aeqa({"3dmem": theirs})[0].vs_reference is None  # no reference results
     lines = format_aeqa_table(summaries).splitlines()
     header = lines[0]
     assert "budget-outs" in header and "vs ObsGraph" in header
     assert lines[2].startswith("3dmem") and f"1/1 -25.0 [{vs.ci_low:.1f}, {vs.ci_high:.1f}]" in lines[2]
-    assert lines[3][header.index("vs ObsGraph"):].split()[0] == "–"
+    assert lines[3][header.index("vs ObsGraph") :].split()[0] == "–"
     budget_end = header.index("budget-outs") + len("budget-outs")  # right-aligned: the cell ends where the name does
     assert [line[:budget_end].split()[-1] for line in lines[2:]] == ["2", "1"]
 
 
 def test_cli_a_eqa_prints_the_table_and_writes_the_summary(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     out = tmp_path / "run"
-    assert main(["bench", "a-eqa", *TINY_CLI, "--method", "obsgraph,3dmem", "--questions-per-house", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            ["bench", "a-eqa", *TINY_CLI, "--method", "obsgraph,3dmem", "--questions-per-house", "1", "--out", str(out)]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "A-EQA (embedded houses 0..0; reasoner offline; judge exact); 2 episodes run now" in printed
     assert "LLM-Match" in printed and "obsgraph" in printed and "3dmem" in printed
@@ -163,6 +198,10 @@ def test_cli_a_eqa_prints_the_table_and_writes_the_summary(tmp_path: Path, capsy
     assert [m["method"] for m in summary["methods"]] == ["obsgraph", "3dmem"]
     assert summary["methods"][0]["vs_reference"] is None and summary["methods"][1]["vs_reference"]["n_pairs"] == 1
     assert all(isinstance(m["budget_outs"], int) for m in summary["methods"])
-    assert main(["bench", "a-eqa", *TINY_CLI, "--method", "obsgraph,3dmem", "--questions-per-house", "1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            ["bench", "a-eqa", *TINY_CLI, "--method", "obsgraph,3dmem", "--questions-per-house", "1", "--out", str(out)]
+        )
+        == 0
+    )
     assert "0 episodes run now" in capsys.readouterr().out

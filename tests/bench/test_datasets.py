@@ -39,13 +39,28 @@ Q_SCANNET = "0a1b2c3d-0000-4000-8000-000000000000"
 
 def _openeqa_records() -> list[dict[str, Any]]:
     return [
-        {"question": "What is the white object on the wall above the TV?", "answer": "Air conditioning unit",
-         "category": "object recognition", "question_id": Q_HM3D_A, "episode_history": "hm3d-v0/000-hm3d-BFRyYbPCCPE"},
-        {"question": "Where is the mirror?", "answer": "Next to the staircase", "category": "object localization",
-         "question_id": Q_HM3D_B, "episode_history": "hm3d-v0/001-hm3d-TPhiubUHKcP",
-         "extra_answers": ["By the stairs", "On the wall", "In the hallway", "Near the door"]},
-        {"question": "What colour is the sofa?", "answer": "Grey", "category": "attribute recognition",
-         "question_id": Q_SCANNET, "episode_history": "scannet-v0/002-scannet-scene0709_00"},
+        {
+            "question": "What is the white object on the wall above the TV?",
+            "answer": "Air conditioning unit",
+            "category": "object recognition",
+            "question_id": Q_HM3D_A,
+            "episode_history": "hm3d-v0/000-hm3d-BFRyYbPCCPE",
+        },
+        {
+            "question": "Where is the mirror?",
+            "answer": "Next to the staircase",
+            "category": "object localization",
+            "question_id": Q_HM3D_B,
+            "episode_history": "hm3d-v0/001-hm3d-TPhiubUHKcP",
+            "extra_answers": ["By the stairs", "On the wall", "In the hallway", "Near the door"],
+        },
+        {
+            "question": "What colour is the sofa?",
+            "answer": "Grey",
+            "category": "attribute recognition",
+            "question_id": Q_SCANNET,
+            "episode_history": "scannet-v0/002-scannet-scene0709_00",
+        },
     ]
 
 
@@ -56,10 +71,22 @@ AEQA_ROTATION_WXYZ = [0.9077942371368408, 0.0, 0.4194158613681793, 0.0]
 def _aeqa_records() -> list[dict[str, Any]]:
     first, second, _ = _openeqa_records()
     return [
-        {**first, "episode_history": "00826-BFRyYbPCCPE", "position": [-3.2461330890655518, 0.17934048175811768,
-         -2.557859182357788], "rotation": AEQA_ROTATION_WXYZ, "object_id": None, "class": None},
-        {**second, "episode_history": "00827-TPhiubUHKcP", "position": [1.0, 2.5, 3.0], "rotation": [1.0, 0.0, 0.0, 0.0],
-         "object_id": None, "class": None},
+        {
+            **first,
+            "episode_history": "00826-BFRyYbPCCPE",
+            "position": [-3.2461330890655518, 0.17934048175811768, -2.557859182357788],
+            "rotation": AEQA_ROTATION_WXYZ,
+            "object_id": None,
+            "class": None,
+        },
+        {
+            **second,
+            "episode_history": "00827-TPhiubUHKcP",
+            "position": [1.0, 2.5, 3.0],
+            "rotation": [1.0, 0.0, 0.0, 0.0],
+            "object_id": None,
+            "class": None,
+        },
     ]
 
 
@@ -91,8 +118,14 @@ def _instance(object_id: str, category: str, position: list[float], **extra: Any
         "object_id": object_id,
         "position": position,
         "view_points": [
-            {"agent_state": {"position": [position[0], 0.0, position[2] + 1.0], "rotation": [0.0, 0.0, 0.0, 1.0]}, "iou": 0.5},
-            {"agent_state": {"position": [position[0] + 1.0, 0.0, position[2]], "rotation": TURN_LEFT_XYZW}, "iou": 0.25},
+            {
+                "agent_state": {"position": [position[0], 0.0, position[2] + 1.0], "rotation": [0.0, 0.0, 0.0, 1.0]},
+                "iou": 0.5,
+            },
+            {
+                "agent_state": {"position": [position[0] + 1.0, 0.0, position[2]], "rotation": TURN_LEFT_XYZW},
+                "iou": 0.25,
+            },
         ],
         "children_object_categories": [],
         **extra,
@@ -100,25 +133,47 @@ def _instance(object_id: str, category: str, position: list[float], **extra: Any
 
 
 def _goat_content() -> dict[str, Any]:
-    image_goal = {"position": [1.0, 1.2, 2.0], "rotation": TURN_LEFT_XYZW, "frame_coverage": 0.3,
-                  "object_coverage": 0.9, "hfov": 90, "image_dimensions": [512, 512]}
+    image_goal = {
+        "position": [1.0, 1.2, 2.0],
+        "rotation": TURN_LEFT_XYZW,
+        "frame_coverage": 0.3,
+        "object_coverage": 0.9,
+        "hfov": 90,
+        "image_dimensions": [512, 512],
+    }
     return {
         "episodes": [
-            {"episode_id": 0, "start_position": [2.6314, -0.53553, 3.47946], "start_rotation": [0, 0.03233, 0, -0.99948],
-             "scene_id": f"hm3d/val//00877-{SCENE}/{GLB}",
-             "scene_dataset_config": "./data/scene_datasets/hm3d/hm3d_annotated_basis.scene_dataset_config.json",
-             "tasks": [["chair", "object", None], ["sofa", "description", "sofa_7"], ["sofa", "image", "sofa_7", 1]]},
-            {"episode_id": 1, "start_position": [0.0, 0.0, 0.0], "start_rotation": [0, 0, 0, 1],
-             "scene_id": f"hm3d/val//00877-{SCENE}/{GLB}",
-             "scene_dataset_config": "./data/scene_datasets/hm3d/hm3d_annotated_basis.scene_dataset_config.json",
-             "tasks": [["sofa", "object", None]]},
+            {
+                "episode_id": 0,
+                "start_position": [2.6314, -0.53553, 3.47946],
+                "start_rotation": [0, 0.03233, 0, -0.99948],
+                "scene_id": f"hm3d/val//00877-{SCENE}/{GLB}",
+                "scene_dataset_config": "./data/scene_datasets/hm3d/hm3d_annotated_basis.scene_dataset_config.json",
+                "tasks": [["chair", "object", None], ["sofa", "description", "sofa_7"], ["sofa", "image", "sofa_7", 1]],
+            },
+            {
+                "episode_id": 1,
+                "start_position": [0.0, 0.0, 0.0],
+                "start_rotation": [0, 0, 0, 1],
+                "scene_id": f"hm3d/val//00877-{SCENE}/{GLB}",
+                "scene_dataset_config": "./data/scene_datasets/hm3d/hm3d_annotated_basis.scene_dataset_config.json",
+                "tasks": [["sofa", "object", None]],
+            },
         ],
         "goals": {
-            f"{GLB}_chair": [_instance("chair_1", "chair", [1.0, 0.5, 1.0]), _instance("chair_2", "chair", [4.0, 0.5, -2.0])],
+            f"{GLB}_chair": [
+                _instance("chair_1", "chair", [1.0, 0.5, 1.0]),
+                _instance("chair_2", "chair", [4.0, 0.5, -2.0]),
+            ],
             f"{GLB}_sofa": [
                 _instance("sofa_3", "sofa", [0.0, 0.4, 5.0]),
-                _instance("sofa_7", "sofa", [-1.0, 1.2, 2.0], lang_desc="grey sofa under the window",
-                          image_goals=[{**image_goal, "hfov": 60}, image_goal]),
+                _instance(
+                    "sofa_7",
+                    "sofa",
+                    [-1.0, 1.2, 2.0],
+                    lang_desc="grey sofa under the window",
+                    image_goals=[{**image_goal, "hfov": 60}, image_goal],
+                ),
             ],
         },
     }
@@ -278,12 +333,20 @@ def _corrupt(data_root: Path, relative: str, change: Any) -> None:
 @pytest.mark.parametrize(
     ("relative", "change", "message"),
     [
-        (AEQA_QUESTION_FILES["184"], lambda d: d[0].update(rotation=[1.0, 0.0, 0.0]), r"aeqa_questions-184.json: \[0\]\.rotation"),
+        (
+            AEQA_QUESTION_FILES["184"],
+            lambda d: d[0].update(rotation=[1.0, 0.0, 0.0]),
+            r"aeqa_questions-184.json: \[0\]\.rotation",
+        ),
         (AEQA_QUESTION_FILES["184"], lambda d: d[1].update(episode_history="hm3d-v0/001"), r"\[1\]\.episode_history"),
         (AEQA_QUESTION_FILES["184"], lambda d: d[0].update(answer="A fan"), "field 'answer' differs"),
         (AEQA_QUESTION_FILES["184"], lambda d: d[0].update(episode_history="00826-TPhiubUHKcP"), "is not the scene"),
         ("open-eqa/3d-mem/gt_path_length.json", lambda d: d.pop(Q_HM3D_B), "no path length for question_id"),
-        ("open-eqa/3d-mem/gt_path_length.json", lambda d: d.update({Q_HM3D_A: -1.0}), r"gt_path_length.json: .*greater than 0"),
+        (
+            "open-eqa/3d-mem/gt_path_length.json",
+            lambda d: d.update({Q_HM3D_A: -1.0}),
+            r"gt_path_length.json: .*greater than 0",
+        ),
         ("open-eqa/open-eqa-v0-184-questions.json", lambda d: d.append(Q_SCANNET), "not the official 3"),
         ("open-eqa/open-eqa-v0.json", lambda d: d.pop(0), "question_id not in"),
     ],
@@ -300,7 +363,9 @@ def test_aeqa_inconsistent_files_are_format_errors(data_root: Path, relative: st
 def test_goat_episodes_resolve_goals_by_kind(goat_dir: Path) -> None:
     episodes = load_goat_episodes(goat_dir)
     assert [(e.scene_id, e.episode_id, len(e.subtasks)) for e in episodes] == [
-        ("00877-4ok3usBNeis", 0, 3), ("00877-4ok3usBNeis", 1, 1)]
+        ("00877-4ok3usBNeis", 0, 3),
+        ("00877-4ok3usBNeis", 1, 1),
+    ]
     first = episodes[0]
     assert first.scene_hash == SCENE and first.scene_path == f"hm3d/val//00877-{SCENE}/{GLB}"
     obj, desc, image = first.subtasks
@@ -374,7 +439,10 @@ def test_goat_long_descriptions_are_dropped(tmp_path: Path) -> None:
     folder = _write_goat(tmp_path / "content", content)
     assert [s.kind for s in load_goat_episodes(folder)[0].subtasks] == ["object", "image"]
     assert [s.kind for s in load_goat_episodes(folder, max_description_words=None)[0].subtasks] == [
-        "object", "description", "image"]
+        "object",
+        "description",
+        "image",
+    ]
 
 
 def test_goat_children_categories_join_object_goals(tmp_path: Path) -> None:
@@ -387,6 +455,7 @@ def test_goat_children_categories_join_object_goals(tmp_path: Path) -> None:
 def _change_tasks(tasks: list[Any]) -> Any:
     def change(content: dict[str, Any]) -> None:
         content["episodes"][0]["tasks"] = tasks
+
     return change
 
 
@@ -400,9 +469,15 @@ def _change_tasks(tasks: list[Any]) -> Any:
         (_change_tasks([["sofa", "description", "sofa_3"]]), "has no lang_desc"),
         (_change_tasks([["sofa", "image", "sofa_7", 2]]), "image goal index 2 but sofa_7 has 2 image_goals"),
         (lambda c: c["episodes"][0].update(start_rotation=[0, 0, 1]), r"episodes\[0\]\.start_rotation"),
-        (lambda c: c["goals"][f"{GLB}_chair"][0].update(view_points=[]), r"goals\.4ok3usBNeis.basis.glb_chair\[0\]\.view_points"),
+        (
+            lambda c: c["goals"][f"{GLB}_chair"][0].update(view_points=[]),
+            r"goals\.4ok3usBNeis.basis.glb_chair\[0\]\.view_points",
+        ),
         (lambda c: c["goals"][f"{GLB}_chair"][0].update(object_category="sofa"), "holds a 'sofa' instance"),
-        (lambda c: c["episodes"][0].update(scene_id="hm3d/val//00827-BAbdmeyTvMZ/BAbdmeyTvMZ.basis.glb"), "is not scene"),
+        (
+            lambda c: c["episodes"][0].update(scene_id="hm3d/val//00827-BAbdmeyTvMZ/BAbdmeyTvMZ.basis.glb"),
+            "is not scene",
+        ),
     ],
 )
 def test_malformed_goat_files_name_the_file_and_field(tmp_path: Path, change: Any, message: str) -> None:
@@ -455,8 +530,14 @@ def test_real_aeqa_184(shared_data: Path) -> None:
     episodes = load_aeqa(shared_data)
     assert len(episodes) == 184 and len({e.scene_id for e in episodes}) == 57
     assert collections.Counter(e.question.category for e in episodes) == {
-        "object localization": 35, "attribute recognition": 33, "world knowledge": 28, "object state recognition": 27,
-        "object recognition": 25, "spatial understanding": 19, "functional reasoning": 17}
+        "object localization": 35,
+        "attribute recognition": 33,
+        "world knowledge": 28,
+        "object state recognition": 27,
+        "object recognition": 25,
+        "spatial understanding": 19,
+        "functional reasoning": 17,
+    }
     assert sum(bool(e.question.extra_answers) for e in episodes) == 35
     assert {e.question.source for e in episodes} == {"hm3d"}
     # One start pose per scene.
@@ -504,7 +585,11 @@ def test_real_goat_3dmem_subset_matches_listing(shared_data: Path) -> None:
     subset = load_goat_episodes(shared_data / "goat-bench" / "val_unseen" / "content", split_index=0)
     listing = json.loads((shared_data / "goat-bench" / "val_unseen_3dmem_subset_ep1.json").read_text())
     assert len(subset) == 36 and sum(len(e.subtasks) for e in subset) == 278
-    assert collections.Counter(s.kind for e in subset for s in e.subtasks) == {"object": 99, "description": 91, "image": 88}
+    assert collections.Counter(s.kind for e in subset for s in e.subtasks) == {
+        "object": 99,
+        "description": 91,
+        "image": 88,
+    }
     expected = sorted((x["scene"], x["episode_id"], x["subtask_types"]) for x in listing["episodes"])
     assert sorted((e.scene_hash, e.episode_id, [s.kind for s in e.subtasks]) for e in subset) == expected
 
@@ -515,8 +600,10 @@ def test_real_goat_spot_check_and_conversions(goat_val_unseen: list[Any]) -> Non
     assert first.start_position == pytest.approx((2.6314, -3.47946, -0.53553))
     assert math.degrees(first.start_yaw) == pytest.approx(86.295, abs=1e-3)
     # Starts stand on the floor: the start height is a view-point (navigation-mesh) height of its episode.
-    gaps = [np.abs(np.concatenate([s.view_positions[:, 2] for s in e.subtasks]) - e.start_position[2]).min()
-            for e in goat_val_unseen]
+    gaps = [
+        np.abs(np.concatenate([s.view_positions[:, 2] for s in e.subtasks]) - e.start_position[2]).min()
+        for e in goat_val_unseen
+    ]
     assert np.median(gaps) < 0.05
     # Every view point faces its object and every goal camera sees its object inside the image.
     goals = {id(g): g for e in goat_val_unseen for s in e.subtasks for g in s.goals}.values()
@@ -529,5 +616,7 @@ def test_real_goat_spot_check_and_conversions(goat_val_unseen: list[Any]) -> Non
     images = [s for e in goat_val_unseen for s in e.subtasks if s.kind == "image"]
     for subtask in images:
         goal = subtask.image_goal
-        uv, in_front = project(goal.world_T_cam.inverse().transform(np.array(subtask.goals[0].position)), goal.intrinsics)
+        uv, in_front = project(
+            goal.world_T_cam.inverse().transform(np.array(subtask.goals[0].position)), goal.intrinsics
+        )
         assert bool(in_front) and 0 <= uv[0] < goal.width_px and 0 <= uv[1] < goal.height_px

@@ -29,8 +29,17 @@ from obsgraph.reasoning.reasoner import Evidence, Task, ViewEvidence
 
 ALL_METHODS = tuple(em_eqa_methods())
 METHODS = em_eqa_methods()
-SUITE = EmbeddedSuiteConfig(houses=1, seed=5, questions_per_house=3, rig_width=64, rig_height=48,
-                            renderer="numpy", look_around_views=2, n_rooms=2, object_density=0.3)
+SUITE = EmbeddedSuiteConfig(
+    houses=1,
+    seed=5,
+    questions_per_house=3,
+    rig_width=64,
+    rig_height=48,
+    renderer="numpy",
+    look_around_views=2,
+    n_rooms=2,
+    object_density=0.3,
+)
 _HASHER = HashingVectorizer(n_features=512, analyzer="char_wb", ngram_range=(3, 3), norm="l2")
 
 
@@ -207,10 +216,19 @@ def test_an_openeqa_episode_history_linked_out_of_frames_is_refused_unread(tmp_p
     root = tmp_path / "data"
     (root / "frames" / "scannet-v0").mkdir(parents=True)
     (root / "frames" / "scannet-v0" / "002-scannet-scene0709_00").symlink_to(elsewhere)
-    (root / "open-eqa-v0.json").write_text(json.dumps([{
-        "question": "What colour is the sofa?", "answer": "Grey", "category": "attribute recognition",
-        "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32",
-        "episode_history": "scannet-v0/002-scannet-scene0709_00"}]))
+    (root / "open-eqa-v0.json").write_text(
+        json.dumps(
+            [
+                {
+                    "question": "What colour is the sofa?",
+                    "answer": "Grey",
+                    "category": "attribute recognition",
+                    "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32",
+                    "episode_history": "scannet-v0/002-scannet-scene0709_00",
+                }
+            ]
+        )
+    )
     config = EMEQAConfig(suite="openeqa", methods=parse_methods("blind"), openeqa_root=str(root), progress=False)
     runner = EMEQARunner(config, tmp_path / "run", Counting().make_reasoner, Counting().build_graph)
     with recording_opens() as opened, pytest.raises(FormatError, match="episode_history entry .* leaves the folder"):

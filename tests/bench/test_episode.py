@@ -48,8 +48,10 @@ def make_agent(world, max_steps):
     perception = embedded_perception(house, questions)
     reasoner = OfflineReasoner(HashedWordEmbedder(64), perception.visual_answerer)
     config = method_preset("obsgraph", max_steps)
-    builder = GraphBuilder(config_from_dict(GraphBuilderConfig, {"objects": {"voxel_size_m": 0.05}}),
-                           room_classifier=perception.room_classifier)
+    builder = GraphBuilder(
+        config_from_dict(GraphBuilderConfig, {"objects": {"voxel_size_m": 0.05}}),
+        room_classifier=perception.room_classifier,
+    )
     return Agent(config, reasoner, perception.detector, builder, make_retriever(config, reasoner), perception.segmenter)
 
 
@@ -79,8 +81,9 @@ def test_run_episode_needs_bounds_without_a_house(world):
 
 def test_oracle_visual_answerer_reads_the_evidence_images(world):
     house, questions = world
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120),
-                                               render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=160, height=120), render=RenderConfig(backend="numpy"))
+    )
     frames = env.reset()
     question = next(q for q in questions if q.kind == "room_of")
     answerer = OracleVisualAnswerer(VisualOracle.from_house(house), questions)
@@ -96,7 +99,8 @@ def test_oracle_visual_answerer_reads_the_evidence_images(world):
     frame = frames[0]
     crop = ObjectCandidate("O1", "thing", crop=frame.rgb[:40, :40], crop_instance_ids=frame.instance_ids[:40, :40])
     direct_crop = VisualOracle.from_house(house).answer_arrays(
-        question, [(frame.rgb[:40, :40], frame.instance_ids[:40, :40], "crop")])
+        question, [(frame.rgb[:40, :40], frame.instance_ids[:40, :40], "crop")]
+    )
     from_crop = answerer.answer(task, Evidence(objects=(crop,)))
     assert (from_crop.answer, from_crop.limitation) == (direct_crop.answer, direct_crop.limitation)
     assert from_crop.view_id is None  # a crop names no view

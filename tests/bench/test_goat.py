@@ -62,8 +62,12 @@ def test_the_goal_oracle_names_the_object_whose_crop_shows_a_goal() -> None:
     mostly_goal = np.full((6, 6), 8, np.int32)
     few = np.zeros((6, 6), np.int32)
     few[0, :3] = 7
-    evidence = Evidence(objects=(ObjectCandidate("O1", "sofa", crop=crop, crop_instance_ids=few),
-                                 ObjectCandidate("O2", "sofa", crop=crop, crop_instance_ids=mostly_goal)))
+    evidence = Evidence(
+        objects=(
+            ObjectCandidate("O1", "sofa", crop=crop, crop_instance_ids=few),
+            ObjectCandidate("O2", "sofa", crop=crop, crop_instance_ids=mostly_goal),
+        )
+    )
     found = oracle.answer(Task("goat_object", "sofa"), evidence)
     assert (found.answer, found.confidence) == ("O2", 1.0)
     missed = oracle.answer(Task("goat_object", "sofa"), Evidence(objects=evidence.objects[:1]))
@@ -89,8 +93,7 @@ def test_the_goal_oracle_names_the_object_whose_crop_shows_a_goal() -> None:
 def test_next_task_keeps_the_memory_and_restarts_the_task(house) -> None:  # noqa: ANN001
     perception = embedded_perception(house, ())
     with EmbeddedEnv(house, SUITE.env_config) as env:
-        agent = make_agent(env, "obsgraph", 2, _offline(GoalOracleAnswerer({"sofa": (), "lamp": ()})),
-                                    perception)
+        agent = make_agent(env, "obsgraph", 2, _offline(GoalOracleAnswerer({"sofa": (), "lamp": ()})), perception)
         with pytest.raises(FormatError):
             agent.next_task(Task("goat_object", "lamp"))
         agent.reset(Task("goat_object", "sofa"), tuple(float(v) for v in house.bounds_xy), 2)
@@ -110,8 +113,9 @@ def test_next_task_keeps_the_memory_and_restarts_the_task(house) -> None:  # noq
 
 @pytest.fixture(scope="module")
 def goat_run(tmp_path_factory: pytest.TempPathFactory) -> GOATRunner:
-    runner = GOATRunner(GOATConfig(suite=SUITE, subtasks_per_episode=3, progress=False),
-                        tmp_path_factory.mktemp("goat"), _offline)
+    runner = GOATRunner(
+        GOATConfig(suite=SUITE, subtasks_per_episode=3, progress=False), tmp_path_factory.mktemp("goat"), _offline
+    )
     assert runner.run() == 3 * len(METHODS)
     return runner
 
@@ -128,7 +132,8 @@ def test_goat_scores_every_subtask_of_every_method(goat_run: GOATRunner) -> None
             assert s.spl == pytest.approx(expected)
             assert s.found_instance_id is None or s.answer is not None
             trace = EpisodeTrace.from_json(
-                (goat_run.store.results.root / method / "traces" / f"{s.subtask_id}.json").read_text())
+                (goat_run.store.results.root / method / "traces" / f"{s.subtask_id}.json").read_text()
+            )
             assert trace.task_text == s.goal_text and trace.answer == s.answer
     summaries = summarise_goat(results)
     for summary in summaries:
@@ -160,32 +165,57 @@ def test_goat_records_are_plain_json(goat_run: GOATRunner) -> None:
 
 def _goat_result(index: int, method: str, success: bool, stopped_by: str | None = "goal_reached") -> GOATSubtaskResult:
     return GOATSubtaskResult(
-        subtask_id=f"0-s{index}", method=method, scene="0", episode_id=0, subtask_index=index,
-        kind=("object", "description", "image")[index % 3], goal_text="sofa", goal_instance_ids=(7,),
-        answer="O1" if success else None, found_instance_id=7 if success else None, final_xy=(1.0, 1.0),
-        final_distance_m=0.5 if success else 3.0, shortest_path_length_m=2.0, agent_path_length_m=4.0,
-        success=success, spl=0.5 if success else 0.0, steps=5, stopped_by=stopped_by, move_failures=0,
-        agent_error=None, n_queries=5, n_image_queries=1, n_images=2, llm_calls=0, latency_s=0.1)
+        subtask_id=f"0-s{index}",
+        method=method,
+        scene="0",
+        episode_id=0,
+        subtask_index=index,
+        kind=("object", "description", "image")[index % 3],
+        goal_text="sofa",
+        goal_instance_ids=(7,),
+        answer="O1" if success else None,
+        found_instance_id=7 if success else None,
+        final_xy=(1.0, 1.0),
+        final_distance_m=0.5 if success else 3.0,
+        shortest_path_length_m=2.0,
+        agent_path_length_m=4.0,
+        success=success,
+        spl=0.5 if success else 0.0,
+        steps=5,
+        stopped_by=stopped_by,
+        move_failures=0,
+        agent_error=None,
+        n_queries=5,
+        n_image_queries=1,
+        n_images=2,
+        llm_calls=0,
+        latency_s=0.1,
+    )
 
 
 def test_goat_summary_compares_success_with_obsgraph_and_counts_budget_outs() -> None:
     ours = [_goat_result(0, "obsgraph", True), _goat_result(1, "obsgraph", True), _goat_result(2, "obsgraph", False)]
-    theirs = [_goat_result(0, "E2", False, "budget"), _goat_result(1, "E2", True), _goat_result(2, "E2", True),
-              _goat_result(3, "E2", False, "budget"), _goat_result(4, "E2", False, "budget")]
+    theirs = [
+        _goat_result(0, "E2", False, "budget"),
+        _goat_result(1, "E2", True),
+        _goat_result(2, "E2", True),
+        _goat_result(3, "E2", False, "budget"),
+        _goat_result(4, "E2", False, "budget"),
+    ]
     summaries = summarise_goat({"obsgraph": ours, "E2": theirs}, GOATMetricsConfig(1.0), seed=5)
     us, them = summaries
     assert (us.budget_outs, them.budget_outs) == (0, 3) and us.vs_reference is None
     vs = them.vs_reference  # subtasks 0..2: lost 0, tied 1, won 2 -> mean (−100 + 0 + 100)/3 = 0
     assert (vs.n_pairs, vs.wins, vs.losses, vs.ties) == (3, 1, 1, 1) and vs.mean_difference == pytest.approx(0.0)
-    assert vs == paired_comparison({"0-s0": 0, "0-s1": 100, "0-s2": 100}, {"0-s0": 100, "0-s1": 100, "0-s2": 0},
-                                   seed=5)
+    assert vs == paired_comparison({"0-s0": 0, "0-s1": 100, "0-s2": 100}, {"0-s0": 100, "0-s1": 100, "0-s2": 0}, seed=5)
     assert summarise_goat({"obsgraph": ours, "E2": theirs})[1].vs_reference == paired_comparison(
-        {"0-s0": 0, "0-s1": 100, "0-s2": 100}, {"0-s0": 100, "0-s1": 100, "0-s2": 0})  # seed 0 by default
+        {"0-s0": 0, "0-s1": 100, "0-s2": 100}, {"0-s0": 100, "0-s1": 100, "0-s2": 0}
+    )  # seed 0 by default
     assert summarise_goat({"E2": theirs})[0].vs_reference is None
     lines = format_goat_table(summaries).splitlines()
     header = lines[0]
     assert "budget-outs" in header and "vs ObsGraph" in header
-    assert lines[2][header.index("vs ObsGraph"):].split()[0] == "–"
+    assert lines[2][header.index("vs ObsGraph") :].split()[0] == "–"
     assert f"1/1 +0.0 [{vs.ci_low:.1f}, {vs.ci_high:.1f}]" in lines[3]
     budget_end = header.index("budget-outs") + len("budget-outs")
     assert [line[:budget_end].split()[-1] for line in lines[2:]] == ["0", "3"]

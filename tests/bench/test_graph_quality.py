@@ -26,8 +26,16 @@ from obsgraph.bench.results import CHECKSUM_KEY, record_checksum
 from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError, FormatError
 
-TINY = dict(houses=1, seed=5, rig_width=96, rig_height=72, renderer="numpy", look_around_views=2, n_rooms=2,
-            room_classifier="oracle")
+TINY = dict(
+    houses=1,
+    seed=5,
+    rig_width=96,
+    rig_height=72,
+    renderer="numpy",
+    look_around_views=2,
+    n_rooms=2,
+    room_classifier="oracle",
+)
 
 
 # --- objects -------------------------------------------------------------------------------------
@@ -52,8 +60,14 @@ def test_object_scores_without_nodes_or_matches_are_none() -> None:
 
 
 def test_size_classes_by_the_largest_side() -> None:
-    assert [size_class(s) for s in (0.0, 0.29, 0.3, 0.99, 1.0, 5.0)] == ["small", "small", "medium", "medium",
-                                                                          "large", "large"]
+    assert [size_class(s) for s in (0.0, 0.29, 0.3, 0.99, 1.0, 5.0)] == [
+        "small",
+        "small",
+        "medium",
+        "medium",
+        "large",
+        "large",
+    ]
     with pytest.raises(ConfigError):
         size_class(-1.0)
 
@@ -116,8 +130,9 @@ class CountingFactory:
 
     def __call__(self, episode, memory):
         self.calls.append(memory)
-        builder, _ = build_scene_graph(episode, BuildConfig(view_layer=memory, room_classifier="oracle"),
-                                       progress=False)
+        builder, _ = build_scene_graph(
+            episode, BuildConfig(view_layer=memory, room_classifier="oracle"), progress=False
+        )
         return builder.graph
 
 
@@ -132,9 +147,20 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GraphQualityRun
 def _fractions(record: GraphQualityRecord) -> dict[str, float | None]:
     o, r, v = record.objects, record.rooms, record.views
     values = {name: getattr(o, name) for name in ("precision", "recall", "label_accuracy")}
-    values.update({name: getattr(r, name) for name in ("room_precision", "room_recall", "room_f1",
-                                                        "room_type_accuracy", "floor_coverage",
-                                                        "object_room_share", "object_room_accuracy")})
+    values.update(
+        {
+            name: getattr(r, name)
+            for name in (
+                "room_precision",
+                "room_recall",
+                "room_f1",
+                "room_type_accuracy",
+                "floor_coverage",
+                "object_room_share",
+                "object_room_accuracy",
+            )
+        }
+    )
     values.update({name: getattr(v, name) for name in ("view_room_accuracy", "view_room_contains", "size_kept")})
     for size in o.by_size:
         values[f"{size.size} precision"], values[f"{size.size} recall"] = size.precision, size.recall
@@ -204,9 +230,33 @@ def test_summary_and_table(run) -> None:
 
 def test_the_cli_resumes_the_run_and_writes_the_summary(run, capsys: pytest.CaptureFixture[str]) -> None:
     out, _, _, _ = run
-    code = main(["bench", "graph", "--suite", "embedded", "--houses", "1", "--seed", "5", "--out", str(out),
-                 "--rooms", "2", "--width", "96", "--height", "72", "--renderer", "numpy", "--look-around-views", "2",
-                 "--room-classifier", "oracle", "--no-progress"])
+    code = main(
+        [
+            "bench",
+            "graph",
+            "--suite",
+            "embedded",
+            "--houses",
+            "1",
+            "--seed",
+            "5",
+            "--out",
+            str(out),
+            "--rooms",
+            "2",
+            "--width",
+            "96",
+            "--height",
+            "72",
+            "--renderer",
+            "numpy",
+            "--look-around-views",
+            "2",
+            "--room-classifier",
+            "oracle",
+            "--no-progress",
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 0 and "0 graphs scored now" in printed and "obsgraph" in printed
     assert [m["memory"] for m in json.loads((out / "summary.json").read_text())["methods"]] == ["obsgraph", "3dmem"]

@@ -33,8 +33,19 @@ SCENE_ID = "00800-TEEsavR23oF"
 SCENE_HASH = "TEEsavR23oF"
 SEED, N_ROOMS = 3, 3
 #: A small rig and budget keep an episode to a few seconds.
-RUN = ["--width", "64", "--height", "48", "--max-steps", "3", "--text-embedder", "words", "--no-progress",
-       "--method", "obsgraph,3dmem"]
+RUN = [
+    "--width",
+    "64",
+    "--height",
+    "48",
+    "--max-steps",
+    "3",
+    "--text-embedder",
+    "words",
+    "--no-progress",
+    "--method",
+    "obsgraph,3dmem",
+]
 
 
 @pytest.fixture(scope="module")
@@ -71,15 +82,33 @@ def _starts(nav: NavGrid, n: int) -> list[np.ndarray]:
 
 def _write_aeqa_data(root: Path, nav: NavGrid) -> list[dict]:
     """OpenEQA's question file and 3D-Mem's A-EQA files for two questions about the scene."""
-    questions = [("q-sofa", "What color is the sofa?", "red", "attribute recognition"),
-                 ("q-sink", "Where is the sink?", "kitchen", "object localization")]
+    questions = [
+        ("q-sofa", "What color is the sofa?", "red", "attribute recognition"),
+        ("q-sink", "Where is the sink?", "kitchen", "object localization"),
+    ]
     records, lengths, openeqa = [], {}, []
     for (qid, text, answer, category), start in zip(questions, _starts(nav, len(questions))):
         x, y, z, w = _habitat_yaw_xyzw(0.4)
-        records.append({"question": text, "answer": answer, "category": category, "question_id": qid,
-                        "episode_history": SCENE_ID, "position": _habitat_xyz(start), "rotation": [w, x, y, z]})
-        openeqa.append({"question": text, "answer": answer, "category": category, "question_id": qid,
-                        "episode_history": f"hm3d-v0/800-hm3d-{SCENE_HASH}"})
+        records.append(
+            {
+                "question": text,
+                "answer": answer,
+                "category": category,
+                "question_id": qid,
+                "episode_history": SCENE_ID,
+                "position": _habitat_xyz(start),
+                "rotation": [w, x, y, z],
+            }
+        )
+        openeqa.append(
+            {
+                "question": text,
+                "answer": answer,
+                "category": category,
+                "question_id": qid,
+                "episode_history": f"hm3d-v0/800-hm3d-{SCENE_HASH}",
+            }
+        )
         lengths[qid] = 4.5
     folder = root / "open-eqa" / "3d-mem"
     folder.mkdir(parents=True)
@@ -94,33 +123,63 @@ def _goal_record(house: House, nav: NavGrid, category: str) -> tuple[dict, int]:
     box = np.array([[*target.bbox_min[:2], *target.bbox_max[:2]]])
     points = goal_view_points(nav, box, 1.0)[:5]
     centre = (np.asarray(target.bbox_min) + np.asarray(target.bbox_max)) / 2.0
-    views = [{"agent_state": {"position": _habitat_xyz(p),
-                              "rotation": _habitat_yaw_xyzw(math.atan2(centre[1] - p[1], centre[0] - p[0]))},
-              "iou": 0.5} for p in points]
+    views = [
+        {
+            "agent_state": {
+                "position": _habitat_xyz(p),
+                "rotation": _habitat_yaw_xyzw(math.atan2(centre[1] - p[1], centre[0] - p[0])),
+            },
+            "iou": 0.5,
+        }
+        for p in points
+    ]
     camera = habitat_from_world([*points[0], 1.2])
-    record = {"object_category": category, "object_id": f"{category}_{target.instance_id}",
-              "position": [float(v) for v in habitat_from_world(centre)], "view_points": views,
-              "lang_desc": f"the {target.colour} {category}",
-              "image_goals": [{"position": [float(v) for v in camera], "rotation": views[0]["agent_state"]["rotation"],
-                               "hfov": 90.0, "image_dimensions": [64, 48], "frame_coverage": 0.2,
-                               "object_coverage": 0.9}]}
+    record = {
+        "object_category": category,
+        "object_id": f"{category}_{target.instance_id}",
+        "position": [float(v) for v in habitat_from_world(centre)],
+        "view_points": views,
+        "lang_desc": f"the {target.colour} {category}",
+        "image_goals": [
+            {
+                "position": [float(v) for v in camera],
+                "rotation": views[0]["agent_state"]["rotation"],
+                "hfov": 90.0,
+                "image_dimensions": [64, 48],
+                "frame_coverage": 0.2,
+                "object_coverage": 0.9,
+            }
+        ],
+    }
     return record, target.instance_id
 
 
 def _write_goat_data(root: Path, house: House, nav: NavGrid) -> dict[str, int]:
     """A GOAT-Bench scene file with one episode: an object, a description and an image subtask."""
-    categories = sorted({o.category for o in house.ground_truth().objects if
-                         max(o.bbox_max[0] - o.bbox_min[0], o.bbox_max[1] - o.bbox_min[1]) >= 0.4})[:3]
+    categories = sorted(
+        {
+            o.category
+            for o in house.ground_truth().objects
+            if max(o.bbox_max[0] - o.bbox_min[0], o.bbox_max[1] - o.bbox_min[1]) >= 0.4
+        }
+    )[:3]
     goals, instances = {}, {}
     for category in categories:
         goals[f"{SCENE_HASH}.basis.glb_{category}"] = [(made := _goal_record(house, nav, category))[0]]
         instances[category] = made[1]
     a, b, c = categories
-    episode = {"episode_id": 0, "start_position": _habitat_xyz(_starts(nav, 1)[0]),
-               "start_rotation": _habitat_yaw_xyzw(0.0), "scene_id": f"hm3d/val/{SCENE_ID}/{SCENE_HASH}.basis.glb",
-               "scene_dataset_config": "./data/scene_datasets/hm3d/hm3d_annotated_basis.scene_dataset_config.json",
-               "tasks": [[a, "object", None], [b, "description", f"{b}_{instances[b]}"],
-                         [c, "image", f"{c}_{instances[c]}", 0]]}
+    episode = {
+        "episode_id": 0,
+        "start_position": _habitat_xyz(_starts(nav, 1)[0]),
+        "start_rotation": _habitat_yaw_xyzw(0.0),
+        "scene_id": f"hm3d/val/{SCENE_ID}/{SCENE_HASH}.basis.glb",
+        "scene_dataset_config": "./data/scene_datasets/hm3d/hm3d_annotated_basis.scene_dataset_config.json",
+        "tasks": [
+            [a, "object", None],
+            [b, "description", f"{b}_{instances[b]}"],
+            [c, "image", f"{c}_{instances[c]}", 0],
+        ],
+    }
     content = root / "goat-bench" / "val_unseen" / "content"
     content.mkdir(parents=True)
     with gzip.open(content / f"{SCENE_HASH}.json.gz", "wt") as handle:
@@ -128,20 +187,40 @@ def _write_goat_data(root: Path, house: House, nav: NavGrid) -> dict[str, int]:
     return instances
 
 
-def test_aeqa184_runs_end_to_end_in_habitat_and_resumes(scenes: Path, nav: NavGrid, tmp_path: Path,
-                                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_aeqa184_runs_end_to_end_in_habitat_and_resumes(
+    scenes: Path, nav: NavGrid, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     data = tmp_path / "data"
     records = _write_aeqa_data(data, nav)
     out = tmp_path / "run"
-    command = ["bench", "a-eqa", "--suite", "aeqa184", "--env", "habitat", "--scenes", str(scenes), "--data", str(data),
-               "--out", str(out), *RUN]
+    command = [
+        "bench",
+        "a-eqa",
+        "--suite",
+        "aeqa184",
+        "--env",
+        "habitat",
+        "--scenes",
+        str(scenes),
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        *RUN,
+    ]
     assert main(command) == 0
     printed = capsys.readouterr().out
     assert "aeqa184: 1 HM3D scene(s)" in printed and "4 episodes run now" in printed
     for method in ("obsgraph", "3dmem"):
         for record in records:
-            result = config_from_dict(AEQAResult, {k: v for k, v in json.loads(
-                (out / method / f"{record['question_id']}.json").read_text()).items() if k != "sha256"})
+            result = config_from_dict(
+                AEQAResult,
+                {
+                    k: v
+                    for k, v in json.loads((out / method / f"{record['question_id']}.json").read_text()).items()
+                    if k != "sha256"
+                },
+            )
             assert (result.scene, result.question, result.reference) == (SCENE_ID, record["question"], record["answer"])
             assert result.reference_path_length_m == 4.5 and result.kind == "openeqa"
             assert 1 <= result.steps <= 4 and result.agent_error is None and result.move_failures == 0
@@ -153,13 +232,27 @@ def test_aeqa184_runs_end_to_end_in_habitat_and_resumes(scenes: Path, nav: NavGr
     assert "0 episodes run now" in capsys.readouterr().out
 
 
-def test_goat_val_unseen_runs_end_to_end_in_habitat(scenes: Path, house: House, nav: NavGrid, tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_goat_val_unseen_runs_end_to_end_in_habitat(
+    scenes: Path, house: House, nav: NavGrid, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     data = tmp_path / "data"
     instances = _write_goat_data(data, house, nav)
     out = tmp_path / "run"
-    command = ["bench", "goat", "--suite", "goat-val-unseen", "--env", "habitat", "--scenes", str(scenes),
-               "--data", str(data), "--out", str(out), *RUN]
+    command = [
+        "bench",
+        "goat",
+        "--suite",
+        "goat-val-unseen",
+        "--env",
+        "habitat",
+        "--scenes",
+        str(scenes),
+        "--data",
+        str(data),
+        "--out",
+        str(out),
+        *RUN,
+    ]
     assert main(command) == 0
     printed = capsys.readouterr().out
     assert "6 subtasks run now" in printed and "success within 0.25 m (GOAT-Bench's threshold)" in printed
@@ -175,8 +268,9 @@ def test_goat_val_unseen_runs_end_to_end_in_habitat(scenes: Path, house: House, 
     assert "0 subtasks run now" in capsys.readouterr().out
 
 
-def test_habitat_runs_say_what_is_missing(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                          monkeypatch: pytest.MonkeyPatch) -> None:
+def test_habitat_runs_say_what_is_missing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     out = ["--out", str(tmp_path / "run")]
     assert main(["bench", "a-eqa", "--suite", "aeqa184", *out]) == 2
     assert "--scenes" in capsys.readouterr().err
@@ -187,8 +281,21 @@ def test_habitat_runs_say_what_is_missing(tmp_path: Path, capsys: pytest.Capture
     folder = tmp_path / "hm3d"
     folder.mkdir()
     monkeypatch.setattr("importlib.util.find_spec", lambda name, *a: None if name == "habitat_sim" else object())
-    status = main(["bench", "a-eqa", "--suite", "aeqa184", "--env", "habitat", "--scenes", str(folder), "--data",
-                   str(folder), *out])
+    status = main(
+        [
+            "bench",
+            "a-eqa",
+            "--suite",
+            "aeqa184",
+            "--env",
+            "habitat",
+            "--scenes",
+            str(folder),
+            "--data",
+            str(folder),
+            *out,
+        ]
+    )
     assert status == 1 and "conda install habitat-sim" in capsys.readouterr().err
 
 

@@ -46,11 +46,15 @@ def test_llm_match_score_rejects_marks_outside_1_to_5(bad: object) -> None:
 
 
 def test_aggregate_llm_match_overall_and_per_category() -> None:
-    summary = aggregate_llm_match([5, 1, 3, 4], ["world knowledge", "object recognition", "object recognition", "world knowledge"])
+    summary = aggregate_llm_match(
+        [5, 1, 3, 4], ["world knowledge", "object recognition", "object recognition", "world knowledge"]
+    )
     # (100 + 0 + 50 + 75) / 4; world knowledge (100 + 75) / 2; object recognition (0 + 50) / 2.
     assert summary.overall == 56.25 and summary.count == 4
     assert [(g.name, g.mean, g.count) for g in summary.per_category] == [
-        ("object recognition", 25.0, 2), ("world knowledge", 87.5, 2)]
+        ("object recognition", 25.0, 2),
+        ("world knowledge", 87.5, 2),
+    ]
     assert summary.find_category("world knowledge").mean == 87.5
     assert summary.find_category("spatial understanding") is None
 
@@ -87,7 +91,9 @@ def test_aggregate_aeqa_by_hand() -> None:
     assert summary.llm_spl == pytest.approx(100.0 / 3.0)  # (50 + 50 + 0) / 3
     assert (summary.count, summary.answered_count) == (3, 2)
     assert [(g.name, g.llm_match, g.llm_spl, g.count) for g in summary.per_category] == [
-        ("A", 75.0, 50.0, 2), ("B", 75.0, 0.0, 1)]
+        ("A", 75.0, 50.0, 2),
+        ("B", 75.0, 0.0, 1),
+    ]
     assert summary.find_category("B").llm_spl == 0.0 and summary.find_category("C") is None
     assert [o.answered for o in outcomes] == [True, True, False]
 
@@ -134,10 +140,15 @@ def test_aggregate_goat_by_hand() -> None:
     assert (summary.success_rate_pct, summary.spl_pct, summary.count) == (50.0, 37.5, 4)
     assert summary.success_distance_m == 1.0
     assert [(g.name, g.success_rate_pct, g.spl_pct, g.count) for g in summary.per_kind] == [
-        ("object", 50.0, 25.0, 2), ("description", 0.0, 0.0, 1), ("image", 100.0, 100.0, 1)]
+        ("object", 50.0, 25.0, 2),
+        ("description", 0.0, 0.0, 1),
+        ("image", 100.0, 100.0, 1),
+    ]
     assert summary.find_kind("image").spl_pct == 100.0
     assert [(e.episode_id, e.success_rate_pct, e.spl_pct, e.count) for e in summary.per_episode] == [
-        (0, 50.0, 25.0, 2), (1, 50.0, 50.0, 2)]
+        (0, 50.0, 25.0, 2),
+        (1, 50.0, 50.0, 2),
+    ]
     official = aggregate_goat(OUTCOMES, GOATMetricsConfig(success_distance_m=0.25))
     assert (official.success_rate_pct, official.spl_pct) == (25.0, 25.0)
     assert aggregate_goat(OUTCOMES[:1]).find_kind("image") is None
@@ -270,9 +281,12 @@ def test_paired_comparison_is_seeded() -> None:
 
 
 @settings(max_examples=40, deadline=None)
-@given(pairs=st.dictionaries(st.text(min_size=1, max_size=4), st.tuples(st.integers(0, 4), st.integers(0, 4)),
-                             min_size=1, max_size=30),
-       seed=st.integers(0, 2**32 - 1))
+@given(
+    pairs=st.dictionaries(
+        st.text(min_size=1, max_size=4), st.tuples(st.integers(0, 4), st.integers(0, 4)), min_size=1, max_size=30
+    ),
+    seed=st.integers(0, 2**32 - 1),
+)
 def test_paired_comparison_properties(pairs: dict[str, tuple[int, int]], seed: int) -> None:
     method = {k: 25.0 * m for k, (m, _) in pairs.items()}
     reference = {k: 25.0 * r for k, (_, r) in pairs.items()}
@@ -317,7 +331,9 @@ def test_real_blind_gpt4o_fallback_scores_36_5(shared_data: Path) -> None:
     """3D-Mem's protocol with nothing answered: every question gets the blind GPT-4o mark (mean 36.5) and SPL 0."""
     blind = load_llm_match_marks(shared_data / "open-eqa" / "3d-mem" / "open-eqa-184-gpt-4o-1234-metrics.json")
     outcomes = [
-        AEQAOutcome(e.question.question_id, e.question.category, blind[e.question.question_id], e.reference_path_length_m)
+        AEQAOutcome(
+            e.question.question_id, e.question.category, blind[e.question.question_id], e.reference_path_length_m
+        )
         for e in load_aeqa(shared_data)
     ]
     summary = aggregate_aeqa(outcomes)

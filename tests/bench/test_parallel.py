@@ -20,9 +20,31 @@ from obsgraph.cli.main import main
 from obsgraph.core.errors import ConfigError
 
 #: Two tiny houses, so that two workers have one house each.
-CLI = ["--suite", "embedded", "--houses", "2", "--seed", "0", "--rooms", "3", "--width", "64", "--height", "48",
-       "--renderer", "numpy", "--max-steps", "2", "--text-embedder", "words", "--no-progress",
-       "--questions-per-house", "2", "--method", "obsgraph,E2"]
+CLI = [
+    "--suite",
+    "embedded",
+    "--houses",
+    "2",
+    "--seed",
+    "0",
+    "--rooms",
+    "3",
+    "--width",
+    "64",
+    "--height",
+    "48",
+    "--renderer",
+    "numpy",
+    "--max-steps",
+    "2",
+    "--text-embedder",
+    "words",
+    "--no-progress",
+    "--questions-per-house",
+    "2",
+    "--method",
+    "obsgraph,E2",
+]
 #: Fields that measure time, not behaviour.
 TIMINGS = {"latency_s", CHECKSUM_KEY}
 
@@ -47,8 +69,14 @@ def sequential(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict]:
 
 def test_workers_are_checked() -> None:
     assert Workers().sequential and not Workers(n=2).sequential and not Workers(ray=RAY_LOCAL).sequential
-    for bad in ({"n": 0}, {"n": True}, {"ray": ""}, {"n": 2, "ray": RAY_LOCAL}, {"cpus_per_task": 0.0},
-                {"gpus_per_task": -1.0}):
+    for bad in (
+        {"n": 0},
+        {"n": True},
+        {"ray": ""},
+        {"n": 2, "ray": RAY_LOCAL},
+        {"cpus_per_task": 0.0},
+        {"gpus_per_task": -1.0},
+    ):
         with pytest.raises(ConfigError):
             Workers(**bad)
 

@@ -24,15 +24,44 @@ from obsgraph.bench.results import (
 from obsgraph.core.errors import ConfigError, FormatError
 
 
-def result(qid: str, score: float, category: str = "object recognition", method: str = "obsgraph",
-           images: int = 2, scene: str = "1000", tokens: int = 0) -> QuestionResult:
+def result(
+    qid: str,
+    score: float,
+    category: str = "object recognition",
+    method: str = "obsgraph",
+    images: int = 2,
+    scene: str = "1000",
+    tokens: int = 0,
+) -> QuestionResult:
     return QuestionResult(
-        question_id=qid, method=method, scene=scene, question="Is there a sofa?", category=category, kind="presence",
-        answer="yes", reference="yes", extra_answers=(), score=score, correct=score == 100.0, judge="exact",
-        answer_reason="seen in V3", rooms=("R1",), classes=("sofa",), views=("V3",) * 1, objects=("O2",),
-        retrieved_objects=("O2",), images_given=images,
-        queries=(QueryRecord("select_rooms", "offline", None, None, 0), QueryRecord("answer", "offline", None, None, 2)),
-        llm_calls=0, llm_images=0, input_tokens=tokens, output_tokens=0, latency_s=0.01,
+        question_id=qid,
+        method=method,
+        scene=scene,
+        question="Is there a sofa?",
+        category=category,
+        kind="presence",
+        answer="yes",
+        reference="yes",
+        extra_answers=(),
+        score=score,
+        correct=score == 100.0,
+        judge="exact",
+        answer_reason="seen in V3",
+        rooms=("R1",),
+        classes=("sofa",),
+        views=("V3",) * 1,
+        objects=("O2",),
+        retrieved_objects=("O2",),
+        images_given=images,
+        queries=(
+            QueryRecord("select_rooms", "offline", None, None, 0),
+            QueryRecord("answer", "offline", None, None, 2),
+        ),
+        llm_calls=0,
+        llm_images=0,
+        input_tokens=tokens,
+        output_tokens=0,
+        latency_s=0.01,
     )
 
 
@@ -74,8 +103,11 @@ def test_the_config_is_written_and_a_different_run_refused(tmp_path: Path) -> No
 
 
 def test_summary_scores_categories_and_costs_by_hand() -> None:
-    ours = [result("1", 100.0, images=2, tokens=30), result("2", 0.0, images=4, tokens=0),
-            result("3", 100.0, "spatial understanding", images=0, scene="1001", tokens=60)]
+    ours = [
+        result("1", 100.0, images=2, tokens=30),
+        result("2", 0.0, images=4, tokens=0),
+        result("3", 100.0, "spatial understanding", images=0, scene="1001", tokens=60),
+    ]
     blind = [replace(r, method="blind", score=0.0, correct=False, images_given=0) for r in ours]
     summaries = summarise({"obsgraph": ours, "blind": blind, "R1": []})
     assert [s.method for s in summaries] == ["obsgraph", "blind"]  # methods without results are left out
@@ -127,8 +159,15 @@ def test_the_table_is_aligned_and_the_files_are_written(tmp_path: Path) -> None:
     json_path, md_path = write_summary(ResultStore(tmp_path), summaries)
     written = json.loads(json_path.read_text())["methods"]
     assert written[0]["score"] == 100.0 and written[0]["vs_reference"] is None
-    assert written[1]["vs_reference"] == {"n_pairs": 1, "wins": 0, "losses": 1, "ties": 0, "mean_difference": -100.0,
-                                          "ci_low": -100.0, "ci_high": -100.0}
+    assert written[1]["vs_reference"] == {
+        "n_pairs": 1,
+        "wins": 0,
+        "losses": 1,
+        "ties": 0,
+        "mean_difference": -100.0,
+        "ci_low": -100.0,
+        "ci_high": -100.0,
+    }
     assert "| vs ObsGraph |" in md_path.read_text() and "| 0/1 -100.0 [-100.0, -100.0] |" in md_path.read_text()
     assert md_path.read_text() == format_markdown(summaries) and "| obsgraph | 1 | 100.0 |" in md_path.read_text()
     assert format_table(()) == "no results"
@@ -161,13 +200,15 @@ def test_the_claim_of_a_process_that_is_gone_is_taken_over(tmp_path: Path) -> No
 
     from obsgraph.bench.results import LOCK_FILE, ResultStore
 
-    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True,
-                          check=True)
+    gone = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True, check=True
+    )
     folder = tmp_path / "run"
     folder.mkdir()
     (folder / "config.json").write_text("{}")
-    (folder / LOCK_FILE).write_text(json.dumps({"pid": int(gone.stdout), "host": socket.gethostname(),
-                                                "started": "yesterday"}))
+    (folder / LOCK_FILE).write_text(
+        json.dumps({"pid": int(gone.stdout), "host": socket.gethostname(), "started": "yesterday"})
+    )
     with pytest.warns(UserWarning, match="taking over"):
         with ResultStore(folder).lock():
             assert json.loads((folder / LOCK_FILE).read_text())["started"] != "yesterday"
@@ -196,8 +237,7 @@ def test_a_second_benchmark_on_the_same_folder_is_refused(tmp_path: Path) -> Non
 
     folder = tmp_path / "run"
     folder.mkdir()
-    (folder / LOCK_FILE).write_text(json.dumps({"pid": os.getppid(), "host": socket.gethostname(),
-                                                "started": "now"}))
+    (folder / LOCK_FILE).write_text(json.dumps({"pid": os.getppid(), "host": socket.gethostname(), "started": "now"}))
     runner = AEQARunner(AEQAConfig(suite=ActiveSuiteConfig(houses=1), progress=False), folder, lambda eyes: None)
     with pytest.raises(ConfigError, match="in use by process"):
         runner.run()

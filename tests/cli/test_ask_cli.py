@@ -39,13 +39,18 @@ def graph_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(autouse=True)
 def offline_hashing(monkeypatch: pytest.MonkeyPatch) -> None:
     def factory(reasoner, **settings):
-        return (lambda answerer: OfflineReasoner(lambda t: _HASHER.transform(list(t)).toarray(), answerer)), None, "offline"
+        return (
+            (lambda answerer: OfflineReasoner(lambda t: _HASHER.transform(list(t)).toarray(), answerer)),
+            None,
+            "offline",
+        )
 
     monkeypatch.setattr(ask_cli, "make_reasoner_factory", factory)
 
 
-def test_ask_prints_the_retrieval_and_writes_its_images(graph_dir: Path, tmp_path: Path,
-                                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_ask_prints_the_retrieval_and_writes_its_images(
+    graph_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     house = generate_house(5, HouseConfig(n_rooms=2, object_density=0.3))
     question = generate_questions(house, n=1, seed=0)[0]
     out = tmp_path / "images"
@@ -60,15 +65,17 @@ def test_ask_prints_the_retrieval_and_writes_its_images(graph_dir: Path, tmp_pat
 
 
 def test_ask_outside_the_oracles_kinds_says_it_cannot_tell(graph_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["ask", str(graph_dir), "What is the meaning of the painting?", "--no-crops",
-                 "--text-embedder", "words"]) == 0
+    assert (
+        main(["ask", str(graph_dir), "What is the meaning of the painting?", "--no-crops", "--text-embedder", "words"])
+        == 0
+    )
     printed = capsys.readouterr().out
     assert printed.startswith("answer: unknown") and "outside what I can answer offline" in printed
     assert (graph_dir / "ask").is_dir() and not any(p.stem.startswith("O") for p in (graph_dir / "ask").glob("*.png"))
 
 
 def test_ask_reads_a_paraphrase_and_answers_it(graph_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """"What color is the sofa?" is no generated question (US spelling, no room): the parser reads it
+    """ "What color is the sofa?" is no generated question (US spelling, no room): the parser reads it
     as the colour of the sofa and the oracle answers from the retrieved images (the sofa is green)."""
     house = generate_house(5, HouseConfig(n_rooms=2, object_density=0.3))
     assert "What color is the sofa?" not in {q.text for q in generate_questions(house)}
@@ -79,13 +86,16 @@ def test_ask_reads_a_paraphrase_and_answers_it(graph_dir: Path, capsys: pytest.C
     assert "outside what I can answer" not in printed and "no visual answerer" not in printed
 
 
-def test_ask_out_of_scope_prints_the_plain_message_with_examples(graph_dir: Path,
-                                                                 capsys: pytest.CaptureFixture[str]) -> None:
+def test_ask_out_of_scope_prints_the_plain_message_with_examples(
+    graph_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     house = generate_house(5, HouseConfig(n_rooms=2, object_density=0.3))
     assert main(["ask", str(graph_dir), "What is the meaning of life?", "--text-embedder", "words"]) == 0
     printed = capsys.readouterr().out
     assert printed.startswith("answer: unknown\n")
-    assert "note: this question is outside what I can answer offline: it names no object, use or fact I know." in printed
+    assert (
+        "note: this question is outside what I can answer offline: it names no object, use or fact I know." in printed
+    )
     examples = example_questions(house, 3)
     assert len(examples) == 3 and all(f"\n  {e}\n" in printed for e in examples)
     assert "read as:" not in printed
@@ -104,8 +114,9 @@ def test_ask_examples_lists_the_houses_questions_by_kind(graph_dir: Path, capsys
     assert headers[0] == "colour (attribute recognition):" and len(headers) == len({q.kind for q in questions})
 
 
-def test_ask_examples_and_questions_without_a_house(graph_dir: Path, tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_ask_examples_and_questions_without_a_house(
+    graph_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     bare = tmp_path / "graph"
     shutil.copytree(graph_dir, bare, ignore=shutil.ignore_patterns(HOUSE_FILE, "ask"))
     assert main(["ask", str(bare), "--examples"]) == 1

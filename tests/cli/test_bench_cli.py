@@ -18,15 +18,39 @@ from obsgraph.core import camera_pose_from_yaw_pitch
 from obsgraph.reasoning.offline import OfflineReasoner
 
 _HASHER = HashingVectorizer(n_features=512, analyzer="char_wb", ngram_range=(3, 3), norm="l2")
-TINY = ["--houses", "1", "--seed", "5", "--questions-per-house", "2", "--width", "64", "--height", "48",
-        "--renderer", "numpy", "--rooms", "2", "--object-density", "0.3", "--look-around-views", "2", "--no-progress"]
+TINY = [
+    "--houses",
+    "1",
+    "--seed",
+    "5",
+    "--questions-per-house",
+    "2",
+    "--width",
+    "64",
+    "--height",
+    "48",
+    "--renderer",
+    "numpy",
+    "--rooms",
+    "2",
+    "--object-density",
+    "0.3",
+    "--look-around-views",
+    "2",
+    "--no-progress",
+]
 
 
 @pytest.fixture
 def offline_hashing(monkeypatch: pytest.MonkeyPatch) -> None:
     """The offline reasoner on character-trigram hashing instead of MiniLM (fast, deterministic)."""
+
     def factory(reasoner, **settings):
-        return (lambda answerer: OfflineReasoner(lambda t: _HASHER.transform(list(t)).toarray(), answerer)), None, "offline"
+        return (
+            (lambda answerer: OfflineReasoner(lambda t: _HASHER.transform(list(t)).toarray(), answerer)),
+            None,
+            "offline",
+        )
 
     monkeypatch.setattr(bench_cli, "make_reasoner_factory", factory)
 
@@ -41,9 +65,19 @@ def _openeqa_root(root: Path) -> Path:
     """OpenEQA's data folder in its real layout: the question file and one ScanNet episode history."""
     history = "scannet-v0/002-scannet-scene0709_00"
     root.mkdir()
-    (root / "open-eqa-v0.json").write_text(json.dumps([{
-        "question": "What colour is the sofa?", "answer": "Grey", "category": "attribute recognition",
-        "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32", "episode_history": history}]))
+    (root / "open-eqa-v0.json").write_text(
+        json.dumps(
+            [
+                {
+                    "question": "What colour is the sofa?",
+                    "answer": "Grey",
+                    "category": "attribute recognition",
+                    "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32",
+                    "episode_history": history,
+                }
+            ]
+        )
+    )
     folder = root / "frames" / history
     folder.mkdir(parents=True)
     for i in range(2):
@@ -59,25 +93,85 @@ def test_openeqa_loads_questions_and_episodes_then_asks_for_a_learned_detector(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], offline_hashing: None
 ) -> None:
     root = _openeqa_root(tmp_path / "data")
-    code = main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "obsgraph",
-                 "--out", str(tmp_path / "run"), "--no-progress"])
+    code = main(
+        [
+            "bench",
+            "em-eqa",
+            "--suite",
+            "openeqa",
+            "--openeqa-root",
+            str(root),
+            "--method",
+            "obsgraph",
+            "--out",
+            str(tmp_path / "run"),
+            "--no-progress",
+        ]
+    )
     assert code == 2 and flag_message(NO_INSTANCE_IDS_MESSAGE, BUILD_FLAGS) in capsys.readouterr().err
-    code = main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "obsgraph",
-                 "--detector", "yolo-world", "--out", str(tmp_path / "run"), "--no-progress"])
+    code = main(
+        [
+            "bench",
+            "em-eqa",
+            "--suite",
+            "openeqa",
+            "--openeqa-root",
+            str(root),
+            "--method",
+            "obsgraph",
+            "--detector",
+            "yolo-world",
+            "--out",
+            str(tmp_path / "run"),
+            "--no-progress",
+        ]
+    )
     assert code == 2 and "yolov8s-worldv2.pt" in capsys.readouterr().err  # the learned detector needs its weights
     (root / "frames" / "scannet-v0" / "002-scannet-scene0709_00" / "000000-rgb.png").unlink()
     (root / "open-eqa-v0.json").unlink()
-    assert main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "blind",
-                 "--out", str(tmp_path / "run2")]) == 1  # the data folder is incomplete: a run failure
+    assert (
+        main(
+            [
+                "bench",
+                "em-eqa",
+                "--suite",
+                "openeqa",
+                "--openeqa-root",
+                str(root),
+                "--method",
+                "blind",
+                "--out",
+                str(tmp_path / "run2"),
+            ]
+        )
+        == 1
+    )  # the data folder is incomplete: a run failure
     assert "no open-eqa-v0.json" in capsys.readouterr().err
 
 
-def test_openeqa_blind_runs_without_a_graph(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                            offline_hashing: None) -> None:
+def test_openeqa_blind_runs_without_a_graph(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], offline_hashing: None
+) -> None:
     root = _openeqa_root(tmp_path / "data")
     out = tmp_path / "run"
-    assert main(["bench", "em-eqa", "--suite", "openeqa", "--openeqa-root", str(root), "--method", "blind,multiframe",
-                 "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "em-eqa",
+                "--suite",
+                "openeqa",
+                "--openeqa-root",
+                str(root),
+                "--method",
+                "blind,multiframe",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     record = json.loads((out / "multiframe" / "f2e82760-5c3c-41b1-88b6-85921b9e7b32.json").read_text())
     assert record["judge"] == "llm-match" and record["images_given"] == 2 and record["score"] == 0.0
 

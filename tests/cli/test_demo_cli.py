@@ -19,8 +19,25 @@ from obsgraph.perception.text import HashedWordEmbedder
 
 def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):
     out = tmp_path / "demo"
-    status = main(["demo", "--max-steps", "5", "--out", str(out), "--renderer", "numpy", "--text-embedder", "words",
-                   "--rooms", "4", "--width", "96", "--height", "72"])
+    status = main(
+        [
+            "demo",
+            "--max-steps",
+            "5",
+            "--out",
+            str(out),
+            "--renderer",
+            "numpy",
+            "--text-embedder",
+            "words",
+            "--rooms",
+            "4",
+            "--width",
+            "96",
+            "--height",
+            "72",
+        ]
+    )
     printed = capsys.readouterr().out
     assert status == 0
     assert "step 0: " in printed and "answer: " in printed and "path length" in printed
@@ -35,7 +52,7 @@ def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):
     assert all((out / src).is_file() for src in sources)
     assert all('loading="lazy"' in t and re.search(r'width="\d+" height="\d+"', t) for t in tags)
     # the steps table: one collapsed <details> per step; each option's text written once
-    assert page.count('<details class="step"') == len(trace.steps) and "<details class=\"step\" open" not in page
+    assert page.count('<details class="step"') == len(trace.steps) and '<details class="step" open' not in page
     texts = {o.description for step in trace.steps for o in step.options}
     assert texts and all(page.count(str(escape(text))) == 1 for text in texts)
     assert "<td></td>" not in page  # no empty cells, hence no empty column
@@ -46,8 +63,23 @@ def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):
 
 
 def test_demo_rejects_a_question_out_of_range(tmp_path, capsys):
-    status = main(["demo", "--question-index", "999", "--out", str(tmp_path), "--renderer", "numpy",
-                   "--text-embedder", "words", "--width", "64", "--height", "48"])
+    status = main(
+        [
+            "demo",
+            "--question-index",
+            "999",
+            "--out",
+            str(tmp_path),
+            "--renderer",
+            "numpy",
+            "--text-embedder",
+            "words",
+            "--width",
+            "64",
+            "--height",
+            "48",
+        ]
+    )
     assert status == 2
     assert "out of range" in capsys.readouterr().err
 
@@ -69,8 +101,21 @@ def test_pick_question_prefers_hidden_colour_questions():
     assert picked.kind == "colour" and picked == next(q for q in questions if q.kind == "colour")
 
 
-TINY_DEMO = ["demo", "--max-steps", "2", "--renderer", "numpy", "--text-embedder", "words", "--rooms", "4",
-             "--width", "64", "--height", "48"]
+TINY_DEMO = [
+    "demo",
+    "--max-steps",
+    "2",
+    "--renderer",
+    "numpy",
+    "--text-embedder",
+    "words",
+    "--rooms",
+    "4",
+    "--width",
+    "64",
+    "--height",
+    "48",
+]
 
 
 def test_demo_writes_a_rerun_recording_of_the_episode(tmp_path, capsys):
@@ -88,8 +133,15 @@ def test_demo_writes_a_rerun_recording_of_the_episode(tmp_path, capsys):
     steps = [s.step for s in trace.steps]
     assert steps and [r.step for r in recording["world/episode/agent"]] == steps
     assert [r.step for r in recording["episode/log"]] == steps
-    offered = [sum(len(r.values["Points3D:positions"]) for kind in ("frontier", "room_exploration")
-                   for r in recording[f"world/episode/options/{kind}"] if r.step == s.step) for s in trace.steps]
+    offered = [
+        sum(
+            len(r.values["Points3D:positions"])
+            for kind in ("frontier", "room_exploration")
+            for r in recording[f"world/episode/options/{kind}"]
+            if r.step == s.step
+        )
+        for s in trace.steps
+    ]
     assert offered == [sum(o.kind != "view_refinement" for o in s.options) for s in trace.steps]
     boxes = [p for p, rows in recording.items() if any("Boxes3D:centers" in r.values for r in rows)]
     assert sorted(boxes) == sorted(f"world/objects/{o}" for o in graph.objects)

@@ -25,6 +25,7 @@ from obsgraph.core.errors import (
 
 def _only_command_raising(monkeypatch: pytest.MonkeyPatch, error: BaseException) -> None:
     """Make ``obsgraph fail`` the CLI's one command, and let it raise ``error``."""
+
     def fail(_args: argparse.Namespace) -> int:
         raise error
 
@@ -63,7 +64,9 @@ def test_a_config_error_from_a_real_command_is_a_usage_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["sim", "render", "--seed", "0", "--rooms", "99", "--out", str(tmp_path / "x")]) == 2
-    assert capsys.readouterr().err == "obsgraph: error: --rooms must be an integer in [1, 40], got 99\n"  # the flag, not the field
+    assert (
+        capsys.readouterr().err == "obsgraph: error: --rooms must be an integer in [1, 40], got 99\n"
+    )  # the flag, not the field
 
 
 def test_a_format_error_from_a_real_command_is_a_run_failure(

@@ -45,8 +45,10 @@ def test_export_spark_dsg_writes_a_file_spark_dsg_loads(graph_dir: Path, tmp_pat
     assert "spark_dsg.DynamicSceneGraph.load" in capsys.readouterr().out
     scene = dsg.DynamicSceneGraph.load(str(out))
     summary = SceneGraph.load(graph_dir).summary()
-    counts = [scene.get_layer(name).num_nodes() for name in (dsg.DsgLayers.ROOMS, SPARK_DSG_VIEWS_LAYER,
-                                                               dsg.DsgLayers.OBJECTS)]
+    counts = [
+        scene.get_layer(name).num_nodes()
+        for name in (dsg.DsgLayers.ROOMS, SPARK_DSG_VIEWS_LAYER, dsg.DsgLayers.OBJECTS)
+    ]
     assert counts == [summary.rooms, summary.views, summary.objects]
 
 

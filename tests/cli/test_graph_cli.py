@@ -62,7 +62,12 @@ def test_build_prints_the_summary_and_saves_everything(tour: Path, house: House,
     assert match is not None, printed
     graph = SceneGraph.load(out)
     summary = graph.summary()
-    assert [int(match.group(k)) for k in (1, 3, 4, 5)] == [summary.rooms, summary.views, summary.frames_seen, summary.objects]
+    assert [int(match.group(k)) for k in (1, 3, 4, 5)] == [
+        summary.rooms,
+        summary.views,
+        summary.frames_seen,
+        summary.objects,
+    ]
     assert summary.frames_seen == len(open_episode(tour)) and 0 < summary.views < summary.frames_seen
     assert sorted(match.group(2).split(", ")) == sorted(r.room_type for r in house.rooms)
     assert f"saved to {out}" in printed
@@ -113,8 +118,23 @@ def test_build_refuses_an_existing_folder_unless_overwrite(tour: Path, tmp_path:
 
 def test_build_with_3dmem_snapshots_and_stride(tour: Path, tmp_path: Path) -> None:
     out = tmp_path / "graph"
-    args = ["build", str(tour), "--out", str(out), "--view-layer", "3dmem", "--stride", "2", "--max-frames", "12",
-            "--steps-of", "4", "--voxel-size-m", "0.05", "--no-progress"]
+    args = [
+        "build",
+        str(tour),
+        "--out",
+        str(out),
+        "--view-layer",
+        "3dmem",
+        "--stride",
+        "2",
+        "--max-frames",
+        "12",
+        "--steps-of",
+        "4",
+        "--voxel-size-m",
+        "0.05",
+        "--no-progress",
+    ]
     assert main(args) == 0
     graph = SceneGraph.load(out)
     assert graph.frame_indices == tuple(open_episode(tour, stride=2, max_frames=12).frame_indices)
@@ -126,9 +146,18 @@ def _copy_episode(tour: Path, out: Path, frames: int, with_ids: bool, ground_tru
     source = open_episode(tour, max_frames=frames)
     with EpisodeWriter(out, source.intrinsics, ground_truth=source.ground_truth if ground_truth else None) as writer:
         for observation in source:
-            writer.add(observation if with_ids else Observation(
-                observation.rgb, observation.depth, observation.world_T_cam, observation.intrinsics,
-                observation.time_s, observation.frame_index))
+            writer.add(
+                observation
+                if with_ids
+                else Observation(
+                    observation.rgb,
+                    observation.depth,
+                    observation.world_T_cam,
+                    observation.intrinsics,
+                    observation.time_s,
+                    observation.frame_index,
+                )
+            )
     return out
 
 
@@ -150,8 +179,15 @@ def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys, m
     k = Intrinsics.from_hfov(16, 12, 90.0)
     with EpisodeWriter(tmp_path / "episode", k) as writer:
         for i in range(3):
-            writer.add(Observation(np.zeros((12, 16, 3), np.uint8), np.full((12, 16), 2.0, np.float32),
-                                   Pose.from_translation([0.1 * i, 0.0, 1.2]), k, frame_index=i))
+            writer.add(
+                Observation(
+                    np.zeros((12, 16, 3), np.uint8),
+                    np.full((12, 16), 2.0, np.float32),
+                    Pose.from_translation([0.1 * i, 0.0, 1.2]),
+                    k,
+                    frame_index=i,
+                )
+            )
     out = tmp_path / "graph"
     assert main(["build", str(tmp_path / "episode"), "--out", str(out)]) == 2
     err = capsys.readouterr().err
@@ -159,7 +195,8 @@ def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys, m
     assert err.strip() == (  # the library's advice in flags
         "obsgraph: error: this episode has no instance ids, which the oracle detector needs; for real RGB-D use the "
         "learned open-vocabulary detector: --detector yolo-world --detector-weights yolov8s-worldv2.pt "
-        "[--sam-weights sam2.1_b.pt] [--detector-classes FILE] (pip install 'obsgraph[perception]')")
+        "[--sam-weights sam2.1_b.pt] [--detector-classes FILE] (pip install 'obsgraph[perception]')"
+    )
     assert "Traceback" not in err and not out.exists()
     assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world"]) == 2
     err = capsys.readouterr().err
@@ -167,8 +204,21 @@ def test_episode_without_instance_ids_needs_a_detector(tmp_path: Path, capsys, m
     weights = tmp_path / "yolov8s-worldv2.pt"
     weights.write_bytes(b"weights")
     monkeypatch.setitem(sys.modules, "ultralytics", None)  # as if not installed
-    assert main(["build", str(tmp_path / "episode"), "--out", str(out), "--detector", "yolo-world",
-                 "--detector-weights", str(weights)]) == 1  # an extra that is not installed: a run failure
+    assert (
+        main(
+            [
+                "build",
+                str(tmp_path / "episode"),
+                "--out",
+                str(out),
+                "--detector",
+                "yolo-world",
+                "--detector-weights",
+                str(weights),
+            ]
+        )
+        == 1
+    )  # an extra that is not installed: a run failure
     err = capsys.readouterr().err
     assert "obsgraph[perception]" in err and "Traceback" not in err and not out.exists()
 
@@ -203,7 +253,10 @@ def test_default_voxel_size_and_walls_only_free_space(house: House) -> None:
     assert default_voxel_size_m(641) == default_voxel_size_m(1280) == 0.01
     free = house_free_space(house)
     x0, y0, x1, y1 = house.bounds_xy
-    assert free.free_mask.shape == (math.ceil((y1 - y0) / 0.05 - 1e-6), math.ceil((x1 - x0) / 0.05 - 1e-6)) and free.origin_xy == (x0, y0)
+    assert free.free_mask.shape == (
+        math.ceil((y1 - y0) / 0.05 - 1e-6),
+        math.ceil((x1 - x0) / 0.05 - 1e-6),
+    ) and free.origin_xy == (x0, y0)
     rows, cols = np.nonzero(free.free_mask)
     centres = np.stack([x0 + (cols + 0.5) * 0.05, y0 + (rows + 0.5) * 0.05], axis=-1)
     inside = np.zeros(len(centres), bool)
@@ -232,9 +285,17 @@ def test_an_episode_without_valid_depth_warns_that_the_graph_is_empty(tour: Path
     source = open_episode(tour, max_frames=3)
     with EpisodeWriter(tmp_path / "episode", source.intrinsics, ground_truth=source.ground_truth) as writer:
         for observation in source:
-            writer.add(Observation(observation.rgb, np.zeros_like(observation.depth), observation.world_T_cam,
-                                   observation.intrinsics, observation.time_s, observation.frame_index,
-                                   observation.instance_ids))
+            writer.add(
+                Observation(
+                    observation.rgb,
+                    np.zeros_like(observation.depth),
+                    observation.world_T_cam,
+                    observation.intrinsics,
+                    observation.time_s,
+                    observation.frame_index,
+                    observation.instance_ids,
+                )
+            )
     assert main(["build", str(tmp_path / "episode"), "--out", str(tmp_path / "g"), "--no-progress"]) == 0
     assert "holds no object" in capsys.readouterr().err
 
@@ -253,7 +314,11 @@ def test_a_voxel_below_a_millimetre_is_a_usage_error(tour: Path, tmp_path: Path,
     """``build --voxel-size-m 1e-9`` ended in numpy's ``ValueError: invalid dims``."""
     assert main(["build", str(tour), "--voxel-size-m", "1e-9", "--out", str(tmp_path / "g"), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert "--voxel-size-m must be a number in [0.001, 0.5], got 1e-09" in err and "voxel_size_m" not in err and not (tmp_path / "g").exists()
+    assert (
+        "--voxel-size-m must be a number in [0.001, 0.5], got 1e-09" in err
+        and "voxel_size_m" not in err
+        and not (tmp_path / "g").exists()
+    )
 
 
 @pytest.fixture(scope="module")
@@ -281,18 +346,25 @@ def test_show_writes_a_rerun_recording_of_the_graph(small_graph: Path, tmp_path:
         return sorted(p for p, rows in recording.items() if any(component in r.values for r in rows))
 
     assert having("Boxes3D:centers") == sorted(f"world/objects/{o}" for o in graph.objects)
-    assert sum(len(r.values["Boxes3D:centers"]) for p in having("Boxes3D:centers") for r in recording[p]) == \
-        len(graph.objects)
+    assert sum(len(r.values["Boxes3D:centers"]) for p in having("Boxes3D:centers") for r in recording[p]) == len(
+        graph.objects
+    )
     assert having("Pinhole:image_from_camera") == sorted(f"world/views/{v}" for v in graph.views)
-    assert having("EncodedImage:blob") == sorted(f"world/views/{v.id}/image" for v in graph.views.values()
-                                                  if v.image is not None)
-    assert having("LineStrips3D:strips") == sorted([*(f"world/rooms/{r}" for r in graph.rooms),
-                                                    "world/hierarchy/room_view", "world/hierarchy/view_object"])
+    assert having("EncodedImage:blob") == sorted(
+        f"world/views/{v.id}/image" for v in graph.views.values() if v.image is not None
+    )
+    assert having("LineStrips3D:strips") == sorted(
+        [*(f"world/rooms/{r}" for r in graph.rooms), "world/hierarchy/room_view", "world/hierarchy/view_object"]
+    )
     (view_object,) = recording["world/hierarchy/view_object"]
     assert len(view_object.values["LineStrips3D:strips"]) == sum(len(v.object_ids) for v in graph.views.values())
     # the floor of build.json (0 here): every outline lies on it
-    assert all(point[2] == 0.0 for r in graph.rooms for strip in recording[f"world/rooms/{r}"][0].values[
-        "LineStrips3D:strips"] for point in strip)
+    assert all(
+        point[2] == 0.0
+        for r in graph.rooms
+        for strip in recording[f"world/rooms/{r}"][0].values["LineStrips3D:strips"]
+        for point in strip
+    )
 
 
 def test_a_rerun_file_that_cannot_be_written_fails_before_any_work(small_graph: Path, tmp_path: Path, capsys) -> None:

@@ -41,15 +41,29 @@ OPTIONS = list(_options())
 
 def test_the_walk_finds_every_command() -> None:
     paths = {path for path, _, _ in OPTIONS}
-    assert {"obsgraph sim house", "obsgraph sim render", "obsgraph sim record", "obsgraph build", "obsgraph show",
-            "obsgraph ask", "obsgraph demo", "obsgraph bench em-eqa", "obsgraph bench a-eqa", "obsgraph bench goat",
-            "obsgraph bench graph"} <= paths
+    assert {
+        "obsgraph sim house",
+        "obsgraph sim render",
+        "obsgraph sim record",
+        "obsgraph build",
+        "obsgraph show",
+        "obsgraph ask",
+        "obsgraph demo",
+        "obsgraph bench em-eqa",
+        "obsgraph bench a-eqa",
+        "obsgraph bench goat",
+        "obsgraph bench graph",
+    } <= paths
 
 
-@pytest.mark.parametrize(("path", "parser", "action"), OPTIONS,
-                         ids=[f"{path}:{(action.option_strings or [action.dest])[-1]}" for path, _, action in OPTIONS])
-def test_each_option_has_a_help_that_states_its_default(path: str, parser: argparse.ArgumentParser,
-                                                         action: argparse.Action) -> None:
+@pytest.mark.parametrize(
+    ("path", "parser", "action"),
+    OPTIONS,
+    ids=[f"{path}:{(action.option_strings or [action.dest])[-1]}" for path, _, action in OPTIONS],
+)
+def test_each_option_has_a_help_that_states_its_default(
+    path: str, parser: argparse.ArgumentParser, action: argparse.Action
+) -> None:
     text = parser._get_formatter()._expand_help(action) if action.help else ""
     assert text.strip() and action.help is not argparse.SUPPRESS, f"{path} {action.option_strings}: no help"
     default = action.default
@@ -57,7 +71,8 @@ def test_each_option_has_a_help_that_states_its_default(path: str, parser: argpa
         return
     assert "default" in text, f"{path} {action.option_strings}: the help does not state the default: {text!r}"
     assert any(s in text for s in _spellings(default)), (
-        f"{path} {action.option_strings}: the help does not state the default {default!r}: {text!r}")
+        f"{path} {action.option_strings}: the help does not state the default {default!r}: {text!r}"
+    )
 
 
 def test_each_command_has_a_one_line_help() -> None:
@@ -94,9 +109,22 @@ def test_starting_the_cli_imports_no_heavy_module() -> None:
     import subprocess
     import sys
 
-    heavy = ["torch", "sentence_transformers", "transformers", "mujoco", "matplotlib", "jinja2", "scipy.stats",
-             "open_clip", "ultralytics", "openai", "ray"]
-    code = ("import sys; from obsgraph.cli.main import build_parser; build_parser(); "
-            f"print([m for m in {heavy!r} if m in sys.modules])")
+    heavy = [
+        "torch",
+        "sentence_transformers",
+        "transformers",
+        "mujoco",
+        "matplotlib",
+        "jinja2",
+        "scipy.stats",
+        "open_clip",
+        "ultralytics",
+        "openai",
+        "ray",
+    ]
+    code = (
+        "import sys; from obsgraph.cli.main import build_parser; build_parser(); "
+        f"print([m for m in {heavy!r} if m in sys.modules])"
+    )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]", result.stdout

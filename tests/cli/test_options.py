@@ -18,8 +18,18 @@ from obsgraph.envs.embedded.house import House, HouseConfig, generate_house
 from obsgraph.envs.recorded import EpisodeWriter
 
 #: Every command with settings, and so with --config.
-WITH_SETTINGS = ["sim house", "sim render", "sim record", "build", "ask", "demo", "bench em-eqa", "bench a-eqa",
-                 "bench goat", "bench graph"]
+WITH_SETTINGS = [
+    "sim house",
+    "sim render",
+    "sim record",
+    "build",
+    "ask",
+    "demo",
+    "bench em-eqa",
+    "bench a-eqa",
+    "bench goat",
+    "bench graph",
+]
 
 
 def _settings(tmp_path: Path, text: str) -> Path:
@@ -52,8 +62,11 @@ def test_the_files_values_replace_the_defaults_and_flags_override_the_file(tmp_p
 
 
 def test_values_are_converted_as_the_options_convert_them(tmp_path: Path) -> None:
-    settings = _settings(tmp_path, 'houses = 2\nobject-density = 1\nno-progress = true\nrenderer = "numpy"\n'
-                                   'llm-deadline = 30\nout = "run"\nscene = ["00800-TEEsavR23oF"]\nray = true\n')
+    settings = _settings(
+        tmp_path,
+        'houses = 2\nobject-density = 1\nno-progress = true\nrenderer = "numpy"\n'
+        'llm-deadline = 30\nout = "run"\nscene = ["00800-TEEsavR23oF"]\nray = true\n',
+    )
     args = _parsed(["bench", "a-eqa", "--config", str(settings)])
     assert args.houses == 2 and args.object_density == 1.0 and isinstance(args.object_density, float)
     assert args.no_progress is True and args.renderer == "numpy" and args.llm_deadline == 30.0
@@ -71,18 +84,21 @@ def test_the_help_shows_the_files_values_as_defaults(tmp_path: Path, capsys) -> 
     assert "number of generated houses (default 7)" in " ".join(capsys.readouterr().out.split())
 
 
-@pytest.mark.parametrize(("text", "words"), [
-    ("telepathy = 1\n", ["unknown key 'telepathy'", "obsgraph bench em-eqa has no option --telepathy"]),
-    ("questions_per_house = 2\n", ["unknown key 'questions_per_house'", "did you mean 'questions-per-house'"]),
-    ('houses = "two"\n', ["houses = 'two': expected an integer"]),
-    ("houses = 2.5\n", ["houses = 2.5: expected an integer"]),
-    ("houses = true\n", ["houses = True: expected an integer"]),
-    ('renderer = "opengl"\n', ["renderer = 'opengl': not one of 'auto', 'mujoco', 'numpy'"]),
-    ('no-progress = "yes"\n', ["no-progress = 'yes': expected true or false"]),
-    ("llm-deadline = -1\n", ["llm-deadline = -1: must be a positive"]),
-    ("[houses]\nn = 1\n", ["expected an integer"]),
-    ("houses = \n", ["is not valid TOML"]),
-])
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("telepathy = 1\n", ["unknown key 'telepathy'", "obsgraph bench em-eqa has no option --telepathy"]),
+        ("questions_per_house = 2\n", ["unknown key 'questions_per_house'", "did you mean 'questions-per-house'"]),
+        ('houses = "two"\n', ["houses = 'two': expected an integer"]),
+        ("houses = 2.5\n", ["houses = 2.5: expected an integer"]),
+        ("houses = true\n", ["houses = True: expected an integer"]),
+        ('renderer = "opengl"\n', ["renderer = 'opengl': not one of 'auto', 'mujoco', 'numpy'"]),
+        ('no-progress = "yes"\n', ["no-progress = 'yes': expected true or false"]),
+        ("llm-deadline = -1\n", ["llm-deadline = -1: must be a positive"]),
+        ("[houses]\nn = 1\n", ["expected an integer"]),
+        ("houses = \n", ["is not valid TOML"]),
+    ],
+)
 def test_a_bad_key_or_value_is_a_usage_error_naming_the_key_and_the_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, words: list[str]
 ) -> None:
@@ -108,14 +124,25 @@ def test_without_the_file_a_required_option_is_still_required(tmp_path: Path, ca
 
 def test_a_demo_settings_file_runs_and_the_demo_records_its_settings(tmp_path: Path, capsys) -> None:
     out = tmp_path / "demo"
-    settings = _settings(tmp_path, f'rooms = 4\nmax-steps = 3\nrenderer = "numpy"\ntext-embedder = "words"\n'
-                                   f'width = 64\nheight = 48\nout = "{out}"\n')
+    settings = _settings(
+        tmp_path,
+        f'rooms = 4\nmax-steps = 3\nrenderer = "numpy"\ntext-embedder = "words"\n'
+        f'width = 64\nheight = 48\nout = "{out}"\n',
+    )
     assert main(["demo", "--config", str(settings), "--max-steps", "2"]) == 0
     document = json.loads((out / "demo.json").read_text())
     assert document["format"] == "obsgraph-demo"
-    assert document["settings"] == {"seed": 0, "n_rooms": 4, "question_index": None, "max_steps": 2,
-                                    "method": "obsgraph", "width": 64, "height": 48, "renderer": "numpy",
-                                    "text_embedder": "words"}
+    assert document["settings"] == {
+        "seed": 0,
+        "n_rooms": 4,
+        "question_index": None,
+        "max_steps": 2,
+        "method": "obsgraph",
+        "width": 64,
+        "height": 48,
+        "renderer": "numpy",
+        "text_embedder": "words",
+    }
     assert document["house_rooms"] == 4 and document["question"]["text"] in capsys.readouterr().out
 
 
@@ -134,10 +161,14 @@ def test_the_demo_and_sim_say_which_house_a_seed_is(capsys) -> None:
 
 def test_flag_message_replaces_whole_field_names_only() -> None:
     fields = {"n_rooms": "--rooms", "seed": "--seed", " or None": ""}
-    assert flag_message("HouseConfig.n_rooms must be an integer in [1, 40] or None, got 0", fields) == \
-        "--rooms must be an integer in [1, 40], got 0"
-    assert flag_message("n_rooms_range and question_seed and --seed", fields) == \
-        "n_rooms_range and question_seed and --seed"
+    assert (
+        flag_message("HouseConfig.n_rooms must be an integer in [1, 40] or None, got 0", fields)
+        == "--rooms must be an integer in [1, 40], got 0"
+    )
+    assert (
+        flag_message("n_rooms_range and question_seed and --seed", fields)
+        == "n_rooms_range and question_seed and --seed"
+    )
 
 
 def test_naming_flags_leaves_other_errors_alone() -> None:
@@ -149,20 +180,27 @@ def test_naming_flags_leaves_other_errors_alone() -> None:
         raise KeyError("n_rooms")
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["demo", "--max-steps", "-1"], "--max-steps must be an integer >= 0, got -1"),
-    (["demo", "--rooms", "0"], "--rooms must be an integer in [1, 40], got 0"),
-    (["sim", "render", "--hfov-deg", "5", "--out", "R"], "--hfov-deg must be a number in [10, 170], got 5.0"),
-    (["sim", "render", "--width", "100000", "--out", "R"], "--width must be an integer in [8, 4096], got 100000"),
-    (["bench", "em-eqa", "--houses", "0", "--out", "R"], "--houses must be an integer >= 1, got 0"),
-    (["bench", "em-eqa", "--look-around-views", "-1", "--out", "R"], "--look-around-views must be an integer >= 0, got -1"),
-    (["bench", "em-eqa", "--workers", "0", "--out", "R"], "--workers must be an integer >= 1, got 0"),
-    (["bench", "goat", "--subtasks", "0", "--out", "R"], "--subtasks must be an integer >= 1, got 0"),
-    (["bench", "graph", "--room-iou", "2", "--out", "R"], "--room-iou must be a number in (0, 1], got 2.0"),
-    (["build", "EPISODE", "--steps-of", "0", "--out", "R"], "--steps-of must be an integer >= 1, got 0"),
-])
-def test_a_bad_flag_value_names_the_flag(tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch,
-                                         argv: list[str], message: str) -> None:
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["demo", "--max-steps", "-1"], "--max-steps must be an integer >= 0, got -1"),
+        (["demo", "--rooms", "0"], "--rooms must be an integer in [1, 40], got 0"),
+        (["sim", "render", "--hfov-deg", "5", "--out", "R"], "--hfov-deg must be a number in [10, 170], got 5.0"),
+        (["sim", "render", "--width", "100000", "--out", "R"], "--width must be an integer in [8, 4096], got 100000"),
+        (["bench", "em-eqa", "--houses", "0", "--out", "R"], "--houses must be an integer >= 1, got 0"),
+        (
+            ["bench", "em-eqa", "--look-around-views", "-1", "--out", "R"],
+            "--look-around-views must be an integer >= 0, got -1",
+        ),
+        (["bench", "em-eqa", "--workers", "0", "--out", "R"], "--workers must be an integer >= 1, got 0"),
+        (["bench", "goat", "--subtasks", "0", "--out", "R"], "--subtasks must be an integer >= 1, got 0"),
+        (["bench", "graph", "--room-iou", "2", "--out", "R"], "--room-iou must be a number in (0, 1], got 2.0"),
+        (["build", "EPISODE", "--steps-of", "0", "--out", "R"], "--steps-of must be an integer >= 1, got 0"),
+    ],
+)
+def test_a_bad_flag_value_names_the_flag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch, argv: list[str], message: str
+) -> None:
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -184,8 +222,15 @@ def test_an_openai_reasoner_without_a_key_names_the_flag(tmp_path: Path, capsys,
 def test_the_learned_detector_without_weights_names_the_flag(tmp_path: Path, capsys) -> None:
     k = Intrinsics.from_hfov(16, 12, 90.0)
     with EpisodeWriter(tmp_path / "episode", k) as writer:
-        writer.add(Observation(np.zeros((12, 16, 3), np.uint8), np.full((12, 16), 2.0, np.float32),
-                               Pose.from_translation([0.0, 0.0, 1.2]), k, frame_index=0))
+        writer.add(
+            Observation(
+                np.zeros((12, 16, 3), np.uint8),
+                np.full((12, 16), 2.0, np.float32),
+                Pose.from_translation([0.0, 0.0, 1.2]),
+                k,
+                frame_index=0,
+            )
+        )
     args = ["build", str(tmp_path / "episode"), "--out", str(tmp_path / "g"), "--detector", "yolo-world"]
     assert main(args) == 2
     err = capsys.readouterr().err
@@ -196,8 +241,22 @@ def test_the_learned_detector_without_weights_names_the_flag(tmp_path: Path, cap
 
 
 def test_sim_record_names_overwrite(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["sim", "record", "--seed", "2", "--rooms", "1", "--width", "32", "--height", "24", "--renderer", "numpy",
-            "--out", str(tmp_path / "tour")]
+    args = [
+        "sim",
+        "record",
+        "--seed",
+        "2",
+        "--rooms",
+        "1",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--renderer",
+        "numpy",
+        "--out",
+        str(tmp_path / "tour"),
+    ]
     assert main(args) == 0
     assert main(args) == 1
     err = capsys.readouterr().err

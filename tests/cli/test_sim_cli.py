@@ -72,5 +72,7 @@ def test_sizes_that_cannot_work_are_refused_before_any_work(tmp_path: Path, caps
 def test_a_huge_render_is_a_usage_error_not_out_of_memory(tmp_path: Path, capsys) -> None:
     """``sim render --width 100000`` ran the machine out of memory instead of failing."""
     assert main(["sim", "render", "--seed", "0", "--width", "100000", "--out", str(tmp_path / "r")]) == 2
-    assert "--width must be an integer in [8, 4096], got 100000" in capsys.readouterr().err and not (tmp_path / "r").exists()
-
+    assert (
+        "--width must be an integer in [8, 4096], got 100000" in capsys.readouterr().err
+        and not (tmp_path / "r").exists()
+    )

@@ -17,8 +17,9 @@ def test_check_int_accepts_integers_in_range(value: Any) -> None:
     check_int("C", "n", value, at_least=1, at_most=9)
 
 
-@pytest.mark.parametrize(("value", "shown"), [(0, "0"), (10, "10"), (True, "True"), (3.0, "3.0"), ("3", "'3'"),
-                                              (None, "None")])
+@pytest.mark.parametrize(
+    ("value", "shown"), [(0, "0"), (10, "10"), (True, "True"), (3.0, "3.0"), ("3", "'3'"), (None, "None")]
+)
 def test_check_int_refuses_others_naming_the_class_the_field_and_the_value(value: Any, shown: str) -> None:
     with pytest.raises(ConfigError) as refused:
         check_int("C", "n", value, at_least=1, at_most=9)

@@ -20,8 +20,10 @@ def make_plan() -> FloorPlan:
     door = PlanItem("door", (3.9, 0.5), (4.1, 1.4), (PlanBox((3.9, 0.5), (4.1, 1.4), 2.0, (0.5, 0.5, 0.5)),), False)
     return FloorPlan(
         (-0.1, -0.1, 6.1, 4.1),
-        rooms=(PlanRoom("living room", "living room", L_SHAPE),
-               PlanRoom("kitchen", "kitchen", ((4.0, 0.0), (6.0, 0.0), (6.0, 2.0), (4.0, 2.0)))),
+        rooms=(
+            PlanRoom("living room", "living room", L_SHAPE),
+            PlanRoom("kitchen", "kitchen", ((4.0, 0.0), (6.0, 0.0), (6.0, 2.0), (4.0, 2.0))),
+        ),
         walls=(PlanBox((-0.06, -0.06), (6.06, 0.06), 2.7, (0.9, 0.9, 0.9)),),
         door_frames=(PlanBox((3.95, 0.45), (4.05, 0.5), 2.1, (0.95, 0.95, 0.9)),),
         furniture=(table, door),
@@ -39,20 +41,23 @@ def test_a_plan_round_trips_through_json_exactly(tmp_path) -> None:
     assert plan.to_json() == FloorPlan.from_json(text).to_json()  # deterministic
 
 
-@pytest.mark.parametrize("change", [
-    lambda d: d.update(format="obsgraph-house"),
-    lambda d: d.update(version=2),
-    lambda d: d.update(extra=1),
-    lambda d: d.pop("walls"),
-    lambda d: d["rooms"][0].update(name=3),
-    lambda d: d["rooms"][0].update(polygon_xy=[[0, 0], [1, 1]]),
-    lambda d: d["furniture"][0].update(labelled="yes"),
-    lambda d: d["furniture"][0]["parts"][0].update(top_z="0.75"),
-    lambda d: d["walls"][0].update(rgb=[2.0, 0.0, 0.0]),
-    lambda d: d["walls"][0].update(min_xy=[7.0, 0.0]),
-    lambda d: d.update(bounds_xy=[1.0, 0.0, 0.0, 1.0]),
-    lambda d: d["rooms"][1].update(name="living room"),
-])
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda d: d.update(format="obsgraph-house"),
+        lambda d: d.update(version=2),
+        lambda d: d.update(extra=1),
+        lambda d: d.pop("walls"),
+        lambda d: d["rooms"][0].update(name=3),
+        lambda d: d["rooms"][0].update(polygon_xy=[[0, 0], [1, 1]]),
+        lambda d: d["furniture"][0].update(labelled="yes"),
+        lambda d: d["furniture"][0]["parts"][0].update(top_z="0.75"),
+        lambda d: d["walls"][0].update(rgb=[2.0, 0.0, 0.0]),
+        lambda d: d["walls"][0].update(min_xy=[7.0, 0.0]),
+        lambda d: d.update(bounds_xy=[1.0, 0.0, 0.0, 1.0]),
+        lambda d: d["rooms"][1].update(name="living room"),
+    ],
+)
 def test_a_broken_document_is_a_format_error(change) -> None:
     document = make_plan().to_json_dict()
     change(document)
@@ -82,13 +87,16 @@ def test_room_polygons_contain_their_inside_and_outline() -> None:
     assert plan.furniture[0].centre_xy == pytest.approx((1.4, 1.3)) and plan.size_m == pytest.approx((6.2, 4.2))
 
 
-@pytest.mark.parametrize("build", [
-    lambda: PlanBox((1.0, 0.0), (0.0, 1.0), 1.0, (0.0, 0.0, 0.0)),
-    lambda: PlanBox((0.0, 0.0), (1.0, float("nan")), 1.0, (0.0, 0.0, 0.0)),
-    lambda: PlanItem("", (0.0, 0.0), (1.0, 1.0)),
-    lambda: PlanRoom("hall", "hallway", ((0.0, 0.0), (1.0, 0.0))),
-    lambda: FloorPlan((0.0, 0.0, 0.0, 1.0)),
-])
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda: PlanBox((1.0, 0.0), (0.0, 1.0), 1.0, (0.0, 0.0, 0.0)),
+        lambda: PlanBox((0.0, 0.0), (1.0, float("nan")), 1.0, (0.0, 0.0, 0.0)),
+        lambda: PlanItem("", (0.0, 0.0), (1.0, 1.0)),
+        lambda: PlanRoom("hall", "hallway", ((0.0, 0.0), (1.0, 0.0))),
+        lambda: FloorPlan((0.0, 0.0, 0.0, 1.0)),
+    ],
+)
 def test_bad_records_are_refused(build) -> None:
     with pytest.raises(FormatError):
         build()

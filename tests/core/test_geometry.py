@@ -104,10 +104,15 @@ def test_intrinsics_from_hfov_and_matrix_agree() -> None:
 
 @pytest.mark.parametrize(
     "bad",
-    [lambda: Intrinsics.from_hfov(10, 10, 0.0), lambda: Intrinsics(0.0, 1.0, 1, 1, 4, 4),
-     lambda: Intrinsics(1.0, 1.0, 1, 1, 0, 4), lambda: Pose(np.zeros((3, 3))),
-     lambda: Pose(np.full((4, 4), np.nan)), lambda: Pose.from_quaternion([0, 0, 0], [0, 0, 0, 0]),
-     lambda: backproject(np.ones((3, 3)), Intrinsics.from_hfov(4, 4, 90.0))],
+    [
+        lambda: Intrinsics.from_hfov(10, 10, 0.0),
+        lambda: Intrinsics(0.0, 1.0, 1, 1, 4, 4),
+        lambda: Intrinsics(1.0, 1.0, 1, 1, 0, 4),
+        lambda: Pose(np.zeros((3, 3))),
+        lambda: Pose(np.full((4, 4), np.nan)),
+        lambda: Pose.from_quaternion([0, 0, 0], [0, 0, 0, 0]),
+        lambda: backproject(np.ones((3, 3)), Intrinsics.from_hfov(4, 4, 90.0)),
+    ],
 )
 def test_bad_geometry_raises_format_error(bad) -> None:
     with pytest.raises(FormatError):
@@ -146,7 +151,11 @@ def test_check_rigid_tolerance() -> None:
 def test_normalised_quaternion_accepts_rounding_and_refuses_the_rest() -> None:
     q = normalised_quaternion([0.0, 0.0, 0.0, 1.0005], "pose")
     assert np.allclose(q, [0, 0, 0, 1], atol=0) and np.linalg.norm(q) == pytest.approx(1.0, abs=1e-15)
-    for bad, words in (([0, 0, 0, 1.5], "norm 1.5"), ([0, 0, 0, 0.9], "norm 0.9"), ([0, 0, np.nan, 1], "not a"),
-                       ([0, 0, 1], "not a")):
+    for bad, words in (
+        ([0, 0, 0, 1.5], "norm 1.5"),
+        ([0, 0, 0, 0.9], "norm 0.9"),
+        ([0, 0, np.nan, 1], "not a"),
+        ([0, 0, 1], "not a"),
+    ):
         with pytest.raises(FormatError, match=f"pose: .*{words}"):
             normalised_quaternion(bad, "pose")

@@ -122,8 +122,9 @@ def test_a_frame_time_that_is_not_a_finite_number_is_refused_where_the_frame_ent
     from obsgraph.core import FormatError, Intrinsics, Observation, Pose
 
     k = Intrinsics.from_hfov(4, 3, 90.0)
-    frame = dict(rgb=np.zeros((3, 4, 3), np.uint8), depth=np.ones((3, 4), np.float32), world_T_cam=Pose.identity(),
-                 intrinsics=k)
+    frame = dict(
+        rgb=np.zeros((3, 4, 3), np.uint8), depth=np.ones((3, 4), np.float32), world_T_cam=Pose.identity(), intrinsics=k
+    )
     assert Observation(**frame, time_s=np.float32(1.5)).time_s == 1.5
     for bad in (math.nan, math.inf, True, "1.0"):
         with pytest.raises(FormatError, match="time_s"):

@@ -32,9 +32,15 @@ from obsgraph.envs.embedded.tour import TourConfig, record_tour
 from obsgraph.graph.scene_graph import SceneGraph
 from obsgraph.perception.text import HashedWordEmbedder
 
-ALL = {"detector": DETECTORS, "crop embedder": CROP_EMBEDDERS, "text embedder": TEXT_EMBEDDERS,
-       "room classifier": ROOM_CLASSIFIERS, "segmenter": SEGMENTERS, "reasoner": REASONERS,
-       "environment": ENVIRONMENTS}
+ALL = {
+    "detector": DETECTORS,
+    "crop embedder": CROP_EMBEDDERS,
+    "text embedder": TEXT_EMBEDDERS,
+    "room classifier": ROOM_CLASSIFIERS,
+    "segmenter": SEGMENTERS,
+    "reasoner": REASONERS,
+    "environment": ENVIRONMENTS,
+}
 
 #: The whole of a new detector: its module (written under tmp_path by the test).
 ONE_BOX_MODULE = '''
@@ -78,8 +84,9 @@ def tour(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def test_a_new_detector_is_one_module_and_one_register_line(tour: Path, tmp_path: Path, capsys,
-                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_new_detector_is_one_module_and_one_register_line(
+    tour: Path, tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch
+) -> None:
     module = _write_module(tmp_path, "obsgraph_test_one_box", ONE_BOX_MODULE, monkeypatch)
     with DETECTORS.registered("one-box", f"{module}:make_one_box_detector", "one box in the middle of each frame"):
         assert "one-box" in DETECTORS.names() and module not in sys.modules  # registering imports nothing
@@ -88,14 +95,29 @@ def test_a_new_detector_is_one_module_and_one_register_line(tour: Path, tmp_path
         assert "one-box: one box in the middle of each frame" in " ".join(capsys.readouterr().out.split())
         assert module not in sys.modules  # nor does the help
         out = tmp_path / "graph"
-        assert main(["build", str(tour), "--out", str(out), "--detector", "one-box", "--max-frames", "8",
-                     "--no-progress"]) == 0
+        assert (
+            main(["build", str(tour), "--out", str(out), "--detector", "one-box", "--max-frames", "8", "--no-progress"])
+            == 0
+        )
         assert module in sys.modules
         graph = SceneGraph.load(out)
         assert graph.objects and {obj.label for obj in graph.objects.values()} == {"middle box"}
         # the learned-detector flags are refused, as for the oracle
-        assert main(["build", str(tour), "--out", str(tmp_path / "g2"), "--detector", "one-box",
-                     "--detector-weights", "w.pt"]) == 2
+        assert (
+            main(
+                [
+                    "build",
+                    str(tour),
+                    "--out",
+                    str(tmp_path / "g2"),
+                    "--detector",
+                    "one-box",
+                    "--detector-weights",
+                    "w.pt",
+                ]
+            )
+            == 2
+        )
         assert "are for the learned detector" in capsys.readouterr().err
     assert "one-box" not in DETECTORS.names()
     with pytest.raises(SystemExit):  # argparse's choices follow the registry
@@ -136,8 +158,9 @@ def test_malformed_entries_are_refused(factory: object) -> None:
 
 
 def test_entries_import_their_module_only_when_used(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    module = _write_module(tmp_path, "obsgraph_test_lazy", "def make(size=1):\n    return ['made'] * size\n",
-                           monkeypatch)
+    module = _write_module(
+        tmp_path, "obsgraph_test_lazy", "def make(size=1):\n    return ['made'] * size\n", monkeypatch
+    )
     things = Registry[list]("thing")
     things.register("lazy", f"{module}:make", "made on demand")
     things.get_entry("lazy")
@@ -147,16 +170,22 @@ def test_entries_import_their_module_only_when_used(tmp_path: Path, monkeypatch:
 
 
 def test_the_registry_module_imports_nothing_above_core() -> None:
-    script = ("import sys, obsgraph.core.registry as r; r.DETECTORS.describe(); "
-              "print(sorted(m for m in sys.modules if m.startswith('obsgraph.') and not m.startswith('obsgraph.core')))")
+    script = (
+        "import sys, obsgraph.core.registry as r; r.DETECTORS.describe(); "
+        "print(sorted(m for m in sys.modules if m.startswith('obsgraph.') and not m.startswith('obsgraph.core')))"
+    )
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.strip() == "[]"
 
 
 def test_a_missing_extra_raises_backend_unavailable_naming_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    module = _write_module(tmp_path, "obsgraph_test_heavy", "import obsgraph_test_absent_package\n\ndef make():\n"
-                           "    return 1\n", monkeypatch)
+    module = _write_module(
+        tmp_path,
+        "obsgraph_test_heavy",
+        "import obsgraph_test_absent_package\n\ndef make():\n    return 1\n",
+        monkeypatch,
+    )
     things = Registry[int]("detector")
     things.register("heavy", f"{module}:make", "needs a package that is not installed", extra="perception")
     with pytest.raises(BackendUnavailable, match=r"pip install 'obsgraph\[perception\]'") as caught:
@@ -229,12 +258,18 @@ def test_light_backends_are_built_by_name() -> None:
     words = TEXT_EMBEDDERS.create("words", dim=8)
     assert isinstance(words, HashedWordEmbedder) and words(["a lamp"]).shape == (1, 9)
     assert CROP_EMBEDDERS.create("histogram", label_weight=0.0).dim == 640
-    classifier = ROOM_CLASSIFIERS.create("oracle", room_type_of_instance={3: "kitchen"}, room_types=("kitchen", "bedroom"))
+    classifier = ROOM_CLASSIFIERS.create(
+        "oracle", room_type_of_instance={3: "kitchen"}, room_types=("kitchen", "bedroom")
+    )
     assert classifier.classify([(3, "stove")]).room_types == ("kitchen",)
     reasoner = REASONERS.create("offline", text_embedder=words)
     assert type(reasoner).__name__ == "OfflineReasoner"
-    env = ENVIRONMENTS.create("embedded", house=generate_house(0, HouseConfig(n_rooms=2)), rig={"width": 32, "height": 24},
-                              render={"backend": "numpy"})
+    env = ENVIRONMENTS.create(
+        "embedded",
+        house=generate_house(0, HouseConfig(n_rooms=2)),
+        rig={"width": 32, "height": 24},
+        render={"backend": "numpy"},
+    )
     with env:
         assert env.reset()[0].rgb.shape == (24, 32, 3)
     with pytest.raises(ConfigError, match="scene_dataset_root"):

@@ -156,14 +156,22 @@ def test_scene_paths_and_missing_files(tmp_path: Path) -> None:
 
 
 def test_config_is_strict_and_round_trips() -> None:
-    config = config_from_dict(HabitatConfig, {"scene_dataset_root": "/hm3d", "scene_id": SCENE_ID,
-                                              "rig": {"width": 64, "height": 48}, "semantic": False})
+    config = config_from_dict(
+        HabitatConfig,
+        {"scene_dataset_root": "/hm3d", "scene_id": SCENE_ID, "rig": {"width": 64, "height": 48}, "semantic": False},
+    )
     assert (config.rig.width, config.rig.hfov_deg, config.rig.tilt_deg) == (64, 120.0, -30.0)
     assert config_from_dict(HabitatConfig, config_to_dict(config)) == config
     assert config.scene_dataset_config_path == Path("/hm3d/hm3d_annotated_basis.scene_dataset_config.json")
     assert HabitatConfig("/hm3d", SCENE_ID).rig == RigConfig.threedmem()
-    for bad in ({"scene_id": "TEEsavR23oF"}, {"step_length_m": 0.0}, {"split": "test"}, {"semantic": "yes"},
-                {"gpu_device_id": -2}, {"unknown": 1}):
+    for bad in (
+        {"scene_id": "TEEsavR23oF"},
+        {"step_length_m": 0.0},
+        {"split": "test"},
+        {"semantic": "yes"},
+        {"gpu_device_id": -2},
+        {"unknown": 1},
+    ):
         with pytest.raises(ConfigError):
             config_from_dict(HabitatConfig, {"scene_dataset_root": "/hm3d", "scene_id": SCENE_ID, **bad})
 

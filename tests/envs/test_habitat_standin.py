@@ -114,7 +114,8 @@ def test_write_embedded_scene_lays_out_an_hm3d_scene(standin: ModuleType, house:
 
     standin.write_embedded_scene(tmp_path / "other", "00012-abc", 5, n_rooms=4, renderer="auto", split="auto")
     assert json.loads(get_hm3d_scene_paths(tmp_path / "other", "00012-abc").scene_glb.read_text()) == {
-        "embedded_house": {"seed": 5, "n_rooms": 4, "object_density": 1.0, "renderer": "auto"}}
+        "embedded_house": {"seed": 5, "n_rooms": 4, "object_density": 1.0, "renderer": "auto"}
+    }
     assert (tmp_path / "other" / "train" / "00012-abc" / "abc.basis.navmesh").is_file()
     with pytest.raises(ConfigError):
         standin.write_embedded_scene(tmp_path / "bad", "TEEsavR23oF", SEED)
@@ -273,9 +274,11 @@ def test_sensor_states_given_explicitly_render_that_pose(
     body = agent.get_state()
     state = fake_habitat_sim.AgentState(body.position + np.array([0.5, 0.0, 0.0]), body.rotation)
     q = fake_habitat_sim.agent.Quaternion(rotation[3], *rotation[:3])
-    state.sensor_states = {"color_sensor": fake_habitat_sim.SixDOFPose(position, q),
-                           "depth_sensor": fake_habitat_sim.SixDOFPose(position, rotation.tolist()),
-                           "semantic_sensor": fake_habitat_sim.SixDOFPose(position, rotation.tolist())}
+    state.sensor_states = {
+        "color_sensor": fake_habitat_sim.SixDOFPose(position, q),
+        "depth_sensor": fake_habitat_sim.SixDOFPose(position, rotation.tolist()),
+        "semantic_sensor": fake_habitat_sim.SixDOFPose(position, rotation.tolist()),
+    }
     agent.set_state(state, infer_sensor_states=False)
 
     reported = agent.get_state()
@@ -296,12 +299,16 @@ def test_sensor_states_given_explicitly_render_that_pose(
 
     moved = fake_habitat_sim.AgentState(body.position + np.array([0.0, 0.0, -0.4]), body.rotation)
     agent.set_state(moved, reset_sensors=False)  # placed sensors ride along with the body
-    np.testing.assert_allclose(agent.get_state().sensor_states["depth_sensor"].position,
-                               position + np.array([-0.5, 0.0, -0.4]), atol=1e-9)
+    np.testing.assert_allclose(
+        agent.get_state().sensor_states["depth_sensor"].position, position + np.array([-0.5, 0.0, -0.4]), atol=1e-9
+    )
 
     agent.set_state(body)  # a plain set_state returns the sensors to their specs
-    np.testing.assert_allclose(agent.get_state().sensor_states["depth_sensor"].position,
-                               np.asarray(body.position) + [0.0, RIG.height_m, 0.0], atol=1e-6)
+    np.testing.assert_allclose(
+        agent.get_state().sensor_states["depth_sensor"].position,
+        np.asarray(body.position) + [0.0, RIG.height_m, 0.0],
+        atol=1e-6,
+    )
     again = sim.get_sensor_observations()
     for uuid in uuids:
         np.testing.assert_array_equal(again[uuid], normal[uuid])
@@ -312,8 +319,7 @@ def test_sensor_states_given_explicitly_render_that_pose(
 
 
 # -- what the agent loop needs of HabitatEnv ---------------------------------------------------
-def test_render_pose_renders_any_camera_pose_without_moving_the_agent(env: HabitatEnv,
-                                                                      embedded: EmbeddedEnv) -> None:
+def test_render_pose_renders_any_camera_pose_without_moving_the_agent(env: HabitatEnv, embedded: EmbeddedEnv) -> None:
     start = _start(embedded)
     env.reset(start)
     embedded.reset(start)

@@ -284,8 +284,9 @@ def _not_rigid(kind: str) -> list[list[float]]:
     return m.tolist()
 
 
-@pytest.mark.parametrize(("kind", "words"), [("scaled", "not orthonormal"), ("sheared", "not orthonormal"),
-                                             ("mirrored", "reflection")])
+@pytest.mark.parametrize(
+    ("kind", "words"), [("scaled", "not orthonormal"), ("sheared", "not orthonormal"), ("mirrored", "reflection")]
+)
 def test_a_pose_that_is_not_rigid_is_refused(written: tuple[Path, list[Observation]], kind: str, words: str) -> None:
     folder, _ = written
     _rewrite(folder, lambda d: d["frames"][1].update(world_T_cam=_not_rigid(kind)))

@@ -185,8 +185,6 @@ def test_missing_depth_or_pose_is_named(hm3d: Path) -> None:
         open_episode(hm3d, format="openeqa")
 
 
-
-
 @pytest.mark.parametrize("source", ["hm3d", "scannet"])
 @pytest.mark.parametrize("kind", sorted(NOT_RIGID))
 def test_a_pose_that_is_not_rigid_is_refused(tmp_path: Path, source: str, kind: str) -> None:

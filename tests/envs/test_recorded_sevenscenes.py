@@ -148,8 +148,6 @@ def test_real_sequence_is_z_up(redkitchen: Path) -> None:
     assert np.convolve(counts, np.ones(3), "valid").max() / heights.size > 0.15
 
 
-
-
 @pytest.mark.parametrize("kind", sorted(NOT_RIGID))
 def test_a_pose_that_is_not_rigid_is_refused(tmp_path: Path, kind: str) -> None:
     root = _write_sequence(tmp_path / "seq")

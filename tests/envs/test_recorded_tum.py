@@ -184,8 +184,10 @@ def test_a_list_file_that_is_not_utf8_is_a_format_error(sequence: Path) -> None:
         open_episode(sequence)
 
 
-@pytest.mark.parametrize(("list_file", "value"), [("rgb.txt", "nan"), ("depth.txt", "inf"), ("groundtruth.txt", "nan"),
-                                                  ("groundtruth.txt", "-inf")])
+@pytest.mark.parametrize(
+    ("list_file", "value"),
+    [("rgb.txt", "nan"), ("depth.txt", "inf"), ("groundtruth.txt", "nan"), ("groundtruth.txt", "-inf")],
+)
 def test_a_timestamp_that_is_not_finite_is_a_format_error(sequence: Path, list_file: str, value: str) -> None:
     """A NaN or infinite timestamp ended in scipy's ValueError ("data must be finite")."""
     lines = (sequence / list_file).read_text().splitlines()

@@ -61,8 +61,9 @@ def open_room() -> OccupancyGrid:
     occupied[:, [0, -1]] = 2
     explored = np.zeros((40, 80), bool)
     explored[:, :30] = True
-    state = OccupancyGridState(OccupancyConfig(), (0.0, 0.0, 8.0, 4.0), np.ones((40, 80), np.int32), occupied,
-                               explored, agent_xy=AGENT_XY)
+    state = OccupancyGridState(
+        OccupancyConfig(), (0.0, 0.0, 8.0, 4.0), np.ones((40, 80), np.int32), occupied, explored, agent_xy=AGENT_XY
+    )
     return OccupancyGrid.from_state(state)
 
 
@@ -84,8 +85,12 @@ def floor_view(index: int, yaw: float, labels: tuple[str, ...] = ("stove",)) -> 
 
 def frontier(identifier: int, target_xy: tuple[float, float], image: bool, previous: bool = False) -> Frontier:
     region = FrontierRegion(
-        cells_rc=np.array([[20, int(target_xy[0] * 10)]]), centroid_xy=target_xy, direction_xy=(1.0, 0.0),
-        target_xy=target_xy, target_yaw=0.25, area_m2=0.5,
+        cells_rc=np.array([[20, int(target_xy[0] * 10)]]),
+        centroid_xy=target_xy,
+        direction_xy=(1.0, 0.0),
+        target_xy=target_xy,
+        target_yaw=0.25,
+        area_m2=0.5,
     )
     picture = np.full((12, 16, 3), identifier, np.uint8) if image else None
     return Frontier(identifier, region, 0, Pose.identity(), picture, matched_previous_choice=previous)
@@ -112,11 +117,13 @@ FRONTIERS = (frontier(3, (6.05, 2.05), image=True), frontier(5, (0.55, 2.05), im
 @pytest.mark.parametrize("retrieved_rooms", [(), (2,), (7,), (7, 2)])
 @pytest.mark.parametrize("in_room", [False, True])
 @pytest.mark.parametrize("with_views", [False, True])
-def test_activation_rules(grid: OccupancyGrid, kitchen: RoomContext, retrieved_rooms: tuple[int, ...],
-                          in_room: bool, with_views: bool) -> None:
+def test_activation_rules(
+    grid: OccupancyGrid, kitchen: RoomContext, retrieved_rooms: tuple[int, ...], in_room: bool, with_views: bool
+) -> None:
     views = (floor_view(12, 0.0),) if with_views else ()
-    options = build_option_set(FRONTIERS, [room_id(r) for r in retrieved_rooms], kitchen if in_room else None,
-                               views, grid, AGENT_XY, 0.0)
+    options = build_option_set(
+        FRONTIERS, [room_id(r) for r in retrieved_rooms], kitchen if in_room else None, views, grid, AGENT_XY, 0.0
+    )
     room_active = in_room and 2 in retrieved_rooms
     expected = ("frontier",) + (("room_exploration",) if room_active else ())
     expected += ("view_refinement",) if with_views else ()
@@ -136,8 +143,9 @@ def test_frontiers_are_always_activated_even_without_frontiers(grid: OccupancyGr
 
 
 def test_ids_lookups_and_descriptions(grid: OccupancyGrid, kitchen: RoomContext) -> None:
-    options = build_option_set(FRONTIERS, [room_id(2)], kitchen, [floor_view(12, 0.0, ("stove", "kettle"))],
-                               grid, AGENT_XY, 0.0)
+    options = build_option_set(
+        FRONTIERS, [room_id(2)], kitchen, [floor_view(12, 0.0, ("stove", "kettle"))], grid, AGENT_XY, 0.0
+    )
     f3 = options.get(" f3 ")
     assert f3.kind == "frontier" and f3.target_xy == (6.05, 2.05) and f3.target_yaw == 0.25
     assert f3.description == "frontier F3, 5.0 m away, ahead, towards unexplored space"
@@ -180,8 +188,9 @@ def test_room_views_retrieved_first_and_only_while_needed(grid: OccupancyGrid, k
     away = build_option_set((), [room_id(2)], kitchen, [floor_view(13, math.pi)], grid, AGENT_XY, 0.0)
     assert {s for o in away.of_kind("room_exploration") for s in o.source_ids[1:]} == {"V4"}
     # No projected view at all with max_room_views = 0: the map alone.
-    mapped = build_option_set((), [room_id(2)], kitchen, [floor_view(12, 0.0)], grid, AGENT_XY, 0.0,
-                              OptionSetConfig(max_room_views=0))
+    mapped = build_option_set(
+        (), [room_id(2)], kitchen, [floor_view(12, 0.0)], grid, AGENT_XY, 0.0, OptionSetConfig(max_room_views=0)
+    )
     assert all(len(o.images) == 1 and o.source_ids == ("R2",) for o in mapped.of_kind("room_exploration"))
 
 
@@ -248,8 +257,16 @@ def test_record_validation() -> None:
         dict(images=(np.zeros((4, 4), np.uint8),)),
         dict(description=" "),
     ):
-        fields = dict(option_id="E1", kind="room_exploration", description="part E1", images=(image,), labels=(),
-                      target_xy=(1.0, 2.0), target_yaw=0.0, source_ids=("R2",))
+        fields = dict(
+            option_id="E1",
+            kind="room_exploration",
+            description="part E1",
+            images=(image,),
+            labels=(),
+            target_xy=(1.0, 2.0),
+            target_yaw=0.0,
+            source_ids=("R2",),
+        )
         with pytest.raises(FormatError):
             ExplorationOption(**{**fields, **bad})  # type: ignore[arg-type]
     with pytest.raises(FormatError):

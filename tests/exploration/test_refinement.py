@@ -40,8 +40,11 @@ CAMERA = camera_pose_from_yaw_pitch([3.0, 3.0, 1.2], 0.0, 0.0)
 REGION_WORLD = np.array([6.0, 3.0, 0.5])
 
 
-def room_grid(agent_xy: tuple[float, float] = (2.05, 3.05), extra_occupied: np.ndarray | None = None,
-              free: np.ndarray | None = None) -> OccupancyGrid:
+def room_grid(
+    agent_xy: tuple[float, float] = (2.05, 3.05),
+    extra_occupied: np.ndarray | None = None,
+    free: np.ndarray | None = None,
+) -> OccupancyGrid:
     """The room with the region's furniture (x 5.9 … 6.1, y 2.9 … 3.1) occupied."""
     occupied = np.zeros((60, 100), bool)
     occupied[[0, -1], :] = True
@@ -50,8 +53,14 @@ def room_grid(agent_xy: tuple[float, float] = (2.05, 3.05), extra_occupied: np.n
     if extra_occupied is not None:
         occupied |= extra_occupied
     free_hits = np.ones((60, 100), np.int32) if free is None else free.astype(np.int32)
-    state = OccupancyGridState(OccupancyConfig(), BOUNDS_XY, free_hits, occupied.astype(np.int32) * 2,
-                               np.zeros((60, 100), bool), agent_xy=agent_xy)
+    state = OccupancyGridState(
+        OccupancyConfig(),
+        BOUNDS_XY,
+        free_hits,
+        occupied.astype(np.int32) * 2,
+        np.zeros((60, 100), bool),
+        agent_xy=agent_xy,
+    )
     return OccupancyGrid.from_state(state)
 
 
@@ -104,8 +113,9 @@ def test_closer_halves_the_distance_along_the_view_ray() -> None:
     assert abs(target.target_xy[1] - 3.0) <= 0.1  # on the camera-region line
     check_target(grid, target.target_xy, target.target_yaw)
     # The minimum distance wins over the factor.
-    near = refinement_target(mask, depth, CAMERA, INTRINSICS, "closer", grid,
-                             RefinementConfig(closer_factor=0.1, min_distance_m=1.0))
+    near = refinement_target(
+        mask, depth, CAMERA, INTRINSICS, "closer", grid, RefinementConfig(closer_factor=0.1, min_distance_m=1.0)
+    )
     assert near.target_distance_m == pytest.approx(1.0, abs=0.1)
     assert "closer" in target.reason and "3.00 m" in target.reason
 
@@ -178,8 +188,14 @@ def test_failures_are_typed() -> None:
 def test_refinement_config_validation_and_round_trip() -> None:
     config = RefinementConfig(closer_factor=0.3, angle_deg=30.0)
     assert config_from_dict(RefinementConfig, config_to_dict(config)) == config
-    for bad in ({"closer_factor": 1.0}, {"angle_deg": 180.0}, {"wider_step_m": 0.0}, {"min_distance_m": -1.0},
-                {"min_region_pixels": 0}, {"snap_radius_m": math.inf}):
+    for bad in (
+        {"closer_factor": 1.0},
+        {"angle_deg": 180.0},
+        {"wider_step_m": 0.0},
+        {"min_distance_m": -1.0},
+        {"min_region_pixels": 0},
+        {"snap_radius_m": math.inf},
+    ):
         with pytest.raises(ConfigError):
             config_from_dict(RefinementConfig, bad)
 

@@ -176,8 +176,13 @@ def test_line_of_sight_blocked_by_wall_not_by_unknown() -> None:
     grid = door_grid()
     starts = np.array([[1.05, 1.05], [1.05, 3.3], [2.55, 1.05]])
     np.testing.assert_array_equal(has_line_of_sight(grid, starts, (5.05, 3.3)), [False, True, False])
-    unknown = make_grid((0.0, 0.0, 2.0, 1.0), np.zeros((10, 20), bool), np.zeros((10, 20), bool), (0.5, 0.5),
-                        free=np.zeros((10, 20), bool))
+    unknown = make_grid(
+        (0.0, 0.0, 2.0, 1.0),
+        np.zeros((10, 20), bool),
+        np.zeros((10, 20), bool),
+        (0.5, 0.5),
+        free=np.zeros((10, 20), bool),
+    )
     assert has_line_of_sight(unknown, [[0.05, 0.05]], (1.95, 0.95)).tolist() == [True]
     # A blocked end is skipped when it lies within the ignored footprint.
     assert has_line_of_sight(grid, [[2.55, 1.05]], (3.05, 1.05)).tolist() == [False]

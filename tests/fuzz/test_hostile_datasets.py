@@ -44,25 +44,80 @@ from obsgraph.core.geometry import check_rigid
 from obsgraph.core.paths import contained_path
 from obsgraph.envs.recorded import RecordedEpisode, read_7scenes_episode, read_tum_rgbd_episode
 
-FUZZ = settings(max_examples=1000, deadline=None, derandomize=True, database=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+FUZZ = settings(
+    max_examples=1000,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 W, H = 8, 6
 #: ``{sandbox}`` in a name or link target is replaced by the sandbox folder when a damage is applied.
 SANDBOX = "{sandbox}"
 #: Decoys outside the dataset: valid files and a folder of valid frames a damaged dataset may point at.
-DECOYS = (f"{SANDBOX}/case/sibling.png", f"{SANDBOX}/outside/rgb.png", f"{SANDBOX}/outside/depth.png",
-          f"{SANDBOX}/outside/list.txt", f"{SANDBOX}/outside/pose.txt", f"{SANDBOX}/outside/frames",
-          f"{SANDBOX}/template", "/etc/passwd")
+DECOYS = (
+    f"{SANDBOX}/case/sibling.png",
+    f"{SANDBOX}/outside/rgb.png",
+    f"{SANDBOX}/outside/depth.png",
+    f"{SANDBOX}/outside/list.txt",
+    f"{SANDBOX}/outside/pose.txt",
+    f"{SANDBOX}/outside/frames",
+    f"{SANDBOX}/template",
+    "/etc/passwd",
+)
 #: File names an index file may list instead of its own (the last one leaves the folder and comes back).
-HOSTILE_NAMES = ("../sibling.png", "../../outside/rgb.png", f"{SANDBOX}/outside/rgb.png", f"{SANDBOX}/case/sibling.png",
-                 "/etc/passwd", "rgb/../../sibling.png", "depth/../../outside/depth.png", "rgb/../rgb/missing.png",
-                 "C:\\outside.png", "\\\\host\\share\\x.png", "C:x.png", "rgb", ".", "..", "rgb/", "rgb//missing.png",
-                 "~/x.png", "a\x00b.png", "rgb/\u00e9.png", "file:///etc/passwd", "%2e%2e/sibling.png",
-                 "../rgbd_dataset_freiburg1_xyz/rgb/1305031102.000000.png")
+HOSTILE_NAMES = (
+    "../sibling.png",
+    "../../outside/rgb.png",
+    f"{SANDBOX}/outside/rgb.png",
+    f"{SANDBOX}/case/sibling.png",
+    "/etc/passwd",
+    "rgb/../../sibling.png",
+    "depth/../../outside/depth.png",
+    "rgb/../rgb/missing.png",
+    "C:\\outside.png",
+    "\\\\host\\share\\x.png",
+    "C:x.png",
+    "rgb",
+    ".",
+    "..",
+    "rgb/",
+    "rgb//missing.png",
+    "~/x.png",
+    "a\x00b.png",
+    "rgb/\u00e9.png",
+    "file:///etc/passwd",
+    "%2e%2e/sibling.png",
+    "../rgbd_dataset_freiburg1_xyz/rgb/1305031102.000000.png",
+)
 #: Numbers a text file may hold instead of its own.
-HOSTILE_NUMBERS = ("nan", "NaN", "-nan", "inf", "-inf", "+Infinity", "1e309", "-1e309", "1e-400", "0", "-0", "1e308",
-                   "-1e308", "0x1p3", "1_000", "1,5", "--1", "\u0661\u0662", "\uff11", "", "9" * 400, "1e", ".", "e5")
+HOSTILE_NUMBERS = (
+    "nan",
+    "NaN",
+    "-nan",
+    "inf",
+    "-inf",
+    "+Infinity",
+    "1e309",
+    "-1e309",
+    "1e-400",
+    "0",
+    "-0",
+    "1e308",
+    "-1e308",
+    "0x1p3",
+    "1_000",
+    "1,5",
+    "--1",
+    "\u0661\u0662",
+    "\uff11",
+    "",
+    "9" * 400,
+    "1e",
+    ".",
+    "e5",
+)
 NUMBERS = st.sampled_from(HOSTILE_NUMBERS) | st.floats().map(repr)
 TOKENS = st.one_of(NUMBERS, st.sampled_from(HOSTILE_NAMES), st.text(max_size=10))
 LINES = st.one_of(st.text(max_size=60), st.lists(TOKENS, max_size=9).map(" ".join))
@@ -75,9 +130,23 @@ LINE_EDITS = st.one_of(
     st.tuples(st.just("field"), st.integers(0, 8), TOKENS),
 )
 #: ``(mode, format)`` of replacement images: other channel counts, bit depths and file types.
-IMAGE_KINDS = (("L", "PNG"), ("RGB", "PNG"), ("RGBA", "PNG"), ("I;16", "PNG"), ("1", "PNG"), ("P", "PNG"),
-               ("LA", "PNG"), ("I", "TIFF"), ("F", "TIFF"), ("I;16B", "TIFF"), ("CMYK", "JPEG"), ("RGB", "JPEG"),
-               ("L", "JPEG"), ("RGB", "GIF"), ("RGB", "BMP"))
+IMAGE_KINDS = (
+    ("L", "PNG"),
+    ("RGB", "PNG"),
+    ("RGBA", "PNG"),
+    ("I;16", "PNG"),
+    ("1", "PNG"),
+    ("P", "PNG"),
+    ("LA", "PNG"),
+    ("I", "TIFF"),
+    ("F", "TIFF"),
+    ("I;16B", "TIFF"),
+    ("CMYK", "JPEG"),
+    ("RGB", "JPEG"),
+    ("L", "JPEG"),
+    ("RGB", "GIF"),
+    ("RGB", "BMP"),
+)
 IMAGE_SIZES = ((W, H), (H, W), (1, 1), (W + 1, H), (2 * W, 2 * H), (640, 480))
 #: Image sizes a PNG header may claim: a decompression bomb, the largest PNG, a wide strip.
 HEADER_SIZES = ((20000, 20000), (2**31 - 1, 2**31 - 1), (10**6, 1), (4000, 3000))
@@ -92,9 +161,10 @@ def _unit_quaternion(values: Sequence[float]) -> np.ndarray:
 #: Quaternions ``(x, y, z, w)``: any four numbers, or a rotation scaled by a norm near 1.
 QUATERNIONS = st.one_of(
     st.lists(FLOATS, min_size=4, max_size=4),
-    st.tuples(st.lists(st.floats(-1, 1), min_size=4, max_size=4), st.sampled_from(
-        [0.0, 0.5, 0.99, 0.9989, 0.9991, 1.0, 1.0009, 1.0011, 2.0, -1.0])).map(
-        lambda a: (_unit_quaternion(a[0]) * a[1]).tolist()),
+    st.tuples(
+        st.lists(st.floats(-1, 1), min_size=4, max_size=4),
+        st.sampled_from([0.0, 0.5, 0.99, 0.9989, 0.9991, 1.0, 1.0009, 1.0011, 2.0, -1.0]),
+    ).map(lambda a: (_unit_quaternion(a[0]) * a[1]).tolist()),
 )
 
 
@@ -109,17 +179,21 @@ def _nearly_rigid(args: tuple[Sequence[float], Sequence[float], float, int]) -> 
 
 #: 4×4 pose matrices (and not): rigid up to noise, not rigid, any numbers, the wrong shape.
 MATRICES = st.one_of(
-    st.tuples(st.lists(st.floats(-1, 1), min_size=4, max_size=4), st.lists(st.floats(-1e3, 1e3), min_size=3,
-              max_size=3), st.sampled_from([0.0, 1e-6, 1e-3, 4e-3, 6e-3, 1e-2, 0.5]), st.integers(0, 2**16),
-              ).map(_nearly_rigid),
+    st.tuples(
+        st.lists(st.floats(-1, 1), min_size=4, max_size=4),
+        st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3),
+        st.sampled_from([0.0, 1e-6, 1e-3, 4e-3, 6e-3, 1e-2, 0.5]),
+        st.integers(0, 2**16),
+    ).map(_nearly_rigid),
     st.sampled_from([m.tolist() for m, _ in NOT_RIGID.values()]),
     st.lists(st.lists(FLOATS, min_size=4, max_size=4), min_size=4, max_size=4),
     st.lists(st.lists(FLOATS, min_size=0, max_size=5), min_size=0, max_size=5),
 )
 
 
-def _file_damages(files: Sequence[str], images: Sequence[str], texts: Sequence[str],
-                  folders: Sequence[str]) -> st.SearchStrategy[tuple[Any, ...]]:
+def _file_damages(
+    files: Sequence[str], images: Sequence[str], texts: Sequence[str], folders: Sequence[str]
+) -> st.SearchStrategy[tuple[Any, ...]]:
     """Damages any dataset can take, by its files (relative paths), image and text files and folders."""
     anything = st.sampled_from([*files, *folders])
     a_file = st.sampled_from(files)
@@ -134,8 +208,13 @@ def _file_damages(files: Sequence[str], images: Sequence[str], texts: Sequence[s
         st.tuples(st.just("link_in"), anything, anything),
         st.tuples(st.just("link_dangling"), anything),
         st.tuples(st.just("link_loop"), anything),
-        st.tuples(st.just("image"), st.sampled_from(images), st.sampled_from(IMAGE_KINDS), st.sampled_from(IMAGE_SIZES),
-                  st.integers(0, 2**16)),
+        st.tuples(
+            st.just("image"),
+            st.sampled_from(images),
+            st.sampled_from(IMAGE_KINDS),
+            st.sampled_from(IMAGE_SIZES),
+            st.integers(0, 2**16),
+        ),
         st.tuples(st.just("image_header"), st.sampled_from(images), st.sampled_from(HEADER_SIZES)),
         st.tuples(st.just("line"), st.sampled_from(texts), st.integers(0, 60), LINE_EDITS),
     )
@@ -175,7 +254,7 @@ def _image_bytes(kind: tuple[str, str], size: tuple[int, int], seed: int) -> byt
     if mode == "I;16":
         image = Image.fromarray(rng.integers(0, 2**16, (height, width), dtype=np.uint16))
     elif mode == "I":
-        image = Image.fromarray(rng.integers(-2**31, 2**31, (height, width), dtype=np.int32))
+        image = Image.fromarray(rng.integers(-(2**31), 2**31, (height, width), dtype=np.int32))
     elif mode == "F":
         image = Image.fromarray(rng.choice([np.nan, np.inf, -1.0, 1.5], (height, width)).astype(np.float32))
     elif mode == "I;16B":
@@ -243,7 +322,7 @@ def _apply(folder: Path, sandbox: Path, damage: tuple[Any, ...], dataset_edits: 
             new = content[: args[0] % (len(content) + 1)]
         else:
             at = args[0] % max(1, len(content))
-            new = content[:at] + bytes([args[1]]) + content[at + 1:]
+            new = content[:at] + bytes([args[1]]) + content[at + 1 :]
         path.write_bytes(new)
         return
     _remove(path)
@@ -271,8 +350,22 @@ def _apply(folder: Path, sandbox: Path, damage: tuple[Any, ...], dataset_edits: 
 
 
 #: The damages of :func:`_file_damages`; the others are the dataset's own (:data:`DatasetEdits`).
-_FILE_DAMAGES = frozenset({"delete", "truncate", "garbage", "flip", "folder", "link_out", "link_in", "link_dangling",
-                           "link_loop", "image", "image_header", "line"})
+_FILE_DAMAGES = frozenset(
+    {
+        "delete",
+        "truncate",
+        "garbage",
+        "flip",
+        "folder",
+        "link_out",
+        "link_in",
+        "link_dangling",
+        "link_loop",
+        "image",
+        "image_header",
+        "line",
+    }
+)
 
 
 def _write_matrix(path: Path, rows: Sequence[Sequence[float]]) -> None:
@@ -299,8 +392,13 @@ def _check_episode(episode: RecordedEpisode, folder: Path) -> None:
         assert np.isfinite(observation.depth).all()
 
 
-def _fuzz_reader(sandbox: Path, name: str, damages: st.SearchStrategy[tuple[Any, ...]],
-                 read: Callable[[Path], RecordedEpisode], dataset_edits: DatasetEdits) -> None:
+def _fuzz_reader(
+    sandbox: Path,
+    name: str,
+    damages: st.SearchStrategy[tuple[Any, ...]],
+    read: Callable[[Path], RecordedEpisode],
+    dataset_edits: DatasetEdits,
+) -> None:
     """Run the shared property over the template ``sandbox/template/name`` and ``damages``."""
     template = sandbox / "template" / name
     folder = sandbox / "case" / name
@@ -349,8 +447,11 @@ def _relative_files(root: Path) -> tuple[list[str], list[str]]:
 TUM_NAME = "rgbd_dataset_freiburg1_xyz"
 TUM_RGB_TIMES = ("1305031102.000000", "1305031102.033000", "1305031102.066000")
 TUM_DEPTH_TIMES = ("1305031102.005000", "1305031102.040000", "1305031102.070000")
-TUM_POSES = ("1305031101.995000 1 2 3 0 0 0.7071067811865476 0.7071067811865476",
-             "1305031102.030000 -1 0 0.5 0 0 0 1", "1305031102.068000 0.5 0.5 1 0.5 0.5 0.5 0.5")
+TUM_POSES = (
+    "1305031101.995000 1 2 3 0 0 0.7071067811865476 0.7071067811865476",
+    "1305031102.030000 -1 0 0.5 0 0 0 1",
+    "1305031102.068000 0.5 0.5 1 0.5 0.5 0.5 0.5",
+)
 
 
 @pytest.fixture(scope="module")
@@ -397,10 +498,18 @@ def test_a_damaged_tum_sequence_reads_or_is_a_typed_error_and_stays_inside(tum_s
     files, folders = _relative_files(tum_sandbox / "template" / TUM_NAME)
     images = [f for f in files if f.endswith(".png")]
     texts = [f for f in files if f.endswith(".txt")]
-    name_lines = st.tuples(st.just("line"), st.sampled_from(["rgb.txt", "depth.txt"]), st.integers(1, 3),
-                           st.tuples(st.just("field"), st.just(1), st.sampled_from(HOSTILE_NAMES)))
-    number_lines = st.tuples(st.just("line"), st.sampled_from(texts), st.integers(1, 3),
-                             st.tuples(st.just("field"), st.integers(0, 7), NUMBERS))
+    name_lines = st.tuples(
+        st.just("line"),
+        st.sampled_from(["rgb.txt", "depth.txt"]),
+        st.integers(1, 3),
+        st.tuples(st.just("field"), st.just(1), st.sampled_from(HOSTILE_NAMES)),
+    )
+    number_lines = st.tuples(
+        st.just("line"),
+        st.sampled_from(texts),
+        st.integers(1, 3),
+        st.tuples(st.just("field"), st.integers(0, 7), NUMBERS),
+    )
     damages = st.one_of(
         _file_damages(files, images, texts, folders),
         name_lines,
@@ -417,9 +526,16 @@ SEVEN_NAME = "redkitchen-seq-01"
 SEVEN_FRAMES = (0, 4, 8)
 #: Extra files a damaged 7-Scenes folder may hold: other frame numbers, a clash with frame 0, one
 #: at the top level (which then looks like the frames folder), Unicode digits, a huge number.
-SEVEN_EXTRA_NAMES = ("frames/frame-000012.pose.txt", "frames/frame-0.pose.txt", "frames/frame-000004.pose.txt.bak",
-                     "frame-000000.pose.txt", "frames/frame-\u0663.pose.txt", "frames/frame-" + "9" * 30 + ".pose.txt",
-                     "frames/frame-000012.depth.png", "frames/frame-000012.color.jpg")
+SEVEN_EXTRA_NAMES = (
+    "frames/frame-000012.pose.txt",
+    "frames/frame-0.pose.txt",
+    "frames/frame-000004.pose.txt.bak",
+    "frame-000000.pose.txt",
+    "frames/frame-\u0663.pose.txt",
+    "frames/frame-" + "9" * 30 + ".pose.txt",
+    "frames/frame-000012.depth.png",
+    "frames/frame-000012.color.jpg",
+)
 
 
 @pytest.fixture(scope="module")
@@ -468,14 +584,29 @@ def test_a_damaged_7scenes_sequence_reads_or_is_a_typed_error_and_stays_inside(s
     damages = st.one_of(
         _file_damages(files, images, texts, folders),
         st.tuples(st.just("matrix"), st.sampled_from(poses), MATRICES),
-        st.tuples(st.just("matrix"), st.just("camera-intrinsics.txt"), st.one_of(
-            st.lists(st.lists(FLOATS, min_size=3, max_size=3), min_size=3, max_size=3),
-            st.sampled_from([[[0.0, 0, 4], [0, 5, 3], [0, 0, 1]], [[-5.0, 0, 4], [0, 5, 3], [0, 0, 1]],
-                             [[5.0, 0.5, 4], [0, 5, 3], [0, 0, 1]], np.eye(4).tolist()]))),
-        st.tuples(st.just("matrix"), st.just("gravity-direction.txt"),
-                  st.lists(st.lists(FLOATS, min_size=0, max_size=4), min_size=1, max_size=2)),
-        st.tuples(st.just("extra"), st.sampled_from(SEVEN_EXTRA_NAMES),
-                  st.sampled_from(["pose", "link", "depth", "empty"])),
+        st.tuples(
+            st.just("matrix"),
+            st.just("camera-intrinsics.txt"),
+            st.one_of(
+                st.lists(st.lists(FLOATS, min_size=3, max_size=3), min_size=3, max_size=3),
+                st.sampled_from(
+                    [
+                        [[0.0, 0, 4], [0, 5, 3], [0, 0, 1]],
+                        [[-5.0, 0, 4], [0, 5, 3], [0, 0, 1]],
+                        [[5.0, 0.5, 4], [0, 5, 3], [0, 0, 1]],
+                        np.eye(4).tolist(),
+                    ]
+                ),
+            ),
+        ),
+        st.tuples(
+            st.just("matrix"),
+            st.just("gravity-direction.txt"),
+            st.lists(st.lists(FLOATS, min_size=0, max_size=4), min_size=1, max_size=2),
+        ),
+        st.tuples(
+            st.just("extra"), st.sampled_from(SEVEN_EXTRA_NAMES), st.sampled_from(["pose", "link", "depth", "empty"])
+        ),
     )
     _fuzz_reader(seven_sandbox, SEVEN_NAME, damages, read_7scenes_episode, _seven_edits)
 
@@ -483,27 +614,66 @@ def test_a_damaged_7scenes_sequence_reads_or_is_a_typed_error_and_stays_inside(s
 # -- OpenEQA questions ------------------------------------------------------------------------------
 
 OPENEQA_RECORDS = [
-    {"question": "What is the white object on the wall above the TV?", "answer": "Air conditioning unit",
-     "category": "object recognition", "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32",
-     "episode_history": "hm3d-v0/000-hm3d-BFRyYbPCCPE"},
-    {"question": "Where is the mirror?", "answer": "Next to the staircase", "category": "object localization",
-     "question_id": "501c3264-ca08-487d-a038-0e83968359f6", "episode_history": "hm3d-v0/001-hm3d-TPhiubUHKcP",
-     "extra_answers": ["By the stairs", "On the wall", "In the hallway", "Near the door"]},
-    {"question": "What colour is the sofa?", "answer": "Grey", "category": "attribute recognition",
-     "question_id": "0a1b2c3d-0000-4000-8000-000000000000", "episode_history": "scannet-v0/002-scannet-scene0709_00"},
+    {
+        "question": "What is the white object on the wall above the TV?",
+        "answer": "Air conditioning unit",
+        "category": "object recognition",
+        "question_id": "f2e82760-5c3c-41b1-88b6-85921b9e7b32",
+        "episode_history": "hm3d-v0/000-hm3d-BFRyYbPCCPE",
+    },
+    {
+        "question": "Where is the mirror?",
+        "answer": "Next to the staircase",
+        "category": "object localization",
+        "question_id": "501c3264-ca08-487d-a038-0e83968359f6",
+        "episode_history": "hm3d-v0/001-hm3d-TPhiubUHKcP",
+        "extra_answers": ["By the stairs", "On the wall", "In the hallway", "Near the door"],
+    },
+    {
+        "question": "What colour is the sofa?",
+        "answer": "Grey",
+        "category": "attribute recognition",
+        "question_id": "0a1b2c3d-0000-4000-8000-000000000000",
+        "episode_history": "scannet-v0/002-scannet-scene0709_00",
+    },
 ]
 OPENEQA_TEXT = json.dumps(OPENEQA_RECORDS, indent=1)
 #: Episode-history names that would lead a run out of OpenEQA's ``frames/`` folder, and near misses.
-HOSTILE_HISTORIES = ("../../outside", "/etc", "hm3d-v0/../../..", "..", ".", "", "C:/frames", "C:scene",
-                     "\\\\host\\share", "hm3d-v0\\..\\..\\x", "hm3d-v0//000", "hm3d-v0/./000", "~",
-                     "a\x00b", "hm3d-v0/000/", "/", "hm3d-v0/.../x", "..hidden/x")
+HOSTILE_HISTORIES = (
+    "../../outside",
+    "/etc",
+    "hm3d-v0/../../..",
+    "..",
+    ".",
+    "",
+    "C:/frames",
+    "C:scene",
+    "\\\\host\\share",
+    "hm3d-v0\\..\\..\\x",
+    "hm3d-v0//000",
+    "hm3d-v0/./000",
+    "~",
+    "a\x00b",
+    "hm3d-v0/000/",
+    "/",
+    "hm3d-v0/.../x",
+    "..hidden/x",
+)
 #: Hostile documents as raw bytes.
 HOSTILE_BYTES = (
-    b"", b"\xef\xbb\xbf" + OPENEQA_TEXT.encode(), OPENEQA_TEXT.encode("utf-16"), b"[" * 100_000 + b"]" * 100_000,
-    b'[{"question": NaN}]', b"[1e99999]", b'[{"question_id": "\\ud800"}]', b"\xff\xfe\x00",
+    b"",
+    b"\xef\xbb\xbf" + OPENEQA_TEXT.encode(),
+    OPENEQA_TEXT.encode("utf-16"),
+    b"[" * 100_000 + b"]" * 100_000,
+    b'[{"question": NaN}]',
+    b"[1e99999]",
+    b'[{"question_id": "\\ud800"}]',
+    b"\xff\xfe\x00",
     OPENEQA_TEXT.replace('"question": "Where', '"question": "x", "question": "Where').encode(),
-    OPENEQA_TEXT.replace("Grey", "Gr\\u0000ey").encode(), OPENEQA_TEXT.replace("Grey", "Gr\\ud83dey").encode(),
-    b"[" + b"1," * 50_000 + b"1]", ("[" + json.dumps(OPENEQA_RECORDS[0]) + ",").encode(),
+    OPENEQA_TEXT.replace("Grey", "Gr\\u0000ey").encode(),
+    OPENEQA_TEXT.replace("Grey", "Gr\\ud83dey").encode(),
+    b"[" + b"1," * 50_000 + b"1]",
+    ("[" + json.dumps(OPENEQA_RECORDS[0]) + ",").encode(),
 )
 HOSTILE_VALUES = st.one_of(
     JSON_VALUES,
@@ -531,7 +701,7 @@ def _openeqa_file(folder: Path, case: tuple[Any, ...]) -> Path:
         data = data[: len(data) - cut]
         if flip is not None:
             at = flip[0] % len(data)
-            data = data[:at] + bytes([flip[1]]) + data[at + 1:]
+            data = data[:at] + bytes([flip[1]]) + data[at + 1 :]
         path.write_bytes(data)
         return path
     path = folder / "open-eqa-v0.json"
@@ -547,12 +717,21 @@ def test_a_damaged_openeqa_question_file_loads_or_is_a_typed_error(tmp_path_fact
     texts = damaged(OPENEQA_TEXT, HOSTILE_VALUES)
     cases = st.one_of(
         st.tuples(st.just("text"), texts),
-        st.tuples(st.just("text"), st.tuples(
-            st.integers(0, 2), st.sampled_from(["episode_history", "question_id", "question", "answer"]),
-            st.sampled_from(HOSTILE_HISTORIES) | st.text(max_size=20)).map(_one_field)),
+        st.tuples(
+            st.just("text"),
+            st.tuples(
+                st.integers(0, 2),
+                st.sampled_from(["episode_history", "question_id", "question", "answer"]),
+                st.sampled_from(HOSTILE_HISTORIES) | st.text(max_size=20),
+            ).map(_one_field),
+        ),
         st.tuples(st.just("bytes"), st.sampled_from(HOSTILE_BYTES) | st.binary(max_size=200)),
-        st.tuples(st.just("gzip"), st.tuples(st.sampled_from([0, 1, 8, 100]),
-                                              st.none() | st.tuples(st.integers(0, 10**6), st.integers(0, 255)))),
+        st.tuples(
+            st.just("gzip"),
+            st.tuples(
+                st.sampled_from([0, 1, 8, 100]), st.none() | st.tuples(st.integers(0, 10**6), st.integers(0, 255))
+            ),
+        ),
     )
 
     @FUZZ

@@ -38,8 +38,9 @@ def saved(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     config = EmbeddedEnvConfig(rig=RigConfig(width=48, height=36), render=RenderConfig(backend="numpy"))
     with EmbeddedEnv(house, config) as env:
         record_tour(env, root / "tour", TourConfig(look_around_views=1, progress=False), overwrite=True)
-    builder, _ = build_scene_graph(open_episode(root / "tour", max_frames=12), BuildConfig(room_classifier="oracle"),
-                                   progress=False)
+    builder, _ = build_scene_graph(
+        open_episode(root / "tour", max_frames=12), BuildConfig(room_classifier="oracle"), progress=False
+    )
     builder.graph.save(root / "graph")
     return root / "tour", root / "graph"
 
@@ -112,12 +113,31 @@ def test_a_changed_result_record_is_never_trusted(tmp_path_factory: pytest.TempP
     """A checksummed record, damaged: it is either kept with exactly its written content, or moved
     aside (and its question redone); a record that reads back different is never kept."""
     original = QuestionResult(
-        question_id="1000-000", method="obsgraph", scene="1000", question="Is there a sofa?",
-        category="object recognition", kind="presence", answer="yes", reference="yes", extra_answers=("a sofa",),
-        score=100.0, correct=True, judge="exact", answer_reason="seen in V3", rooms=("R1",), classes=("sofa",),
-        views=("V3",), objects=("O2",), retrieved_objects=("O2",), images_given=2,
-        queries=(QueryRecord("answer", "offline", None, None, 2),), llm_calls=0, llm_images=0, input_tokens=7,
-        output_tokens=3, latency_s=0.25,
+        question_id="1000-000",
+        method="obsgraph",
+        scene="1000",
+        question="Is there a sofa?",
+        category="object recognition",
+        kind="presence",
+        answer="yes",
+        reference="yes",
+        extra_answers=("a sofa",),
+        score=100.0,
+        correct=True,
+        judge="exact",
+        answer_reason="seen in V3",
+        rooms=("R1",),
+        classes=("sofa",),
+        views=("V3",),
+        objects=("O2",),
+        retrieved_objects=("O2",),
+        images_given=2,
+        queries=(QueryRecord("answer", "offline", None, None, 2),),
+        llm_calls=0,
+        llm_images=0,
+        input_tokens=7,
+        output_tokens=3,
+        latency_s=0.25,
     )
     store = ResultStore(tmp_path_factory.mktemp("records"))
     path = store.write(original)

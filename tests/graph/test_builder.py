@@ -43,8 +43,10 @@ BATCHES = ((0, 1), (2, 3), (4,))
 
 
 def ids(*texts: str) -> tuple:
-    return tuple(object_id(int(t[1:])) if t[0] == "O" else view_id(int(t[1:])) if t[0] == "V" else room_id(int(t[1:]))
-                 for t in texts)
+    return tuple(
+        object_id(int(t[1:])) if t[0] == "O" else view_id(int(t[1:])) if t[0] == "V" else room_id(int(t[1:]))
+        for t in texts
+    )
 
 
 def assert_links_consistent(graph: SceneGraph) -> None:
@@ -105,8 +107,9 @@ def test_updates_wire_the_three_layers_and_report_deltas() -> None:
         classified_views=ids("V2"),
     )
     third = feed(builder, BATCHES[2])  # re-observes the kitchen: its objects gain a frame, nothing else
-    assert third == GraphDelta(frame_indices=(4,), rooms=LayerDelta(), views=LayerDelta(),
-                               objects=LayerDelta(changed=ids("O0", "O1", "O2")))
+    assert third == GraphDelta(
+        frame_indices=(4,), rooms=LayerDelta(), views=LayerDelta(), objects=LayerDelta(changed=ids("O0", "O1", "O2"))
+    )
     assert graph.summary().objects == 3  # an older graph is not touched by later updates
     graph = builder.graph
     assert graph.summary().rooms == 2 and graph.summary().views == 2 and graph.n_frames_seen == 5
@@ -117,8 +120,12 @@ def test_updates_wire_the_three_layers_and_report_deltas() -> None:
     assert graph.get_view("V2").room_ids == ids("R1")
     labels = {str(o.id): (o.label, o.instance_id, o.frame_indices) for o in graph.objects.values()}
     assert labels == {
-        "O0": ("stove", 1, (0, 1, 4)), "O1": ("fridge", 2, (0, 1, 4)), "O2": ("kettle", 3, (0, 1, 4)),
-        "O3": ("bed", 4, (2, 3)), "O4": ("lamp", 5, (2, 3)), "O5": ("wardrobe", 6, (2, 3)),
+        "O0": ("stove", 1, (0, 1, 4)),
+        "O1": ("fridge", 2, (0, 1, 4)),
+        "O2": ("kettle", 3, (0, 1, 4)),
+        "O3": ("bed", 4, (2, 3)),
+        "O4": ("lamp", 5, (2, 3)),
+        "O5": ("wardrobe", 6, (2, 3)),
     }
     # One view of evidence each, likelihoods 0.9 / 0.1 under a uniform prior: posterior 0.9 / 0.1.
     assert graph.get_object("O1").room_posterior == pytest.approx({"kitchen": 0.9, "bedroom": 0.1})
@@ -151,7 +158,11 @@ def test_views_without_a_classifier_get_evidence_later() -> None:
     evidence = ViewRoomEvidence(0, (0.5, 0.0), {"kitchen": 1.0}, {0: {"kitchen": 0.8, "bedroom": 0.2}}, (0, 1, 2))
     delta = builder.add_room_evidence([evidence])
     assert delta.frame_indices == () and delta.classified_views == ids("V0")
-    assert delta.rooms.changed == ids("R0", "R1") and delta.views.changed == ids("V0") and delta.objects.changed == ids("O0")
+    assert (
+        delta.rooms.changed == ids("R0", "R1")
+        and delta.views.changed == ids("V0")
+        and delta.objects.changed == ids("O0")
+    )
     graph = builder.graph
     assert graph.get_room("R0").room_type == "kitchen" and graph.get_object("O0").room_id == room_id(0)
     assert graph.get_room("R1").name == "room"  # the only untyped room left is no longer numbered
@@ -265,8 +276,16 @@ def test_object_merges_and_removals_reach_the_room_layer() -> None:
     # Twisted embeddings (cosine 0.74) stay below the association threshold, so the second
     # kitchen frame creates duplicates; the cleanup after the third frame merges them back
     # (overlap 1 > 0.5, cosine 0.74 > 0.5; equal confidence: newer into older).
-    cfg = config(objects=ObjectLayerConfig(voxel_size_m=0.02, overlap_radius_m=0.05, sim_threshold=1.9,
-                                           cleanup_every_frames=3, merge_overlap=0.5, merge_visual=0.5))
+    cfg = config(
+        objects=ObjectLayerConfig(
+            voxel_size_m=0.02,
+            overlap_radius_m=0.05,
+            sim_threshold=1.9,
+            cleanup_every_frames=3,
+            merge_overlap=0.5,
+            merge_visual=0.5,
+        )
+    )
     builder = GraphBuilder(cfg, room_classifier=OracleRooms())
     feed(builder, (0,))
     feed(builder, (1,), twist=1.0)
@@ -294,7 +313,9 @@ def embedded_graph():
     from obsgraph.perception.rooms import OracleRoomClassifier
 
     house = generate_house(0, HouseConfig(n_rooms=4))
-    env = EmbeddedEnv(house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72), render=RenderConfig(backend="numpy")))
+    env = EmbeddedEnv(
+        house, EmbeddedEnvConfig(rig=RigConfig(width=96, height=72), render=RenderConfig(backend="numpy"))
+    )
     # Room segmentation runs on the walls' free space (furniture would split rooms).
     walls = [p for b in house.background if b.kind in (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME) for p in b.parts]
     footprints = [(*p.min_corner[:2], *p.max_corner[:2]) for p in walls if p.min_corner[2] < 1.0]
@@ -305,8 +326,12 @@ def embedded_graph():
     detector = OracleDetector(house.instance_labels)
 
     def classify(query: RoomQuery):
-        return oracle.classify(list(query.object_labels), query.rgb, view_index=query.frame_index,
-                               view_instance_ids=dict(query.instance_ids))
+        return oracle.classify(
+            list(query.object_labels),
+            query.rgb,
+            view_index=query.frame_index,
+            view_instance_ids=dict(query.instance_ids),
+        )
 
     cfg = GraphBuilderConfig(
         objects=ObjectLayerConfig(voxel_size_m=0.03, overlap_radius_m=0.06, sim_threshold=1.0, cleanup_every_frames=0),
@@ -316,8 +341,11 @@ def embedded_graph():
     for room in house.rooms:
         xy = env.nav.snap_to_largest_component(np.asarray(room.centre_xy))
         observations = [env.render_view(xy, yaw) for yaw in np.arange(4) * math.pi / 2]
-        builder.update(observations, [detector.detect(o) for o in observations],
-                       free_space=FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m))
+        builder.update(
+            observations,
+            [detector.detect(o) for o in observations],
+            free_space=FreeSpaceMap(grid.free_mask, grid.origin_xy, grid.cell_size_m),
+        )
     env.close()
     return house, builder.graph, room_of_instance
 

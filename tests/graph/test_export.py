@@ -53,8 +53,11 @@ def expected_edges(graph: SceneGraph) -> dict[tuple[str, str], dict[str, Any]]:
             edges[str(room.id), str(o)] = {"kind": "room-object"}
     for view in graph.views.values():
         for o in set(view.object_ids) | set(view.represented_object_ids):
-            edges[str(view.id), str(o)] = {"kind": "view-object", "sees": o in view.object_ids,
-                                           "represents": o in view.represented_object_ids}
+            edges[str(view.id), str(o)] = {
+                "kind": "view-object",
+                "sees": o in view.object_ids,
+                "represents": o in view.represented_object_ids,
+            }
     return edges
 
 
@@ -89,7 +92,10 @@ def test_node_link_json_loads_in_networkx_with_every_node_edge_and_attribute(
     assert loaded.graph["format"] == NODE_LINK_FORMAT and loaded.graph["room_types"] == list(graph.room_types)
     layers = [data["layer"] for _, data in loaded.nodes(data=True)]
     assert (layers.count("room"), layers.count("view"), layers.count("object")) == (
-        len(graph.rooms), len(graph.views), len(graph.objects))
+        len(graph.rooms),
+        len(graph.views),
+        len(graph.objects),
+    )
     assert set(loaded.nodes) == {str(i) for table in (graph.rooms, graph.views, graph.objects) for i in table}
     assert {(s, t): d for s, t, d in loaded.edges(data=True)} == expected_edges(graph)
 
@@ -139,11 +145,14 @@ def variant(graph: SceneGraph) -> SceneGraph:
     without an image."""
     first_room, first_object, first_view = (next(iter(t)) for t in (graph.rooms, graph.objects, graph.views))
     owner = graph.objects[first_object].room_id
-    rooms = [dataclasses.replace(
-        room,
-        room_type=None if room.id == first_room else room.room_type,
-        object_ids=tuple(o for o in room.object_ids if o != first_object) if room.id == owner else room.object_ids,
-    ) for room in graph.rooms.values()]
+    rooms = [
+        dataclasses.replace(
+            room,
+            room_type=None if room.id == first_room else room.room_type,
+            object_ids=tuple(o for o in room.object_ids if o != first_object) if room.id == owner else room.object_ids,
+        )
+        for room in graph.rooms.values()
+    ]
     objects = [dataclasses.replace(o, room_id=None) if o.id == first_object else o for o in graph.objects.values()]
     views = [dataclasses.replace(v, image=None) if v.id == first_view else v for v in graph.views.values()]
     return SceneGraph(rooms, views, objects, graph.frames.values(), graph.room_types, graph.room_segmentation)
@@ -178,7 +187,10 @@ def test_spark_dsg_file_loads_with_layers_symbols_attributes_and_edges(
     objects, rooms = scene.get_layer(dsg.DsgLayers.OBJECTS), scene.get_layer(dsg.DsgLayers.ROOMS)
     views = scene.get_layer(SPARK_DSG_VIEWS_LAYER)
     assert (rooms.num_nodes(), views.num_nodes(), objects.num_nodes()) == (
-        len(graph.rooms), len(graph.views), len(graph.objects))
+        len(graph.rooms),
+        len(graph.views),
+        len(graph.objects),
+    )
     assert scene.num_nodes() == len(graph.rooms) + len(graph.views) + len(graph.objects)
     assert scene.get_layer(dsg.DsgLayers.PLACES).num_nodes() == 0
     assert views.key.layer > objects.key.layer and views.key.layer < rooms.key.layer  # between, as a parent
@@ -234,11 +246,17 @@ def test_spark_dsg_file_loads_with_layers_symbols_attributes_and_edges(
 def _close(found: Any, expected: Any) -> bool:
     """JSON-like equality with floats within 1e-12 (relative; Spark-DSG re-prints metadata)."""
     if isinstance(expected, dict):
-        return isinstance(found, dict) and found.keys() == expected.keys() and all(
-            _close(found[k], expected[k]) for k in expected)
+        return (
+            isinstance(found, dict)
+            and found.keys() == expected.keys()
+            and all(_close(found[k], expected[k]) for k in expected)
+        )
     if isinstance(expected, list):
-        return isinstance(found, list) and len(found) == len(expected) and all(
-            _close(f, e) for f, e in zip(found, expected))
+        return (
+            isinstance(found, list)
+            and len(found) == len(expected)
+            and all(_close(f, e) for f, e in zip(found, expected))
+        )
     if isinstance(expected, float):
         return isinstance(found, (int, float)) and math.isclose(found, expected, rel_tol=1e-12, abs_tol=1e-15)
     return bool(found == expected)
@@ -255,8 +273,9 @@ def test_an_empty_graph_exports_empty_layers(tmp_path: Path) -> None:
 # ------------------------------------------------------------------------------------ refusals
 
 
-def test_missing_backends_name_the_install_command(graph: SceneGraph, monkeypatch: pytest.MonkeyPatch,
-                                                   tmp_path: Path) -> None:
+def test_missing_backends_name_the_install_command(
+    graph: SceneGraph, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     monkeypatch.setitem(sys.modules, "networkx", None)  # an import of it raises ImportError
     monkeypatch.setitem(sys.modules, "spark_dsg", None)
     with pytest.raises(BackendUnavailable, match=r"networkx.*pip install 'obsgraph\[export\]'"):
@@ -283,8 +302,14 @@ def test_bad_targets_formats_and_numbers_are_refused(graph: SceneGraph, tmp_path
 def with_nan(graph: SceneGraph) -> SceneGraph:
     """``graph`` with a NaN confidence on its first object."""
     first, *others = graph.objects.values()
-    return SceneGraph(graph.rooms.values(), graph.views.values(), [dataclasses.replace(first, confidence=math.nan), *others],
-                      graph.frames.values(), graph.room_types, graph.room_segmentation)
+    return SceneGraph(
+        graph.rooms.values(),
+        graph.views.values(),
+        [dataclasses.replace(first, confidence=math.nan), *others],
+        graph.frames.values(),
+        graph.room_types,
+        graph.room_segmentation,
+    )
 
 
 def test_spark_dsg_refuses_a_non_finite_number_too(graph: SceneGraph, tmp_path: Path) -> None:

@@ -33,9 +33,15 @@ FLOAT_RTOL = 1e-6
 def _arrays_manifest(path: Path) -> dict[str, Any]:
     """Each array's shape, dtype and value summary (sum, min, max): the format and, coarsely, the content."""
     with np.load(path) as arrays:
-        return {name: {"shape": list(arrays[name].shape), "dtype": str(arrays[name].dtype),
-                       **({"sum": float(a.sum()), "min": float(a.min()), "max": float(a.max())} if a.size else {})}
-                for name in sorted(arrays.files) if (a := arrays[name].astype(np.float64)) is not None}
+        return {
+            name: {
+                "shape": list(arrays[name].shape),
+                "dtype": str(arrays[name].dtype),
+                **({"sum": float(a.sum()), "min": float(a.min()), "max": float(a.max())} if a.size else {}),
+            }
+            for name in sorted(arrays.files)
+            if (a := arrays[name].astype(np.float64)) is not None
+        }
 
 
 def build_golden(work: Path) -> dict[str, Any]:
@@ -64,8 +70,12 @@ def _differences(golden: Any, built: Any, where: str = "") -> list[str]:
             return [f"{where}: {len(built)} items, golden {len(golden)}"]
         return [d for i, (g, b) in enumerate(zip(golden, built)) for d in _differences(g, b, f"{where}[{i}]")]
     if isinstance(golden, float) or isinstance(built, float):
-        if isinstance(golden, (int, float)) and isinstance(built, (int, float)) and not isinstance(built, bool) \
-                and math.isclose(golden, built, rel_tol=FLOAT_RTOL, abs_tol=1e-9):
+        if (
+            isinstance(golden, (int, float))
+            and isinstance(built, (int, float))
+            and not isinstance(built, bool)
+            and math.isclose(golden, built, rel_tol=FLOAT_RTOL, abs_tol=1e-9)
+        ):
             return []
         return [f"{where}: {built!r}, golden {golden!r}"]
     return [] if golden == built else [f"{where}: {built!r}, golden {golden!r}"]
@@ -76,8 +86,10 @@ def test_saved_graph_and_plain_export_match_the_golden_files(tmp_path: Path) -> 
     for name, document in built.items():
         golden = json.loads((GOLDEN / name).read_text())
         differences = _differences(golden, document, name)
-        assert not differences, "format changed (regenerate with python tests/graph/test_golden.py if intended):\n" \
+        assert not differences, (
+            "format changed (regenerate with python tests/graph/test_golden.py if intended):\n"
             + "\n".join(differences[:20])
+        )
 
 
 def test_the_comparison_catches_a_changed_format() -> None:

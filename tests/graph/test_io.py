@@ -48,17 +48,29 @@ def test_graph_round_trip_is_exact(tmp_path: Path) -> None:
     assert list(loaded.views) == list(graph.views) and list(loaded.objects) == list(graph.objects)
     for frame_index in graph.frame_indices:
         np.testing.assert_array_equal(loaded.get_frame_image(frame_index).rgb, render(frame_index)[0].rgb)
-        np.testing.assert_array_equal(loaded.get_frame_image(frame_index).instance_ids, render(frame_index)[0].instance_ids)
+        np.testing.assert_array_equal(
+            loaded.get_frame_image(frame_index).instance_ids, render(frame_index)[0].instance_ids
+        )
     for node in graph.objects.values():
         twin = loaded.get_object(node.id)
         np.testing.assert_array_equal(twin.best_crop.pixels, node.best_crop.pixels)
         np.testing.assert_array_equal(twin.points, node.points)
         assert twin.room_posterior == node.room_posterior and twin.embedding.dtype == np.float32
     files = sorted(p.relative_to(tmp_path / "graph").as_posix() for p in (tmp_path / "graph").rglob("*"))
-    assert {"graph.json", "arrays.npz", "images/frame_000000.png", "images/frame_000000_ids.png",
-            "images/crop_O0.png", "images/crop_O0_ids.png"} <= set(files)
+    assert {
+        "graph.json",
+        "arrays.npz",
+        "images/frame_000000.png",
+        "images/frame_000000_ids.png",
+        "images/crop_O0.png",
+        "images/crop_O0_ids.png",
+    } <= set(files)
     document = json.loads((tmp_path / "graph" / GRAPH_FILE).read_text())
-    assert (document["format"], document["version"], document["created_by"]) == ("obsgraph", 1, f"obsgraph {__version__}")
+    assert (document["format"], document["version"], document["created_by"]) == (
+        "obsgraph",
+        1,
+        f"obsgraph {__version__}",
+    )
     assert document["layers"] is None and document["config"] is None
     assert [v["id"] for v in document["nodes"]["views"]] == [str(v) for v in graph.views]
     assert document["nodes"]["objects"][0]["best_crop"]["image"] == "images/crop_O0.png"
@@ -70,8 +82,12 @@ def test_graph_round_trip_is_exact(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    "frames", [FrameStoreConfig(codec="raw"), FrameStoreConfig(codec="jpeg", jpeg_quality=70),
-               FrameStoreConfig(keep="with_objects", keep_instance_ids=False, max_frames=3)],
+    "frames",
+    [
+        FrameStoreConfig(codec="raw"),
+        FrameStoreConfig(codec="jpeg", jpeg_quality=70),
+        FrameStoreConfig(keep="with_objects", keep_instance_ids=False, max_frames=3),
+    ],
     ids=["raw", "jpeg", "bounded"],
 )
 def test_every_frame_store_policy_round_trips(tmp_path: Path, frames: FrameStoreConfig) -> None:
@@ -146,7 +162,9 @@ def test_custom_view_selectors_are_restored_by_their_class(tmp_path: Path) -> No
         GraphBuilder.load(tmp_path / "custom")
     with pytest.raises(FormatError, match="not 'builtins.dict'"):
         GraphBuilder.load(tmp_path / "custom", view_selector_type=dict)
-    restored = GraphBuilder.load(tmp_path / "custom", room_classifier=classify, view_selector_type=FirstSightingSelector)
+    restored = GraphBuilder.load(
+        tmp_path / "custom", room_classifier=classify, view_selector_type=FirstSightingSelector
+    )
     assert restored.view_selector.calls == 1 and restored.graph == builder.graph
     assert feed(restored, BATCHES[1]) == feed(builder, BATCHES[1])
 
@@ -256,7 +274,10 @@ def test_plain_json_export_lists_rooms_views_objects(tmp_path: Path) -> None:
     assert plain == json.loads(json.dumps(plain))  # plain JSON, nothing else
     assert plain == graph.to_plain_json()
     assert plain["format"] == "obsgraph-export" and plain["summary"] == {
-        "rooms": 2, "views": len(graph.views), "objects": 6, "frames_seen": 6,
+        "rooms": 2,
+        "views": len(graph.views),
+        "objects": 6,
+        "frames_seen": 6,
     }
     rooms = {room["name"]: room for room in plain["rooms"]}
     assert set(rooms) == {"kitchen", "bedroom"}
@@ -271,7 +292,10 @@ def test_plain_json_export_lists_rooms_views_objects(tmp_path: Path) -> None:
     assert sorted(objects) == [str(o) for o in graph.objects]
     assert {o["room"] for o in objects.values()} == {"R0", "R1"}
     stove = next(o for o in objects.values() if o["label"] == "stove")
-    assert stove["center"] == pytest.approx([2.5, 0.6, 0.6], abs=0.05) and stove["crop"] == f"images/crop_{stove['id']}.png"
+    assert (
+        stove["center"] == pytest.approx([2.5, 0.6, 0.6], abs=0.05)
+        and stove["crop"] == f"images/crop_{stove['id']}.png"
+    )
     assert plain["unassigned_views"] == []
     save_graph(graph, tmp_path / "graph")
     for view in (v for room in plain["rooms"] for v in room["views"]):
@@ -300,8 +324,11 @@ def test_images_linked_out_of_the_graph_folder_are_refused(tmp_path: Path, saved
 
 @pytest.mark.parametrize(
     ("rotation", "words"),
-    [(1.5 * np.eye(3), "not orthonormal"), ([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "not orthonormal"),
-     (np.diag([1.0, 1.0, -1.0]), "reflection")],
+    [
+        (1.5 * np.eye(3), "not orthonormal"),
+        ([[1.0, 0.3, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], "not orthonormal"),
+        (np.diag([1.0, 1.0, -1.0]), "reflection"),
+    ],
     ids=["scaled", "sheared", "mirrored"],
 )
 def test_a_frame_pose_that_is_not_rigid_is_refused(tmp_path: Path, saved_builder: Path, rotation, words: str) -> None:

@@ -455,9 +455,11 @@ def test_cleanup_removes_far_objects_seen_rarely() -> None:
     assert update.detection_object_indices == () and update.cleaned_up and update.removed == (0,)
     assert len(layer.objects) == 0 and layer.objects_in_frame(0) == ()
     assert layer.visibility().shape == (2, 1) and layer.visibility().nnz == 0
-    for config in (ObjectLayerConfig(cleanup_every_frames=2, filter_far_min_detections=1),
-                   ObjectLayerConfig(cleanup_every_frames=2, filter_far_distance_m=6.0),
-                   ObjectLayerConfig(cleanup_every_frames=0)):
+    for config in (
+        ObjectLayerConfig(cleanup_every_frames=2, filter_far_min_detections=1),
+        ObjectLayerConfig(cleanup_every_frames=2, filter_far_distance_m=6.0),
+        ObjectLayerConfig(cleanup_every_frames=0),
+    ):
         kept = ObjectLayer(config)
         fuse(kept, [SOFA], POSE_A, 0)
         assert fuse(kept, [SOFA], away, 1)[0].removed == () and kept.has_object(0)

@@ -63,8 +63,13 @@ def layer_with_two_rooms(config: RoomLayerConfig | None = None) -> RoomLayer:
     return layer
 
 
-def evidence(view: int, camera_xy: tuple[float, float], probs: dict[str, float],
-             likelihoods: dict[int, dict[str, float]] | None = None, objects: tuple[int, ...] = ()) -> ViewRoomEvidence:
+def evidence(
+    view: int,
+    camera_xy: tuple[float, float],
+    probs: dict[str, float],
+    likelihoods: dict[int, dict[str, float]] | None = None,
+    objects: tuple[int, ...] = (),
+) -> ViewRoomEvidence:
     return ViewRoomEvidence(view, camera_xy, probs, likelihoods or {}, objects)
 
 
@@ -80,13 +85,23 @@ def test_default_room_types_are_the_embedded_catalogue() -> None:
 
 
 def test_config_round_trips_strictly_and_rejects_bad_values() -> None:
-    config = RoomLayerConfig(room_types=TYPES, prior=(0.5, 0.25, 0.25),
-                             segmentation=RoomSegmentationConfig(door_width_m=0.9, min_room_area_m2=2.0))
+    config = RoomLayerConfig(
+        room_types=TYPES,
+        prior=(0.5, 0.25, 0.25),
+        segmentation=RoomSegmentationConfig(door_width_m=0.9, min_room_area_m2=2.0),
+    )
     assert config_from_dict(RoomLayerConfig, config_to_dict(config)) == config
     with pytest.raises(ConfigError, match="unknown key"):
         config_from_dict(RoomLayerConfig, {"min_view_probability": 0.5})
-    for bad in ({"room_types": ()}, {"room_types": ("a", "a")}, {"prior": (1.0,)}, {"likelihood_floor": 0.0},
-                {"min_view_prob": 1.5}, {"match_iou": 0.0}, {"locate_radius_m": -1.0}):
+    for bad in (
+        {"room_types": ()},
+        {"room_types": ("a", "a")},
+        {"prior": (1.0,)},
+        {"likelihood_floor": 0.0},
+        {"min_view_prob": 1.5},
+        {"match_iou": 0.0},
+        {"locate_radius_m": -1.0},
+    ):
         with pytest.raises(ConfigError):
             RoomLayerConfig(**{"room_types": TYPES, **bad})
     with pytest.raises(ConfigError):
@@ -118,8 +133,9 @@ def test_a_prior_enters_the_posterior() -> None:
 def test_log_space_is_exact_for_tiny_likelihoods() -> None:
     layer = RoomLayer(RoomLayerConfig(room_types=("kitchen", "bedroom")))
     for view in range(10):
-        layer.add_view_evidence(ViewRoomEvidence(view, (0, 0), {"bedroom": 1.0},
-                                                 {1: {"kitchen": 1e-300, "bedroom": 2e-300}}))
+        layer.add_view_evidence(
+            ViewRoomEvidence(view, (0, 0), {"bedroom": 1.0}, {1: {"kitchen": 1e-300, "bedroom": 2e-300}})
+        )
     # ten factors of 2 in favour of the bedroom: 1024 / 1025
     assert layer.object_room_posterior(1)["bedroom"] == pytest.approx(1024 / 1025, rel=1e-12)
     assert all(math.isfinite(p) for p in layer.object_room_posterior(1).values())
@@ -270,10 +286,16 @@ def test_label_lookup_and_nearest_region() -> None:
 def test_rooms_are_typed_and_named_from_the_evidence_located_in_them() -> None:
     layer = layer_with_two_rooms()
     layer.set_object_centers({1: (1.0, 1.0, 0.5), 2: (6.5, 3.0)})
-    layer.add_view_evidence(evidence(0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1},
-                                     {1: {"kitchen": 0.9, "bedroom": 0.05, "bathroom": 0.05}}))
-    layer.add_view_evidence(evidence(1, (6.0, 2.0), {"kitchen": 0.2, "bedroom": 0.8},
-                                     {2: {"kitchen": 0.1, "bedroom": 0.8, "bathroom": 0.1}}))
+    layer.add_view_evidence(
+        evidence(
+            0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1}, {1: {"kitchen": 0.9, "bedroom": 0.05, "bathroom": 0.05}}
+        )
+    )
+    layer.add_view_evidence(
+        evidence(
+            1, (6.0, 2.0), {"kitchen": 0.2, "bedroom": 0.8}, {2: {"kitchen": 0.1, "bedroom": 0.8, "bathroom": 0.1}}
+        )
+    )
     kitchen, bedroom = layer.rooms
     assert (kitchen.index, kitchen.room_type, kitchen.name, kitchen.node_id) == (0, "kitchen", "kitchen", room_id(0))
     assert (bedroom.index, bedroom.room_type, bedroom.name) == (1, "bedroom", "bedroom")
@@ -301,8 +323,10 @@ def test_same_type_rooms_are_numbered_west_to_east_as_the_house_numbers_them() -
     layer.set_segmentation(RoomSegmentation(labels, CELL_M, (0.0, 0.0)))
     layer.add_view_evidence(evidence(0, (2.0, 2.0), {"bedroom": 1.0}))
     layer.add_view_evidence(evidence(1, (6.0, 2.0), {"bedroom": 1.0}))
-    assert [(r.index, r.centroid_xy[0] > 4.0, r.name) for r in layer.rooms] == [(0, True, "bedroom 2"),
-                                                                              (1, False, "bedroom 1")]
+    assert [(r.index, r.centroid_xy[0] > 4.0, r.name) for r in layer.rooms] == [
+        (0, True, "bedroom 2"),
+        (1, False, "bedroom 1"),
+    ]
 
 
 def test_direct_room_predictions_assign_views_to_the_rooms_they_see() -> None:
@@ -327,9 +351,11 @@ def test_direct_room_predictions_assign_views_to_the_rooms_they_see() -> None:
     # with a lower threshold the weakly seen bedroom counts too
     loose = layer_with_two_rooms(RoomLayerConfig(room_types=TYPES, min_view_prob=0.25))
     loose.set_object_centers({3: (7.0, 1.0)})
-    for view, camera, probs, objects in ((0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1}, ()),
-                                         (1, (6.0, 2.0), {"bedroom": 1.0}, ()),
-                                         (3, (2.0, 2.0), {"kitchen": 0.7, "bedroom": 0.3}, (3,))):
+    for view, camera, probs, objects in (
+        (0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1}, ()),
+        (1, (6.0, 2.0), {"bedroom": 1.0}, ()),
+        (3, (2.0, 2.0), {"kitchen": 0.7, "bedroom": 0.3}, (3,)),
+    ):
         loose.add_view_evidence(evidence(view, camera, probs, objects=objects))
     assert loose.rooms_of_view(3) == (0, 1)
 
@@ -412,8 +438,11 @@ def test_merging_and_removing_objects_and_views() -> None:
 def test_state_round_trip_is_exact() -> None:
     layer = layer_with_two_rooms(RoomLayerConfig(room_types=TYPES, prior=(0.5, 0.3, 0.2)))
     layer.set_object_centers({1: (1.0, 1.0), 2: (6.5, 3.0), 3: (7.0, 1.0)})
-    layer.add_view_evidence(evidence(0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1},
-                                     {1: {"kitchen": 0.7, "bedroom": 1e-300, "bathroom": 0.1}}))
+    layer.add_view_evidence(
+        evidence(
+            0, (2.0, 2.0), {"kitchen": 0.9, "bedroom": 0.1}, {1: {"kitchen": 0.7, "bedroom": 1e-300, "bathroom": 0.1}}
+        )
+    )
     layer.add_view_evidence(evidence(5, (6.0, 2.0), {"bedroom": 1.0}, {2: {"bedroom": 0.9, "bathroom": 0.3}}, (3,)))
     layer.update_segmentation(np.pad(two_rooms(), ((0, 0), (3, 0))), (-0.3, 0.0), CELL_M)
     state = layer.to_state()

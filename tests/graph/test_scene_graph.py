@@ -79,7 +79,9 @@ def object_node(index: int, label: str, frames: tuple[int, ...], room: int | Non
     return ObjectNode(**fields)
 
 
-def view_node(frame: FrameRecord, objects: tuple[int, ...], represented: tuple[int, ...], rooms: tuple[int, ...]) -> ViewNode:
+def view_node(
+    frame: FrameRecord, objects: tuple[int, ...], represented: tuple[int, ...], rooms: tuple[int, ...]
+) -> ViewNode:
     return ViewNode(
         id=view_id(frame.frame_index),
         frame_index=frame.frame_index,
@@ -232,7 +234,9 @@ def test_inconsistent_links_are_rejected() -> None:
     with pytest.raises(FormatError, match="R1 lists V3"):
         make_graph(rooms=[rooms[0], extra_view])
     with pytest.raises(FormatError, match="R0 lists O2"):
-        make_graph(rooms=[dataclasses.replace(rooms[0], object_ids=(object_id(0), object_id(1), object_id(2))), rooms[1]])
+        make_graph(
+            rooms=[dataclasses.replace(rooms[0], object_ids=(object_id(0), object_id(1), object_id(2))), rooms[1]]
+        )
     with pytest.raises(FormatError, match="O4 is assigned to R1, which does not list it"):
         make_graph(rooms=[rooms[0], dataclasses.replace(rooms[1], object_ids=())])
     with pytest.raises(FormatError, match=r"V5 sees objects \['O4'\]"):
@@ -242,7 +246,9 @@ def test_inconsistent_links_are_rejected() -> None:
     with pytest.raises(FormatError, match="appears twice"):
         make_graph(objects=[*objects, objects[0]])
     with pytest.raises(FormatError, match="room posterior"):
-        make_graph(objects=[dataclasses.replace(objects[0], room_posterior={"bedroom": 0.5, "kitchen": 0.5}), *objects[1:]])
+        make_graph(
+            objects=[dataclasses.replace(objects[0], room_posterior={"bedroom": 0.5, "kitchen": 0.5}), *objects[1:]]
+        )
     with pytest.raises(FormatError, match="must show frame 5"):
         dataclasses.replace(views[1], frame_index=3)
     with pytest.raises(FormatError, match="distinct and ascending"):
@@ -303,8 +309,9 @@ def test_instance_id_codecs_are_lossless() -> None:
 
 def test_frame_images_compare_by_content() -> None:
     image = FrameImage.encode(3, rgb_of(3), ids_of(3))
-    recompressed = FrameImage(3, 12, 16, "zlib", zlib.compress(rgb_of(3).tobytes(), 9),
-                              image.instance_ids_codec, image.instance_ids_payload)
+    recompressed = FrameImage(
+        3, 12, 16, "zlib", zlib.compress(rgb_of(3).tobytes(), 9), image.instance_ids_codec, image.instance_ids_payload
+    )
     assert recompressed == image and recompressed.rgb_payload != image.rgb_payload
     assert FrameImage.encode(3, rgb_of(3)) != image  # without instance ids
     assert FrameImage.encode(3, rgb_of(4), ids_of(3)) != image

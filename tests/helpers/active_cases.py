@@ -11,8 +11,27 @@ from obsgraph.reasoning.reasoner import Reasoner, VisualAnswerer
 #: One 4-room house, 64 × 48 frames, three moves: an episode in about a second.
 SUITE = ActiveSuiteConfig(houses=1, seed=0, n_rooms=4, rig_width=64, rig_height=48, renderer="numpy", max_steps=3)
 #: The same suite as ``bench a-eqa|goat`` flags (two moves).
-TINY_CLI = ["--suite", "embedded", "--houses", "1", "--seed", "0", "--rooms", "4", "--width", "64", "--height", "48",
-            "--renderer", "numpy", "--max-steps", "2", "--text-embedder", "words", "--no-progress"]
+TINY_CLI = [
+    "--suite",
+    "embedded",
+    "--houses",
+    "1",
+    "--seed",
+    "0",
+    "--rooms",
+    "4",
+    "--width",
+    "64",
+    "--height",
+    "48",
+    "--renderer",
+    "numpy",
+    "--max-steps",
+    "2",
+    "--text-embedder",
+    "words",
+    "--no-progress",
+]
 _EMBED = HashedWordEmbedder()
 
 

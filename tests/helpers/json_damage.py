@@ -11,7 +11,10 @@ __all__ = ["JSON_VALUES", "damaged"]
 
 #: Any JSON value, small.
 JSON_VALUES = st.recursive(
-    st.none() | st.booleans() | st.integers(-10**6, 10**6) | st.floats(allow_nan=True, allow_infinity=True)
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**6), 10**6)
+    | st.floats(allow_nan=True, allow_infinity=True)
     | st.text(max_size=12),
     lambda children: st.lists(children, max_size=3) | st.dictionaries(st.text(max_size=6), children, max_size=3),
     max_leaves=6,
@@ -63,7 +66,7 @@ def damaged(text: str, values: st.SearchStrategy[Any] = JSON_VALUES) -> st.Searc
 
     def flip(args: tuple[int, str]) -> str:
         index = args[0] % max(1, len(text))
-        return text[:index] + args[1] + text[index + 1:]
+        return text[:index] + args[1] + text[index + 1 :]
 
     return st.one_of(
         st.tuples(st.integers(0, 10**6), values).map(replace_value),

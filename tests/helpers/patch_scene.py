@@ -49,7 +49,14 @@ def cast(scene: Sequence[Rectangle], world_T_cam: Pose, intrinsics: Intrinsics) 
         with np.errstate(divide="ignore", invalid="ignore"):
             s = (patch.x_m - origin[0]) / rays[..., 0]
         y, z = origin[1] + s * rays[..., 1], origin[2] + s * rays[..., 2]
-        hit = (s > 0) & (s < depth) & (y >= patch.y_m[0]) & (y <= patch.y_m[1]) & (z >= patch.z_m[0]) & (z <= patch.z_m[1])
+        hit = (
+            (s > 0)
+            & (s < depth)
+            & (y >= patch.y_m[0])
+            & (y <= patch.y_m[1])
+            & (z >= patch.z_m[0])
+            & (z <= patch.z_m[1])
+        )
         depth[hit], visible[hit] = s[hit], index
     depth[~np.isfinite(depth)] = 0.0
     return depth.astype(np.float32), visible

@@ -36,13 +36,16 @@ def perfect_views(house: House, question: EmbeddedQuestion, specs: Iterable[Ques
         for spec in (question.spec, *specs):
             described = spec.room_described_by
             if described is not None and described[0] == "with":
-                named += [o.instance_id for o in house.objects if o.room_index == question.room_index
-                          and names_category(described[1], o.category)][:1]
+                named += [
+                    o.instance_id
+                    for o in house.objects
+                    if o.room_index == question.room_index and names_category(described[1], o.category)
+                ][:1]
     views = []
     for room_index, instances in sorted(shown.items()):
         ids = np.full((240, 320), floors[room_index], np.int32)
         for k, instance in enumerate(dict.fromkeys(instances)):
             row, col = divmod(k, 320 // BLOCK)
-            ids[row * BLOCK:(row + 1) * BLOCK, col * BLOCK:(col + 1) * BLOCK] = instance
+            ids[row * BLOCK : (row + 1) * BLOCK, col * BLOCK : (col + 1) * BLOCK] = instance
         views.append(OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view"))
     return views

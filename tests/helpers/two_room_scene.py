@@ -102,8 +102,9 @@ class TwoRoomScene:
     noisy_rgb: bool = False
     cleanup_every_frames: int = 0
 
-    def render(self, frame_index: int, *, with_embeddings: bool = True, twist: float = 0.0,
-               id_offset: int = 0) -> tuple[Observation, list[Detection]]:
+    def render(
+        self, frame_index: int, *, with_embeddings: bool = True, twist: float = 0.0, id_offset: int = 0
+    ) -> tuple[Observation, list[Detection]]:
         """The frame's observation (instance ids offset by ``id_offset``) and its detections;
         ``twist`` mixes the shared direction ``E[6]`` into every embedding (``twist = 1``: cosine
         0.74 to the untwisted)."""
@@ -124,20 +125,28 @@ class TwoRoomScene:
             ids[mask] = patch.instance_id + id_offset
             rows, cols = np.nonzero(mask)
             if patch.label != "wall":
-                detections.append(Detection(
-                    frame_index, mask, (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1),
-                    patch.label, 0.9, instance_id=patch.instance_id,
-                    embedding=unit(np.asarray(patch.embedding) + twist * E[6]) if with_embeddings else None,
-                ))
-        observation = Observation(rgb, depth, pose, self.intrinsics, time_s=0.5 * frame_index,
-                                  frame_index=frame_index, instance_ids=ids)
+                detections.append(
+                    Detection(
+                        frame_index,
+                        mask,
+                        (int(cols.min()), int(rows.min()), int(cols.max()) + 1, int(rows.max()) + 1),
+                        patch.label,
+                        0.9,
+                        instance_id=patch.instance_id,
+                        embedding=unit(np.asarray(patch.embedding) + twist * E[6]) if with_embeddings else None,
+                    )
+                )
+        observation = Observation(
+            rgb, depth, pose, self.intrinsics, time_s=0.5 * frame_index, frame_index=frame_index, instance_ids=ids
+        )
         return observation, detections
 
     def config(self, **overrides: object) -> GraphBuilderConfig:
         """A builder config for the scene (2 cm voxels, the two room types), with ``overrides``."""
         fields: dict[str, object] = dict(
-            objects=ObjectLayerConfig(voxel_size_m=0.02, overlap_radius_m=0.05,
-                                      cleanup_every_frames=self.cleanup_every_frames),
+            objects=ObjectLayerConfig(
+                voxel_size_m=0.02, overlap_radius_m=0.05, cleanup_every_frames=self.cleanup_every_frames
+            ),
             rooms=RoomLayerConfig(room_types=ROOM_TYPES),
         )
         fields.update(overrides)

@@ -132,8 +132,9 @@ def test_deterministic() -> None:
 
 
 def test_rgb_space_and_grid_change_the_dimension() -> None:
-    embedder = make_embedder("histogram", color_space="rgb", bins_per_channel=[4, 4, 4], grid_rows=3, grid_cols=1,
-                             label_weight=0.0)
+    embedder = make_embedder(
+        "histogram", color_space="rgb", bins_per_channel=[4, 4, 4], grid_rows=3, grid_cols=1, label_weight=0.0
+    )
     assert embedder.dim == 4 * 64
     vectors = embedder.embed_images([_solid(RED), _solid((250, 5, 5)), _solid(GREEN)])
     assert vectors[0] @ vectors[1] == pytest.approx(1.0)

@@ -141,9 +141,7 @@ def test_noise_of_an_instance_does_not_depend_on_the_others() -> None:
     detector = OracleDetector(LABELS, config, confusions={"sofa": ["couch"]})
     full, alone = _instance_image(), np.where(_instance_image() == SOFA, SOFA, 0).astype(np.int32)
     for frame in range(50):
-        in_full = [
-            (d.label, d.confidence) for d in detector.detect(_observation(full, frame)) if d.instance_id == SOFA
-        ]
+        in_full = [(d.label, d.confidence) for d in detector.detect(_observation(full, frame)) if d.instance_id == SOFA]
         in_alone = [(d.label, d.confidence) for d in detector.detect(_observation(alone, frame))]
         assert in_full == in_alone
 

@@ -89,8 +89,9 @@ def test_oracle_noise_is_seeded_per_view_and_instance() -> None:
     other_view = oracle.classify(labels, view_index=3).object_likelihoods
     assert {k: max(v, key=v.get) for k, v in other_view.items()} != observed
     other_seed = OracleRoomClassifier(truth, TYPES, OracleRoomClassifierConfig(seed=8, noise=0.3, confidence=0.9))
-    assert {k: max(v, key=v.get) for k, v in other_seed.classify(labels, view_index=2).object_likelihoods.items()} \
-        != observed
+    assert {
+        k: max(v, key=v.get) for k, v in other_seed.classify(labels, view_index=2).object_likelihoods.items()
+    } != observed
     always_wrong = OracleRoomClassifier(truth, TYPES, OracleRoomClassifierConfig(noise=1.0))
     assert "kitchen" not in always_wrong.classify(labels).room_types
 
@@ -133,8 +134,12 @@ class TableEmbedder:
 def test_minilm_classifier_softmax_arithmetic() -> None:
     embedder = TableEmbedder({"a kitchen": (1, 0), "a bedroom": (0, 1), "stove": (1, 0), "lamp": (0.6, 0.8)})
     assert isinstance(embedder, TextEmbedder)
-    classifier = MiniLMRoomClassifier(("kitchen", "bedroom"), {"kitchen": "a kitchen", "bedroom": "a bedroom"},
-                                      MiniLMRoomClassifierConfig(temperature=0.5, min_type_prob=0.3), embedder)
+    classifier = MiniLMRoomClassifier(
+        ("kitchen", "bedroom"),
+        {"kitchen": "a kitchen", "bedroom": "a bedroom"},
+        MiniLMRoomClassifierConfig(temperature=0.5, min_type_prob=0.3),
+        embedder,
+    )
     prediction = classifier.classify([(1, "stove"), (2, "lamp")])
     e = np.e
     # stove: cosines (1, 0) / 0.5 -> softmax (2, 0); lamp: (0.6, 0.8) / 0.5 -> softmax (1.2, 1.6)
@@ -175,8 +180,16 @@ def _top(classifier: MiniLMRoomClassifier, label: str) -> str:
 
 @pytest.mark.parametrize(
     ("label", "room_type"),
-    [("stove", "kitchen"), ("refrigerator", "kitchen"), ("toilet", "bathroom"), ("bathtub", "bathroom"),
-     ("bed", "bedroom"), ("washing machine", "laundry room"), ("car", "garage"), ("sofa", "living room")],
+    [
+        ("stove", "kitchen"),
+        ("refrigerator", "kitchen"),
+        ("toilet", "bathroom"),
+        ("bathtub", "bathroom"),
+        ("bed", "bedroom"),
+        ("washing machine", "laundry room"),
+        ("car", "garage"),
+        ("sofa", "living room"),
+    ],
 )
 def test_minilm_puts_telling_objects_in_their_rooms(minilm: MiniLMRoomClassifier, label: str, room_type: str) -> None:
     assert _top(minilm, label) == room_type

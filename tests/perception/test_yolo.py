@@ -181,7 +181,8 @@ def test_thresholds_ties_and_clipped_confidences() -> None:
     scores = np.array([0.5, 0.9, 0.7])
     cheap = replace(BASE, min_mask_area_px=1)
     assert [d.label for d in detections_from_boxes(BOXES, scores, IDS, depth, replace(cheap, min_confidence=0.6))] == [
-        "sofa", "cup"
+        "sofa",
+        "cup",
     ]
     assert [d.label for d in detections_from_boxes(BOXES, scores, IDS, depth, replace(cheap, max_detections=1))] == [
         "sofa"
@@ -268,8 +269,11 @@ class _FakeUltralytics:
 
             def predict(self, image: np.ndarray, **kwargs: Any) -> list[SimpleNamespace]:
                 fake.calls.append(("predict", (image.copy(), kwargs)))
-                return [SimpleNamespace(boxes=SimpleNamespace(xyxy=_Tensor(boxes), conf=_Tensor(scores),
-                                                              cls=_Tensor(class_ids)))]
+                return [
+                    SimpleNamespace(
+                        boxes=SimpleNamespace(xyxy=_Tensor(boxes), conf=_Tensor(scores), cls=_Tensor(class_ids))
+                    )
+                ]
 
         class SAM:
             def __init__(self, path: str) -> None:
@@ -291,8 +295,13 @@ def _observation(depth: np.ndarray, frame_index: int = 4) -> Observation:
     h, w = depth.shape
     rgb = np.zeros((h, w, 3), np.uint8)
     rgb[..., 0], rgb[..., 1], rgb[..., 2] = 10, 20, 30
-    return Observation(rgb=rgb, depth=depth, world_T_cam=Pose.identity(),
-                       intrinsics=Intrinsics(20.0, 20.0, w / 2, h / 2, w, h), frame_index=frame_index)
+    return Observation(
+        rgb=rgb,
+        depth=depth,
+        world_T_cam=Pose.identity(),
+        intrinsics=Intrinsics(20.0, 20.0, w / 2, h / 2, w, h),
+        frame_index=frame_index,
+    )
 
 
 def _weights(tmp_path: Path, name: str) -> str:
@@ -319,8 +328,9 @@ def test_detect_with_depth_band_masks(tmp_path: Path, monkeypatch: pytest.Monkey
     fake = _FakeUltralytics(BOXES, np.array([0.5, 0.9, 0.7], np.float32), IDS)
     monkeypatch.setitem(sys.modules, "ultralytics", fake.module)
     weights = _weights(tmp_path, "yolov8s-worldv2.pt")
-    config = YoloWorldDetectorConfig(weights, CLASSES, min_confidence=0.2, max_detections=7, min_mask_area_px=10,
-                                     image_size_px=320)
+    config = YoloWorldDetectorConfig(
+        weights, CLASSES, min_confidence=0.2, max_detections=7, min_mask_area_px=10, image_size_px=320
+    )
     detector = YoloWorldDetector(config)
     assert isinstance(detector, Detector)
     assert detector.config is config
@@ -333,8 +343,10 @@ def test_detect_with_depth_band_masks(tmp_path: Path, monkeypatch: pytest.Monkey
     assert image.shape == (20, 30, 3) and image.flags.c_contiguous
     assert image[0, 0].tolist() == [30, 20, 10]  # BGR
     assert kwargs == {"conf": 0.2, "imgsz": 320, "max_det": 7, "device": "cpu", "verbose": False}
-    assert [(d.label, d.box_xyxy, d.frame_index) for d in first] == [("sofa", (12, 10, 28, 18), 4),
-                                                                     ("chair", (2, 2, 10, 8), 4)]
+    assert [(d.label, d.box_xyxy, d.frame_index) for d in first] == [
+        ("sofa", (12, 10, 28, 18), 4),
+        ("chair", (2, 2, 10, 8), 4),
+    ]
     np.testing.assert_array_equal(first[1].mask, objects["chair"])
     assert [d.frame_index for d in second] == [5, 5]
 
@@ -355,8 +367,10 @@ def test_detect_with_sam_masks(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     assert image[0, 0].tolist() == [30, 20, 10]  # BGR
     assert bboxes == boxes.tolist() and all(type(v) is float for box in bboxes for v in box)  # plain floats
     assert kwargs == {"device": "cuda:0", "verbose": False}
-    assert [(d.label, d.box_xyxy, d.area_px) for d in detections] == [("chair", (4, 1, 12, 10), 8 * 9),
-                                                                      ("sofa", (12, 10, 28, 18), 128)]
+    assert [(d.label, d.box_xyxy, d.area_px) for d in detections] == [
+        ("chair", (4, 1, 12, 10), 8 * 9),
+        ("sofa", (12, 10, 28, 18), 128),
+    ]
     assert detections[0].confidence == pytest.approx(0.8)
 
 

@@ -298,8 +298,9 @@ def test_a_room_the_task_does_not_name_is_not_a_candidate() -> None:
     assert reasoner.choose_exploration(task, (kitchen, _frontier("F1", 0))).option_id == "F1"
     assert reasoner.choose_exploration(task, (kitchen, bedroom)).option_id == "E2"
     # a label that happens to contain a room word does not place an option in that room
-    sink = ExplorationOption("V3", "view_refinement", "retrieved view V3 showing: bathroom sink",
-                             labels=("bathroom sink",))
+    sink = ExplorationOption(
+        "V3", "view_refinement", "retrieved view V3 showing: bathroom sink", labels=("bathroom sink",)
+    )
     assert reasoner.choose_exploration(task, (sink,)).option_id == "V3"
     # with nothing else left, the other room is explored rather than nothing
     assert reasoner.choose_exploration(task, (kitchen,)).option_id == "E1"
@@ -482,7 +483,10 @@ def test_a_search_selects_the_crop_its_eyes_recognise_first() -> None:
     assert reasoner._visual_answerer.seen[-1].objects == CROPS  # it looked at every candidate crop
     # An answer that names no candidate changes nothing.
     reasoner = _offline(VisualAnswer("O99", 1.0, "elsewhere"))
-    assert set(reasoner.select_objects(Task("goat_description", "the thing by the sofa"), CROPS).object_ids) == {"O2", "O3"}
+    assert set(reasoner.select_objects(Task("goat_description", "the thing by the sofa"), CROPS).object_ids) == {
+        "O2",
+        "O3",
+    }
 
 
 def test_an_image_goal_is_matched_by_what_its_picture_shows() -> None:

@@ -17,16 +17,23 @@ from obsgraph.reasoning.reasoner import Evidence, Task
 
 
 def test_the_form_of_a_question_drops_its_room_and_numbers() -> None:
-    assert question_form("What colour is the lamp in bedroom 2?") == question_form("what colour is the LAMP in the office")
+    assert question_form("What colour is the lamp in bedroom 2?") == question_form(
+        "what colour is the LAMP in the office"
+    )
     assert question_form("Does the bedroom have a radiator?") == "does have a radiator"
     assert question_form("Which room has the tv?") == "which room has the tv"
 
 
 def test_the_most_frequent_answer_per_form_then_per_opening_ties_alphabetical() -> None:
-    prior = learn_answer_prior([("What colour is the lamp in the kitchen?", "white"),
-                                ("What colour is the lamp in bedroom 2?", "white"),
-                                ("What colour is the sofa?", "blue"), ("What colour is the rug?", "red"),
-                                ("What colour is the bed?", "red")])
+    prior = learn_answer_prior(
+        [
+            ("What colour is the lamp in the kitchen?", "white"),
+            ("What colour is the lamp in bedroom 2?", "white"),
+            ("What colour is the sofa?", "blue"),
+            ("What colour is the rug?", "red"),
+            ("What colour is the bed?", "red"),
+        ]
+    )
     assert prior.answer("What colour is the lamp in the office?") == "white"
     assert prior.answer("What colour is the chair?") == "red"  # opening "what colour": red 2, white 2, blue 1
     assert prior.answer("Where is the cat?") is None
@@ -54,5 +61,10 @@ def test_a_blind_offline_answer_uses_the_prior_and_only_blind() -> None:
     reasoner = OfflineReasoner(HashedWordEmbedder(), NoVisualAnswerer(), answer_prior=prior)
     answer = reasoner.answer(Task("eqa", "Which room has the tv?"), Evidence())
     assert answer.text == "living room" and "blind" in answer.reason
-    assert OfflineReasoner(HashedWordEmbedder(), NoVisualAnswerer()).answer(Task("eqa", "Which room has the tv?"), Evidence()).text == "unknown"
+    assert (
+        OfflineReasoner(HashedWordEmbedder(), NoVisualAnswerer())
+        .answer(Task("eqa", "Which room has the tv?"), Evidence())
+        .text
+        == "unknown"
+    )
     assert reasoner.answer(Task("eqa", "Where is the cat?"), Evidence()).text == "unknown"

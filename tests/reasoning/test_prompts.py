@@ -18,8 +18,17 @@ PROMPTS_DIR = Path(str(resources.files("obsgraph.reasoning").joinpath("prompts")
 
 #: The prompts the project's issue asks for (the queries of the loop, the judge, 3D-Mem's two).
 EXPECTED = {
-    "classify_room", "select_rooms", "select_classes", "select_objects", "check_termination",
-    "choose_exploration", "answer", "llm_match", "llm_match_extra", "threedmem_prefilter", "threedmem_choose",
+    "classify_room",
+    "select_rooms",
+    "select_classes",
+    "select_objects",
+    "check_termination",
+    "choose_exploration",
+    "answer",
+    "llm_match",
+    "llm_match_extra",
+    "threedmem_prefilter",
+    "threedmem_choose",
 }
 
 
@@ -50,7 +59,7 @@ def test_rendered_prompt_has_no_braces_left_but_its_json_examples(name: str) -> 
     for placeholder in prompt.placeholders:
         assert f"<{placeholder}>" in text
     # what remains in braces are JSON examples: each {...} at the end of a line parses as JSON
-    examples = [line[line.index("{"):] for line in text.splitlines() if line.rstrip().endswith("}") and "{" in line]
+    examples = [line[line.index("{") :] for line in text.splitlines() if line.rstrip().endswith("}") and "{" in line]
     assert examples, name
     for example in examples:
         json.loads(example)

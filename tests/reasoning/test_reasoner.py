@@ -191,7 +191,11 @@ def test_select_rooms_request_and_reply_rules() -> None:
     trace = selection.trace
     assert trace is not None
     assert (trace.query, trace.model, trace.prompt_name, trace.prompt_hash) == (
-        "select_rooms", "scripted-model", "select_rooms", prompt.sha256)
+        "select_rooms",
+        "scripted-model",
+        "select_rooms",
+        prompt.sha256,
+    )
     assert trace.violations == (
         "dropped 1 unknown room ids: ['R7']",
         "returned 3 room ids, more than k=2: kept the first 2",
@@ -332,7 +336,10 @@ def test_choose_exploration_retries_invalid_choices() -> None:
     assert first.json_schema is not None
     assert first.json_schema["properties"]["option_id"]["enum"] == ["F1", "E1", "V4"]
     assert [i.caption for i in first.images] == [
-        "Option F1 (frontier)", "Option E1 (room_exploration)", "Option V4 (view_refinement)"]
+        "Option F1 (frontier)",
+        "Option E1 (room_exploration)",
+        "Option V4 (view_refinement)",
+    ]
     assert "Previous choice still available: F1." in first.text
     assert "- E1 (room_exploration): unseen corner of the kitchen R2" in first.text
     assert "Retrieved R2." in first.text and "- V4: shows stove, fridge" in first.text
@@ -411,7 +418,11 @@ def test_choose_snapshot_rules() -> None:
     eqa = reasoner.choose_snapshot(EQA, snapshots, frontiers, current_view=_image(9), objects=crops)
     assert (eqa.option_id, eqa.kind, eqa.answer, eqa.object_id) == ("V2", "snapshot", "grey", None)
     assert [i.caption for i in client.requests[0].images] == [
-        "Current view", "Snapshot V2", "Snapshot V6", "Frontier F1"]  # no crops for questions
+        "Current view",
+        "Snapshot V2",
+        "Snapshot V6",
+        "Frontier F1",
+    ]  # no crops for questions
     search = Task("goat_object", "bed")
     wrong = reasoner.choose_snapshot(search, snapshots, frontiers, objects=crops)
     assert wrong.object_id is None and wrong.trace is not None and "not an object of V6" in wrong.trace.violations[0]

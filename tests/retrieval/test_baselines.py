@@ -57,14 +57,37 @@ def snapshot_graph(labels: dict[int, str], snapshots: dict[int, tuple[Sequence[i
     for o, label in labels.items():
         seen_in = [f for f, (seen, _) in snapshots.items() if o in seen]
         crop = ObjectCrop(seen_in[0], (0, 0, 2, 2), (0, 0, 2, 2), 4, 0.8, True, np.full((2, 2, 3), 50 + o, np.uint8))
-        objects.append(ObjectNode(
-            object_id(o), label, (ClassVote(label, 1, 0.8),), (), 0.8, np.zeros(3), np.ones(3),
-            np.zeros((1, 3), np.float32), None, len(seen_in), tuple(seen_in), None, {}, crop, None,
-        ))
+        objects.append(
+            ObjectNode(
+                object_id(o),
+                label,
+                (ClassVote(label, 1, 0.8),),
+                (),
+                0.8,
+                np.zeros(3),
+                np.ones(3),
+                np.zeros((1, 3), np.float32),
+                None,
+                len(seen_in),
+                tuple(seen_in),
+                None,
+                {},
+                crop,
+                None,
+            )
+        )
     views = [
-        ViewNode(view_id(f), f, frames[f].time_s, frames[f].world_T_cam, intrinsics,
-                 tuple(object_id(o) for o in sorted(seen)), tuple(object_id(o) for o in sorted(cluster)), (),
-                 frames[f].image)
+        ViewNode(
+            view_id(f),
+            f,
+            frames[f].time_s,
+            frames[f].world_T_cam,
+            intrinsics,
+            tuple(object_id(o) for o in sorted(seen)),
+            tuple(object_id(o) for o in sorted(cluster)),
+            (),
+            frames[f].image,
+        )
         for f, (seen, cluster) in snapshots.items()
     ]
     return SceneGraph((), views, objects, frames.values())
@@ -108,7 +131,8 @@ def test_threedmem_evidence_shows_each_snapshot_with_its_kept_objects() -> None:
     evidence = result.evidence(graph)
 
     assert [(v.view_id, v.object_ids, v.object_labels) for v in evidence.views] == [
-        ("V0", ("O0",), ("sofa",)), ("V2", ("O4", "O5"), ("lamp", "sofa")),
+        ("V0", ("O0",), ("sofa",)),
+        ("V2", ("O4", "O5"), ("lamp", "sofa")),
     ]
     assert np.array_equal(evidence.views[1].image, np.full((*SIZE, 3), 22))
     assert [o.object_id for o in evidence.objects] == ["O0", "O4", "O5"]

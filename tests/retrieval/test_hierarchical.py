@@ -57,8 +57,14 @@ def _frame(index: int) -> FrameRecord:
     return FrameRecord(index, float(index), Pose.identity(), Intrinsics.from_hfov(SIZE[1], SIZE[0], 90.0), image)
 
 
-def _object(index: int, label: str, frames: Sequence[int], room: int | None, room_types: Sequence[str],
-            points: np.ndarray | None = None) -> ObjectNode:
+def _object(
+    index: int,
+    label: str,
+    frames: Sequence[int],
+    room: int | None,
+    room_types: Sequence[str],
+    points: np.ndarray | None = None,
+) -> ObjectNode:
     pixels = np.full((3, 2, 3), (200 + index) % 256, np.uint8)
     crop = ObjectCrop(frames[0], (0, 0, 2, 3), (0, 0, 2, 3), 6, 0.9, True, pixels)
     return ObjectNode(
@@ -94,14 +100,29 @@ def build_graph(
     view_nodes = []
     for frame, (seen, view_rooms) in views.items():
         record = _frame(frame)
-        view_nodes.append(ViewNode(
-            view_id(frame), frame, record.time_s, record.world_T_cam, record.intrinsics,
-            tuple(object_id(o) for o in sorted(seen)), tuple(object_id(o) for o in sorted(seen)),
-            tuple(room_id(r) for r in sorted(view_rooms)), record.image,
-        ))
+        view_nodes.append(
+            ViewNode(
+                view_id(frame),
+                frame,
+                record.time_s,
+                record.world_T_cam,
+                record.intrinsics,
+                tuple(object_id(o) for o in sorted(seen)),
+                tuple(object_id(o) for o in sorted(seen)),
+                tuple(room_id(r) for r in sorted(view_rooms)),
+                record.image,
+            )
+        )
     room_nodes = [
         RoomNode(
-            room_id(r), room_type or "room", room_type, r + 1, 10.0, (0.0, 0.0), (0.0, 0.0), (1.0, 1.0),
+            room_id(r),
+            room_type or "room",
+            room_type,
+            r + 1,
+            10.0,
+            (0.0, 0.0),
+            (0.0, 0.0),
+            (1.0, 1.0),
             {t: float(t == room_type) for t in room_types},
             tuple(object_id(o) for o, (_, room) in sorted(objects.items()) if room == r),
             tuple(view_id(v) for v in sorted(room_views)),
@@ -113,13 +134,21 @@ def build_graph(
 
 #: A kitchen, a living room and a bedroom; V3 (living room) sees the kitchen's fridge through a door.
 HOUSE_OBJECTS = {
-    0: ("stove", 0), 1: ("fridge", 0), 2: ("cup", 0),
-    3: ("sofa", 1), 4: ("tv", 1), 5: ("table", 1),
-    6: ("bed", 2), 7: ("lamp", 2), 8: ("table", 2),
+    0: ("stove", 0),
+    1: ("fridge", 0),
+    2: ("cup", 0),
+    3: ("sofa", 1),
+    4: ("tv", 1),
+    5: ("table", 1),
+    6: ("bed", 2),
+    7: ("lamp", 2),
+    8: ("table", 2),
 }
 HOUSE_VIEWS = {
-    0: ((0, 1), (0,)), 1: ((0, 2), (0,)),
-    2: ((3, 4, 5), (1,)), 3: ((1, 5), (1,)),
+    0: ((0, 1), (0,)),
+    1: ((0, 2), (0,)),
+    2: ((3, 4, 5), (1,)),
+    3: ((1, 5), (1,)),
     4: ((6, 7, 8), (2,)),
 }
 HOUSE_ROOMS = {0: ("kitchen", (0, 1)), 1: ("living room", (2, 3)), 2: ("bedroom", (4,))}
@@ -191,8 +220,12 @@ def test_three_queries_over_connected_candidates(house: SceneGraph) -> None:
     assert [o.object_id for o in objects] == ["O3", "O5"]
     assert all(o.crop is not None for o in objects)
     assert result == Retrieval(
-        rooms=_ids("R1"), classes=("sofa", "table"), views=_ids("V2"), objects=_ids("O3"),
-        trace=result.trace, n_llm_calls=3,
+        rooms=_ids("R1"),
+        classes=("sofa", "table"),
+        views=_ids("V2"),
+        objects=_ids("O3"),
+        trace=result.trace,
+        n_llm_calls=3,
     )
     assert [k for _, _, k in fake.calls] == [5, 5, 5]
 
@@ -229,8 +262,11 @@ def test_the_cover_wants_the_classes_of_every_selected_room(house: SceneGraph) -
 
 
 def test_selections_are_bounded_by_k_and_filtered(house: SceneGraph) -> None:
-    fake = FakeReasoner(rooms=["R9", "r1", "R1", "R0"], classes=["sofa", "bed", "tv", "table", "lamp"],
-                        objects=["O7", "O4", "O99", "O3"])
+    fake = FakeReasoner(
+        rooms=["R9", "r1", "R1", "R0"],
+        classes=["sofa", "bed", "tv", "table", "lamp"],
+        objects=["O7", "O4", "O99", "O3"],
+    )
     config = RetrievalConfig(k_rooms=1, k_classes=2, k_views=1, k_objects=1)
     result = HierarchicalRetriever(fake, config).retrieve(TASK, house)
 
@@ -297,8 +333,10 @@ def test_cover_ties_prefer_lower_ids_when_nothing_is_shown_larger() -> None:
     steps = greedy_class_cover(graph, list(graph.views), ["b", "a"], k=5)
     # Every view covers one class and shows nothing (the objects sit at the cameras): lower ids win.
     classes_phase = tuple(s for s in steps if s.covered_classes)
-    assert classes_phase == (CoverStep(view_id(0), ("a",), (None,), 0.0, _ids("O0")),
-                             CoverStep(view_id(2), ("b",), (None,), 0.0, _ids("O3")))
+    assert classes_phase == (
+        CoverStep(view_id(0), ("a",), (None,), 0.0, _ids("O0")),
+        CoverStep(view_id(2), ("b",), (None,), 0.0, _ids("O3")),
+    )
     # Then the other instances: V1's two a's before V3's one b.
     assert [s.view_id for s in steps[2:]] == [view_id(1), view_id(3)]
 
@@ -313,8 +351,12 @@ def _square(centre: Sequence[float], half_side: float, n: int = 11) -> np.ndarra
 def _one_object_graph(points: np.ndarray, poses: dict[int, Pose]) -> SceneGraph:
     frames = {f: _frame(f) for f in poses}
     obj = _object(0, "chair", sorted(poses), None, (), points=points)
-    views = [ViewNode(view_id(f), f, float(f), pose, frames[f].intrinsics, (object_id(0),), (object_id(0),), (),
-                      frames[f].image) for f, pose in sorted(poses.items())]
+    views = [
+        ViewNode(
+            view_id(f), f, float(f), pose, frames[f].intrinsics, (object_id(0),), (object_id(0),), (), frames[f].image
+        )
+        for f, pose in sorted(poses.items())
+    ]
     return SceneGraph([], views, [obj], [frames[f] for f in sorted(poses)], ())
 
 
@@ -419,8 +461,10 @@ def test_r3_no_crops_skips_the_object_query_and_drops_crops(house: SceneGraph) -
 
 
 def test_no_rooms_falls_back_to_all_views_with_two_calls() -> None:
-    graph = build_graph({o: (label, None) for o, (label, _) in HOUSE_OBJECTS.items()},
-                        {f: (seen, ()) for f, (seen, _) in HOUSE_VIEWS.items()})
+    graph = build_graph(
+        {o: (label, None) for o, (label, _) in HOUSE_OBJECTS.items()},
+        {f: (seen, ()) for f, (seen, _) in HOUSE_VIEWS.items()},
+    )
     fake = FakeReasoner(rooms=["R0"], classes=["bed"], objects=["O6"])
     result = HierarchicalRetriever(fake).retrieve(TASK, graph)
 
@@ -440,8 +484,9 @@ def test_empty_room_selection_falls_back_to_all_views(house: SceneGraph) -> None
 
 
 def test_rooms_without_views_fall_back_to_all_views() -> None:
-    graph = build_graph({0: ("sofa", 0), 1: ("bed", 1)}, {0: ((0,), (0,)), 1: ((1,), ())},
-                        {0: ("living room", (0,)), 1: (None, ())})
+    graph = build_graph(
+        {0: ("sofa", 0), 1: ("bed", 1)}, {0: ((0,), (0,)), 1: ((1,), ())}, {0: ("living room", (0,)), 1: (None, ())}
+    )
     fake = FakeReasoner(rooms=["R1"], classes=["bed"], objects=["O1"])
     result = HierarchicalRetriever(fake).retrieve(TASK, graph)
     assert fake.candidates("select_rooms")[1] == RoomCandidate("R1", UNKNOWN_ROOM_TYPE, ("bed",))

@@ -31,35 +31,71 @@ from obsgraph.viz.episode_report import (
 from obsgraph.viz.house_map import draw_house_top_down
 from obsgraph.viz.labels import legend_height
 
-PLAN = FloorPlan((0.0, 0.0, 4.0, 2.0), rooms=(
-    PlanRoom("kitchen", "kitchen", ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))),
-    PlanRoom("bedroom", "bedroom", ((2.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0)))))
+PLAN = FloorPlan(
+    (0.0, 0.0, 4.0, 2.0),
+    rooms=(
+        PlanRoom("kitchen", "kitchen", ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))),
+        PlanRoom("bedroom", "bedroom", ((2.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0))),
+    ),
+)
 FAR = OptionRecord("F0", "frontier", "frontier F0, 2.0 m away, ahead", 1, (3.5, 1.0))
 NEAR = OptionRecord("F0", "frontier", "frontier F0, 1.0 m away, ahead", 1, (3.5, 1.0))
 ROOM = OptionRecord("E1", "room_exploration", "unexplored part E1 of the kitchen <small>", 2, (1.0, 1.5))
 
 
-def _step(index: int, xy: tuple[float, float], options: tuple[OptionRecord, ...], stop: bool,
-          notes: tuple[str, ...] = ()) -> StepTrace:
-    choice = None if stop else ChoiceRecord(options[0].option_id, options[0].kind, "best-scoring option",
-                                            options[0].target_xy, 0.0, "the precomputed target")
+def _step(
+    index: int, xy: tuple[float, float], options: tuple[OptionRecord, ...], stop: bool, notes: tuple[str, ...] = ()
+) -> StepTrace:
+    choice = (
+        None
+        if stop
+        else ChoiceRecord(
+            options[0].option_id,
+            options[0].kind,
+            "best-scoring option",
+            options[0].target_xy,
+            0.0,
+            "the precomputed target",
+        )
+    )
     action = ActionRecord("stop", answer="bed") if stop else ActionRecord("move_to", *options[0].target_xy, 0.0)
     return StepTrace(
-        step=index, agent_xy=xy, agent_yaw=0.0, frame_indices=(index,), graph_rooms=2, graph_views=3, graph_objects=4,
+        step=index,
+        agent_xy=xy,
+        agent_yaw=0.0,
+        frame_indices=(index,),
+        graph_rooms=2,
+        graph_views=3,
+        graph_objects=4,
         retrieval=RetrievalSummary(rooms=("R1",), views=("V1", "V2"), objects=("O2",)),
-        termination=TerminationRecord(stop, "bed" if stop else None, 0.9 if stop else 0.1, "saw it" if stop else "not yet"),
-        activated_kinds=("frontier",), options=options, choice=choice, action=action,
+        termination=TerminationRecord(
+            stop, "bed" if stop else None, 0.9 if stop else 0.1, "saw it" if stop else "not yet"
+        ),
+        activated_kinds=("frontier",),
+        options=options,
+        choice=choice,
+        action=action,
         queries=(QueryRecord("termination", "offline", None, 1), QueryRecord("choose_option", "offline", None, 2)),
-        ledger=LedgerDelta(), path_length_m=float(index), notes=notes,
+        ledger=LedgerDelta(),
+        path_length_m=float(index),
+        notes=notes,
         stop_reason="termination" if stop else None,
     )
 
 
 TRACE = EpisodeTrace(
-    "eqa", "Where is the bed?", "obsgraph",
-    (_step(0, (0.5, 0.5), (FAR, ROOM), False, ("a note",)), _step(1, (1.5, 1.0), (NEAR, ROOM), False),
-     _step(2, (3.0, 1.0), (), True)),
-    "bed", "termination", 2.0, {},
+    "eqa",
+    "Where is the bed?",
+    "obsgraph",
+    (
+        _step(0, (0.5, 0.5), (FAR, ROOM), False, ("a note",)),
+        _step(1, (1.5, 1.0), (NEAR, ROOM), False),
+        _step(2, (3.0, 1.0), (), True),
+    ),
+    "bed",
+    "termination",
+    2.0,
+    {},
 )
 
 

@@ -54,16 +54,27 @@ def _solid(colour: tuple[int, int, int], height: int, width: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(colour, np.uint8), (height, width, 3)).copy()
 
 
-def _object(index: int, label: str, centre_xy: tuple[float, float], frames: tuple[int, ...], room: int | None) -> ObjectNode:
+def _object(
+    index: int, label: str, centre_xy: tuple[float, float], frames: tuple[int, ...], room: int | None
+) -> ObjectNode:
     low = np.array([centre_xy[0] - 0.2, centre_xy[1] - 0.2, 0.0])
     high = np.array([centre_xy[0] + 0.2, centre_xy[1] + 0.2, 0.8])
     crop = ObjectCrop(frames[0], (4, 4, 12, 10), (0, 0, 16, 14), 40, 0.9, False, _solid(CROP_COLOURS[index], 14, 16))
     return ObjectNode(
-        id=object_id(index), label=label, class_votes=(ClassVote(label, len(frames), 0.9 * len(frames)),),
-        instance_votes=(), confidence=0.9, bbox_min=low, bbox_max=high,
-        points=np.zeros((1, 3), np.float32), embedding=None, n_detections=len(frames), frame_indices=frames,
+        id=object_id(index),
+        label=label,
+        class_votes=(ClassVote(label, len(frames), 0.9 * len(frames)),),
+        instance_votes=(),
+        confidence=0.9,
+        bbox_min=low,
+        bbox_max=high,
+        points=np.zeros((1, 3), np.float32),
+        embedding=None,
+        n_detections=len(frames),
+        frame_indices=frames,
         room_id=None if room is None else room_id(room),
-        room_posterior={t: 1.0 / len(DEFAULT_ROOM_TYPES) for t in DEFAULT_ROOM_TYPES}, best_crop=crop,
+        room_posterior={t: 1.0 / len(DEFAULT_ROOM_TYPES) for t in DEFAULT_ROOM_TYPES},
+        best_crop=crop,
         crop_instance_ids=None,
     )
 
@@ -71,26 +82,49 @@ def _object(index: int, label: str, centre_xy: tuple[float, float], frames: tupl
 def _view(index: int, objects: tuple[int, ...], rooms: tuple[int, ...], image: FrameImage | None) -> ViewNode:
     x, y, yaw = CAMERAS[index]
     return ViewNode(
-        id=view_id(index), frame_index=index, time_s=float(index), world_T_cam=camera_pose_from_yaw_pitch([x, y, 1.5], yaw),
-        intrinsics=K, object_ids=tuple(object_id(o) for o in objects), represented_object_ids=tuple(object_id(o) for o in objects),
-        room_ids=tuple(room_id(r) for r in rooms), image=image,
+        id=view_id(index),
+        frame_index=index,
+        time_s=float(index),
+        world_T_cam=camera_pose_from_yaw_pitch([x, y, 1.5], yaw),
+        intrinsics=K,
+        object_ids=tuple(object_id(o) for o in objects),
+        represented_object_ids=tuple(object_id(o) for o in objects),
+        room_ids=tuple(room_id(r) for r in rooms),
+        image=image,
     )
 
 
-def _room(index: int, name: str, label: int, centre_x: float, objects: tuple[int, ...], views: tuple[int, ...]) -> RoomNode:
+def _room(
+    index: int, name: str, label: int, centre_x: float, objects: tuple[int, ...], views: tuple[int, ...]
+) -> RoomNode:
     return RoomNode(
-        id=room_id(index), name=name, room_type=name, region_label=label, area_m2=4.0, centroid_xy=(centre_x, 1.0),
-        bbox_min_xy=(centre_x - 1.0, 0.0), bbox_max_xy=(centre_x + 1.0, 2.0),
+        id=room_id(index),
+        name=name,
+        room_type=name,
+        region_label=label,
+        area_m2=4.0,
+        centroid_xy=(centre_x, 1.0),
+        bbox_min_xy=(centre_x - 1.0, 0.0),
+        bbox_max_xy=(centre_x + 1.0, 2.0),
         type_scores={t: (1.0 if t == name else 0.0) for t in DEFAULT_ROOM_TYPES},
-        object_ids=tuple(object_id(o) for o in objects), view_ids=tuple(view_id(v) for v in views),
+        object_ids=tuple(object_id(o) for o in objects),
+        view_ids=tuple(view_id(v) for v in views),
     )
 
 
 def make_graph() -> SceneGraph:
-    images = {0: FrameImage.encode(0, _solid(RED, 24, 32)), 1: FrameImage.encode(1, _solid(GREEN, 24, 32)),
-              2: None, 9: FrameImage.encode(9, _solid((90, 90, 90), 24, 32))}
-    frames = [FrameRecord(i, float(i), camera_pose_from_yaw_pitch([CAMERAS[i][0], CAMERAS[i][1], 1.5], CAMERAS[i][2]), K,
-                          images[i]) for i in (0, 1, 2, 9)]
+    images = {
+        0: FrameImage.encode(0, _solid(RED, 24, 32)),
+        1: FrameImage.encode(1, _solid(GREEN, 24, 32)),
+        2: None,
+        9: FrameImage.encode(9, _solid((90, 90, 90), 24, 32)),
+    }
+    frames = [
+        FrameRecord(
+            i, float(i), camera_pose_from_yaw_pitch([CAMERAS[i][0], CAMERAS[i][1], 1.5], CAMERAS[i][2]), K, images[i]
+        )
+        for i in (0, 1, 2, 9)
+    ]
     objects = [
         _object(0, "stove", (0.5, 1.5), (0,), 0),
         _object(1, "salt & pepper", (1.5, 1.5), (0, 1), 0),
@@ -137,11 +171,30 @@ def test_page_names_image_files_for_every_node(graph: SceneGraph) -> None:
     assert len(tags) == 4 + 8 + 1
     assert "data:image" not in page and "base64" not in page
     assert all(t["loading"] == "lazy" and int(t["width"]) > 0 and int(t["height"]) > 0 and t["alt"] for t in tags)
-    assert sorted({t["src"] for t in tags}) == ["images/O0.jpg", "images/O1.jpg", "images/O2.jpg", "images/O3.jpg",
-                                                "images/V0.jpg", "images/V1.jpg", "images/no_image.png", "top_down.png"]
+    assert sorted({t["src"] for t in tags}) == [
+        "images/O0.jpg",
+        "images/O1.jpg",
+        "images/O2.jpg",
+        "images/O3.jpg",
+        "images/V0.jpg",
+        "images/V1.jpg",
+        "images/no_image.png",
+        "top_down.png",
+    ]
     assert "<script" not in page and "http://" not in page and "https://" not in page and "<link" not in page
-    for text in ("R0 kitchen", "R1 bedroom", "V0", "V1", "V2", "O0 stove", "O2 bed", "O3 lamp",
-                 "O1 salt &amp; pepper", "views in no room (1)", "objects no selected view shows (1)"):
+    for text in (
+        "R0 kitchen",
+        "R1 bedroom",
+        "V0",
+        "V1",
+        "V2",
+        "O0 stove",
+        "O2 bed",
+        "O3 lamp",
+        "O1 salt &amp; pepper",
+        "views in no room (1)",
+        "objects no selected view shows (1)",
+    ):
         assert text in page, text
     assert "salt & pepper" not in page
     order = [page.index(s) for s in ('id="R0"', 'id="R1"', "views in no room", "objects no selected view shows")]
@@ -156,8 +209,10 @@ def test_thumbnails_and_crops_show_the_views_and_objects(graph: SceneGraph, tmp_
     thumbnail, *crops = re.findall(r'src="([^"]*)"', card)
     folder = report.index_html.parent
     assert np.abs(_decode(folder, thumbnail).mean(axis=(0, 1)) - RED).max() < 8
-    assert [np.abs(_decode(folder, c).mean(axis=(0, 1)) - CROP_COLOURS[k]).max() < 8
-            for k, c in enumerate(crops)] == [True, True]
+    assert [np.abs(_decode(folder, c).mean(axis=(0, 1)) - CROP_COLOURS[k]).max() < 8 for k, c in enumerate(crops)] == [
+        True,
+        True,
+    ]
     # crops at a readable size: the stored 16 x 14 crop upscaled to 128 px on its longer side
     assert _decode(folder, crops[0]).shape[:2] == (112, 128)
     missing = _decode(folder, re.findall(r'src="([^"]*)"', _card(page, "V2"))[0])
@@ -208,8 +263,12 @@ def test_hierarchy_sheet_shows_thumbnails_crops_and_placeholder(graph: SceneGrap
     assert red >= 40 * 30 * 0.9  # V0's thumbnail, 40 x 30 px
     blue = np.all(np.abs(sheet.astype(int) - CROP_COLOURS[1]) <= 6, axis=-1).sum()
     assert blue >= 2 * 20 * 17 * 0.9  # O1's crop under V0 and under V1 (kitchen), 20 x 17 px each
-    all_views = draw_graph_hierarchy(graph, GraphReportConfig(thumbnail_width_px=40, crop_size_px=20, max_views_per_room_png=0))
-    one_view = draw_graph_hierarchy(graph, GraphReportConfig(thumbnail_width_px=40, crop_size_px=20, max_views_per_room_png=1))
+    all_views = draw_graph_hierarchy(
+        graph, GraphReportConfig(thumbnail_width_px=40, crop_size_px=20, max_views_per_room_png=0)
+    )
+    one_view = draw_graph_hierarchy(
+        graph, GraphReportConfig(thumbnail_width_px=40, crop_size_px=20, max_views_per_room_png=1)
+    )
     assert one_view.height < all_views.height
 
 
@@ -248,9 +307,13 @@ def test_the_page_names_each_room_as_the_house_does_and_says_where_they_disagree
     from obsgraph.viz.graph_report import house_room_of
 
     # the graph's kitchen lies in the house's kitchen; its bedroom is the house's "bedroom 2"
-    house = FloorPlan((0.0, 0.0, 4.0, 2.0), rooms=(
-        PlanRoom("kitchen", "kitchen", ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))),
-        PlanRoom("bedroom 2", "bedroom", ((2.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0)))))
+    house = FloorPlan(
+        (0.0, 0.0, 4.0, 2.0),
+        rooms=(
+            PlanRoom("kitchen", "kitchen", ((0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0))),
+            PlanRoom("bedroom 2", "bedroom", ((2.0, 0.0), (4.0, 0.0), (4.0, 2.0), (2.0, 2.0))),
+        ),
+    )
     assert house_room_of(graph, graph.get_room("R0"), house) == "kitchen"
     assert house_room_of(graph, graph.get_room("R1"), house) == "bedroom 2"
     page = graph_report_html(graph, draw_graph_top_down(graph), plan=house)

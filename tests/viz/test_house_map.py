@@ -56,10 +56,11 @@ def test_labels_cameras_and_scale() -> None:
     pose = camera_pose_from_yaw_pitch([*room.centre_xy, 1.2], 0.3)
     with_camera = np.asarray(draw_house_top_down(house, pixels_per_m=30, show_labels=False, camera_poses=[pose]))
     u, v = _pixel(house, room.centre_xy, 30, 40)
-    assert _red(with_camera)[v - 1:v + 2, u - 1:u + 2].all()  # the arrow starts at the camera
-    ahead_u, ahead_v = _pixel(house, (room.centre_xy[0] + 0.4 * math.cos(0.3), room.centre_xy[1] + 0.4 * math.sin(0.3)),
-                              30, 40)
-    assert _red(with_camera)[ahead_v - 1:ahead_v + 2, ahead_u - 1:ahead_u + 2].any()  # and points along the yaw
+    assert _red(with_camera)[v - 1 : v + 2, u - 1 : u + 2].all()  # the arrow starts at the camera
+    ahead_u, ahead_v = _pixel(
+        house, (room.centre_xy[0] + 0.4 * math.cos(0.3), room.centre_xy[1] + 0.4 * math.sin(0.3)), 30, 40
+    )
+    assert _red(with_camera)[ahead_v - 1 : ahead_v + 2, ahead_u - 1 : ahead_u + 2].any()  # and points along the yaw
     assert _red(with_camera).sum() > _red(plain).sum() + 20
     x0, _, x1, _ = house.bounds_xy
     assert draw_house_top_down(house, pixels_per_m=60, show_labels=False).size[0] == math.ceil((x1 - x0) * 60) + 80

@@ -61,14 +61,14 @@ def test_the_labels_of_a_house_map_do_not_overlap() -> None:
     labels = plan_labels(plan, lambda x, y: (40 + (x - x0) * 30, 40 + (y1 - y) * 30), 9)
     boxes = draw_labels(image, labels)
     assert _no_overlaps(boxes)
-    assert all(b is not None for b in boxes[:len(plan.rooms)])  # every room is named
+    assert all(b is not None for b in boxes[: len(plan.rooms)])  # every room is named
     assert sum(b is not None for b in boxes) > 0.6 * len(labels)
     # what is written is inside the box found for it
     ink = np.asarray(image).min(axis=-1) < 128
     inside = np.zeros_like(ink)
     for b in boxes:
         if b is not None:
-            inside[max(0, int(b[1]) - 1):int(b[3]) + 2, max(0, int(b[0]) - 1):int(b[2]) + 2] = True
+            inside[max(0, int(b[1]) - 1) : int(b[3]) + 2, max(0, int(b[0]) - 1) : int(b[2]) + 2] = True
     assert ink.any() and not (ink & ~inside).any()
 
 
@@ -82,8 +82,10 @@ def test_draw_labels_writes_the_text_where_it_was_placed() -> None:
 
 
 def test_the_legend_band_flows_into_rows() -> None:
-    entries = [LegendEntry(f"marker kind {k}", (200, 0, 0), marker)
-               for k, marker in enumerate(("line", "dot", "ring", "arrow", "box"))]
+    entries = [
+        LegendEntry(f"marker kind {k}", (200, 0, 0), marker)
+        for k, marker in enumerate(("line", "dot", "ring", "arrow", "box"))
+    ]
     wide, narrow = legend_height(entries, 2000), legend_height(entries, 200)
     assert 0 < wide < narrow and legend_height([], 200) == 0
     image = Image.new("RGB", (200, 50), (0, 0, 255))

@@ -60,7 +60,9 @@ def _instances(recording: dict[str, list[Row]], prefix: str, component: str) -> 
 
 
 def test_the_graph_has_one_box_per_object_and_one_pinhole_per_view(graph: SceneGraph, graph_recording) -> None:
-    boxes = {p: _values(rows, "Boxes3D:centers") for p, rows in graph_recording.items() if _values(rows, "Boxes3D:centers")}
+    boxes = {
+        p: _values(rows, "Boxes3D:centers") for p, rows in graph_recording.items() if _values(rows, "Boxes3D:centers")
+    }
     assert sorted(boxes) == [f"world/objects/{o}" for o in graph.objects]
     assert _instances(graph_recording, "world/objects/", "Boxes3D:centers") == len(graph.objects) == 4
     labels = [label for p in sorted(boxes) for label in _values(graph_recording[p], "Boxes3D:labels")[0]]
@@ -119,6 +121,7 @@ def test_region_outlines_follow_cell_edges_and_holes() -> None:
     labels = np.ones((4, 4), np.int32)
     labels[1:3, 1:3] = 2  # a courtyard: region 1 has an outer loop and a hole
     segmentation = RoomSegmentation(labels, 0.5, (10.0, 20.0))
+
     def area(loop: np.ndarray) -> float:  # the shoelace formula: positive counter-clockwise
         return 0.5 * float(np.sum(loop[:-1, 0] * loop[1:, 1] - loop[1:, 0] * loop[:-1, 1]))
 
@@ -136,20 +139,31 @@ def test_region_outlines_follow_cell_edges_and_holes() -> None:
     assert region_outlines(segmentation, 7) == []
 
 
-def test_object_points_are_capped_evenly_and_a_pointless_object_is_its_centre(graph: SceneGraph, tmp_path: Path) -> None:
+def test_object_points_are_capped_evenly_and_a_pointless_object_is_its_centre(
+    graph: SceneGraph, tmp_path: Path
+) -> None:
     objects = list(graph.objects.values())
     many = np.arange(5000 * 3, dtype=np.float32).reshape(5000, 3)
     objects[0] = dataclasses.replace(objects[0], points=many)
     objects[1] = dataclasses.replace(objects[1], points=np.zeros((0, 3), np.float32))
-    changed = SceneGraph(graph.rooms.values(), graph.views.values(), objects, graph.frames.values(), graph.room_types,
-                         graph.room_segmentation)
-    recording = read_recording(write_graph_recording(tmp_path / "g.rrd", changed, RerunConfig(max_points_per_object=100)))
+    changed = SceneGraph(
+        graph.rooms.values(),
+        graph.views.values(),
+        objects,
+        graph.frames.values(),
+        graph.room_types,
+        graph.room_segmentation,
+    )
+    recording = read_recording(
+        write_graph_recording(tmp_path / "g.rrd", changed, RerunConfig(max_points_per_object=100))
+    )
     (points,) = _values(recording["world/objects/O0/points"], "Points3D:positions")
     assert len(points) == 100 and points[0] == many[0].tolist() and points[-1] == many[-1].tolist()
     (points,) = _values(recording["world/objects/O1/points"], "Points3D:positions")
     assert np.allclose(points, [objects[1].center])
-    recording = read_recording(write_graph_recording(tmp_path / "all.rrd", changed,
-                                                     RerunConfig(max_points_per_object=0, images=False)))
+    recording = read_recording(
+        write_graph_recording(tmp_path / "all.rrd", changed, RerunConfig(max_points_per_object=0, images=False))
+    )
     assert len(_values(recording["world/objects/O0/points"], "Points3D:positions")[0]) == 5000
     assert not any(p.endswith("/image") for p in recording)
 
@@ -162,10 +176,21 @@ def _episode() -> EpisodeTrace:
     """TRACE with a refinement step before its last: V1 offered (and chosen), V7 offered too."""
     steps = list(TRACE.steps)
     refine = dataclasses.replace(
-        _step(2, (2.0, 1.0), (REFINE, GONE), True), stop_reason=None, activated_kinds=("view_refinement",),
-        choice=ChoiceRecord("V1", "view_refinement", "the stove is small", (1.5, 0.6), 0.0, "closer to the stove",
-                            refinement_strategy="closer", refinement_region="the stove"),
-        action=ActionRecord("move_to", 1.5, 0.6, 0.0))
+        _step(2, (2.0, 1.0), (REFINE, GONE), True),
+        stop_reason=None,
+        activated_kinds=("view_refinement",),
+        choice=ChoiceRecord(
+            "V1",
+            "view_refinement",
+            "the stove is small",
+            (1.5, 0.6),
+            0.0,
+            "closer to the stove",
+            refinement_strategy="closer",
+            refinement_region="the stove",
+        ),
+        action=ActionRecord("move_to", 1.5, 0.6, 0.0),
+    )
     steps.insert(2, refine)
     steps[-1] = dataclasses.replace(steps[-1], step=3)
     return dataclasses.replace(TRACE, steps=tuple(steps))
@@ -180,8 +205,15 @@ def test_an_episode_has_one_row_per_step_on_the_step_timeline(episode_recording)
     trace = _episode()
     steps = [s.step for s in trace.steps]
     assert steps == [0, 1, 2, 3] and STEP_TIMELINE == "step"
-    for entity in ("world/episode/agent", "world/episode/agent/heading", "world/episode/trajectory", "episode/log",
-                   "episode/graph/objects", "episode/path_length_m", "world/episode/choice"):
+    for entity in (
+        "world/episode/agent",
+        "world/episode/agent/heading",
+        "world/episode/trajectory",
+        "episode/log",
+        "episode/graph/objects",
+        "episode/path_length_m",
+        "world/episode/choice",
+    ):
         assert [row.step for row in episode_recording[entity]] == steps, entity
     agent = _values(episode_recording["world/episode/agent"], "Points3D:positions")
     assert [p[0][:2] for p in agent] == [list(s.agent_xy) for s in trace.steps]
@@ -213,8 +245,10 @@ def test_each_step_shows_its_options_by_kind_and_highlights_its_choice(graph: Sc
     assert [len(c) for c in choices] == [1, 1, 1, 0]  # the last step stopped: no choice
     assert np.allclose(choices[0], [[3.5, 1.0, 0.1]])
     assert per_step("world/episode/choice", "Points3D:labels")[:3] == [["chose F0"], ["chose F0"], ["chose V1"]]
-    radii = per_step("world/episode/choice", "Points3D:radii")[0] + per_step("world/episode/options/frontier",
-                                                                            "Points3D:radii")[0]
+    radii = (
+        per_step("world/episode/choice", "Points3D:radii")[0]
+        + per_step("world/episode/options/frontier", "Points3D:radii")[0]
+    )
     assert radii[0] > radii[1]  # the chosen one is larger than the offered ones
     lines = per_step("world/episode/choice/line", "LineStrips3D:strips")
     assert [len(strip) for strip in lines] == [1, 1, 1, 0]
@@ -225,13 +259,15 @@ def test_the_graph_of_an_episode_is_logged_at_its_last_step(graph: SceneGraph, e
     for obj in graph.objects:
         assert [row.step for row in episode_recording[f"world/objects/{obj}"]] == [3]
     assert _instances(episode_recording, "world/objects/", "Boxes3D:centers") == len(graph.objects)
-    assert sorted(p for p, rows in episode_recording.items() if _values(rows, "Pinhole:resolution")) == \
-        [f"world/views/{v}" for v in graph.views]
+    assert sorted(p for p, rows in episode_recording.items() if _values(rows, "Pinhole:resolution")) == [
+        f"world/views/{v}" for v in graph.views
+    ]
     assert [row.step for row in episode_recording["world"]] == [None]  # the view coordinates, once, static
 
 
-def test_a_recording_without_the_sdk_is_refused_naming_the_extra(graph: SceneGraph, tmp_path: Path,
-                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_recording_without_the_sdk_is_refused_naming_the_extra(
+    graph: SceneGraph, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setitem(__import__("sys").modules, "rerun", None)  # import rerun raises ImportError
     with pytest.raises(BackendUnavailable, match=r"pip install 'obsgraph\[viz\]'"):
         write_graph_recording(tmp_path / "g.rrd", graph)

@@ -193,20 +193,29 @@ class AgentPreset:
     tasks: tuple[MethodTask, ...] = ("em-eqa", "active")
 
     def __post_init__(self) -> None:
-        allowed = {"memory": ("views", "snapshots", "none"), "retrieval": tuple(RETRIEVERS),
-                   "evidence": ("graph", "frames", "blind"), "policy": ("options", "snapshot_or_frontier"),
-                   "crops": ("retrieved", "searches")}
+        allowed = {
+            "memory": ("views", "snapshots", "none"),
+            "retrieval": tuple(RETRIEVERS),
+            "evidence": ("graph", "frames", "blind"),
+            "policy": ("options", "snapshot_or_frontier"),
+            "crops": ("retrieved", "searches"),
+        }
         for name, values in allowed.items():
             check_choice("AgentPreset", name, getattr(self, name), values)
         if not self.tasks or any(t not in get_args(MethodTask) for t in self.tasks):
-            raise ConfigError(f"AgentPreset.tasks must be a non-empty subset of {get_args(MethodTask)}, got "
-                              f"{self.tasks!r}")
+            raise ConfigError(
+                f"AgentPreset.tasks must be a non-empty subset of {get_args(MethodTask)}, got {self.tasks!r}"
+            )
         if (self.evidence == "graph") != (self.memory != "none"):
-            raise ConfigError("AgentPreset: graph evidence needs a memory, frames and blind evidence take none "
-                              f"(memory {self.memory!r}, evidence {self.evidence!r})")
+            raise ConfigError(
+                "AgentPreset: graph evidence needs a memory, frames and blind evidence take none "
+                f"(memory {self.memory!r}, evidence {self.evidence!r})"
+            )
         if self.evidence != "graph" and "active" in self.tasks:
-            raise ConfigError("AgentPreset: an active agent explores with a scene graph; frames and blind "
-                              "evidence are EM-EQA methods (tasks=('em-eqa',))")
+            raise ConfigError(
+                "AgentPreset: an active agent explores with a scene graph; frames and blind "
+                "evidence are EM-EQA methods (tasks=('em-eqa',))"
+            )
 
 
 def _prefilter(config: AgentConfig, reasoner: Reasoner) -> Retriever:
@@ -229,16 +238,24 @@ RETRIEVERS: dict[str, Callable[[AgentConfig, Reasoner], Retriever]] = {
 #: (or :func:`register_agent_method`).
 AGENT_PRESETS: dict[str, AgentPreset] = {
     "obsgraph": AgentPreset("rooms, views and crops; frontiers, room exploration, view refinement"),
-    "3dmem": AgentPreset("3D-Mem's snapshots, prefilter and snapshot-or-frontier choice", memory="snapshots",
-                         retrieval="prefilter", room_exploration=False, view_refinement=False,
-                         policy="snapshot_or_frontier", crops="searches"),
+    "3dmem": AgentPreset(
+        "3D-Mem's snapshots, prefilter and snapshot-or-frontier choice",
+        memory="snapshots",
+        retrieval="prefilter",
+        room_exploration=False,
+        view_refinement=False,
+        policy="snapshot_or_frontier",
+        crops="searches",
+    ),
     "E1": AgentPreset("ObsGraph without room exploration", room_exploration=False, tasks=("active",)),
     "E2": AgentPreset("ObsGraph without view refinement", view_refinement=False, tasks=("active",)),
-    "multiframe": AgentPreset(f"{MULTIFRAME_FRAMES} uniform frames of the tour", memory="none", evidence="frames",
-                              tasks=("em-eqa",)),
+    "multiframe": AgentPreset(
+        f"{MULTIFRAME_FRAMES} uniform frames of the tour", memory="none", evidence="frames", tasks=("em-eqa",)
+    ),
     "blind": AgentPreset("the question alone", memory="none", evidence="blind", tasks=("em-eqa",)),
-    "R1": AgentPreset("ablation: view layer only (no room hierarchy)", retrieval_config=VIEW_LAYER_ONLY,
-                      tasks=("em-eqa",)),
+    "R1": AgentPreset(
+        "ablation: view layer only (no room hierarchy)", retrieval_config=VIEW_LAYER_ONLY, tasks=("em-eqa",)
+    ),
     "R2": AgentPreset("ablation: 3D-Mem's view selection in ObsGraph", memory="snapshots", tasks=("em-eqa",)),
     "R3": AgentPreset("ablation: no object crops", retrieval_config=NO_CROPS, tasks=("em-eqa",)),
 }
@@ -268,6 +285,7 @@ def _known_method(method: str, what: str) -> AgentPreset:
     if preset is None or "active" not in preset.tasks:
         raise ConfigError(f"{what} must be one of {methods_for('active')}, got {method!r}")
     return preset
+
 
 #: Renders the rig camera at a pose (e.g. a frontier's view pose) for the options' pictures.
 RenderView = Callable[[Pose], Observation]
@@ -489,8 +507,13 @@ class Agent:
         """The episode trace so far; raises :class:`FormatError` before :meth:`reset`."""
         task = self._get_task()
         return EpisodeTrace(
-            task_kind=task.kind, task_text=task.text, method=self.config.method, steps=tuple(self._steps),
-            answer=self._answer, stopped_by=self._stopped_by, path_length_m=self._walked_m,
+            task_kind=task.kind,
+            task_text=task.text,
+            method=self.config.method,
+            steps=tuple(self._steps),
+            answer=self._answer,
+            stopped_by=self._stopped_by,
+            path_length_m=self._walked_m,
             config={**config_to_dict(self.config), "max_steps": self._max_steps},
         )
 
@@ -593,8 +616,7 @@ class Agent:
         if not snapshot_policy and not retrieval.is_empty:
             decision = self._reasoner.check_termination(task, evidence)
             queries.extend(t for t in (decision.trace,) if t is not None)
-            state.termination = TerminationRecord(decision.stop, decision.answer, decision.confidence,
-                                                  decision.reason)
+            state.termination = TerminationRecord(decision.stop, decision.answer, decision.confidence, decision.reason)
             if decision.stop and decision.answer:
                 if not task.is_search:
                     return self._finish(Stop(decision.answer), "termination", state)
@@ -618,8 +640,11 @@ class Agent:
 
         if snapshot_policy and isinstance(self._reasoner, ThreeDMemReasoner):
             snapshot = self._reasoner.choose_snapshot(
-                task, evidence.views, [_reasoning_option(o) for o in offered],
-                current_view=observations[-1].rgb if observations else None, objects=evidence.objects,
+                task,
+                evidence.views,
+                [_reasoning_option(o) for o in offered],
+                current_view=observations[-1].rgb if observations else None,
+                objects=evidence.objects,
                 previous_option_id=self._previous_option_id(offered),
             )
             queries.extend(t for t in (snapshot.trace,) if t is not None)
@@ -637,8 +662,11 @@ class Agent:
         else:
             previous = self._previous_option_id(offered)
             choice = self._reasoner.choose_exploration(
-                task, [_reasoning_option(o) for o in offered], _context(graph, agent_xy, self._builder),
-                previous_option_id=previous, evidence=None if retrieval.is_empty else evidence,
+                task,
+                [_reasoning_option(o) for o in offered],
+                _context(graph, agent_xy, self._builder),
+                previous_option_id=previous,
+                evidence=None if retrieval.is_empty else evidence,
             )
             queries.extend(t for t in (choice.trace,) if t is not None)
             chosen_id, reason, refinement = choice.option_id, choice.reason, choice.refinement
@@ -788,26 +816,40 @@ class Agent:
             target = self._current.target
         else:
             try:
-                target = resolve_choice(option_set, chosen_id, refinement, self._segmenter, self.occupancy,
-                                        self.config.options)
+                target = resolve_choice(
+                    option_set, chosen_id, refinement, self._segmenter, self.occupancy, self.config.options
+                )
             except (NavigationError, FormatError, ConfigError, NodeNotFound) as exc:
                 notes.append(f"{chosen_id} could not be resolved ({exc}): falling back")
         if target is None:
             fallback = self._fallback(offered)
             if fallback is None:
-                raise NavigationError(f"no option with a target to fall back on (offered: {[o.option_id for o in offered]})")
+                raise NavigationError(
+                    f"no option with a target to fall back on (offered: {[o.option_id for o in offered]})"
+                )
             x, y, yaw = fallback.get_target()
-            target = NavigationTarget(x, y, yaw, fallback.option_id, fallback.kind,
-                                      f"fallback to {fallback.option_id}: {chosen_id} could not be resolved")
+            target = NavigationTarget(
+                x,
+                y,
+                yaw,
+                fallback.option_id,
+                fallback.kind,
+                f"fallback to {fallback.option_id}: {chosen_id} could not be resolved",
+            )
             continued = self._current is not None and self._current.option_id == fallback.option_id
         self._current = _CurrentTarget(target.option_id, target)
         if target.kind == "frontier":
             self._tracker.mark_chosen(int(target.option_id[1:]))
         return ChoiceRecord(
-            option_id=target.option_id, kind=target.kind, reason=reason, target_xy=(target.x, target.y),
-            target_yaw=target.yaw, target_reason=target.reason,
+            option_id=target.option_id,
+            kind=target.kind,
+            reason=reason,
+            target_xy=(target.x, target.y),
+            target_yaw=target.yaw,
+            target_reason=target.reason,
             refinement_strategy=None if target.refinement is None else target.refinement.strategy,
-            refinement_region=None if refinement is None or target.kind != "view_refinement"
+            refinement_region=None
+            if refinement is None or target.kind != "view_refinement"
             else refinement.region_description,
             continued=continued,
         )
@@ -852,11 +894,18 @@ class Agent:
             return None
         centre = (lo + hi) / 2.0
         self._current = None
-        return ChoiceRecord(object_text, "goal", reason, (x, y), math.atan2(centre[1] - y, centre[0] - x),
-                            f"the navigable point nearest {object_text} ({obj.label})")
+        return ChoiceRecord(
+            object_text,
+            "goal",
+            reason,
+            (x, y),
+            math.atan2(centre[1] - y, centre[0] - x),
+            f"the navigable point nearest {object_text} ({obj.label})",
+        )
 
-    def _commit(self, graph: SceneGraph, snapshot_id: str, answer: str, reason: str, task: Task,
-                agent_xy: NDArray[np.float64]) -> _Commitment:
+    def _commit(
+        self, graph: SceneGraph, snapshot_id: str, answer: str, reason: str, task: Task, agent_xy: NDArray[np.float64]
+    ) -> _Commitment:
         """3D-Mem's target for a chosen snapshot: for a question, its observation point (3D-Mem's
         ``get_proper_observe_point`` / ``get_proper_snapshot_observation_point``): a navigable
         cell of the agent's island ``snapshot_observe_distance_m`` beyond the cluster's extent from
@@ -883,8 +932,9 @@ class Agent:
         yaw = math.atan2(centre[1] - target[1], centre[0] - target[0])
         return _Commitment(snapshot_id, answer, reason, (float(target[0]), float(target[1])), yaw)
 
-    def _walk_to_snapshot(self, task: Task, graph: SceneGraph, agent_xy: NDArray[np.float64],
-                          state: _StepState) -> AgentDecision:
+    def _walk_to_snapshot(
+        self, task: Task, graph: SceneGraph, agent_xy: NDArray[np.float64], state: _StepState
+    ) -> AgentDecision:
         """A step towards 3D-Mem's committed snapshot (no queries): stop with its answer on
         arrival, or at the budget (a budget-out: 3D-Mem counts only arrivals)."""
         commitment = self._commitment
@@ -897,10 +947,17 @@ class Agent:
             x, y = commitment.target_xy
             if math.hypot(x - agent_xy[0], y - agent_xy[1]) <= self.config.target_reached_m:
                 return self._finish(Stop(commitment.answer), "snapshot", state)
-            goal = ChoiceRecord(commitment.snapshot_id, "snapshot", commitment.reason, commitment.target_xy,
-                                commitment.target_yaw, f"the observation point of {commitment.snapshot_id}",
-                                continued=bool(self._steps and self._steps[-1].choice is not None
-                                               and self._steps[-1].choice.kind == "snapshot"))
+            goal = ChoiceRecord(
+                commitment.snapshot_id,
+                "snapshot",
+                commitment.reason,
+                commitment.target_xy,
+                commitment.target_yaw,
+                f"the observation point of {commitment.snapshot_id}",
+                continued=bool(
+                    self._steps and self._steps[-1].choice is not None and self._steps[-1].choice.kind == "snapshot"
+                ),
+            )
         if self._step >= self._max_steps:
             state.notes.append(f"the budget ended before {commitment.snapshot_id} was reached")
             return self._finish(Stop(commitment.answer), "budget", state)
@@ -938,13 +995,24 @@ class Agent:
             ledger = ledger_delta(state.before, self._accounting.summary())
         graph_summary = self._builder.graph.summary()
         trace = StepTrace(
-            step=self._step, agent_xy=(float(state.agent_xy[0]), float(state.agent_xy[1])),
-            agent_yaw=float(state.agent_yaw), frame_indices=tuple(o.frame_index for o in state.observations),
-            graph_rooms=graph_summary.rooms, graph_views=graph_summary.views, graph_objects=graph_summary.objects,
-            retrieval=state.summary, termination=state.termination, activated_kinds=state.activated,
-            options=state.options, choice=choice, action=record,
-            queries=tuple(QueryRecord.from_query_trace(q) for q in state.queries), ledger=ledger,
-            path_length_m=self._walked_m, notes=tuple(state.notes), stop_reason=why,
+            step=self._step,
+            agent_xy=(float(state.agent_xy[0]), float(state.agent_xy[1])),
+            agent_yaw=float(state.agent_yaw),
+            frame_indices=tuple(o.frame_index for o in state.observations),
+            graph_rooms=graph_summary.rooms,
+            graph_views=graph_summary.views,
+            graph_objects=graph_summary.objects,
+            retrieval=state.summary,
+            termination=state.termination,
+            activated_kinds=state.activated,
+            options=state.options,
+            choice=choice,
+            action=record,
+            queries=tuple(QueryRecord.from_query_trace(q) for q in state.queries),
+            ledger=ledger,
+            path_length_m=self._walked_m,
+            notes=tuple(state.notes),
+            stop_reason=why,
         )
         self._steps.append(trace)
         return AgentDecision(action, trace)
@@ -980,8 +1048,11 @@ def _retrieval_summary(retrieval: RetrievalResult) -> RetrievalSummary:
     notes = tuple(e.text for e in retrieval.trace if not isinstance(e, QueryTrace) and hasattr(e, "text"))
     rooms = retrieval.rooms
     return RetrievalSummary(
-        rooms=tuple(str(r) for r in rooms), classes=tuple(retrieval.classes),
-        views=tuple(str(v) for v in retrieval.views), objects=tuple(str(o) for o in retrieval.objects), notes=notes,
+        rooms=tuple(str(r) for r in rooms),
+        classes=tuple(retrieval.classes),
+        views=tuple(str(v) for v in retrieval.views),
+        objects=tuple(str(o) for o in retrieval.objects),
+        notes=notes,
     )
 
 
@@ -994,8 +1065,14 @@ def _reasoning_option(option: ExplorationOption) -> reasoning.ExplorationOption:
     when the frames carry them)."""
     image = np.array(option.images[0]) if option.images else None
     ids = option.image_instance_ids[0] if image is not None and option.image_instance_ids else None
-    return reasoning.ExplorationOption(option.option_id, option.kind, option.description, image, option.labels,
-                                       None if ids is None else np.asarray(ids, dtype=np.int32))
+    return reasoning.ExplorationOption(
+        option.option_id,
+        option.kind,
+        option.description,
+        image,
+        option.labels,
+        None if ids is None else np.asarray(ids, dtype=np.int32),
+    )
 
 
 def _context(graph: SceneGraph, agent_xy: ArrayLike, builder: GraphBuilder) -> str:
@@ -1006,5 +1083,7 @@ def _context(graph: SceneGraph, agent_xy: ArrayLike, builder: GraphBuilder) -> s
     if index is not None and graph.has_node(room_id(index)):
         room = graph.get_room(room_id(index))
         where = f" The agent is in {room.id} ({room.name})."
-    return (f"Memory holds {summary.rooms} rooms, {summary.views} views and {summary.objects} objects "
-            f"from {summary.frames_seen} frames.{where}")
+    return (
+        f"Memory holds {summary.rooms} rooms, {summary.views} views and {summary.objects} objects "
+        f"from {summary.frames_seen} frames.{where}"
+    )

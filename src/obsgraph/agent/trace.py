@@ -341,8 +341,16 @@ class EpisodeTrace:
             raise FormatError(f"not an episode trace (expected format {TRACE_FORMAT!r}, version {TRACE_VERSION})")
         try:
             steps = tuple(_step_from_dict(s) for s in data["steps"])
-            return cls(data["task_kind"], data["task_text"], data["method"], steps, data["answer"],
-                       data["stopped_by"], float(data["path_length_m"]), dict(data["config"]))
+            return cls(
+                data["task_kind"],
+                data["task_text"],
+                data["method"],
+                steps,
+                data["answer"],
+                data["stopped_by"],
+                float(data["path_length_m"]),
+                dict(data["config"]),
+            )
         except (KeyError, TypeError, ValueError) as exc:
             raise FormatError(f"malformed episode trace: {exc!r}") from exc
 
@@ -362,8 +370,9 @@ def _step_from_dict(data: dict[str, Any]) -> StepTrace:
         graph_rooms=int(data["graph_rooms"]),
         graph_views=int(data["graph_views"]),
         graph_objects=int(data["graph_objects"]),
-        retrieval=None if data["retrieval"] is None else RetrievalSummary(
-            **{k: tuple(v) for k, v in data["retrieval"].items()}),
+        retrieval=None
+        if data["retrieval"] is None
+        else RetrievalSummary(**{k: tuple(v) for k, v in data["retrieval"].items()}),
         termination=None if termination is None else TerminationRecord(**termination),
         activated_kinds=tuple(data["activated_kinds"]),
         options=tuple(OptionRecord(**{**o, "target_xy": _xy(o["target_xy"])}) for o in data["options"]),

@@ -241,8 +241,12 @@ def resolved_config(config: _ActiveConfig) -> dict[str, Any]:
 # --- geometry of goals ---------------------------------------------------------------------------
 
 
-def goal_view_points(nav: NavGrid, boxes_xy: NDArray[np.float64], radius_m: float,
-                     within: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None) -> NDArray[np.float64]:
+def goal_view_points(
+    nav: NavGrid,
+    boxes_xy: NDArray[np.float64],
+    radius_m: float,
+    within: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
+) -> NDArray[np.float64]:
     """The cell centres of ``nav``'s largest connected region within ``radius_m`` of any of the
     ``(M, 4)`` boxes ``(xmin, ymin, xmax, ymax)`` (world metres), ``(N, 2)``, and, when given,
     where ``within`` holds (e.g. inside the object's room, so that no view point lies behind a
@@ -267,12 +271,20 @@ def goal_view_points(nav: NavGrid, boxes_xy: NDArray[np.float64], radius_m: floa
     return nav.snap_to_largest_component(centre)[None, :]
 
 
-def object_view_points(nav: NavGrid, house: House, objects: Sequence[GroundTruthObject],
-                       radius_m: float) -> NDArray[np.float64]:
+def object_view_points(
+    nav: NavGrid, house: House, objects: Sequence[GroundTruthObject], radius_m: float
+) -> NDArray[np.float64]:
     """The view points of ``objects`` (:func:`goal_view_points`): for each, the cells within
     ``radius_m`` of its box inside its own room, together, ``(N, 2)`` without repeats."""
-    points = [goal_view_points(nav, np.array([[o.bbox_min[0], o.bbox_min[1], o.bbox_max[0], o.bbox_max[1]]]),
-                               radius_m, house.rooms[o.room_index].contains) for o in objects]
+    points = [
+        goal_view_points(
+            nav,
+            np.array([[o.bbox_min[0], o.bbox_min[1], o.bbox_max[0], o.bbox_max[1]]]),
+            radius_m,
+            house.rooms[o.room_index].contains,
+        )
+        for o in objects
+    ]
     return np.unique(np.concatenate(points, axis=0), axis=0)
 
 
@@ -324,8 +336,9 @@ class _AnnotatedPerception:
     visual_answerer: VisualAnswerer
 
 
-def annotated_scene_perception(labels: Mapping[int, str],
-                               config: EmbeddedPerceptionConfig = EmbeddedPerceptionConfig()) -> AgentPerception:
+def annotated_scene_perception(
+    labels: Mapping[int, str], config: EmbeddedPerceptionConfig = EmbeddedPerceptionConfig()
+) -> AgentPerception:
     """Perception for a scene with instance annotations but no house ground truth (HM3D-Semantics
     in habitat-sim): the oracle detector over ``labels`` (instance id -> category name), the
     MiniLM room classifier over the detected labels, the oracle segmenter without colours, and no
@@ -343,8 +356,9 @@ def annotated_scene_perception(labels: Mapping[int, str],
 
 
 @contextmanager
-def open_habitat_scene(scenes: HabitatScenesConfig, scene_id: str,
-                       suite: ActiveSuiteConfig) -> Iterator[tuple[HabitatEnv, AgentPerception]]:
+def open_habitat_scene(
+    scenes: HabitatScenesConfig, scene_id: str, suite: ActiveSuiteConfig
+) -> Iterator[tuple[HabitatEnv, AgentPerception]]:
     """The HM3D scene ``scene_id`` (``NNNNN-<hash>``) in habitat-sim with ``suite``'s rig, and its
     :func:`annotated_scene_perception`; the simulator is closed on exit.
 
@@ -352,8 +366,13 @@ def open_habitat_scene(scenes: HabitatScenesConfig, scene_id: str,
         BackendUnavailable: habitat-sim is not installed (the message says how to get it).
         FormatError: the scene's files are missing (named).
     """
-    env = ENVIRONMENTS.create("habitat", scene_dataset_root=scenes.scenes_root, scene_id=scene_id,
-                              rig=config_to_dict(suite.rig), gpu_device_id=scenes.gpu_device_id)
+    env = ENVIRONMENTS.create(
+        "habitat",
+        scene_dataset_root=scenes.scenes_root,
+        scene_id=scene_id,
+        rig=config_to_dict(suite.rig),
+        gpu_device_id=scenes.gpu_device_id,
+    )
     with env:
         yield env, annotated_scene_perception(env.instance_labels(), suite.perception_config)
 
@@ -382,16 +401,30 @@ def make_agent(
     scene's is where its episode starts, as 3D-Mem takes it)."""
     agent_config = method_preset(method, max_steps)
     if floor_z_m != 0.0:
-        agent_config = replace(agent_config, occupancy=replace(agent_config.occupancy, floor_z_m=floor_z_m),
-                               frontiers=replace(agent_config.frontiers, floor_z_m=floor_z_m))
+        agent_config = replace(
+            agent_config,
+            occupancy=replace(agent_config.occupancy, floor_z_m=floor_z_m),
+            frontiers=replace(agent_config.frontiers, floor_z_m=floor_z_m),
+        )
     builder_config = builder_config_for(method)
     builder = GraphBuilder(
-        config_from_dict(type(builder_config), {"view_selector": builder_config.view_selector,
-                                                "objects": {"voxel_size_m": OBJECT_VOXEL_SIZE_M}}),
-        room_classifier=perception.room_classifier, embed_crops=ColorHistogramEmbedder().embed_crops,
+        config_from_dict(
+            type(builder_config),
+            {"view_selector": builder_config.view_selector, "objects": {"voxel_size_m": OBJECT_VOXEL_SIZE_M}},
+        ),
+        room_classifier=perception.room_classifier,
+        embed_crops=ColorHistogramEmbedder().embed_crops,
     )
-    return Agent(agent_config, reasoner, perception.detector, builder, make_retriever(agent_config, reasoner),
-                 perception.segmenter, render_view=env.render_pose, accounting=accounting)
+    return Agent(
+        agent_config,
+        reasoner,
+        perception.detector,
+        builder,
+        make_retriever(agent_config, reasoner),
+        perception.segmenter,
+        render_view=env.render_pose,
+        accounting=accounting,
+    )
 
 
 # --- records -------------------------------------------------------------------------------------
@@ -417,8 +450,9 @@ class EpisodeCost:
     def of(cls, trace: EpisodeTrace) -> EpisodeCost:
         """The cost of ``trace``."""
         queries = [q for s in trace.steps for q in s.queries]
-        return cls(len(queries), sum(q.n_images > 0 for q in queries), sum(q.n_images for q in queries),
-                   trace.ledger_calls)
+        return cls(
+            len(queries), sum(q.n_images > 0 for q in queries), sum(q.n_images for q in queries), trace.ledger_calls
+        )
 
 
 class _Costed(Protocol):
@@ -443,9 +477,11 @@ def cost_rates(results: Sequence[_Costed]) -> tuple[float, float, float]:
     ``results`` (0 where there is nothing to divide by)."""
     steps = sum(r.steps for r in results)
     image_queries = sum(r.n_image_queries for r in results)
-    return (sum(r.n_images for r in results) / image_queries if image_queries else 0.0,
-            sum(r.n_queries for r in results) / steps if steps else 0.0,
-            sum(r.llm_calls for r in results) / steps if steps else 0.0)
+    return (
+        sum(r.n_images for r in results) / image_queries if image_queries else 0.0,
+        sum(r.n_queries for r in results) / steps if steps else 0.0,
+        sum(r.llm_calls for r in results) / steps if steps else 0.0,
+    )
 
 
 class RunStore:
@@ -478,6 +514,7 @@ class RunStore:
 
     def read_all(self, method: str, cls: type) -> tuple[Any, ...]:
         """Every verified record under ``method`` as ``cls`` (a record dataclass)."""
+
         def parse(data: dict[str, Any]) -> Any:
             try:
                 return config_from_dict(cls, data)
@@ -521,8 +558,13 @@ class ActiveRunner(ABC):
     progress_desc = "run"
     progress_unit = "item"
 
-    def __init__(self, config: Any, out: str | Path, make_reasoner: Callable[[VisualAnswerer], Reasoner],
-                 ledger: Accounting | None = None) -> None:
+    def __init__(
+        self,
+        config: Any,
+        out: str | Path,
+        make_reasoner: Callable[[VisualAnswerer], Reasoner],
+        ledger: Accounting | None = None,
+    ) -> None:
         self.config = config
         self.store = RunStore(out)
         self._make_reasoner = make_reasoner
@@ -551,8 +593,9 @@ class ActiveRunner(ABC):
             left = [(scene, self._pending_count(scene)) for scene in self.scenes()]
             todo = [(scene, n) for scene, n in left if n is None or n > 0]
             total = None if any(n is None for _, n in todo) else sum(n for _, n in todo if n is not None)
-            with tqdm(total=total, desc=self.progress_desc, unit=self.progress_unit,
-                      disable=not self.config.progress) as bar:
+            with tqdm(
+                total=total, desc=self.progress_desc, unit=self.progress_unit, disable=not self.config.progress
+            ) as bar:
                 return run_houses([scene for scene, _ in todo], self, workers, rebuild, bar)
 
     @abstractmethod

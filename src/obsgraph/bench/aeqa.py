@@ -152,7 +152,6 @@ class AEQAConfig:
         check_choice("AEQAConfig", "judge", self.judge, get_args(JudgeKind))
 
 
-
 # --- episodes ------------------------------------------------------------------------------------
 
 
@@ -192,12 +191,14 @@ class AEQAEpisodeSpec:
 
 def aeqa_questions(house: House, config: AEQAConfig) -> tuple[EmbeddedQuestion, ...]:
     """The generated questions of ``house`` under ``config`` (all of them, with or without evidence)."""
-    return tuple(generate_questions(house, n=config.questions_per_house, seed=config.question_seed,
-                                    config=QuestionConfig()))
+    return tuple(
+        generate_questions(house, n=config.questions_per_house, seed=config.question_seed, config=QuestionConfig())
+    )
 
 
-def aeqa_episodes(house: House, nav: NavGrid, questions: Sequence[EmbeddedQuestion],
-                  config: AEQAConfig) -> tuple[AEQAEpisodeSpec, ...]:
+def aeqa_episodes(
+    house: House, nav: NavGrid, questions: Sequence[EmbeddedQuestion], config: AEQAConfig
+) -> tuple[AEQAEpisodeSpec, ...]:
     """The A-EQA episodes of ``house`` (module doc): of ``questions`` (:func:`aeqa_questions`)
     those with evidence, seeded starts in rooms without evidence, reference lengths to the
     nearest evidence point."""
@@ -210,8 +211,11 @@ def aeqa_episodes(house: House, nav: NavGrid, questions: Sequence[EmbeddedQuesti
             continue
         evidence = [table[i] for i in question.evidence]
         rooms = {o.room_index for o in evidence}
-        elsewhere = np.any([in_room[r.index] for r in house.rooms if r.index not in rooms], axis=0) if len(
-            rooms) < len(house.rooms) else np.ones(len(cells), dtype=bool)
+        elsewhere = (
+            np.any([in_room[r.index] for r in house.rooms if r.index not in rooms], axis=0)
+            if len(rooms) < len(house.rooms)
+            else np.ones(len(cells), dtype=bool)
+        )
         candidates = cells[elsewhere] if np.any(elsewhere) else cells
         rng = np.random.default_rng((config.start_seed, house.seed, position))
         start = candidates[int(rng.integers(len(candidates)))]
@@ -220,10 +224,19 @@ def aeqa_episodes(house: House, nav: NavGrid, questions: Sequence[EmbeddedQuesti
         length, _ = nearest_goal_distance_m(nav, start, points, smooth=True)
         if not math.isfinite(length):
             continue
-        specs.append(AEQAEpisodeSpec(
-            question.question_id, str(house.seed), question.text, question.category, question.kind, question.answer,
-            tuple(question.extra_answers), base_pose(np.array([float(start[0]), float(start[1])]), yaw),
-            max(length, nav.cell_size_m)))
+        specs.append(
+            AEQAEpisodeSpec(
+                question.question_id,
+                str(house.seed),
+                question.text,
+                question.category,
+                question.kind,
+                question.answer,
+                tuple(question.extra_answers),
+                base_pose(np.array([float(start[0]), float(start[1])]), yaw),
+                max(length, nav.cell_size_m),
+            )
+        )
     return tuple(specs)
 
 
@@ -244,11 +257,21 @@ def habitat_aeqa_episodes(config: AEQAConfig) -> tuple[AEQAEpisodeSpec, ...]:
     unknown = wanted - {e.scene_id for e in episodes}
     if unknown:
         raise ConfigError(f"A-EQA {config.subset} has no scene(s) {sorted(unknown)}")
-    chosen = [e for e in episodes if not wanted or e.scene_id in wanted][:config.habitat.max_episodes]
-    return tuple(AEQAEpisodeSpec(
-        e.question.question_id, e.scene_id, e.question.question, e.question.category, OPENEQA_KIND,
-        e.question.answer, tuple(e.question.extra_answers), base_pose(np.array(e.start_position), e.start_yaw),
-        e.reference_path_length_m) for e in chosen)
+    chosen = [e for e in episodes if not wanted or e.scene_id in wanted][: config.habitat.max_episodes]
+    return tuple(
+        AEQAEpisodeSpec(
+            e.question.question_id,
+            e.scene_id,
+            e.question.question,
+            e.question.category,
+            OPENEQA_KIND,
+            e.question.answer,
+            tuple(e.question.extra_answers),
+            base_pose(np.array(e.start_position), e.start_yaw),
+            e.reference_path_length_m,
+        )
+        for e in chosen
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -321,8 +344,13 @@ class AEQAResult:
 
     def outcome(self) -> AEQAOutcome:
         """The metrics record (``p = ∞`` when unanswered or out of budget: SPL 0)."""
-        return AEQAOutcome(self.question_id, self.category, self.raw_score, self.reference_path_length_m,
-                           self.agent_path_length_m if self.answered else math.inf)
+        return AEQAOutcome(
+            self.question_id,
+            self.category,
+            self.raw_score,
+            self.reference_path_length_m,
+            self.agent_path_length_m if self.answered else math.inf,
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -347,8 +375,9 @@ class AEQARunner(ActiveRunner):
     progress_desc = "a-eqa"
     progress_unit = "episode"
 
-    def __init__(self, config: AEQAConfig, out: str | Path, make_reasoner: ReasonerFactory,
-                 ledger: Accounting | None = None) -> None:
+    def __init__(
+        self, config: AEQAConfig, out: str | Path, make_reasoner: ReasonerFactory, ledger: Accounting | None = None
+    ) -> None:
         super().__init__(config, out, make_reasoner, ledger)
         self.config: AEQAConfig = config
         self._houses: dict[int, _House] = {}
@@ -397,8 +426,9 @@ class AEQARunner(ActiveRunner):
         return len(self._pending(scene))
 
     def _pending(self, scene: str) -> list[tuple[AEQAEpisodeSpec, Method]]:
-        return [(s, m) for s in self.episodes(scene) for m in self.config.methods
-                if not self.store.has(m, s.question_id)]
+        return [
+            (s, m) for s in self.episodes(scene) for m in self.config.methods if not self.store.has(m, s.question_id)
+        ]
 
     def _house(self, seed: int) -> _House:
         """A house, its questions and episodes, made once per runner (counting what is pending
@@ -430,13 +460,15 @@ class AEQARunner(ActiveRunner):
         with open_embedded_house(made.house, suite) as env:
             yield env, embedded_perception(made.house, made.questions, suite.perception_config)
 
-    def _episode(self, env: Environment, perception: AgentPerception, reasoner: Reasoner, spec: AEQAEpisodeSpec,
-                 method: Method) -> AEQAResult:
+    def _episode(
+        self, env: Environment, perception: AgentPerception, reasoner: Reasoner, spec: AEQAEpisodeSpec, method: Method
+    ) -> AEQAResult:
         started = time.perf_counter()
         budget = self.config.suite.max_steps
         frames = env.reset(spec.start_pose)
-        agent = make_agent(env, method, budget, reasoner, perception, self._ledger,
-                           floor_z_m=float(env.agent_pose.translation[2]))
+        agent = make_agent(
+            env, method, budget, reasoner, perception, self._ledger, floor_z_m=float(env.agent_pose.translation[2])
+        )
         task = Task("eqa", spec.text)
         agent.reset(task, env.scene_bounds_xy, budget)
         outcome = continue_episode(env, agent, frames, budget)
@@ -450,18 +482,37 @@ class AEQARunner(ActiveRunner):
             raw = 5 if correct else 1
         else:
             correct = None
-            raw = (reasoner.judge(spec.text, spec.answer, scored, spec.extra_answers).score
-                   if scored and scored.strip() else 1)
+            raw = (
+                reasoner.judge(spec.text, spec.answer, scored, spec.extra_answers).score
+                if scored and scored.strip()
+                else 1
+            )
         cost = EpisodeCost.of(outcome.trace)
         return AEQAResult(
-            question_id=spec.question_id, method=method, scene=spec.scene, question=spec.text,
-            category=spec.category, kind=spec.kind, answer=answer, scored_answer=scored, reference=spec.answer,
-            judge=self.judge, raw_score=raw, correct=correct,
-            reference_path_length_m=spec.reference_path_length_m, agent_path_length_m=outcome.path_length_m,
-            start_xy=spec.start_xy, steps=outcome.steps, stopped_by=outcome.trace.stopped_by,
-            move_failures=len(outcome.move_failures), agent_error=outcome.agent_error, n_queries=cost.n_queries,
+            question_id=spec.question_id,
+            method=method,
+            scene=spec.scene,
+            question=spec.text,
+            category=spec.category,
+            kind=spec.kind,
+            answer=answer,
+            scored_answer=scored,
+            reference=spec.answer,
+            judge=self.judge,
+            raw_score=raw,
+            correct=correct,
+            reference_path_length_m=spec.reference_path_length_m,
+            agent_path_length_m=outcome.path_length_m,
+            start_xy=spec.start_xy,
+            steps=outcome.steps,
+            stopped_by=outcome.trace.stopped_by,
+            move_failures=len(outcome.move_failures),
+            agent_error=outcome.agent_error,
+            n_queries=cost.n_queries,
             n_image_queries=cost.n_image_queries,
-            n_images=cost.n_images, llm_calls=cost.llm_calls, latency_s=time.perf_counter() - started,
+            n_images=cost.n_images,
+            llm_calls=cost.llm_calls,
+            latency_s=time.perf_counter() - started,
         )
 
 
@@ -525,9 +576,12 @@ def summarise_aeqa(
     Raises:
         FormatError: a question id twice among one method's results.
     """
-    points = {method: scores_by_id(((r.question_id, 25.0 * (r.raw_score - 1)) for r in results),
-                                   f"question id under {method}")
-              for method, results in results_by_method.items()}
+    points = {
+        method: scores_by_id(
+            ((r.question_id, 25.0 * (r.raw_score - 1)) for r in results), f"question id under {method}"
+        )
+        for method, results in results_by_method.items()
+    }
     summaries = []
     for method, results in results_by_method.items():
         if not results:
@@ -536,13 +590,26 @@ def summarise_aeqa(
         marks = np.array([25.0 * (r.raw_score - 1) for r in results])
         low, high = bootstrap_ci(marks, seed=seed)
         images, queries, calls = cost_rates(results)
-        summaries.append(AEQAMethodSummary(
-            method, len(results), len({r.scene for r in results}), metrics.llm_match, float(low), float(high),
-            metrics.llm_spl, metrics.answered_count, float(np.mean([r.steps for r in results])),
-            float(np.mean([r.agent_path_length_m for r in results])), images, queries, calls,
-            budget_outs=sum(r.budget_out for r in results),
-            seconds_per_episode=float(np.mean([r.latency_s for r in results])),
-            vs_reference=paired_against_reference(method, points, seed=seed)))
+        summaries.append(
+            AEQAMethodSummary(
+                method,
+                len(results),
+                len({r.scene for r in results}),
+                metrics.llm_match,
+                float(low),
+                float(high),
+                metrics.llm_spl,
+                metrics.answered_count,
+                float(np.mean([r.steps for r in results])),
+                float(np.mean([r.agent_path_length_m for r in results])),
+                images,
+                queries,
+                calls,
+                budget_outs=sum(r.budget_out for r in results),
+                seconds_per_episode=float(np.mean([r.latency_s for r in results])),
+                vs_reference=paired_against_reference(method, points, seed=seed),
+            )
+        )
     return tuple(summaries)
 
 
@@ -555,11 +622,39 @@ def format_aeqa_table(summaries: Sequence[AEQAMethodSummary]) -> str:
     """
     if not summaries:
         return "no results"
-    header = ["method", "n", "LLM-Match", "95% CI", "vs ObsGraph", "LLM-SPL", "answered", "budget-outs", "steps",
-              "path m", "img/VLM q", "queries/step", "calls/step", "s/episode"]
-    rows = [[s.method, str(s.n_questions), f"{s.llm_match:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
-             format_vs_reference(s.vs_reference), f"{s.llm_spl:.1f}", str(s.answered), str(s.budget_outs),
-             f"{s.steps_per_episode:.1f}", f"{s.path_length_m_per_episode:.1f}", f"{s.images_per_vlm_query:.1f}",
-             f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}", f"{s.seconds_per_episode:.1f}"]
-            for s in summaries]
+    header = [
+        "method",
+        "n",
+        "LLM-Match",
+        "95% CI",
+        "vs ObsGraph",
+        "LLM-SPL",
+        "answered",
+        "budget-outs",
+        "steps",
+        "path m",
+        "img/VLM q",
+        "queries/step",
+        "calls/step",
+        "s/episode",
+    ]
+    rows = [
+        [
+            s.method,
+            str(s.n_questions),
+            f"{s.llm_match:.1f}",
+            f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
+            format_vs_reference(s.vs_reference),
+            f"{s.llm_spl:.1f}",
+            str(s.answered),
+            str(s.budget_outs),
+            f"{s.steps_per_episode:.1f}",
+            f"{s.path_length_m_per_episode:.1f}",
+            f"{s.images_per_vlm_query:.1f}",
+            f"{s.queries_per_step:.2f}",
+            f"{s.llm_calls_per_step:.2f}",
+            f"{s.seconds_per_episode:.1f}",
+        ]
+        for s in summaries
+    ]
     return aligned_table(header, rows)

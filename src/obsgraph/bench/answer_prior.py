@@ -30,8 +30,9 @@ def development_prior(houses: int = PRIOR_HOUSES, seed: int = DEVELOPMENT_SEED) 
     """The prior of the generated questions of houses ``seed .. seed + houses - 1``."""
     pairs = []
     for house_seed in range(seed, seed + houses):
-        questions = generate_questions(generate_house(house_seed), n=PRIOR_QUESTIONS_PER_HOUSE, seed=0,
-                                       config=QuestionConfig())
+        questions = generate_questions(
+            generate_house(house_seed), n=PRIOR_QUESTIONS_PER_HOUSE, seed=0, config=QuestionConfig()
+        )
         pairs += [(q.text, q.answer) for q in questions]
     source = f"embedded houses {seed}..{seed + houses - 1}, {len(pairs)} questions"
     return learn_answer_prior(pairs, source)

@@ -734,8 +734,9 @@ def _subtask(
     if kind == "description":
         if not goal.description:
             raise FormatError(f"{where}: description goal {object_id} has no lang_desc")
-        return GOATSubtask(kind="description", category=category, goals=(goal,), object_id=object_id,
-                           description=goal.description)
+        return GOATSubtask(
+            kind="description", category=category, goals=(goal,), object_id=object_id, description=goal.description
+        )
     image_index = int(task[3])  # type: ignore[arg-type]  # an image subtask's 4th entry: its index
     image_goals = content.goals[key][matches[0]].image_goals
     if image_index >= len(image_goals):

@@ -34,8 +34,9 @@ _VISIBLE_PX = 150
 def _visible_from(observations: Sequence[Observation], instance_id: int | None) -> bool:
     if instance_id is None:
         return False
-    return any(o.instance_ids is not None and int((o.instance_ids == instance_id).sum()) >= _VISIBLE_PX
-               for o in observations)
+    return any(
+        o.instance_ids is not None and int((o.instance_ids == instance_id).sum()) >= _VISIBLE_PX for o in observations
+    )
 
 
 def pick_question(questions: Sequence[EmbeddedQuestion], start_views: Sequence[Observation]) -> EmbeddedQuestion:
@@ -48,8 +49,11 @@ def pick_question(questions: Sequence[EmbeddedQuestion], start_views: Sequence[O
     """
     if not questions:
         raise ConfigError("the house has no questions")
-    hidden = [q for q in questions if q.target_instance_id is not None
-              and not _visible_from(start_views, q.target_instance_id)]
+    hidden = [
+        q
+        for q in questions
+        if q.target_instance_id is not None and not _visible_from(start_views, q.target_instance_id)
+    ]
     for kind in EXPLORATION_KINDS_FIRST:
         preferred = next((q for q in hidden if q.kind == kind), None)
         if preferred is not None:

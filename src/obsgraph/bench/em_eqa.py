@@ -251,8 +251,16 @@ class EMEQAQuestion:
     @classmethod
     def from_embedded(cls, question: EmbeddedQuestion) -> EMEQAQuestion:
         """Wrap a generated embedded question."""
-        return cls(question.question_id, str(question.house_seed), question.text, question.answer,
-                   question.category, question.kind, question.extra_answers, question)
+        return cls(
+            question.question_id,
+            str(question.house_seed),
+            question.text,
+            question.answer,
+            question.category,
+            question.kind,
+            question.extra_answers,
+            question,
+        )
 
 
 def suite_house_config(preset: str, n_rooms: int | None, object_density: float) -> HouseConfig:
@@ -371,8 +379,15 @@ def answer_with_method(
         if not method.retrieval.include_crops:
             evidence = Evidence(views=evidence.views, rooms=evidence.rooms)
         answer, traces = _answered(reasoner, task, evidence)
-        return MethodOutcome(answer, tuple(map(str, retrieval.rooms)), retrieval.classes, evidence,
-                             tuple(map(str, retrieval.objects)), retrieval.query_traces + traces, retrieval.notes)
+        return MethodOutcome(
+            answer,
+            tuple(map(str, retrieval.rooms)),
+            retrieval.classes,
+            evidence,
+            tuple(map(str, retrieval.objects)),
+            retrieval.query_traces + traces,
+            retrieval.notes,
+        )
     threedmem = cast(ThreeDMemReasoner, reasoner)  # every reasoner backend also asks 3D-Mem's queries
     snapshots = ThreeDMemRetriever(threedmem, method.threedmem).retrieve(task, graph)
     prefilter = tuple(e for e in snapshots.trace if isinstance(e, QueryTrace))
@@ -385,8 +400,15 @@ def answer_with_method(
     choice = threedmem.choose_snapshot(task, evidence.views, ())
     answer = Answer(choice.answer or "", choice.reason, choice.trace)
     traces = prefilter + (() if choice.trace is None else (choice.trace,))
-    return MethodOutcome(answer, (), snapshots.classes, evidence, tuple(map(str, snapshots.objects)), traces,
-                         notes + (f"chose snapshot {choice.option_id}",))
+    return MethodOutcome(
+        answer,
+        (),
+        snapshots.classes,
+        evidence,
+        tuple(map(str, snapshots.objects)),
+        traces,
+        notes + (f"chose snapshot {choice.option_id}",),
+    )
 
 
 # --- the runner ----------------------------------------------------------------------------------
@@ -456,8 +478,9 @@ class EMEQARunner:
             self.store.write_config({**self.config.resolved_dict(), "judge_resolved": self.judge})
             self._phase_bars = self.config.progress and workers.sequential
             todo = [(scene, n) for scene in self._scene_ids() if (n := len(self._pending(self._scene(scene))))]
-            with tqdm(total=sum(n for _, n in todo), desc="em-eqa", unit="answer",
-                      disable=not self.config.progress) as bar:
+            with tqdm(
+                total=sum(n for _, n in todo), desc="em-eqa", unit="answer", disable=not self.config.progress
+            ) as bar:
                 return run_houses([scene for scene, _ in todo], self, workers, rebuild, bar)
 
     def run_house(self, house: str, bar: tqdm | None = None) -> int:
@@ -480,7 +503,9 @@ class EMEQARunner:
     # -- scenes --
 
     def _pending(self, scene: _Scene) -> list[tuple[EMEQAQuestion, MethodConfig]]:
-        return [(q, m) for q in scene.questions for m in self.config.methods if not self.store.has(m.name, q.question_id)]
+        return [
+            (q, m) for q in scene.questions for m in self.config.methods if not self.store.has(m.name, q.question_id)
+        ]
 
     def _scene_ids(self) -> list[str]:
         if self.config.suite == EMBEDDED_SUITE:
@@ -497,15 +522,24 @@ class EMEQARunner:
         if self.config.suite == EMBEDDED_SUITE:
             suite = self.config.embedded
             house = generate_house(int(scene_id), suite.house_config)
-            generated = generate_questions(house, n=suite.questions_per_house, seed=suite.question_seed,
-                                           config=QuestionConfig())
+            generated = generate_questions(
+                house, n=suite.questions_per_house, seed=suite.question_seed, config=QuestionConfig()
+            )
             folder = self.store.root / "houses" / scene_id
-            return _Scene(scene_id, tuple(EMEQAQuestion.from_embedded(q) for q in generated),
-                          lambda: tour_opener(house, folder / "tour", suite, progress=self._phase_bars)(), house,
-                          lambda memory: folder / f"graph-{memory}")
-        items = tuple(EMEQAQuestion(q.question_id, q.episode_history, q.question, q.answer, q.category,
-                                    extra_answers=q.extra_answers)
-                      for q in self._openeqa_questions() if q.episode_history == scene_id)
+            return _Scene(
+                scene_id,
+                tuple(EMEQAQuestion.from_embedded(q) for q in generated),
+                lambda: tour_opener(house, folder / "tour", suite, progress=self._phase_bars)(),
+                house,
+                lambda memory: folder / f"graph-{memory}",
+            )
+        items = tuple(
+            EMEQAQuestion(
+                q.question_id, q.episode_history, q.question, q.answer, q.category, extra_answers=q.extra_answers
+            )
+            for q in self._openeqa_questions()
+            if q.episode_history == scene_id
+        )
         root = Path(str(self.config.openeqa_root))
         folder = contained_path(root / "frames", scene_id, "OpenEQA episode_history")
         if not folder.is_dir():
@@ -529,10 +563,12 @@ class EMEQARunner:
             return self._build_graph(episode, memory)
         return cached_graph(folder, lambda: self._build_graph(episode, memory))
 
-    def _run_scene(self, scene: _Scene, pending: Sequence[tuple[EMEQAQuestion, MethodConfig]],
-                   bar: tqdm | None = None) -> Iterator[QuestionResult]:
+    def _run_scene(
+        self, scene: _Scene, pending: Sequence[tuple[EMEQAQuestion, MethodConfig]], bar: tqdm | None = None
+    ) -> Iterator[QuestionResult]:
         """The results of the scene's pending pairs; before the first, the tour is recorded (or
         opened) and the graphs built (or loaded), each phase named on ``bar``."""
+
         def phase(text: str) -> None:
             if bar is not None:
                 bar.set_postfix_str(f"house {scene.scene}: {text}")
@@ -547,14 +583,21 @@ class EMEQARunner:
         phase("answering")
         answerer: VisualAnswerer = NoVisualAnswerer()
         if scene.house is not None:
-            answerer = OracleVisualAnswerer(VisualOracle.from_house(scene.house),
-                                            [q.embedded for q in scene.questions if q.embedded is not None])
+            answerer = OracleVisualAnswerer(
+                VisualOracle.from_house(scene.house), [q.embedded for q in scene.questions if q.embedded is not None]
+            )
         reasoner = self._make_reasoner(answerer)
         for question, method in pending:
             yield self._answer(question, method, reasoner, graphs, episode)
 
-    def _answer(self, question: EMEQAQuestion, method: MethodConfig, reasoner: Reasoner,
-                graphs: Mapping[str, SceneGraph], episode: RecordedEpisode) -> QuestionResult:
+    def _answer(
+        self,
+        question: EMEQAQuestion,
+        method: MethodConfig,
+        reasoner: Reasoner,
+        graphs: Mapping[str, SceneGraph],
+        episode: RecordedEpisode,
+    ) -> QuestionResult:
         before = len(self._ledger) if self._ledger is not None else 0
         started = time.perf_counter()
         outcome = answer_with_method(method, Task("eqa", question.text), reasoner, graphs, episode)
@@ -565,16 +608,34 @@ class EMEQARunner:
         crops = tuple(o.object_id for o in evidence.objects if o.crop is not None)
         views = tuple(v.view_id for v in evidence.views if v.image is not None)
         return QuestionResult(
-            question_id=question.question_id, method=method.name, scene=question.scene, question=question.text,
-            category=question.category, kind=question.kind, answer=outcome.answer.text, reference=question.answer,
-            extra_answers=question.extra_answers, score=score, correct=correct, judge=self.judge,
-            answer_reason=outcome.answer.reason, rooms=outcome.rooms, classes=outcome.classes, views=views,
-            objects=crops, retrieved_objects=outcome.retrieved_objects, images_given=len(views) + len(crops),
-            queries=tuple(QueryRecord(t.query, t.model, t.prompt_name, t.prompt_hash, t.n_images)
-                          for t in outcome.traces),
-            llm_calls=len(calls), llm_images=sum(c.n_images for c in calls),
-            input_tokens=sum(c.input_tokens for c in calls), output_tokens=sum(c.output_tokens for c in calls),
-            latency_s=latency_s, notes=outcome.notes,
+            question_id=question.question_id,
+            method=method.name,
+            scene=question.scene,
+            question=question.text,
+            category=question.category,
+            kind=question.kind,
+            answer=outcome.answer.text,
+            reference=question.answer,
+            extra_answers=question.extra_answers,
+            score=score,
+            correct=correct,
+            judge=self.judge,
+            answer_reason=outcome.answer.reason,
+            rooms=outcome.rooms,
+            classes=outcome.classes,
+            views=views,
+            objects=crops,
+            retrieved_objects=outcome.retrieved_objects,
+            images_given=len(views) + len(crops),
+            queries=tuple(
+                QueryRecord(t.query, t.model, t.prompt_name, t.prompt_hash, t.n_images) for t in outcome.traces
+            ),
+            llm_calls=len(calls),
+            llm_images=sum(c.n_images for c in calls),
+            input_tokens=sum(c.input_tokens for c in calls),
+            output_tokens=sum(c.output_tokens for c in calls),
+            latency_s=latency_s,
+            notes=outcome.notes,
         )
 
     def _score(self, question: EMEQAQuestion, answer: str, reasoner: Reasoner) -> tuple[float, bool | None]:
@@ -604,17 +665,23 @@ def cached_graph(folder: Path, build: Callable[[], SceneGraph]) -> SceneGraph:
     return graph
 
 
-def tour_opener(house: House, folder: Path, suite: EmbeddedSuiteConfig,
-                progress: bool = False) -> Callable[[], RecordedEpisode]:
+def tour_opener(
+    house: House, folder: Path, suite: EmbeddedSuiteConfig, progress: bool = False
+) -> Callable[[], RecordedEpisode]:
     """A callable that opens ``house``'s scripted tour in ``folder`` (recorded there with
     ``suite``'s rig the first time, with a progress bar over its rooms when ``progress``; one
     tour per house, shared by every method)."""
+
     def opened() -> RecordedEpisode:
         if not (folder / "episode.json").is_file():
             rig = RigConfig(width=suite.rig_width, height=suite.rig_height)
             with EmbeddedEnv(house, EmbeddedEnvConfig(rig=rig, render=RenderConfig(backend=suite.renderer))) as env:
-                record_tour(env, folder, TourConfig(look_around_views=suite.look_around_views, progress=progress),
-                            overwrite=True)
+                record_tour(
+                    env,
+                    folder,
+                    TourConfig(look_around_views=suite.look_around_views, progress=progress),
+                    overwrite=True,
+                )
         return open_episode(folder)
 
     return opened

@@ -103,8 +103,12 @@ class OracleVisualAnswerer:
         FormatError: two questions share a text.
     """
 
-    def __init__(self, oracle: VisualOracle, questions: Sequence[EmbeddedQuestion] = (),
-                 specs: Mapping[str, QuestionSpec] | None = None) -> None:
+    def __init__(
+        self,
+        oracle: VisualOracle,
+        questions: Sequence[EmbeddedQuestion] = (),
+        specs: Mapping[str, QuestionSpec] | None = None,
+    ) -> None:
         self._oracle = oracle
         self._specs: dict[str, QuestionSpec] = {}
         for text, spec in [*((q.text, q.spec) for q in questions), *(specs or {}).items()]:
@@ -153,8 +157,9 @@ class OracleVisualAnswerer:
             return VisualAnswer(None, 0.0, "no image with instance ids in the evidence")
         reply = self._oracle.answer(spec, images)
         view_id = next((sources[i] for i in reply.image_indices if sources[i] is not None), None)
-        return VisualAnswer(reply.answer, reply.confidence if reply.answer is not None else 0.0, reply.reason,
-                            reply.limitation, view_id)
+        return VisualAnswer(
+            reply.answer, reply.confidence if reply.answer is not None else 0.0, reply.reason, reply.limitation, view_id
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,14 +211,18 @@ def embedded_perception(
     config = EmbeddedPerceptionConfig() if config is None else config
     table = house.ground_truth()
     confusions = {c.name: c.similar for c in CATEGORIES if c.similar}
-    detector = DETECTORS.create("oracle", labels=house.instance_labels, confusions=confusions,
-                                **config_to_dict(config.detector))
+    detector = DETECTORS.create(
+        "oracle", labels=house.instance_labels, confusions=confusions, **config_to_dict(config.detector)
+    )
     context = {"room_types": config.room_types, "room_type_of_instance": ground_truth_room_types(table)}
     settings = config_to_dict(config.oracle_rooms) if config.room_classifier == "oracle" else {}
     classifier: RoomClassifier = ROOM_CLASSIFIERS.create_given(config.room_classifier, context, **settings)
-    segmenter = SEGMENTERS.create("oracle", labels=house.instance_labels,
-                                  attributes={o.instance_id: (o.colour,) for o in table.objects},
-                                  **config_to_dict(config.segmenter))
+    segmenter = SEGMENTERS.create(
+        "oracle",
+        labels=house.instance_labels,
+        attributes={o.instance_id: (o.colour,) for o in table.objects},
+        **config_to_dict(config.segmenter),
+    )
     answerer = OracleVisualAnswerer(VisualOracle(table, config.visual_oracle), questions)
     return EmbeddedPerception(detector, as_room_query_fn(classifier), segmenter, answerer)
 
@@ -233,9 +242,11 @@ def ground_truth_room_types(table: GroundTruthTable) -> dict[int, str]:
 
 def as_room_query_fn(classifier: RoomClassifier) -> RoomClassifierFn:
     """``classifier`` as the graph builder's room query callable (``RoomQuery -> RoomPrediction``)."""
+
     def classify(query: RoomQuery) -> RoomPrediction:
-        return classifier.classify(query.object_labels, query.rgb, view_index=query.frame_index,
-                                   view_instance_ids=query.instance_ids)
+        return classifier.classify(
+            query.object_labels, query.rgb, view_index=query.frame_index, view_instance_ids=query.instance_ids
+        )
 
     return classify
 
@@ -250,16 +261,24 @@ def house_free_space(house: House, cell_size_m: float = FREE_SPACE_CELL_M) -> Fr
     structure = (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME)
     footprints = [
         (p.min_corner[0], p.min_corner[1], p.max_corner[0], p.max_corner[1])
-        for b in house.background if b.kind in structure
-        for p in b.parts if p.min_corner[2] < _WALL_MAX_BOTTOM_Z_M
+        for b in house.background
+        if b.kind in structure
+        for p in b.parts
+        if p.min_corner[2] < _WALL_MAX_BOTTOM_Z_M
     ]
-    grid = NavGrid.from_footprints(footprints, house.bounds_xy, NavGridConfig(cell_size_m=cell_size_m, agent_radius_m=0.0))
+    grid = NavGrid.from_footprints(
+        footprints, house.bounds_xy, NavGridConfig(cell_size_m=cell_size_m, agent_radius_m=0.0)
+    )
     free = np.array(grid.free_mask)
     if footprints:
         corners = np.array(footprints, dtype=np.float64)
         rows, cols = np.indices(free.shape)
         centres = grid.cell_to_world(np.stack([rows, cols], axis=-1))
-        inside = ((centres[..., 0] >= corners[:, 0].min()) & (centres[..., 0] <= corners[:, 2].max())
-                  & (centres[..., 1] >= corners[:, 1].min()) & (centres[..., 1] <= corners[:, 3].max()))
+        inside = (
+            (centres[..., 0] >= corners[:, 0].min())
+            & (centres[..., 0] <= corners[:, 2].max())
+            & (centres[..., 1] >= corners[:, 1].min())
+            & (centres[..., 1] <= corners[:, 3].max())
+        )
         free &= inside
     return FreeSpaceMap(free, grid.origin_xy, grid.cell_size_m)

@@ -129,8 +129,9 @@ def continue_episode(
             agent.report_failed_move(f"{type(exc).__name__}: {exc}")
             frames = ()
     trace = agent.trace()
-    return EpisodeResult(trace.answer, steps, env.path_length_m - start_m, trace, trace.stopped_by, tuple(failures),
-                         agent_error)
+    return EpisodeResult(
+        trace.answer, steps, env.path_length_m - start_m, trace, trace.stopped_by, tuple(failures), agent_error
+    )
 
 
 def _failure(step: int, action: MoveTo, error: NavigationError) -> MoveFailure:

@@ -125,7 +125,11 @@ _CROP_GOAL_PIXELS = 12
 #: HM3D category names of instances that are not objects (the goal oracle's background).
 _HM3D_BACKGROUND = frozenset({"wall", "floor", "ceiling", "door frame", "window frame", "unknown"})
 
-_GOAT_TASK_KIND: dict[str, TaskKind] = {"object": "goat_object", "description": "goat_description", "image": "goat_image"}
+_GOAT_TASK_KIND: dict[str, TaskKind] = {
+    "object": "goat_object",
+    "description": "goat_description",
+    "image": "goat_image",
+}
 _GOAT_CYCLE: tuple[GOATKind, ...] = ("object", "description", "image")
 
 
@@ -226,8 +230,9 @@ class GOATEpisodeSpec:
         return f"{self.id_prefix or self.scene}-s{index}"
 
 
-def _goal_image(env: EmbeddedEnv, target: GroundTruthObject, points: NDArray[np.float64],
-                rng: np.random.Generator) -> NDArray[np.uint8] | None:
+def _goal_image(
+    env: EmbeddedEnv, target: GroundTruthObject, points: NDArray[np.float64], rng: np.random.Generator
+) -> NDArray[np.uint8] | None:
     centre = (np.asarray(target.bbox_min) + np.asarray(target.bbox_max)) / 2.0
     height_m = env.config.rig.height_m
     for index in rng.permutation(len(points))[:_GOAL_VIEW_TRIES]:
@@ -263,16 +268,26 @@ def goat_episode(house: House, env: EmbeddedEnv, config: GOATConfig) -> GOATEpis
     return GOATEpisodeSpec(str(house.seed), house.seed, tuple(subtasks))
 
 
-def _subtask(index: int, kind: GOATKind, target: GroundTruthObject, objects: Sequence[GroundTruthObject],
-             env: EmbeddedEnv, config: GOATConfig, rng: np.random.Generator) -> GOATSubtaskSpec | None:
+def _subtask(
+    index: int,
+    kind: GOATKind,
+    target: GroundTruthObject,
+    objects: Sequence[GroundTruthObject],
+    env: EmbeddedEnv,
+    config: GOATConfig,
+    rng: np.random.Generator,
+) -> GOATSubtaskSpec | None:
     if kind == "object":
         goals = [o for o in objects if o.category == target.category]
         points = object_view_points(env.nav, env.house, goals, config.view_radius_m)
         return GOATSubtaskSpec(index, kind, target.category, tuple(o.instance_id for o in goals), points)
     points = object_view_points(env.nav, env.house, [target], config.view_radius_m)
     if kind == "description":
-        twins = [o for o in objects if (o.category, o.colour, o.room_index)
-                 == (target.category, target.colour, target.room_index)]
+        twins = [
+            o
+            for o in objects
+            if (o.category, o.colour, o.room_index) == (target.category, target.colour, target.room_index)
+        ]
         if len(twins) > 1:
             return None
         text = f"the {target.colour} {target.category} in the {target.room_name}"
@@ -313,8 +328,13 @@ def habitat_goat_episode(episode: GOATEpisode, env: Environment, tilt_deg: float
             image = env.render_pose(pose).rgb
             text = f"the object at the centre of goal image {index + 1}"
         subtasks.append(GOATSubtaskSpec(index, subtask.kind, text, goals, points, image))
-    return GOATEpisodeSpec(episode.scene_id, episode.episode_id, tuple(subtasks), episode.start_pose,
-                           f"{episode.scene_id}-e{episode.episode_id}")
+    return GOATEpisodeSpec(
+        episode.scene_id,
+        episode.episode_id,
+        tuple(subtasks),
+        episode.start_pose,
+        f"{episode.scene_id}-e{episode.episode_id}",
+    )
 
 
 # --- the goal oracle -----------------------------------------------------------------------------
@@ -336,8 +356,13 @@ class GoalOracleAnswerer:
         background: the instance ids of walls, floors, ceilings and other non-objects.
     """
 
-    def __init__(self, goals: Mapping[str, Sequence[int]], fallback: VisualAnswerer | None = None,
-                 goal_words: Mapping[str, str] | None = None, background: Sequence[int] = ()) -> None:
+    def __init__(
+        self,
+        goals: Mapping[str, Sequence[int]],
+        fallback: VisualAnswerer | None = None,
+        goal_words: Mapping[str, str] | None = None,
+        background: Sequence[int] = (),
+    ) -> None:
         self._background = np.array(sorted(set(background)), dtype=np.int64)
         self._goals = {text: frozenset(ids) for text, ids in goals.items()}
         self._fallback = fallback
@@ -439,8 +464,15 @@ class GOATSubtaskResult:
 
     def outcome(self) -> SubtaskOutcome:
         """The metrics record."""
-        return SubtaskOutcome(self.scene, self.episode_id, self.subtask_index, self.kind, self.final_distance_m,
-                              self.shortest_path_length_m, self.agent_path_length_m)
+        return SubtaskOutcome(
+            self.scene,
+            self.episode_id,
+            self.subtask_index,
+            self.kind,
+            self.final_distance_m,
+            self.shortest_path_length_m,
+            self.agent_path_length_m,
+        )
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -471,8 +503,9 @@ class GOATRunner(ActiveRunner):
     progress_desc = "goat"
     progress_unit = "subtask"
 
-    def __init__(self, config: GOATConfig, out: str | Path, make_reasoner: ReasonerFactory,
-                 ledger: Accounting | None = None) -> None:
+    def __init__(
+        self, config: GOATConfig, out: str | Path, make_reasoner: ReasonerFactory, ledger: Accounting | None = None
+    ) -> None:
         super().__init__(config, out, make_reasoner, ledger)
         self.config: GOATConfig = config
         self._metrics = GOATMetricsConfig(config.success_distance_m)
@@ -488,18 +521,34 @@ class GOATRunner(ActiveRunner):
         subtasks run."""
         done = 0
         with self._open(house) as scene:
-            todo = [(episode, [m for m in self.config.methods
-                               if not all(self.store.has(m, episode.subtask_id(s.index)) for s in episode.subtasks)])
-                    for episode in scene.episodes if episode.subtasks]
+            todo = [
+                (
+                    episode,
+                    [
+                        m
+                        for m in self.config.methods
+                        if not all(self.store.has(m, episode.subtask_id(s.index)) for s in episode.subtasks)
+                    ],
+                )
+                for episode in scene.episodes
+                if episode.subtasks
+            ]
             todo = [(episode, methods) for episode, methods in todo if methods]
             if not todo:
                 return 0
             subtasks = [s for episode, _ in todo for s in episode.subtasks]
-            reasoner = self._make_reasoner(GoalOracleAnswerer(
-                {s.text: s.goal_instance_ids for s in subtasks}, scene.perception.visual_answerer,
-                goal_words={s.text: scene.category.get(s.goal_instance_ids[0], "object") for s in subtasks
-                            if s.kind == "image"},
-                background=scene.background))
+            reasoner = self._make_reasoner(
+                GoalOracleAnswerer(
+                    {s.text: s.goal_instance_ids for s in subtasks},
+                    scene.perception.visual_answerer,
+                    goal_words={
+                        s.text: scene.category.get(s.goal_instance_ids[0], "object")
+                        for s in subtasks
+                        if s.kind == "image"
+                    },
+                    background=scene.background,
+                )
+            )
             for episode, methods in todo:
                 for method in methods:
                     for result in self._episode(scene, reasoner, episode, method):
@@ -520,7 +569,7 @@ class GOATRunner(ActiveRunner):
             wanted = {name.rsplit("-", 1)[-1] for name in habitat.scenes} or None
             episodes = load_goat_episodes(Path(habitat.data_root) / GOAT_CONTENT_DIR, wanted, self.config.split_index)
             by_scene: dict[str, list[GOATEpisode]] = {}
-            for episode in episodes[:habitat.max_episodes]:
+            for episode in episodes[: habitat.max_episodes]:
                 by_scene.setdefault(episode.scene_id, []).append(episode)
             self._habitat = {scene: tuple(found) for scene, found in by_scene.items()}
         return self._habitat
@@ -532,15 +581,22 @@ class GOATRunner(ActiveRunner):
             with open_habitat_scene(self.config.habitat, scene, suite) as (habitat_env, perception):
                 labels = habitat_env.instance_labels()
                 rig = suite.rig
-                episodes = tuple(habitat_goat_episode(e, habitat_env, rig.tilt_deg, rig.height_m)
-                                 for e in self._habitat_episodes()[scene])
+                episodes = tuple(
+                    habitat_goat_episode(e, habitat_env, rig.tilt_deg, rig.height_m)
+                    for e in self._habitat_episodes()[scene]
+                )
 
                 def geodesic(from_xy: NDArray[np.float64], points: NDArray[np.float64], smooth: bool) -> float:
                     return min((habitat_env.geodesic_distance(from_xy, p) for p in points), default=math.inf)
 
-                yield _Scene(habitat_env, perception, episodes,
-                             tuple(i for i, name in labels.items() if name.lower() in _HM3D_BACKGROUND), labels,
-                             geodesic)
+                yield _Scene(
+                    habitat_env,
+                    perception,
+                    episodes,
+                    tuple(i for i, name in labels.items() if name.lower() in _HM3D_BACKGROUND),
+                    labels,
+                    geodesic,
+                )
             return
         house = generate_house(int(scene), suite.house_config)
         with open_embedded_house(house, suite) as env:
@@ -550,17 +606,30 @@ class GOATRunner(ActiveRunner):
             def on_grid(from_xy: NDArray[np.float64], points: NDArray[np.float64], smooth: bool) -> float:
                 return nearest_goal_distance_m(env.nav, from_xy, points, smooth=smooth)[0]
 
-            yield _Scene(env, embedded_perception(house, (), suite.perception_config), (episode,),
-                         tuple(b.instance_id for b in table.background),
-                         {o.instance_id: o.category for o in table.objects}, on_grid)
+            yield _Scene(
+                env,
+                embedded_perception(house, (), suite.perception_config),
+                (episode,),
+                tuple(b.instance_id for b in table.background),
+                {o.instance_id: o.category for o in table.objects},
+                on_grid,
+            )
 
-    def _episode(self, scene: _Scene, reasoner: Reasoner, episode: GOATEpisodeSpec,
-                 method: Method) -> Iterator[GOATSubtaskResult]:
+    def _episode(
+        self, scene: _Scene, reasoner: Reasoner, episode: GOATEpisodeSpec, method: Method
+    ) -> Iterator[GOATSubtaskResult]:
         budget = self.config.suite.max_steps
         env = scene.env
         frames = env.reset(episode.start_pose)
-        agent = make_agent(env, method, budget, reasoner, scene.perception, self._ledger,
-                           floor_z_m=float(env.agent_pose.translation[2]))
+        agent = make_agent(
+            env,
+            method,
+            budget,
+            reasoner,
+            scene.perception,
+            self._ledger,
+            floor_z_m=float(env.agent_pose.translation[2]),
+        )
         for spec in episode.subtasks:
             started = time.perf_counter()
             if spec.index == 0:
@@ -573,27 +642,52 @@ class GOATRunner(ActiveRunner):
             self.store.write_trace(method, episode.subtask_id(spec.index), outcome.trace)
             yield self._result(scene, agent, episode, spec, method, start_xy, outcome, time.perf_counter() - started)
 
-    def _result(self, scene: _Scene, agent: Agent, episode: GOATEpisodeSpec, spec: GOATSubtaskSpec, method: Method,
-                start_xy: NDArray[np.float64], outcome: EpisodeResult, latency_s: float) -> GOATSubtaskResult:
+    def _result(
+        self,
+        scene: _Scene,
+        agent: Agent,
+        episode: GOATEpisodeSpec,
+        spec: GOATSubtaskSpec,
+        method: Method,
+        start_xy: NDArray[np.float64],
+        outcome: EpisodeResult,
+        latency_s: float,
+    ) -> GOATSubtaskResult:
         final_xy = np.asarray(scene.env.agent_pose.translation[:2], dtype=np.float64)
         final_m = scene.distance_m(final_xy, spec.view_points_xy, False)
         shortest_m = scene.distance_m(start_xy, spec.view_points_xy, True)
         shortest_m = shortest_m if math.isfinite(shortest_m) else 0.0
         answer = outcome.trace.answer
         found = _instance_of(agent, answer)
-        metrics = SubtaskOutcome(episode.scene, episode.episode_id, spec.index, spec.kind, final_m, shortest_m,
-                                 outcome.path_length_m)
+        metrics = SubtaskOutcome(
+            episode.scene, episode.episode_id, spec.index, spec.kind, final_m, shortest_m, outcome.path_length_m
+        )
         cost = EpisodeCost.of(outcome.trace)
         return GOATSubtaskResult(
-            subtask_id=episode.subtask_id(spec.index), method=method, scene=episode.scene,
-            episode_id=episode.episode_id, subtask_index=spec.index, kind=spec.kind, goal_text=spec.text,
-            goal_instance_ids=spec.goal_instance_ids, answer=answer, found_instance_id=found,
-            final_xy=(float(final_xy[0]), float(final_xy[1])), final_distance_m=final_m,
-            shortest_path_length_m=shortest_m, agent_path_length_m=outcome.path_length_m,
-            success=goat_success(metrics, self._metrics), spl=goat_spl(metrics, self._metrics), steps=outcome.steps,
-            stopped_by=outcome.trace.stopped_by, move_failures=len(outcome.move_failures),
-            agent_error=outcome.agent_error, n_queries=cost.n_queries,
-            n_image_queries=cost.n_image_queries, n_images=cost.n_images, llm_calls=cost.llm_calls,
+            subtask_id=episode.subtask_id(spec.index),
+            method=method,
+            scene=episode.scene,
+            episode_id=episode.episode_id,
+            subtask_index=spec.index,
+            kind=spec.kind,
+            goal_text=spec.text,
+            goal_instance_ids=spec.goal_instance_ids,
+            answer=answer,
+            found_instance_id=found,
+            final_xy=(float(final_xy[0]), float(final_xy[1])),
+            final_distance_m=final_m,
+            shortest_path_length_m=shortest_m,
+            agent_path_length_m=outcome.path_length_m,
+            success=goat_success(metrics, self._metrics),
+            spl=goat_spl(metrics, self._metrics),
+            steps=outcome.steps,
+            stopped_by=outcome.trace.stopped_by,
+            move_failures=len(outcome.move_failures),
+            agent_error=outcome.agent_error,
+            n_queries=cost.n_queries,
+            n_image_queries=cost.n_image_queries,
+            n_images=cost.n_images,
+            llm_calls=cost.llm_calls,
             latency_s=latency_s,
         )
 
@@ -655,8 +749,12 @@ class GOATMethodSummary:
     vs_reference: PairedComparison | None = None
 
 
-def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
-                   config: GOATMetricsConfig | None = None, *, seed: int = 0) -> tuple[GOATMethodSummary, ...]:
+def summarise_goat(
+    results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
+    config: GOATMetricsConfig | None = None,
+    *,
+    seed: int = 0,
+) -> tuple[GOATMethodSummary, ...]:
     """One summary per method with results, in the mapping's order.
 
     ``seed`` seeds the bootstrap of the paired comparison with
@@ -666,24 +764,37 @@ def summarise_goat(results_by_method: Mapping[str, Sequence[GOATSubtaskResult]],
     Raises:
         FormatError: a subtask twice among one method's results.
     """
-    success = {method: scores_by_id(((r.subtask_id, 100.0 if r.success else 0.0) for r in results),
-                                    f"subtask id under {method}")
-               for method, results in results_by_method.items()}
+    success = {
+        method: scores_by_id(
+            ((r.subtask_id, 100.0 if r.success else 0.0) for r in results), f"subtask id under {method}"
+        )
+        for method, results in results_by_method.items()
+    }
     summaries = []
     for method, results in results_by_method.items():
         if not results:
             continue
         metrics = aggregate_goat([r.outcome() for r in results], config)
         images, queries, calls = cost_rates(results)
-        summaries.append(GOATMethodSummary(
-            method, metrics.count, len(metrics.per_episode), metrics.success_rate_pct, metrics.spl_pct,
-            tuple((k.name, k.success_rate_pct) for k in metrics.per_kind),
-            tuple((k.name, k.spl_pct) for k in metrics.per_kind),
-            float(np.mean([r.steps for r in results])), float(np.mean([r.agent_path_length_m for r in results])),
-            images, queries, calls,
-            budget_outs=sum(r.stopped_by == BUDGET_STOP for r in results),
-            seconds_per_subtask=float(np.mean([r.latency_s for r in results])),
-            vs_reference=paired_against_reference(method, success, seed=seed)))
+        summaries.append(
+            GOATMethodSummary(
+                method,
+                metrics.count,
+                len(metrics.per_episode),
+                metrics.success_rate_pct,
+                metrics.spl_pct,
+                tuple((k.name, k.success_rate_pct) for k in metrics.per_kind),
+                tuple((k.name, k.spl_pct) for k in metrics.per_kind),
+                float(np.mean([r.steps for r in results])),
+                float(np.mean([r.agent_path_length_m for r in results])),
+                images,
+                queries,
+                calls,
+                budget_outs=sum(r.stopped_by == BUDGET_STOP for r in results),
+                seconds_per_subtask=float(np.mean([r.latency_s for r in results])),
+                vs_reference=paired_against_reference(method, success, seed=seed),
+            )
+        )
     return tuple(summaries)
 
 
@@ -697,15 +808,40 @@ def format_goat_table(summaries: Sequence[GOATMethodSummary]) -> str:
     if not summaries:
         return "no results"
     kinds = [k for k in _GOAT_CYCLE if any(k == name for s in summaries for name, _ in s.success_pct_by_kind)]
-    header = ["method", "n", "success", "SPL", "vs ObsGraph", *[f"{k} S/SPL" for k in kinds], "budget-outs", "steps",
-              "path m", "img/VLM q", "queries/step", "calls/step", "s/subtask"]
+    header = [
+        "method",
+        "n",
+        "success",
+        "SPL",
+        "vs ObsGraph",
+        *[f"{k} S/SPL" for k in kinds],
+        "budget-outs",
+        "steps",
+        "path m",
+        "img/VLM q",
+        "queries/step",
+        "calls/step",
+        "s/subtask",
+    ]
     rows = []
     for s in summaries:
         success, spl = dict(s.success_pct_by_kind), dict(s.spl_pct_by_kind)
         per_kind = [f"{success[k]:.0f}/{spl[k]:.0f}" if k in success else "-" for k in kinds]
-        rows.append([s.method, str(s.n_subtasks), f"{s.success_pct:.1f}", f"{s.spl_pct:.1f}",
-                     format_vs_reference(s.vs_reference), *per_kind, str(s.budget_outs),
-                     f"{s.steps_per_subtask:.1f}", f"{s.path_length_m_per_subtask:.1f}",
-                     f"{s.images_per_vlm_query:.1f}", f"{s.queries_per_step:.2f}", f"{s.llm_calls_per_step:.2f}",
-                     f"{s.seconds_per_subtask:.1f}"])
+        rows.append(
+            [
+                s.method,
+                str(s.n_subtasks),
+                f"{s.success_pct:.1f}",
+                f"{s.spl_pct:.1f}",
+                format_vs_reference(s.vs_reference),
+                *per_kind,
+                str(s.budget_outs),
+                f"{s.steps_per_subtask:.1f}",
+                f"{s.path_length_m_per_subtask:.1f}",
+                f"{s.images_per_vlm_query:.1f}",
+                f"{s.queries_per_step:.2f}",
+                f"{s.llm_calls_per_step:.2f}",
+                f"{s.seconds_per_subtask:.1f}",
+            ]
+        )
     return aligned_table(header, rows)

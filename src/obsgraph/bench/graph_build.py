@@ -112,8 +112,10 @@ _COARSE_VOXEL_SIZE_M = 0.025
 AUTO_ROOM_CLASSIFIER = "auto"
 
 #: The settings of the learned detector, as :data:`NO_INSTANCE_IDS_MESSAGE` advises them.
-LEARNED_DETECTOR_SETTINGS = ("BuildConfig(detector='yolo-world', detector_weights='yolov8s-worldv2.pt'"
-                             "[, sam_weights='sam2.1_b.pt'][, detector_classes=FILE])")
+LEARNED_DETECTOR_SETTINGS = (
+    "BuildConfig(detector='yolo-world', detector_weights='yolov8s-worldv2.pt'"
+    "[, sam_weights='sam2.1_b.pt'][, detector_classes=FILE])"
+)
 
 #: Why the oracle detector refuses an episode without instance ids, and what to use instead.
 NO_INSTANCE_IDS_MESSAGE = (
@@ -163,16 +165,20 @@ class BuildConfig:
         if self.room_classifier != AUTO_ROOM_CLASSIFIER:
             ROOM_CLASSIFIERS.get_entry(self.room_classifier)
         fields = self._detector_fields()
-        refused = [name for name, setting, value in fields
-                   if value is not None and not DETECTORS.takes(self.detector, setting)]
+        refused = [
+            name for name, setting, value in fields if value is not None and not DETECTORS.takes(self.detector, setting)
+        ]
         if refused and not any(DETECTORS.takes(self.detector, setting) for _, setting, _ in fields):
-            raise ConfigError("BuildConfig.detector_weights, detector_classes and sam_weights are for the learned "
-                              f"detector (yolo-world), not the {self.detector}")
+            raise ConfigError(
+                "BuildConfig.detector_weights, detector_classes and sam_weights are for the learned "
+                f"detector (yolo-world), not the {self.detector}"
+            )
         if refused:
             raise ConfigError(f"BuildConfig.{', '.join(refused)}: not a setting of the {self.detector} detector")
         if self.embedder_weights is not None and not CROP_EMBEDDERS.takes(self.embedder, "pretrained"):
-            raise ConfigError(f"BuildConfig.embedder_weights is for the clip embedder; the {self.embedder} embedder "
-                              "has no weights")
+            raise ConfigError(
+                f"BuildConfig.embedder_weights is for the clip embedder; the {self.embedder} embedder has no weights"
+            )
         check_real("BuildConfig", "voxel_size_m", self.voxel_size_m, low=0, low_open=True, or_none=True)
         if self.voxel_size_m is not None:
             ObjectLayerConfig(voxel_size_m=self.voxel_size_m)  # its range, checked before any work
@@ -181,9 +187,11 @@ class BuildConfig:
 
     def _detector_fields(self) -> tuple[tuple[str, str, str | None], ...]:
         """``(field, the detector setting it gives, its value)`` of the learned detector's fields."""
-        return (("detector_weights", "weights_path", self.detector_weights),
-                ("detector_classes", "classes", self.detector_classes),
-                ("sam_weights", "sam_weights_path", self.sam_weights))
+        return (
+            ("detector_weights", "weights_path", self.detector_weights),
+            ("detector_classes", "classes", self.detector_classes),
+            ("sam_weights", "sam_weights_path", self.sam_weights),
+        )
 
 
 def default_voxel_size_m(width_px: int) -> float:
@@ -272,7 +280,9 @@ def _embedder(config: BuildConfig) -> Embedder:
     return embedder
 
 
-def _room_classifier(config: BuildConfig, table: GroundTruthTable | None, room_types: tuple[str, ...]) -> RoomClassifier:
+def _room_classifier(
+    config: BuildConfig, table: GroundTruthTable | None, room_types: tuple[str, ...]
+) -> RoomClassifier:
     """The room classifier of the resolved ``config`` (no longer ``"auto"``), given the settings
     its factory names: ``room_types`` and the ground truth's ``room_type_of_instance``."""
     name = config.room_classifier
@@ -281,8 +291,10 @@ def _room_classifier(config: BuildConfig, table: GroundTruthTable | None, room_t
         settings["room_types"] = room_types
     if ROOM_CLASSIFIERS.takes(name, "room_type_of_instance"):
         if table is None:
-            raise ConfigError(f"room_classifier {name} needs the episode's ground truth (the embedded house or "
-                              "ground_truth.json); use room_classifier minilm")
+            raise ConfigError(
+                f"room_classifier {name} needs the episode's ground truth (the embedded house or "
+                "ground_truth.json); use room_classifier minilm"
+            )
         settings["room_type_of_instance"] = ground_truth_room_types(table)
     classifier: RoomClassifier = ROOM_CLASSIFIERS.create(name, **settings)
     return classifier
@@ -324,11 +336,13 @@ def build_scene_graph(
     config = resolved_config(config, episode, table is not None)
     embedder = _embedder(config)
     assert config.voxel_size_m is not None  # resolved_config chose one
-    builder_config = GraphBuilderConfig(objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m),
-                                        view_selector=config.view_layer)
+    builder_config = GraphBuilderConfig(
+        objects=ObjectLayerConfig(voxel_size_m=config.voxel_size_m), view_selector=config.view_layer
+    )
     classifier = _room_classifier(config, table, builder_config.rooms.room_types)
-    builder = GraphBuilder(builder_config, room_classifier=as_room_query_fn(classifier),
-                           embed_crops=embedder.embed_crops)
+    builder = GraphBuilder(
+        builder_config, room_classifier=as_room_query_fn(classifier), embed_crops=embedder.embed_crops
+    )
     occupancy = None
     if house is None and len(episode):
         camera_xy = np.array([frame.world_T_cam.translation[:2] for frame in episode.frames])
@@ -360,6 +374,7 @@ def make_graph_factory(progress: bool = False, perception: BuildConfig = BuildCo
     """Scene graphs built by :func:`build_scene_graph` with ``perception``'s detector, embedder and
     room classifier (default: the oracle, for embedded tours; a learned detector for episodes
     without instance ids), the memory kind as its view layer."""
+
     def build(episode: RecordedEpisode, memory: MemoryKind) -> SceneGraph:
         builder, _ = build_scene_graph(episode, replace(perception, view_layer=memory), progress=progress)
         return builder.graph
@@ -367,8 +382,16 @@ def make_graph_factory(progress: bool = False, perception: BuildConfig = BuildCo
     return build
 
 
-def save_build(out: Path, builder: GraphBuilder, episode: RecordedEpisode, resolved: BuildConfig, *,
-               episode_dir: Path, stride: int, max_frames: int | None) -> House | None:
+def save_build(
+    out: Path,
+    builder: GraphBuilder,
+    episode: RecordedEpisode,
+    resolved: BuildConfig,
+    *,
+    episode_dir: Path,
+    stride: int,
+    max_frames: int | None,
+) -> House | None:
     """Write the graph folder ``out`` of a build (module docstring) and return the embedded house
     the episode was recorded in, or None.
 
@@ -388,9 +411,14 @@ def save_build(out: Path, builder: GraphBuilder, episode: RecordedEpisode, resol
     if house is not None:
         house.save(out / HOUSE_FILE)
     document = {
-        "format": "obsgraph-build", "version": 1, "created_by": f"obsgraph {__version__}",
-        "episode": str(episode_dir.resolve()), "episode_format": episode.source_format,
-        "stride": stride, "max_frames": max_frames, "frames": len(episode),
+        "format": "obsgraph-build",
+        "version": 1,
+        "created_by": f"obsgraph {__version__}",
+        "episode": str(episode_dir.resolve()),
+        "episode_format": episode.source_format,
+        "stride": stride,
+        "max_frames": max_frames,
+        "frames": len(episode),
         "free_space": "house walls" if house is not None else "occupancy from depth",
         "build": config_to_dict(resolved),
     }

@@ -227,10 +227,17 @@ class GraphQualityConfig:
     @property
     def suite(self) -> EmbeddedSuiteConfig:
         """The embedded suite whose houses and tours this run scores (questions unused)."""
-        return EmbeddedSuiteConfig(houses=self.houses, seed=self.seed, rig_width=self.rig_width,
-                                   rig_height=self.rig_height, renderer=self.renderer,
-                                   look_around_views=self.look_around_views, n_rooms=self.n_rooms,
-                                   object_density=self.object_density, house_preset=self.house_preset)
+        return EmbeddedSuiteConfig(
+            houses=self.houses,
+            seed=self.seed,
+            rig_width=self.rig_width,
+            rig_height=self.rig_height,
+            renderer=self.renderer,
+            look_around_views=self.look_around_views,
+            n_rooms=self.n_rooms,
+            object_density=self.object_density,
+            house_preset=self.house_preset,
+        )
 
     @property
     def house_seeds(self) -> tuple[int, ...]:
@@ -312,7 +319,10 @@ def score_object_matches(
     n_nodes = len(node_instances)
     found = len(seen & objects)
     return ObjectMatchScores(
-        n_nodes=n_nodes, n_matched_nodes=len(matched), n_matched_objects=len(objects), n_seen=len(seen),
+        n_nodes=n_nodes,
+        n_matched_nodes=len(matched),
+        n_matched_objects=len(objects),
+        n_seen=len(seen),
         n_seen_found=found,
         precision=len(matched) / n_nodes if n_nodes else None,
         recall=found / len(seen) if seen else None,
@@ -399,8 +409,11 @@ class ObjectQuality:
     missed_by_category: tuple[CategoryCount, ...] = ()
 
     def __post_init__(self) -> None:
-        _check_counts("objects", self, ("n_nodes", "n_real_objects", "n_real_seen", "n_matched_nodes",
-                                        "n_matched_objects", "mixed_nodes"))
+        _check_counts(
+            "objects",
+            self,
+            ("n_nodes", "n_real_objects", "n_real_seen", "n_matched_nodes", "n_matched_objects", "mixed_nodes"),
+        )
         for name in ("precision", "recall", "label_accuracy"):
             _check_fraction("objects", name, getattr(self, name))
         for name in ("duplicates", "centre_error_m"):
@@ -538,8 +551,15 @@ class RoomQuality:
 
     def __post_init__(self) -> None:
         _check_counts("rooms", self, ("n_graph_rooms", "n_real_rooms", "n_matched", "split_rooms", "merged_rooms"))
-        for name in ("room_precision", "room_recall", "room_f1", "room_type_accuracy", "floor_coverage",
-                     "object_room_share", "object_room_accuracy"):
+        for name in (
+            "room_precision",
+            "room_recall",
+            "room_f1",
+            "room_type_accuracy",
+            "floor_coverage",
+            "object_room_share",
+            "object_room_accuracy",
+        ):
             _check_fraction("rooms", name, getattr(self, name))
 
 
@@ -651,31 +671,42 @@ def _object_quality(graph: SceneGraph, house: House, best_px: Mapping[int, int],
     overall = score_object_matches(majority, objects, seen)
     matched = [(n, objects[i]) for n, i in zip(nodes, majority) if i is not None]
     labels = sum(n.label == o.category for n, o in matched)
-    errors = [float(np.linalg.norm(n.center - (np.asarray(o.bbox_min) + np.asarray(o.bbox_max)) / 2.0))
-              for n, o in matched]
+    errors = [
+        float(np.linalg.norm(n.center - (np.asarray(o.bbox_min) + np.asarray(o.bbox_max)) / 2.0)) for n, o in matched
+    ]
     mixed = sum(len({v.instance_id for v in n.instance_votes if v.instance_id in objects}) >= 2 for n in nodes)
     object_size = {i: size_class(_largest_side(o.bbox_min, o.bbox_max)) for i, o in objects.items()}
-    node_size = [object_size[i] if i is not None else size_class(_largest_side(n.bbox_min, n.bbox_max))
-                 for n, i in zip(nodes, majority)]
+    node_size = [
+        object_size[i] if i is not None else size_class(_largest_side(n.bbox_min, n.bbox_max))
+        for n, i in zip(nodes, majority)
+    ]
     by_size = []
     for name, _ in SIZE_CLASSES:
         in_class = {i for i, s in object_size.items() if s == name}
         scores = score_object_matches([i for i, s in zip(majority, node_size) if s == name], in_class, seen & in_class)
-        by_size.append(SizeClassScores(name, scores.n_nodes, scores.n_seen,
-                                       scores.precision, scores.recall, scores.duplicates))
+        by_size.append(
+            SizeClassScores(name, scores.n_nodes, scores.n_seen, scores.precision, scores.recall, scores.duplicates)
+        )
     per_object = Counter(i for i in majority if i is not None)
     duplicates = Counter({objects[i].category: 0 for i in per_object})
     for i, k in per_object.items():
         duplicates[objects[i].category] += k - 1
     missed = Counter(objects[i].category for i in seen if i not in per_object)
     return ObjectQuality(
-        n_nodes=overall.n_nodes, n_real_objects=len(objects), n_real_seen=len(seen),
-        n_matched_nodes=overall.n_matched_nodes, n_matched_objects=overall.n_matched_objects,
-        precision=overall.precision, recall=overall.recall, duplicates=overall.duplicates,
+        n_nodes=overall.n_nodes,
+        n_real_objects=len(objects),
+        n_real_seen=len(seen),
+        n_matched_nodes=overall.n_matched_nodes,
+        n_matched_objects=overall.n_matched_objects,
+        precision=overall.precision,
+        recall=overall.recall,
+        duplicates=overall.duplicates,
         label_accuracy=labels / len(matched) if matched else None,
         centre_error_m=float(np.mean(errors)) if errors else None,
-        mixed_nodes=int(mixed), by_size=tuple(by_size),
-        duplicates_by_category=_counted(duplicates), missed_by_category=_counted(missed),
+        mixed_nodes=int(mixed),
+        by_size=tuple(by_size),
+        duplicates_by_category=_counted(duplicates),
+        missed_by_category=_counted(missed),
     )
 
 
@@ -690,8 +721,11 @@ def _room_grid(graph: SceneGraph, house: House) -> tuple[RoomSegmentation, NDArr
     free_mask = np.asarray(free_map.free_mask, bool)
     if segmentation is None:
         return RoomSegmentation(np.zeros(free_mask.shape, np.int32), cell, free_map.origin_xy), free_mask
-    same = (free_mask.shape == segmentation.shape and float(free_map.cell_size_m) == segmentation.cell_size_m
-            and np.allclose(free_map.origin_xy, segmentation.origin_xy))
+    same = (
+        free_mask.shape == segmentation.shape
+        and float(free_map.cell_size_m) == segmentation.cell_size_m
+        and np.allclose(free_map.origin_xy, segmentation.origin_xy)
+    )
     if same:
         return segmentation, free_mask
     rows, cols = np.indices(segmentation.shape)
@@ -722,15 +756,22 @@ def _room_quality(graph: SceneGraph, house: House, room_iou: float) -> tuple[Roo
     # Regions with no room node never match: blank them.
     predicted = np.where(np.isin(predicted, list(room_of_label)), predicted, 0)
     matches = match_regions(predicted, real, room_iou)
-    pairs = tuple(RoomPair(str(room_of_label[m.predicted].id), m.true - 1, house.rooms[m.true - 1].name, m.iou)
-                  for m in matches)
+    pairs = tuple(
+        RoomPair(str(room_of_label[m.predicted].id), m.true - 1, house.rooms[m.true - 1].name, m.iou) for m in matches
+    )
     inter, p_area, t_area = _contingency(predicted, real)
     real_floor = int(t_area[1:].sum())
     covered = sum(int(inter[m.predicted, m.true]) for m in matches)
-    split = sum(int(np.count_nonzero(inter[1:, j] >= FRAGMENT_SHARE * t_area[j])) >= 2
-                for j in range(1, inter.shape[1]) if t_area[j])
-    merged = sum(int(np.count_nonzero(inter[i, 1:] >= FRAGMENT_SHARE * p_area[i])) >= 2
-                 for i in range(1, inter.shape[0]) if p_area[i])
+    split = sum(
+        int(np.count_nonzero(inter[1:, j] >= FRAGMENT_SHARE * t_area[j])) >= 2
+        for j in range(1, inter.shape[1])
+        if t_area[j]
+    )
+    merged = sum(
+        int(np.count_nonzero(inter[i, 1:] >= FRAGMENT_SHARE * p_area[i])) >= 2
+        for i in range(1, inter.shape[0])
+        if p_area[i]
+    )
     n_graph, n_real = len(graph.rooms), len(house.rooms)
     precision = len(matches) / n_graph if n_graph else None
     recall = len(matches) / n_real if n_real else None
@@ -741,19 +782,31 @@ def _room_quality(graph: SceneGraph, house: House, room_iou: float) -> tuple[Roo
     assigned = [(n, o) for n, o in of_real if n.room_id is not None]
     in_true_room = sum(str(n.room_id) == graph_room_of_real.get(o.room_index) for n, o in assigned)
     quality = RoomQuality(
-        n_graph_rooms=n_graph, n_real_rooms=n_real, n_matched=len(matches), room_precision=precision,
-        room_recall=recall, room_f1=f1_score(precision, recall),
+        n_graph_rooms=n_graph,
+        n_real_rooms=n_real,
+        n_matched=len(matches),
+        room_precision=precision,
+        room_recall=recall,
+        room_f1=f1_score(precision, recall),
         room_type_accuracy=types / len(matches) if matches else None,
-        floor_coverage=covered / real_floor if real_floor else None, split_rooms=int(split), merged_rooms=int(merged),
-        pairs=pairs, object_room_share=len(assigned) / len(of_real) if of_real else None,
+        floor_coverage=covered / real_floor if real_floor else None,
+        split_rooms=int(split),
+        merged_rooms=int(merged),
+        pairs=pairs,
+        object_room_share=len(assigned) / len(of_real) if of_real else None,
         object_room_accuracy=in_true_room / len(assigned) if assigned else None,
     )
     return quality, graph_room_of_real
 
 
-def _view_quality(graph: SceneGraph, house: House, graph_room_of_real: Mapping[int, str],
-                  pixels: Mapping[int, Mapping[int, int]], best_px: Mapping[int, int],
-                  seen: Collection[int]) -> ViewQuality:
+def _view_quality(
+    graph: SceneGraph,
+    house: House,
+    graph_room_of_real: Mapping[int, str],
+    pixels: Mapping[int, Mapping[int, int]],
+    best_px: Mapping[int, int],
+    seen: Collection[int],
+) -> ViewQuality:
     in_rooms = first = anywhere = 0
     for view in graph.views.values():
         label = int(_real_room_labels(house, np.asarray(view.camera_position[:2], np.float64)))
@@ -767,7 +820,9 @@ def _view_quality(graph: SceneGraph, house: House, graph_room_of_real: Mapping[i
     kept = [pixels.get(view.frame_index, {}) for view in graph.views.values()]
     kept_well = sum(any(frame.get(i, 0) >= 0.5 * best_px[i] for frame in kept) for i in seen)
     return ViewQuality(
-        n_views=len(graph.views), n_frames=graph.n_frames_seen, n_views_in_rooms=in_rooms,
+        n_views=len(graph.views),
+        n_frames=graph.n_frames_seen,
+        n_views_in_rooms=in_rooms,
         view_room_accuracy=first / in_rooms if in_rooms else None,
         view_room_contains=anywhere / in_rooms if in_rooms else None,
         size_kept=kept_well / len(seen) if seen else None,
@@ -798,8 +853,10 @@ def score_graph(
     """
     started = time.perf_counter()
     if graph.objects and not any(n.instance_votes for n in graph.objects.values()):
-        raise ConfigError("the graph's object nodes carry no instance votes, so they cannot be matched with the "
-                          "house's objects; build the graph with the oracle detector (--detector oracle)")
+        raise ConfigError(
+            "the graph's object nodes carry no instance votes, so they cannot be matched with the "
+            "house's objects; build the graph with the oracle detector (--detector oracle)"
+        )
     objects = {o.instance_id for o in house.objects}
     best_px: dict[int, int] = {}
     for frame in pixels.values():
@@ -810,8 +867,16 @@ def score_graph(
     object_quality = _object_quality(graph, house, best_px, config.min_pixels)
     room_quality, graph_room_of_real = _room_quality(graph, house, config.room_iou)
     view_quality = _view_quality(graph, house, graph_room_of_real, pixels, best_px, seen)
-    return GraphQualityRecord(house.seed, memory, config.room_classifier, object_quality, room_quality, view_quality,
-                              build_s=float(build_s), score_s=time.perf_counter() - started)
+    return GraphQualityRecord(
+        house.seed,
+        memory,
+        config.room_classifier,
+        object_quality,
+        room_quality,
+        view_quality,
+        build_s=float(build_s),
+        score_s=time.perf_counter() - started,
+    )
 
 
 # --- the runner ----------------------------------------------------------------------------------
@@ -847,8 +912,9 @@ class GraphQualityRunner:
             document["methods"] = list(document.pop("memories"))
             self.store.write_config(document)
             todo = [(str(seed), n) for seed in self.config.suite.house_seeds if (n := len(self._pending(seed)))]
-            with tqdm(total=sum(n for _, n in todo), desc="graph quality", unit="graph",
-                      disable=not self.config.progress) as bar:
+            with tqdm(
+                total=sum(n for _, n in todo), desc="graph quality", unit="graph", disable=not self.config.progress
+            ) as bar:
                 return run_houses([house for house, _ in todo], self, workers, rebuild, bar)
 
     def run_house(self, house: str, bar: tqdm | None = None) -> int:
@@ -980,31 +1046,55 @@ def summarise_graph_quality(
         for name, _ in SIZE_CLASSES:
             classes = [s for o in objects for s in o.by_size if s.size == name]
             if classes:
-                by_size.append(SizeClassScores(name, round(count_of(classes, "n_nodes")),
-                                               round(count_of(classes, "n_real_seen")), mean_of(classes, "precision"),
-                                               mean_of(classes, "recall"), mean_of(classes, "duplicates")))
+                by_size.append(
+                    SizeClassScores(
+                        name,
+                        round(count_of(classes, "n_nodes")),
+                        round(count_of(classes, "n_real_seen")),
+                        mean_of(classes, "precision"),
+                        mean_of(classes, "recall"),
+                        mean_of(classes, "duplicates"),
+                    )
+                )
         duplicates: Counter[str] = Counter()
         missed: Counter[str] = Counter()
         for o in objects:
             duplicates.update({c.category: c.count for c in o.duplicates_by_category})
             missed.update({c.category: c.count for c in o.missed_by_category})
-        summaries.append(GraphQualitySummary(
-            memory=memory, n_houses=len(records), n_nodes=count_of(objects, "n_nodes"),
-            n_real_seen=count_of(objects, "n_real_seen"), precision=mean_of(objects, "precision"),
-            recall=mean_of(objects, "recall"), duplicates=mean_of(objects, "duplicates"),
-            label_accuracy=mean_of(objects, "label_accuracy"), centre_error_m=mean_of(objects, "centre_error_m"),
-            mixed_nodes=count_of(objects, "mixed_nodes"), by_size=tuple(by_size),
-            n_graph_rooms=count_of(rooms, "n_graph_rooms"), n_real_rooms=count_of(rooms, "n_real_rooms"),
-            room_precision=mean_of(rooms, "room_precision"), room_recall=mean_of(rooms, "room_recall"),
-            room_f1=mean_of(rooms, "room_f1"), room_type_accuracy=mean_of(rooms, "room_type_accuracy"),
-            floor_coverage=mean_of(rooms, "floor_coverage"), split_rooms=count_of(rooms, "split_rooms"),
-            merged_rooms=count_of(rooms, "merged_rooms"), object_room_share=mean_of(rooms, "object_room_share"),
-            object_room_accuracy=mean_of(rooms, "object_room_accuracy"), n_views=count_of(views, "n_views"),
-            n_frames=count_of(views, "n_frames"), view_room_accuracy=mean_of(views, "view_room_accuracy"),
-            view_room_contains=mean_of(views, "view_room_contains"), size_kept=mean_of(views, "size_kept"),
-            build_s=count_of(records, "build_s"),
-            duplicates_by_category=_counted(duplicates), missed_by_category=_counted(missed),
-        ))
+        summaries.append(
+            GraphQualitySummary(
+                memory=memory,
+                n_houses=len(records),
+                n_nodes=count_of(objects, "n_nodes"),
+                n_real_seen=count_of(objects, "n_real_seen"),
+                precision=mean_of(objects, "precision"),
+                recall=mean_of(objects, "recall"),
+                duplicates=mean_of(objects, "duplicates"),
+                label_accuracy=mean_of(objects, "label_accuracy"),
+                centre_error_m=mean_of(objects, "centre_error_m"),
+                mixed_nodes=count_of(objects, "mixed_nodes"),
+                by_size=tuple(by_size),
+                n_graph_rooms=count_of(rooms, "n_graph_rooms"),
+                n_real_rooms=count_of(rooms, "n_real_rooms"),
+                room_precision=mean_of(rooms, "room_precision"),
+                room_recall=mean_of(rooms, "room_recall"),
+                room_f1=mean_of(rooms, "room_f1"),
+                room_type_accuracy=mean_of(rooms, "room_type_accuracy"),
+                floor_coverage=mean_of(rooms, "floor_coverage"),
+                split_rooms=count_of(rooms, "split_rooms"),
+                merged_rooms=count_of(rooms, "merged_rooms"),
+                object_room_share=mean_of(rooms, "object_room_share"),
+                object_room_accuracy=mean_of(rooms, "object_room_accuracy"),
+                n_views=count_of(views, "n_views"),
+                n_frames=count_of(views, "n_frames"),
+                view_room_accuracy=mean_of(views, "view_room_accuracy"),
+                view_room_contains=mean_of(views, "view_room_contains"),
+                size_kept=mean_of(views, "size_kept"),
+                build_s=count_of(records, "build_s"),
+                duplicates_by_category=_counted(duplicates),
+                missed_by_category=_counted(missed),
+            )
+        )
     return tuple(summaries)
 
 
@@ -1026,25 +1116,68 @@ def format_graph_quality_table(summaries: Sequence[GraphQualitySummary], top_cat
     if not summaries:
         return "no results"
     sizes = [name for name, _ in SIZE_CLASSES]
-    header = ["memory", "houses", "nodes", "seen", "obj P", "obj R", "dup", "label", "ctr m",
-              *[f"{name[0].upper()} P/R/D" for name in sizes], "rooms g/r", "room P", "room R", "room F1", "type",
-              "floor", "split/merged", "obj room", "views", "frames", "view room", "size kept"]
+    header = [
+        "memory",
+        "houses",
+        "nodes",
+        "seen",
+        "obj P",
+        "obj R",
+        "dup",
+        "label",
+        "ctr m",
+        *[f"{name[0].upper()} P/R/D" for name in sizes],
+        "rooms g/r",
+        "room P",
+        "room R",
+        "room F1",
+        "type",
+        "floor",
+        "split/merged",
+        "obj room",
+        "views",
+        "frames",
+        "view room",
+        "size kept",
+    ]
     rows = []
     for s in summaries:
         per_size = []
         for name in sizes:
             found = next((c for c in s.by_size if c.size == name), None)
-            per_size.append("-" if found is None else
-                            f"{_cell(found.precision)}/{_cell(found.recall)}/{_cell(found.duplicates)}")
-        rows.append([s.memory, str(s.n_houses), f"{s.n_nodes:.1f}", f"{s.n_real_seen:.1f}", _cell(s.precision),
-                     _cell(s.recall), _cell(s.duplicates), _cell(s.label_accuracy), _cell(s.centre_error_m),
-                     *per_size, f"{s.n_graph_rooms:.1f}/{s.n_real_rooms:.1f}", _cell(s.room_precision),
-                     _cell(s.room_recall), _cell(s.room_f1), _cell(s.room_type_accuracy), _cell(s.floor_coverage),
-                     f"{s.split_rooms:.1f}/{s.merged_rooms:.1f}",
-                     f"{_cell(s.object_room_share)} [{_cell(s.object_room_accuracy)}]", f"{s.n_views:.1f}", f"{s.n_frames:.1f}",
-                     f"{_cell(s.view_room_accuracy)} [{_cell(s.view_room_contains)}]", _cell(s.size_kept)])
-    lines = [aligned_table(header, rows),
-             "S/M/L: objects < 0.3 m, < 1.0 m, >= 1.0 m across; counts are per house; ctr m: xyz centre error"]
+            per_size.append(
+                "-" if found is None else f"{_cell(found.precision)}/{_cell(found.recall)}/{_cell(found.duplicates)}"
+            )
+        rows.append(
+            [
+                s.memory,
+                str(s.n_houses),
+                f"{s.n_nodes:.1f}",
+                f"{s.n_real_seen:.1f}",
+                _cell(s.precision),
+                _cell(s.recall),
+                _cell(s.duplicates),
+                _cell(s.label_accuracy),
+                _cell(s.centre_error_m),
+                *per_size,
+                f"{s.n_graph_rooms:.1f}/{s.n_real_rooms:.1f}",
+                _cell(s.room_precision),
+                _cell(s.room_recall),
+                _cell(s.room_f1),
+                _cell(s.room_type_accuracy),
+                _cell(s.floor_coverage),
+                f"{s.split_rooms:.1f}/{s.merged_rooms:.1f}",
+                f"{_cell(s.object_room_share)} [{_cell(s.object_room_accuracy)}]",
+                f"{s.n_views:.1f}",
+                f"{s.n_frames:.1f}",
+                f"{_cell(s.view_room_accuracy)} [{_cell(s.view_room_contains)}]",
+                _cell(s.size_kept),
+            ]
+        )
+    lines = [
+        aligned_table(header, rows),
+        "S/M/L: objects < 0.3 m, < 1.0 m, >= 1.0 m across; counts are per house; ctr m: xyz centre error",
+    ]
     for s in summaries:
         dup = ", ".join(f"{c.category} {c.count}" for c in s.duplicates_by_category[:top_categories]) or "none"
         missed = ", ".join(f"{c.category} {c.count}" for c in s.missed_by_category[:top_categories]) or "none"

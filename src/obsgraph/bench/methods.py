@@ -51,7 +51,6 @@ MemoryKind = Literal["obsgraph", "3dmem"]
 EvidenceStrategy = Literal["hierarchical", "threedmem", "frames", "blind"]
 
 
-
 @dataclass(frozen=True, slots=True)
 class MethodConfig:
     """One EM-EQA method.
@@ -76,12 +75,15 @@ class MethodConfig:
 
     def __post_init__(self) -> None:
         if self.strategy not in get_args(EvidenceStrategy):
-            raise ConfigError(f"method {self.name}: strategy must be one of {get_args(EvidenceStrategy)}, "
-                              f"got {self.strategy!r}")
+            raise ConfigError(
+                f"method {self.name}: strategy must be one of {get_args(EvidenceStrategy)}, got {self.strategy!r}"
+            )
         needs_memory = self.strategy in ("hierarchical", "threedmem")
         if needs_memory != (self.memory is not None):
-            raise ConfigError(f"method {self.name}: strategy {self.strategy!r} "
-                              f"{'needs' if needs_memory else 'takes no'} memory, got {self.memory!r}")
+            raise ConfigError(
+                f"method {self.name}: strategy {self.strategy!r} "
+                f"{'needs' if needs_memory else 'takes no'} memory, got {self.memory!r}"
+            )
         if self.memory is not None and self.memory not in get_args(MemoryKind):
             raise ConfigError(f"method {self.name}: memory must be one of {get_args(MemoryKind)}, got {self.memory!r}")
         if not is_integer(self.n_frames) or self.n_frames < 1:

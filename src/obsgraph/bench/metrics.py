@@ -73,12 +73,16 @@ def _check_raw_score(raw_score: object, where: str = "") -> int:
     return int(raw_score)
 
 
-def _group_means(labels: Sequence[str], values: NDArray[np.float64]) -> tuple[list[str], NDArray[np.float64], NDArray[np.int64]]:
+def _group_means(
+    labels: Sequence[str], values: NDArray[np.float64]
+) -> tuple[list[str], NDArray[np.float64], NDArray[np.int64]]:
     """Sorted distinct labels, the mean of ``values`` (``(N,)`` or ``(N, K)``) per label, and counts."""
     names, inverse = np.unique(np.asarray(labels, dtype=object).astype(str), return_inverse=True)
     counts = np.bincount(inverse, minlength=len(names))
     columns = values.reshape(len(values), -1)
-    sums = np.stack([np.bincount(inverse, weights=columns[:, k], minlength=len(names)) for k in range(columns.shape[1])], axis=1)
+    sums = np.stack(
+        [np.bincount(inverse, weights=columns[:, k], minlength=len(names)) for k in range(columns.shape[1])], axis=1
+    )
     return [str(n) for n in names], sums / counts[:, None], counts
 
 
@@ -248,7 +252,9 @@ def aggregate_aeqa(outcomes: Sequence[AEQAOutcome]) -> AEQASummary:
         llm_spl=float(table[:, 1].mean()),
         count=len(outcomes),
         answered_count=sum(o.answered for o in outcomes),
-        per_category=tuple(AEQACategorySummary(n, float(m[0]), float(m[1]), int(c)) for n, m, c in zip(names, means, counts)),
+        per_category=tuple(
+            AEQACategorySummary(n, float(m[0]), float(m[1]), int(c)) for n, m, c in zip(names, means, counts)
+        ),
     )
 
 
@@ -380,7 +386,9 @@ def aggregate_goat(outcomes: Sequence[SubtaskOutcome], config: GOATMetricsConfig
         raise FormatError("a GOAT-Bench subtask appears twice among the outcomes")
     table = 100.0 * np.array([[goat_success(o, cfg), goat_spl(o, cfg)] for o in outcomes], dtype=np.float64)
     kinds, kind_means, kind_counts = _group_means([o.kind for o in outcomes], table)
-    by_kind = {k: GOATGroupSummary(k, float(m[0]), float(m[1]), int(c)) for k, m, c in zip(kinds, kind_means, kind_counts)}
+    by_kind = {
+        k: GOATGroupSummary(k, float(m[0]), float(m[1]), int(c)) for k, m, c in zip(kinds, kind_means, kind_counts)
+    }
     episode_keys = sorted({(o.scene_id, o.episode_id) for o in outcomes})
     episode_index = {key: i for i, key in enumerate(episode_keys)}
     inverse = np.array([episode_index[(o.scene_id, o.episode_id)] for o in outcomes])
@@ -433,9 +441,16 @@ def bootstrap_ci(values: ArrayLike, n: int = 1000, seed: int = 0, alpha: float =
         return float(sample[0]), float(sample[0])
     import scipy.stats  # imported here: about half a second, which no command needs to start
 
-    result = scipy.stats.bootstrap((sample,), np.mean, n_resamples=int(n), confidence_level=1.0 - alpha,
-                                   method="percentile", vectorized=True, random_state=np.random.default_rng(seed),
-                                   batch=max(1, _BOOTSTRAP_CHUNK_ELEMENTS // sample.size))
+    result = scipy.stats.bootstrap(
+        (sample,),
+        np.mean,
+        n_resamples=int(n),
+        confidence_level=1.0 - alpha,
+        method="percentile",
+        vectorized=True,
+        random_state=np.random.default_rng(seed),
+        batch=max(1, _BOOTSTRAP_CHUNK_ELEMENTS // sample.size),
+    )
     return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
@@ -520,8 +535,9 @@ def paired_comparison(
         raise ConfigError(f"alpha must be in (0, 1), got {alpha}")
     shared = sorted(method.keys() & reference.keys(), key=str)
     if not shared:
-        raise ConfigError(f"no item id is scored under both the method ({len(method)} ids) and the reference "
-                          f"({len(reference)} ids)")
+        raise ConfigError(
+            f"no item id is scored under both the method ({len(method)} ids) and the reference ({len(reference)} ids)"
+        )
     differences = np.array([method[i] - reference[i] for i in shared], dtype=np.float64)
     low, high = bootstrap_ci(differences, n=n, seed=seed, alpha=alpha)
     return PairedComparison(

@@ -73,7 +73,9 @@ class Workers:
         if self.ray is not None and (not isinstance(self.ray, str) or not self.ray.strip()):
             raise ConfigError(f"Workers.ray must be None, {RAY_LOCAL!r} or a cluster address, got {self.ray!r}")
         if self.ray is not None and self.n != 1:
-            raise ConfigError("give either local workers (n > 1) or Ray, not both: Ray decides how many tasks run at once")
+            raise ConfigError(
+                "give either local workers (n > 1) or Ray, not both: Ray decides how many tasks run at once"
+            )
         check_real("Workers", "cpus_per_task", self.cpus_per_task, low=0, low_open=True, finite=False)
         check_real("Workers", "gpus_per_task", self.gpus_per_task, low=0, finite=False)
 
@@ -139,8 +141,7 @@ def run_houses(
     return made
 
 
-def _run_on_ray(houses: Sequence[str], workers: Workers, rebuild: Callable[[], HouseRunner],
-                bar: tqdm) -> int:
+def _run_on_ray(houses: Sequence[str], workers: Workers, rebuild: Callable[[], HouseRunner], bar: tqdm) -> int:
     try:
         import ray
     except ImportError as exc:

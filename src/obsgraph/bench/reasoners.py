@@ -38,7 +38,11 @@ def backend_identity(config: OpenAIConfig, reasoner: LLMReasoner) -> str:
 
 
 def make_reasoner_factory(
-    reasoner: str, *, text_embedder: str = "minilm", model: str | None = None, base_url: str | None = None,
+    reasoner: str,
+    *,
+    text_embedder: str = "minilm",
+    model: str | None = None,
+    base_url: str | None = None,
     deadline_s: float | None = None,
 ) -> tuple[ReasonerFactory, Accounting | None, str]:
     """The reasoner factory of the :data:`~obsgraph.core.registry.REASONERS` entry ``reasoner``,
@@ -65,6 +69,7 @@ def make_reasoner_factory(
     if REASONERS.takes(reasoner, "answer_prior"):
         settings["answer_prior"] = load_answer_prior()
     if REASONERS.takes(reasoner, "visual_answerer"):
+
         def per_answerer(answerer: VisualAnswerer) -> Reasoner:
             made: Reasoner = REASONERS.create(reasoner, visual_answerer=answerer, **settings)
             return made

@@ -257,8 +257,10 @@ class ResultStore:
         self.root.mkdir(parents=True, exist_ok=True)
         others = [p.name for p in self.root.iterdir() if p.name != LOCK_FILE]
         if others and not (self.root / CONFIG_FILE).is_file():
-            raise ConfigError(f"{self.root} holds files ({', '.join(sorted(others)[:3])}...) but is not a run folder "
-                              f"(no {CONFIG_FILE}); give --out a new or empty folder")
+            raise ConfigError(
+                f"{self.root} holds files ({', '.join(sorted(others)[:3])}...) but is not a run folder "
+                f"(no {CONFIG_FILE}); give --out a new or empty folder"
+            )
         path = self.root / LOCK_FILE
         for _ in range(2):
             try:
@@ -270,13 +272,14 @@ class ResultStore:
                         f"{self.root} is in use by process {holder.get('pid')} on {holder.get('host')} since "
                         f"{holder.get('started')}; wait for it to finish or use another --out folder"
                     ) from None
-                warnings.warn(f"{self.root}: taking over the claim of a process that is gone ({holder})",
-                              stacklevel=3)
+                warnings.warn(f"{self.root}: taking over the claim of a process that is gone ({holder})", stacklevel=3)
                 path.unlink(missing_ok=True)
                 continue
             with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
-                json.dump({"pid": os.getpid(), "host": socket.gethostname(),
-                           "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, handle)
+                json.dump(
+                    {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
+                    handle,
+                )
             try:
                 yield
             finally:
@@ -384,17 +387,25 @@ class ResultStore:
         document = dict(config)
         if path.is_file():
             previous = read_json_record(path, dict, "a run's config")
-            changed = sorted(k for k in set(previous) | set(document)
-                             if k not in _RESUMABLE_KEYS and previous.get(k) != document.get(k))
+            changed = sorted(
+                k
+                for k in set(previous) | set(document)
+                if k not in _RESUMABLE_KEYS and previous.get(k) != document.get(k)
+            )
             if changed:
                 differences = [d for k in changed for d in _setting_differences(k, previous.get(k), document.get(k))]
-                raise ConfigError(f"{self.root} holds a run with other settings: {'; '.join(differences)}; "
-                                  f"use another --out folder, or the same settings to resume it")
+                raise ConfigError(
+                    f"{self.root} holds a run with other settings: {'; '.join(differences)}; "
+                    f"use another --out folder, or the same settings to resume it"
+                )
             methods = list(previous.get("methods", []))
             methods += [m for m in document.get("methods", []) if m not in methods]
             document["methods"] = methods
             if "method_configs" in previous or "method_configs" in document:
-                document["method_configs"] = {**previous.get("method_configs", {}), **document.get("method_configs", {})}
+                document["method_configs"] = {
+                    **previous.get("method_configs", {}),
+                    **document.get("method_configs", {}),
+                }
         atomic_write_text(path, json.dumps(document, indent=1))
         return path
 
@@ -407,8 +418,12 @@ def _setting_differences(key: str, stored: Any, given: Any) -> list[str]:
     ['embedded.houses: 10 in the folder, 5 now']
     """
     if isinstance(stored, dict) and isinstance(given, dict):
-        return [d for k in sorted(set(stored) | set(given)) if stored.get(k) != given.get(k)
-                for d in _setting_differences(f"{key}.{k}", stored.get(k), given.get(k))]
+        return [
+            d
+            for k in sorted(set(stored) | set(given))
+            if stored.get(k) != given.get(k)
+            for d in _setting_differences(f"{key}.{k}", stored.get(k), given.get(k))
+        ]
     return [f"{key}: {json.dumps(stored)} in the folder, {json.dumps(given)} now"]
 
 
@@ -454,8 +469,10 @@ def _checked_record(path: Path) -> dict[str, Any]:
     if CHECKSUM_KEY not in document:
         raise FormatError(f"{path} is damaged: it has no {CHECKSUM_KEY} checksum, so a change to it cannot be told")
     if not intact:
-        raise FormatError(f"{path} is damaged: its content does not match its {CHECKSUM_KEY} checksum "
-                          "(it was changed after it was written)")
+        raise FormatError(
+            f"{path} is damaged: its content does not match its {CHECKSUM_KEY} checksum "
+            "(it was changed after it was written)"
+        )
     return {key: value for key, value in document.items() if key != CHECKSUM_KEY}
 
 
@@ -572,25 +589,30 @@ def summarise(
         low, high = bootstrap_ci(scores, n=n_bootstrap, seed=seed)
         categories = sorted({r.category for r in results})
         per_category = tuple(
-            CategoryScore(c, int(sum(r.category == c for r in results)),
-                          float(np.mean([r.score for r in results if r.category == c])))
+            CategoryScore(
+                c,
+                int(sum(r.category == c for r in results)),
+                float(np.mean([r.score for r in results if r.category == c])),
+            )
             for c in categories
         )
-        summaries.append(MethodSummary(
-            method=method,
-            n_questions=len(results),
-            n_scenes=len({r.scene for r in results}),
-            score=float(scores.mean()),
-            ci_low=float(low),
-            ci_high=float(high),
-            categories=per_category,
-            frames_per_question=float(np.mean([r.images_given for r in results])),
-            queries_per_question=float(np.mean([len(r.queries) for r in results])),
-            llm_calls_per_question=float(np.mean([r.llm_calls for r in results])),
-            tokens_per_question=float(np.mean([r.total_tokens for r in results])),
-            latency_s_per_question=float(np.mean([r.latency_s for r in results])),
-            vs_reference=vs_reference,
-        ))
+        summaries.append(
+            MethodSummary(
+                method=method,
+                n_questions=len(results),
+                n_scenes=len({r.scene for r in results}),
+                score=float(scores.mean()),
+                ci_low=float(low),
+                ci_high=float(high),
+                categories=per_category,
+                frames_per_question=float(np.mean([r.images_given for r in results])),
+                queries_per_question=float(np.mean([len(r.queries) for r in results])),
+                llm_calls_per_question=float(np.mean([r.llm_calls for r in results])),
+                tokens_per_question=float(np.mean([r.total_tokens for r in results])),
+                latency_s_per_question=float(np.mean([r.latency_s for r in results])),
+                vs_reference=vs_reference,
+            )
+        )
     return tuple(summaries)
 
 
@@ -643,17 +665,38 @@ def _short_category(category: str) -> str:
 
 def _rows(summaries: Sequence[MethodSummary]) -> tuple[list[str], list[list[str]]]:
     categories = sorted({c.category for s in summaries for c in s.categories})
-    header = ["method", "n", "score", "95% CI", "vs ObsGraph", *[_short_category(c) for c in categories],
-              "frames/q", "queries/q", "calls/q", "tokens/q", "s/q"]
+    header = [
+        "method",
+        "n",
+        "score",
+        "95% CI",
+        "vs ObsGraph",
+        *[_short_category(c) for c in categories],
+        "frames/q",
+        "queries/q",
+        "calls/q",
+        "tokens/q",
+        "s/q",
+    ]
     rows = []
     for s in summaries:
-        cells = [s.method, str(s.n_questions), f"{s.score:.1f}", f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
-                 format_vs_reference(s.vs_reference)]
+        cells = [
+            s.method,
+            str(s.n_questions),
+            f"{s.score:.1f}",
+            f"[{s.ci_low:.1f}, {s.ci_high:.1f}]",
+            format_vs_reference(s.vs_reference),
+        ]
         for c in categories:
             found = s.find_category(c)
             cells.append("-" if found is None else f"{found.score:.1f}")
-        cells += [f"{s.frames_per_question:.1f}", f"{s.queries_per_question:.1f}",
-                  f"{s.llm_calls_per_question:.1f}", f"{s.tokens_per_question:.0f}", f"{s.latency_s_per_question:.2f}"]
+        cells += [
+            f"{s.frames_per_question:.1f}",
+            f"{s.queries_per_question:.1f}",
+            f"{s.llm_calls_per_question:.1f}",
+            f"{s.tokens_per_question:.0f}",
+            f"{s.latency_s_per_question:.2f}",
+        ]
         rows.append(cells)
     return header, rows
 

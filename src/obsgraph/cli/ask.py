@@ -69,14 +69,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask = subparsers.add_parser("ask", help="answer a question from a saved scene graph")
     ask.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
     ask.add_argument("question", nargs="?", default=None, help="the question (not with --examples)")
-    ask.add_argument("--examples", action="store_true",
-                     help="list the questions the offline reasoner answers about the graph's house, by kind")
-    ask.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
-                     help="the offline reasoner's text similarity, for retrieval and for reading the question: "
-                          + TEXT_EMBEDDERS.describe(default="minilm"))
-    ask.add_argument("--out", type=Path, default=None, metavar="DIR",
-                     help=f"folder of the retrieved images and {ANSWER_FILE}, the answer and the settings "
-                          f"(default GRAPH_DIR/{ASK_DIR})")
+    ask.add_argument(
+        "--examples",
+        action="store_true",
+        help="list the questions the offline reasoner answers about the graph's house, by kind",
+    )
+    ask.add_argument(
+        "--text-embedder",
+        choices=TEXT_EMBEDDERS.names(),
+        default="minilm",
+        help="the offline reasoner's text similarity, for retrieval and for reading the question: "
+        + TEXT_EMBEDDERS.describe(default="minilm"),
+    )
+    ask.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help=f"folder of the retrieved images and {ANSWER_FILE}, the answer and the settings "
+        f"(default GRAPH_DIR/{ASK_DIR})",
+    )
     ask.add_argument("--no-rooms", action="store_true", help="skip the room layer (ablation R1)")
     ask.add_argument("--no-crops", action="store_true", help="no object crops (ablation R3)")
     add_reasoner_options(ask)
@@ -84,8 +96,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     ask.set_defaults(handler=_cmd_ask)
 
 
-def _answerer(graph_dir: Path, question: str,
-              text_embedder: str = "minilm") -> tuple[OracleVisualAnswerer | None, ParsedQuestion | None]:
+def _answerer(
+    graph_dir: Path, question: str, text_embedder: str = "minilm"
+) -> tuple[OracleVisualAnswerer | None, ParsedQuestion | None]:
     """The oracle answerer of ``question`` and, when it is no generated question, how the parser
     read it: ``(None, None)`` without ``house.json``; ``(None, refusal)`` outside the oracle's kinds."""
     house_file = graph_dir / HOUSE_FILE
@@ -105,12 +118,16 @@ def _answerer(graph_dir: Path, question: str,
 def _print_examples(graph_dir: Path) -> int:
     house_file = graph_dir / HOUSE_FILE
     if not house_file.is_file():
-        raise FormatError(f"{graph_dir} has no {HOUSE_FILE}: --examples needs a graph built from an embedded tour "
-                          "(obsgraph build writes it)")
+        raise FormatError(
+            f"{graph_dir} has no {HOUSE_FILE}: --examples needs a graph built from an embedded tour "
+            "(obsgraph build writes it)"
+        )
     grouped = questions_by_kind(House.load(house_file))
     total = sum(len(texts) for texts in grouped.values())
-    print(f"{total} questions the offline reasoner answers about this house, by kind (paraphrases of them, US or "
-          "UK spelling, rooms named by type or by what they hold, work too):")
+    print(
+        f"{total} questions the offline reasoner answers about this house, by kind (paraphrases of them, US or "
+        "UK spelling, rooms named by type or by what they hold, work too):"
+    )
     for kind, texts in grouped.items():
         print(f"{kind} ({CATEGORY_OF_KIND[kind]}):")
         for text in texts:
@@ -146,8 +163,10 @@ def _cmd_ask(args: argparse.Namespace) -> int:
     if needs_eyes and answerer is None and parsed is not None:
         print(f"note: {parsed.format_refusal()}")
     elif needs_eyes and answerer is None:
-        print(f"note: the {args.reasoner} reasoner has no visual answerer for this graph (no {HOUSE_FILE} beside it), "
-              "so it cannot tell")
+        print(
+            f"note: the {args.reasoner} reasoner has no visual answerer for this graph (no {HOUSE_FILE} beside it), "
+            "so it cannot tell"
+        )
     print(f"reasoner: {description}; {retrieval.n_llm_calls + 1} queries")
     for room in evidence.rooms:
         print(f"room {room.room_id}: {room.room_type}")
@@ -168,12 +187,21 @@ def _cmd_ask(args: argparse.Namespace) -> int:
         if obj.crop is not None:
             Image.fromarray(obj.crop).save(out / f"{obj.object_id}.png")
             written += 1
-    document = {"format": "obsgraph-ask", "version": 1, "created_by": f"obsgraph {__version__}",
-                "graph": str(args.graph.resolve()), "question": args.question, "answer": answer.text,
-                "reason": answer.reason, "reasoner": description, "text_embedder": args.text_embedder,
-                "retrieval": config_to_dict(config), "rooms": [room.room_id for room in evidence.rooms],
-                "views": [view.view_id for view in evidence.views],
-                "objects": [obj.object_id for obj in evidence.objects]}
+    document = {
+        "format": "obsgraph-ask",
+        "version": 1,
+        "created_by": f"obsgraph {__version__}",
+        "graph": str(args.graph.resolve()),
+        "question": args.question,
+        "answer": answer.text,
+        "reason": answer.reason,
+        "reasoner": description,
+        "text_embedder": args.text_embedder,
+        "retrieval": config_to_dict(config),
+        "rooms": [room.room_id for room in evidence.rooms],
+        "views": [view.view_id for view in evidence.views],
+        "objects": [obj.object_id for obj in evidence.objects],
+    }
     (out / ANSWER_FILE).write_text(json.dumps(document, indent=1, default=str))
     print(f"{written} images written to {out}, with {ANSWER_FILE}")
     return 0

@@ -120,8 +120,10 @@ def parse_agent_methods(text: str) -> tuple[str, ...]:
     by_lower = {m.lower(): m for m in active}
     unknown = [n for n in names if n.lower() not in by_lower]
     if unknown:
-        raise ConfigError(f"unknown agent method(s) {unknown}; choose from {', '.join(active)} or all (methods "
-                          "such as blind or R1 are EM-EQA's: obsgraph bench em-eqa)")
+        raise ConfigError(
+            f"unknown agent method(s) {unknown}; choose from {', '.join(active)} or all (methods "
+            "such as blind or R1 are EM-EQA's: obsgraph bench em-eqa)"
+        )
     return tuple(dict.fromkeys(by_lower[n.lower()] for n in names))
 
 
@@ -130,21 +132,50 @@ def _add_house_options(
 ) -> None:
     """The generated houses and the camera: ``--houses --seed --rooms --object-density --width
     --height --renderer`` with ``defaults``' values (``camera`` names the images in the help)."""
-    parser.add_argument("--houses", type=int, metavar="N", default=defaults.houses,
-                        help="number of generated houses (default %(default)s)")
-    parser.add_argument("--seed", type=int, default=defaults.seed, metavar="S",
-                        help=f"first house seed (default %(default)s: development houses; the README's tables use "
-                             f"{REPORTING_SEED})")
-    parser.add_argument("--rooms", type=int, default=None, metavar="N",
-                        help="rooms per house (default: drawn from each house's seed)")
-    parser.add_argument("--object-density", type=float, metavar="X", default=defaults.object_density,
-                        help="scales the house preset's objects per room (default %(default)s)")
-    parser.add_argument("--width", type=int, default=defaults.rig_width, metavar="PX",
-                        help=f"{camera} image width in pixels (default %(default)s)")
-    parser.add_argument("--height", type=int, default=defaults.rig_height, metavar="PX",
-                        help=f"{camera} image height in pixels (default %(default)s)")
-    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer,
-                        help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)")
+    parser.add_argument(
+        "--houses",
+        type=int,
+        metavar="N",
+        default=defaults.houses,
+        help="number of generated houses (default %(default)s)",
+    )
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=defaults.seed,
+        metavar="S",
+        help=f"first house seed (default %(default)s: development houses; the README's tables use {REPORTING_SEED})",
+    )
+    parser.add_argument(
+        "--rooms", type=int, default=None, metavar="N", help="rooms per house (default: drawn from each house's seed)"
+    )
+    parser.add_argument(
+        "--object-density",
+        type=float,
+        metavar="X",
+        default=defaults.object_density,
+        help="scales the house preset's objects per room (default %(default)s)",
+    )
+    parser.add_argument(
+        "--width",
+        type=int,
+        default=defaults.rig_width,
+        metavar="PX",
+        help=f"{camera} image width in pixels (default %(default)s)",
+    )
+    parser.add_argument(
+        "--height",
+        type=int,
+        default=defaults.rig_height,
+        metavar="PX",
+        help=f"{camera} image height in pixels (default %(default)s)",
+    )
+    parser.add_argument(
+        "--renderer",
+        choices=["auto", "mujoco", "numpy"],
+        default=defaults.renderer,
+        help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)",
+    )
 
 
 #: The dense embedded suite: houses of the ``hm3d`` preset (8–20 rooms, ~40 objects a room).
@@ -152,21 +183,40 @@ HM3D_SUITE = "embedded-hm3d"
 #: The embedded suites and the house preset each generates.
 EMBEDDED_SUITES: dict[str, str] = {EMBEDDED_SUITE: "default", HM3D_SUITE: "hm3d"}
 _HM3D_ROOMS = HouseConfig.hm3d().n_rooms_range
-_EMBEDDED_HELP = (f"{EMBEDDED_SUITE}: generated houses (default); {HM3D_SUITE}: denser houses as full as HM3D's "
-                  f"({_HM3D_ROOMS[0]}-{_HM3D_ROOMS[1]} rooms, open plan, ~40 objects a room with small things on and "
-                  "in furniture)")
+_EMBEDDED_HELP = (
+    f"{EMBEDDED_SUITE}: generated houses (default); {HM3D_SUITE}: denser houses as full as HM3D's "
+    f"({_HM3D_ROOMS[0]}-{_HM3D_ROOMS[1]} rooms, open plan, ~40 objects a room with small things on and "
+    "in furniture)"
+)
 
 #: The flags of the benchmark settings, by the config field (or phrase of a message) each sets,
 #: for errors (:func:`~obsgraph.cli.options.naming_flags`); the reasoner's and the detector's too.
 BENCH_FLAGS: dict[str, str] = {
-    "houses": "--houses", "seed": "--seed", "n_rooms": "--rooms", "object_density": "--object-density",
-    "rig_width": "--width", "rig_height": "--height", "RigConfig.width": "--width", "RigConfig.height": "--height",
-    "questions_per_house": "--questions-per-house", "question_seed": "--question-seed",
-    "look_around_views": "--look-around-views", "max_questions": "--max-questions", "max_steps": "--max-steps",
-    "start_seed": "--start-seed", "subtasks_per_episode": "--subtasks", "goal_seed": "--goal-seed",
-    "success_distance_m": "--success-distance", "min_pixels": "--min-pixels", "room_iou": "--room-iou",
-    "max_episodes": "--max-episodes", "Workers.n": "--workers", "Workers.ray": "--ray",
-    "Workers.gpus_per_task": "--ray-gpus", "local workers (n > 1)": "--workers N", "openeqa_root": "--openeqa-root",
+    "houses": "--houses",
+    "seed": "--seed",
+    "n_rooms": "--rooms",
+    "object_density": "--object-density",
+    "rig_width": "--width",
+    "rig_height": "--height",
+    "RigConfig.width": "--width",
+    "RigConfig.height": "--height",
+    "questions_per_house": "--questions-per-house",
+    "question_seed": "--question-seed",
+    "look_around_views": "--look-around-views",
+    "max_questions": "--max-questions",
+    "max_steps": "--max-steps",
+    "start_seed": "--start-seed",
+    "subtasks_per_episode": "--subtasks",
+    "goal_seed": "--goal-seed",
+    "success_distance_m": "--success-distance",
+    "min_pixels": "--min-pixels",
+    "room_iou": "--room-iou",
+    "max_episodes": "--max-episodes",
+    "Workers.n": "--workers",
+    "Workers.ray": "--ray",
+    "Workers.gpus_per_task": "--ray-gpus",
+    "local workers (n > 1)": "--workers N",
+    "openeqa_root": "--openeqa-root",
     **BUILD_FLAGS,
 }
 BENCH_FLAGS.update(REASONER_FLAGS)
@@ -178,31 +228,69 @@ GOAT_SUITES: tuple[str, ...] = ("goat-val-unseen",)
 
 def _add_active_options(parser: argparse.ArgumentParser, real_suites: tuple[str, ...], budget_of: str) -> None:
     defaults = ActiveSuiteConfig()
-    parser.add_argument("--suite", choices=[*EMBEDDED_SUITES, *real_suites], default=EMBEDDED_SUITE,
-                        help=f"{_EMBEDDED_HELP}; {', '.join(real_suites)}: the paper's benchmark on HM3D in "
-                             "habitat-sim (needs --env habitat --scenes --data)")
-    parser.add_argument("--env", choices=["embedded", "habitat"], default=None,
-                        help="the simulator: embedded (the embedded suite's, default) or habitat (the real suites'; "
-                             "habitat-sim installed with conda)")
-    parser.add_argument("--scenes", type=Path, default=None, metavar="HM3D_DIR",
-                        help="habitat: the HM3D v0.2 folder (train/, val/, hm3d_annotated_basis.scene_dataset_config.json)")
-    parser.add_argument("--data", type=Path, default=None, metavar="DATA_DIR",
-                        help="habitat: the benchmark files (open-eqa/..., goat-bench/val_unseen/content/; README)")
-    parser.add_argument("--scene", action="append", default=None, metavar="SCENE",
-                        help="habitat: run only this scene (NNNNN-hash; repeatable; default: every scene)")
-    parser.add_argument("--max-episodes", type=int, default=None, metavar="N",
-                        help="habitat: run at most N episodes (default all)")
-    parser.add_argument("--gpu-device-id", type=int, default=0, metavar="N",
-                        help="habitat: habitat-sim's GPU (default %(default)s)")
-    parser.add_argument("--method", default="all", metavar="M[,M2...]|all",
-                        help="agent methods, or all (default %(default)s): " + "; ".join(
-                            f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("active")))
+    parser.add_argument(
+        "--suite",
+        choices=[*EMBEDDED_SUITES, *real_suites],
+        default=EMBEDDED_SUITE,
+        help=f"{_EMBEDDED_HELP}; {', '.join(real_suites)}: the paper's benchmark on HM3D in "
+        "habitat-sim (needs --env habitat --scenes --data)",
+    )
+    parser.add_argument(
+        "--env",
+        choices=["embedded", "habitat"],
+        default=None,
+        help="the simulator: embedded (the embedded suite's, default) or habitat (the real suites'; "
+        "habitat-sim installed with conda)",
+    )
+    parser.add_argument(
+        "--scenes",
+        type=Path,
+        default=None,
+        metavar="HM3D_DIR",
+        help="habitat: the HM3D v0.2 folder (train/, val/, hm3d_annotated_basis.scene_dataset_config.json)",
+    )
+    parser.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        metavar="DATA_DIR",
+        help="habitat: the benchmark files (open-eqa/..., goat-bench/val_unseen/content/; README)",
+    )
+    parser.add_argument(
+        "--scene",
+        action="append",
+        default=None,
+        metavar="SCENE",
+        help="habitat: run only this scene (NNNNN-hash; repeatable; default: every scene)",
+    )
+    parser.add_argument(
+        "--max-episodes", type=int, default=None, metavar="N", help="habitat: run at most N episodes (default all)"
+    )
+    parser.add_argument(
+        "--gpu-device-id", type=int, default=0, metavar="N", help="habitat: habitat-sim's GPU (default %(default)s)"
+    )
+    parser.add_argument(
+        "--method",
+        default="all",
+        metavar="M[,M2...]|all",
+        help="agent methods, or all (default %(default)s): "
+        + "; ".join(f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("active")),
+    )
     parser.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(parser, defaults, "rig")
-    parser.add_argument("--max-steps", type=int, metavar="N", default=defaults.max_steps,
-                        help=f"move budget {budget_of} (default %(default)s)")
-    parser.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default="minilm",
-                        help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"))
+    parser.add_argument(
+        "--max-steps",
+        type=int,
+        metavar="N",
+        default=defaults.max_steps,
+        help=f"move budget {budget_of} (default %(default)s)",
+    )
+    parser.add_argument(
+        "--text-embedder",
+        choices=TEXT_EMBEDDERS.names(),
+        default="minilm",
+        help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"),
+    )
     _add_room_classifier_option(parser)
     add_reasoner_options(parser)
     _add_worker_options(parser)
@@ -220,15 +308,22 @@ def habitat_scenes(args: argparse.Namespace) -> HabitatScenesConfig | None:
     env = args.env or ("embedded" if args.suite in EMBEDDED_SUITES else "habitat")
     if args.suite in EMBEDDED_SUITES:
         if env != "embedded" or args.scenes is not None or args.data is not None or args.scene is not None:
-            raise ConfigError("--suite embedded runs in the embedded simulator; --env habitat, --scenes, --data and "
-                              "--scene are for the real suites (--suite " + " or ".join(
-                                  [*AEQA_SUITES, *GOAT_SUITES]) + ")")
+            raise ConfigError(
+                "--suite embedded runs in the embedded simulator; --env habitat, --scenes, --data and "
+                "--scene are for the real suites (--suite " + " or ".join([*AEQA_SUITES, *GOAT_SUITES]) + ")"
+            )
         return None
     if env != "habitat":
         raise ConfigError(f"--suite {args.suite} runs on HM3D scenes in habitat-sim: pass --env habitat")
-    for flag, folder, what in (("--scenes", args.scenes, "the HM3D v0.2 scenes folder (https://aihabitat.org/datasets/"
-                                "hm3d-semantics/, with its scene dataset config)"),
-                               ("--data", args.data, "the benchmark files folder (README: 'The paper's benchmarks')")):
+    for flag, folder, what in (
+        (
+            "--scenes",
+            args.scenes,
+            "the HM3D v0.2 scenes folder (https://aihabitat.org/datasets/"
+            "hm3d-semantics/, with its scene dataset config)",
+        ),
+        ("--data", args.data, "the benchmark files folder (README: 'The paper's benchmarks')"),
+    ):
         if folder is None:
             raise ConfigError(f"--suite {args.suite} needs {flag} DIR: {what}")
         if not folder.is_dir():
@@ -237,19 +332,40 @@ def habitat_scenes(args: argparse.Namespace) -> HabitatScenesConfig | None:
         from obsgraph.envs.habitat import HABITAT_INSTALL_HINT
 
         raise BackendUnavailable("habitat_sim", "habitat", install=HABITAT_INSTALL_HINT)
-    return HabitatScenesConfig(str(args.scenes.resolve()), str(args.data.resolve()), tuple(args.scene or ()),
-                               args.max_episodes, args.gpu_device_id)
+    return HabitatScenesConfig(
+        str(args.scenes.resolve()),
+        str(args.data.resolve()),
+        tuple(args.scene or ()),
+        args.max_episodes,
+        args.gpu_device_id,
+    )
 
 
 def _add_worker_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="run the houses in N local processes (default %(default)s: one after the other); the "
-                             "records are the same as a sequential run's")
-    parser.add_argument("--ray", nargs="?", const=RAY_LOCAL, default=None, metavar="ADDRESS",
-                        help="run each house as a Ray task: on a Ray instance started here (no ADDRESS) or on the "
-                             "cluster at ADDRESS (e.g. auto); needs pip install 'obsgraph[ray]'")
-    parser.add_argument("--ray-gpus", type=float, default=0.0, metavar="G",
-                        help="GPUs each Ray task asks for, e.g. 1 per Habitat worker (default %(default)s)")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run the houses in N local processes (default %(default)s: one after the other); the "
+        "records are the same as a sequential run's",
+    )
+    parser.add_argument(
+        "--ray",
+        nargs="?",
+        const=RAY_LOCAL,
+        default=None,
+        metavar="ADDRESS",
+        help="run each house as a Ray task: on a Ray instance started here (no ADDRESS) or on the "
+        "cluster at ADDRESS (e.g. auto); needs pip install 'obsgraph[ray]'",
+    )
+    parser.add_argument(
+        "--ray-gpus",
+        type=float,
+        default=0.0,
+        metavar="G",
+        help="GPUs each Ray task asks for, e.g. 1 per Habitat worker (default %(default)s)",
+    )
 
 
 def _run_where_asked(args: argparse.Namespace, make_runner: Callable[[argparse.Namespace], R]) -> tuple[R, int]:
@@ -269,16 +385,28 @@ def _phase_bars(args: argparse.Namespace) -> bool:
 
 
 def _add_room_classifier_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--room-classifier", choices=ROOM_CLASSIFIER_KINDS, default="minilm",
-                        help="room types from the detected labels (minilm) or the ground truth (oracle, an ablation) "
-                             "(default %(default)s)")
+    parser.add_argument(
+        "--room-classifier",
+        choices=ROOM_CLASSIFIER_KINDS,
+        default="minilm",
+        help="room types from the detected labels (minilm) or the ground truth (oracle, an ablation) "
+        "(default %(default)s)",
+    )
 
 
 def _active_suite(args: argparse.Namespace) -> ActiveSuiteConfig:
-    return ActiveSuiteConfig(houses=args.houses, seed=args.seed, n_rooms=args.rooms,
-                             object_density=args.object_density, rig_width=args.width, rig_height=args.height,
-                             renderer=args.renderer, max_steps=args.max_steps, room_classifier=args.room_classifier,
-                             house_preset=EMBEDDED_SUITES.get(args.suite, "default"))
+    return ActiveSuiteConfig(
+        houses=args.houses,
+        seed=args.seed,
+        n_rooms=args.rooms,
+        object_density=args.object_density,
+        rig_width=args.width,
+        rig_height=args.height,
+        renderer=args.renderer,
+        max_steps=args.max_steps,
+        room_classifier=args.room_classifier,
+        house_preset=EMBEDDED_SUITES.get(args.suite, "default"),
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -286,29 +414,65 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     bench = subparsers.add_parser("bench", help="run a benchmark")
     tasks = bench.add_subparsers(dest="bench_task", metavar="TASK", required=True)
     em = tasks.add_parser("em-eqa", help="episodic-memory EQA: answer questions from a recorded tour")
-    em.add_argument("--suite", choices=[*EMBEDDED_SUITES, OPENEQA_SUITE], default=EMBEDDED_SUITE,
-                    help=f"{_EMBEDDED_HELP}, each toured once; {OPENEQA_SUITE}: OpenEQA's recorded histories "
-                         "(--openeqa-root)")
-    em.add_argument("--method", default="obsgraph", metavar="M[,M2...]|all",
-                    help="methods (default %(default)s), or all: " + "; ".join(
-                        f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("em-eqa")))
+    em.add_argument(
+        "--suite",
+        choices=[*EMBEDDED_SUITES, OPENEQA_SUITE],
+        default=EMBEDDED_SUITE,
+        help=f"{_EMBEDDED_HELP}, each toured once; {OPENEQA_SUITE}: OpenEQA's recorded histories (--openeqa-root)",
+    )
+    em.add_argument(
+        "--method",
+        default="obsgraph",
+        metavar="M[,M2...]|all",
+        help="methods (default %(default)s), or all: "
+        + "; ".join(f"{name}: {AGENT_PRESETS[name].description}" for name in methods_for("em-eqa")),
+    )
     em.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     defaults = EmbeddedSuiteConfig()
     _add_house_options(em, defaults, "embedded: tour")
-    em.add_argument("--questions-per-house", type=int, default=defaults.questions_per_house, metavar="N",
-                    help="questions generated per house (default %(default)s)")
-    em.add_argument("--question-seed", type=int, default=defaults.question_seed, metavar="S",
-                    help="seed of the question draw (default %(default)s)")
-    em.add_argument("--look-around-views", type=int, default=defaults.look_around_views, metavar="N",
-                    help="views the tour takes turning in place in each room (default %(default)s)")
-    em.add_argument("--openeqa-root", type=Path, default=None, metavar="DIR",
-                    help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)")
-    em.add_argument("--max-questions", type=int, default=None, metavar="N",
-                    help="openeqa: answer at most N questions (default: all)")
+    em.add_argument(
+        "--questions-per-house",
+        type=int,
+        default=defaults.questions_per_house,
+        metavar="N",
+        help="questions generated per house (default %(default)s)",
+    )
+    em.add_argument(
+        "--question-seed",
+        type=int,
+        default=defaults.question_seed,
+        metavar="S",
+        help="seed of the question draw (default %(default)s)",
+    )
+    em.add_argument(
+        "--look-around-views",
+        type=int,
+        default=defaults.look_around_views,
+        metavar="N",
+        help="views the tour takes turning in place in each room (default %(default)s)",
+    )
+    em.add_argument(
+        "--openeqa-root",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="openeqa: OpenEQA's data folder (open-eqa-v0.json, frames/)",
+    )
+    em.add_argument(
+        "--max-questions",
+        type=int,
+        default=None,
+        metavar="N",
+        help="openeqa: answer at most N questions (default: all)",
+    )
     add_detector_options(em)
     _add_room_classifier_option(em)
-    em.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
-                    help="auto: LLM-Match with an LLM, else exact answers (embedded) (default %(default)s)")
+    em.add_argument(
+        "--judge",
+        choices=["auto", "exact", "llm-match"],
+        default="auto",
+        help="auto: LLM-Match with an LLM, else exact answers (embedded) (default %(default)s)",
+    )
     add_reasoner_options(em)
     _add_worker_options(em)
     em.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -317,30 +481,67 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     aeqa = tasks.add_parser("a-eqa", help="active EQA: explore a house to answer a question")
     _add_active_options(aeqa, tuple(AEQA_SUITES), "per episode")
     aeqa_defaults = AEQAConfig()
-    aeqa.add_argument("--questions-per-house", type=int, default=aeqa_defaults.questions_per_house, metavar="N",
-                      help="embedded: questions generated per house; those without evidence are dropped "
-                           "(default %(default)s)")
-    aeqa.add_argument("--question-seed", type=int, default=aeqa_defaults.question_seed, metavar="S",
-                      help="embedded: seed of the question draw (default %(default)s)")
-    aeqa.add_argument("--start-seed", type=int, metavar="S", default=aeqa_defaults.start_seed,
-                      help="embedded: seed of the start poses (default %(default)s)")
-    aeqa.add_argument("--judge", choices=["auto", "exact", "llm-match"], default="auto",
-                      help="auto: LLM-Match with an LLM, else exact answers (default %(default)s)")
+    aeqa.add_argument(
+        "--questions-per-house",
+        type=int,
+        default=aeqa_defaults.questions_per_house,
+        metavar="N",
+        help="embedded: questions generated per house; those without evidence are dropped (default %(default)s)",
+    )
+    aeqa.add_argument(
+        "--question-seed",
+        type=int,
+        default=aeqa_defaults.question_seed,
+        metavar="S",
+        help="embedded: seed of the question draw (default %(default)s)",
+    )
+    aeqa.add_argument(
+        "--start-seed",
+        type=int,
+        metavar="S",
+        default=aeqa_defaults.start_seed,
+        help="embedded: seed of the start poses (default %(default)s)",
+    )
+    aeqa.add_argument(
+        "--judge",
+        choices=["auto", "exact", "llm-match"],
+        default="auto",
+        help="auto: LLM-Match with an LLM, else exact answers (default %(default)s)",
+    )
     add_config_option(aeqa)
     aeqa.set_defaults(handler=_cmd_a_eqa)
     goat = tasks.add_parser("goat", help="GOAT: find a sequence of goals (category, description, image)")
     _add_active_options(goat, GOAT_SUITES, "per subtask")
     goat_defaults = GOATConfig()
-    goat.add_argument("--subtasks", type=int, metavar="N", default=goat_defaults.subtasks_per_episode,
-                      help="subtasks per episode (default %(default)s)")
-    goat.add_argument("--goal-seed", type=int, metavar="S", default=goat_defaults.goal_seed,
-                      help="embedded: seed of the goal draw (default %(default)s)")
-    goat.add_argument("--success-distance", type=float, metavar="M", default=goat_defaults.success_distance_m,
-                      help=f"success threshold in metres (default %(default)s, as 3D-Mem; every run also reports "
-                           f"{OFFICIAL_SUCCESS_DISTANCE_M:g} m, GOAT-Bench's)")
-    goat.add_argument("--episodes", choices=["first", "all"], default="first",
-                      help="goat-val-unseen: each scene's first episode (first: 3D-Mem's 1/10 subset, 36 episodes) "
-                           "or all 360 (default %(default)s)")
+    goat.add_argument(
+        "--subtasks",
+        type=int,
+        metavar="N",
+        default=goat_defaults.subtasks_per_episode,
+        help="subtasks per episode (default %(default)s)",
+    )
+    goat.add_argument(
+        "--goal-seed",
+        type=int,
+        metavar="S",
+        default=goat_defaults.goal_seed,
+        help="embedded: seed of the goal draw (default %(default)s)",
+    )
+    goat.add_argument(
+        "--success-distance",
+        type=float,
+        metavar="M",
+        default=goat_defaults.success_distance_m,
+        help=f"success threshold in metres (default %(default)s, as 3D-Mem; every run also reports "
+        f"{OFFICIAL_SUCCESS_DISTANCE_M:g} m, GOAT-Bench's)",
+    )
+    goat.add_argument(
+        "--episodes",
+        choices=["first", "all"],
+        default="first",
+        help="goat-val-unseen: each scene's first episode (first: 3D-Mem's 1/10 subset, 36 episodes) "
+        "or all 360 (default %(default)s)",
+    )
     add_config_option(goat)
     goat.set_defaults(handler=_cmd_goat)
     graph = tasks.add_parser("graph", help="graph quality: score the scene graphs against the house's ground truth")
@@ -348,12 +549,27 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     graph.add_argument("--suite", choices=list(EMBEDDED_SUITES), default=EMBEDDED_SUITE, help=_EMBEDDED_HELP)
     graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(graph, graph_defaults, "tour")
-    graph.add_argument("--look-around-views", type=int, default=graph_defaults.look_around_views, metavar="N",
-                       help="views the tour takes turning in place in each room (default %(default)s)")
-    graph.add_argument("--min-pixels", type=int, metavar="N", default=graph_defaults.min_pixels,
-                       help="pixels in a tour frame for an object to count as seen (default %(default)s)")
-    graph.add_argument("--room-iou", type=float, metavar="IOU", default=graph_defaults.room_iou,
-                       help="floor IoU for a graph room to match a real room (default %(default)s)")
+    graph.add_argument(
+        "--look-around-views",
+        type=int,
+        default=graph_defaults.look_around_views,
+        metavar="N",
+        help="views the tour takes turning in place in each room (default %(default)s)",
+    )
+    graph.add_argument(
+        "--min-pixels",
+        type=int,
+        metavar="N",
+        default=graph_defaults.min_pixels,
+        help="pixels in a tour frame for an object to count as seen (default %(default)s)",
+    )
+    graph.add_argument(
+        "--room-iou",
+        type=float,
+        metavar="IOU",
+        default=graph_defaults.room_iou,
+        help="floor IoU for a graph room to match a real room (default %(default)s)",
+    )
     _add_room_classifier_option(graph)
     _add_worker_options(graph)
     graph.add_argument("--no-progress", action="store_true", help="no progress bars")
@@ -365,16 +581,29 @@ def em_eqa_runner(args: argparse.Namespace) -> EMEQARunner:
     """The EM-EQA runner of parsed ``bench em-eqa`` arguments (also what each parallel worker
     builds: :mod:`obsgraph.bench.parallel`)."""
     methods = parse_methods(args.method)
-    suite = EmbeddedSuiteConfig(houses=args.houses, seed=args.seed, questions_per_house=args.questions_per_house,
-                                question_seed=args.question_seed, rig_width=args.width, rig_height=args.height,
-                                renderer=args.renderer, look_around_views=args.look_around_views,
-                                n_rooms=args.rooms, object_density=args.object_density,
-                                house_preset=EMBEDDED_SUITES.get(args.suite, "default"))
+    suite = EmbeddedSuiteConfig(
+        houses=args.houses,
+        seed=args.seed,
+        questions_per_house=args.questions_per_house,
+        question_seed=args.question_seed,
+        rig_width=args.width,
+        rig_height=args.height,
+        renderer=args.renderer,
+        look_around_views=args.look_around_views,
+        n_rooms=args.rooms,
+        object_density=args.object_density,
+        house_preset=EMBEDDED_SUITES.get(args.suite, "default"),
+    )
     make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     config = EMEQAConfig(
-        suite=EMBEDDED_SUITE if args.suite in EMBEDDED_SUITES else args.suite, methods=methods, embedded=suite,
+        suite=EMBEDDED_SUITE if args.suite in EMBEDDED_SUITES else args.suite,
+        methods=methods,
+        embedded=suite,
         openeqa_root=None if args.openeqa_root is None else str(args.openeqa_root.resolve()),
-        max_questions=args.max_questions, judge=args.judge, reasoner=description, room_classifier=args.room_classifier,
+        max_questions=args.max_questions,
+        judge=args.judge,
+        reasoner=description,
+        room_classifier=args.room_classifier,
         progress=not args.no_progress,
     )
     perception = BuildConfig(**detector_settings(args), room_classifier=args.room_classifier)
@@ -387,10 +616,15 @@ def _cmd_em_eqa(args: argparse.Namespace) -> int:
     suite, description = runner.config.embedded, runner.config.reasoner
     summaries = summarise(runner.results(), seed=suite.seed)
     write_summary(runner.store, summaries)
-    scope = (f"{args.suite} houses {suite.seed}..{suite.seed + suite.houses - 1}" if args.suite in EMBEDDED_SUITES
-             else f"OpenEQA at {args.openeqa_root}")
-    print(f"EM-EQA ({scope}; reasoner {description}; judge {runner.judge}); {answered} answered now, "
-          f"results in {args.out}")
+    scope = (
+        f"{args.suite} houses {suite.seed}..{suite.seed + suite.houses - 1}"
+        if args.suite in EMBEDDED_SUITES
+        else f"OpenEQA at {args.openeqa_root}"
+    )
+    print(
+        f"EM-EQA ({scope}; reasoner {description}; judge {runner.judge}); {answered} answered now, "
+        f"results in {args.out}"
+    )
     print(format_table(summaries))
     return 0
 
@@ -399,11 +633,18 @@ def aeqa_runner(args: argparse.Namespace) -> AEQARunner:
     """The A-EQA runner of parsed ``bench a-eqa`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     habitat = habitat_scenes(args)
-    config = AEQAConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
-                        questions_per_house=args.questions_per_house, question_seed=args.question_seed,
-                        start_seed=args.start_seed, judge=args.judge, reasoner=description,
-                        progress=not args.no_progress, habitat=habitat,
-                        subset=AEQA_SUITES.get(args.suite))  # type: ignore[arg-type]  # AEQASubset names
+    config = AEQAConfig(
+        methods=parse_agent_methods(args.method),  # type: ignore[arg-type]  # agent Method names
+        suite=_active_suite(args),
+        questions_per_house=args.questions_per_house,
+        question_seed=args.question_seed,
+        start_seed=args.start_seed,
+        judge=args.judge,
+        reasoner=description,
+        progress=not args.no_progress,
+        habitat=habitat,
+        subset=AEQA_SUITES.get(args.suite),  # type: ignore[arg-type]  # AEQASubset names
+    )
     return AEQARunner(config, args.out, make_reasoner, ledger=ledger)
 
 
@@ -413,8 +654,10 @@ def _cmd_a_eqa(args: argparse.Namespace) -> int:
     summaries = summarise_aeqa(runner.results(), seed=config.suite.seed)
     table = format_aeqa_table(summaries)
     write_active_summary(args.out, summaries, table)
-    print(f"A-EQA ({_scope(args, runner.scenes())}; reasoner {description}; judge {runner.judge}); {ran} episodes "
-          f"run now, results in {args.out}")
+    print(
+        f"A-EQA ({_scope(args, runner.scenes())}; reasoner {description}; judge {runner.judge}); {ran} episodes "
+        f"run now, results in {args.out}"
+    )
     print(table)
     return 0
 
@@ -430,11 +673,17 @@ def goat_runner(args: argparse.Namespace) -> GOATRunner:
     """The GOAT runner of parsed ``bench goat`` arguments (also what each parallel worker builds)."""
     make_reasoner, ledger, description = make_reasoner_factory(**reasoner_settings(args))
     habitat = habitat_scenes(args)
-    config = GOATConfig(methods=parse_agent_methods(args.method), suite=_active_suite(args),  # type: ignore[arg-type]  # agent Method names
-                        subtasks_per_episode=args.subtasks, goal_seed=args.goal_seed,
-                        success_distance_m=args.success_distance, reasoner=description,
-                        progress=not args.no_progress, habitat=habitat,
-                        split_index=0 if habitat is not None and args.episodes == "first" else None)
+    config = GOATConfig(
+        methods=parse_agent_methods(args.method),  # type: ignore[arg-type]  # agent Method names
+        suite=_active_suite(args),
+        subtasks_per_episode=args.subtasks,
+        goal_seed=args.goal_seed,
+        success_distance_m=args.success_distance,
+        reasoner=description,
+        progress=not args.no_progress,
+        habitat=habitat,
+        split_index=0 if habitat is not None and args.episodes == "first" else None,
+    )
     return GOATRunner(config, args.out, make_reasoner, ledger=ledger)
 
 
@@ -446,11 +695,15 @@ def _cmd_goat(args: argparse.Namespace) -> int:
     table = format_goat_table(summaries)
     if config.success_distance_m != OFFICIAL_SUCCESS_DISTANCE_M:
         official = summarise_goat(results, GOATMetricsConfig(OFFICIAL_SUCCESS_DISTANCE_M), seed=config.suite.seed)
-        table += (f"\n\nsuccess within {OFFICIAL_SUCCESS_DISTANCE_M:g} m (GOAT-Bench's threshold):\n"
-                  + format_goat_table(official))
+        table += (
+            f"\n\nsuccess within {OFFICIAL_SUCCESS_DISTANCE_M:g} m (GOAT-Bench's threshold):\n"
+            + format_goat_table(official)
+        )
     write_active_summary(args.out, summaries, table)
-    print(f"GOAT ({_scope(args, runner.scenes())}; reasoner {description}; success within "
-          f"{config.success_distance_m:g} m); {ran} subtasks run now, results in {args.out}")
+    print(
+        f"GOAT ({_scope(args, runner.scenes())}; reasoner {description}; success within "
+        f"{config.success_distance_m:g} m); {ran} subtasks run now, results in {args.out}"
+    )
     print(table)
     return 0
 
@@ -458,11 +711,21 @@ def _cmd_goat(args: argparse.Namespace) -> int:
 def graph_runner(args: argparse.Namespace) -> GraphQualityRunner:
     """The graph-quality runner of parsed ``bench graph`` arguments (also what each parallel
     worker builds)."""
-    config = GraphQualityConfig(houses=args.houses, seed=args.seed, rig_width=args.width, rig_height=args.height,
-                                renderer=args.renderer, look_around_views=args.look_around_views, n_rooms=args.rooms,
-                                object_density=args.object_density, min_pixels=args.min_pixels,
-                                room_iou=args.room_iou, room_classifier=args.room_classifier,
-                                progress=not args.no_progress, house_preset=EMBEDDED_SUITES[args.suite])
+    config = GraphQualityConfig(
+        houses=args.houses,
+        seed=args.seed,
+        rig_width=args.width,
+        rig_height=args.height,
+        renderer=args.renderer,
+        look_around_views=args.look_around_views,
+        n_rooms=args.rooms,
+        object_density=args.object_density,
+        min_pixels=args.min_pixels,
+        room_iou=args.room_iou,
+        room_classifier=args.room_classifier,
+        progress=not args.no_progress,
+        house_preset=EMBEDDED_SUITES[args.suite],
+    )
     factory = _graph_factory(BuildConfig(room_classifier=args.room_classifier))
     return GraphQualityRunner(config, args.out, factory)
 
@@ -473,7 +736,9 @@ def _cmd_graph(args: argparse.Namespace) -> int:
     summaries = summarise_graph_quality(runner.results())
     table = format_graph_quality_table(summaries)
     write_active_summary(args.out, summaries, table)
-    print(f"graph quality (houses {config.seed}..{config.seed + config.houses - 1}; room classifier "
-          f"{config.room_classifier}); {made} graphs scored now, results in {args.out}")
+    print(
+        f"graph quality (houses {config.seed}..{config.seed + config.houses - 1}; room classifier "
+        f"{config.room_classifier}); {made} graphs scored now, results in {args.out}"
+    )
     print(table)
     return 0

@@ -125,8 +125,12 @@ def step_line(step: StepTrace) -> str:
     return f"step {step.step}: {what} — {reason}{offered}; path {step.path_length_m:.1f} m"
 
 
-def run_demo(config: DemoConfig, out: Path | None = None, echo=print,  # noqa: ANN001
-             rerun: Path | None = None) -> tuple[EpisodeResult, EmbeddedQuestion, House]:
+def run_demo(
+    config: DemoConfig,
+    out: Path | None = None,
+    echo=print,  # noqa: ANN001
+    rerun: Path | None = None,
+) -> tuple[EpisodeResult, EmbeddedQuestion, House]:
     """Run the demo episode (module docstring); ``echo`` receives each printed line.
 
     Args:
@@ -154,14 +158,20 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print,  # noqa: A
         elif config.question_index < len(questions):
             question = questions[config.question_index]
         else:
-            raise ConfigError(f"question index {config.question_index} is out of range: the house has "
-                              f"{len(questions)} questions")
-        echo(f"house {config.seed}: {len(house.rooms)} rooms ({', '.join(r.name for r in house.rooms)}), "
-             f"{len(house.objects)} objects; renderer {config.renderer}")
+            raise ConfigError(
+                f"question index {config.question_index} is out of range: the house has {len(questions)} questions"
+            )
+        echo(
+            f"house {config.seed}: {len(house.rooms)} rooms ({', '.join(r.name for r in house.rooms)}), "
+            f"{len(house.objects)} objects; renderer {config.renderer}"
+        )
         echo(f"question ({question.kind}): {question.text}")
         perception = embedded_perception(house, questions)
-        reasoner = REASONERS.create("offline", text_embedder=TEXT_EMBEDDERS.create(config.text_embedder),
-                                    visual_answerer=perception.visual_answerer)
+        reasoner = REASONERS.create(
+            "offline",
+            text_embedder=TEXT_EMBEDDERS.create(config.text_embedder),
+            visual_answerer=perception.visual_answerer,
+        )
         agent = make_agent(env, config.method, config.max_steps, reasoner, perception)
         result = run_episode(env, agent, Task("eqa", question.text), max_steps=config.max_steps)
     finally:
@@ -170,8 +180,10 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print,  # noqa: A
         echo(step_line(step))
     correct = exact_match(result.answer, question)
     echo(f"answer: {result.answer} (reference: {question.answer}) — {'correct' if correct else 'wrong'}")
-    echo(f"path length {result.path_length_m:.1f} m in {result.steps} steps, stopped by {result.stopped_by}; "
-         f"{result.trace.n_queries} reasoner queries")
+    echo(
+        f"path length {result.path_length_m:.1f} m in {result.steps} steps, stopped by {result.stopped_by}; "
+        f"{result.trace.n_queries} reasoner queries"
+    )
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         graph_dir = out / "graph"
@@ -182,14 +194,28 @@ def run_demo(config: DemoConfig, out: Path | None = None, echo=print,  # noqa: A
         agent.builder.save(graph_dir)
         house.save(out / "house.json")
         result.trace.write(out / "trace.json")
-        document = {"format": "obsgraph-demo", "version": 1, "created_by": f"obsgraph {__version__}",
-                    "settings": config_to_dict(config), "house_rooms": len(house.rooms),
-                    "question": {"text": question.text, "kind": question.kind, "answer": question.answer},
-                    "answer": result.answer, "correct": correct, "steps": result.steps,
-                    "path_length_m": result.path_length_m, "stopped_by": result.stopped_by}
+        document = {
+            "format": "obsgraph-demo",
+            "version": 1,
+            "created_by": f"obsgraph {__version__}",
+            "settings": config_to_dict(config),
+            "house_rooms": len(house.rooms),
+            "question": {"text": question.text, "kind": question.kind, "answer": question.answer},
+            "answer": result.answer,
+            "correct": correct,
+            "steps": result.steps,
+            "path_length_m": result.path_length_m,
+            "stopped_by": result.stopped_by,
+        }
         (out / DEMO_FILE).write_text(json.dumps(document, indent=1))
-        page = write_episode_report(out, result.trace, agent.graph, floor_plan(house),
-                                    EpisodeOutcome(question.answer, correct), title=f"ObsGraph demo: {question.text}")
+        page = write_episode_report(
+            out,
+            result.trace,
+            agent.graph,
+            floor_plan(house),
+            EpisodeOutcome(question.answer, correct),
+            title=f"ObsGraph demo: {question.text}",
+        )
         echo(f"report: {page}")
     if rerun is not None:
         recording = write_episode_recording(rerun, result.trace, agent.graph, name=f"ObsGraph demo: {question.text}")
@@ -201,44 +227,103 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``obsgraph demo``."""
     defaults = DemoConfig()
     demo = subparsers.add_parser("demo", help="run one active episode in a generated house and write its report")
-    demo.add_argument("--seed", type=int, metavar="S", default=defaults.seed,
-                      help="house and question seed (default %(default)s)")
-    demo.add_argument("--rooms", type=int, metavar="N", default=defaults.n_rooms,
-                      help="rooms of the house (default %(default)s for every seed; obsgraph sim draws the number "
-                           "from the seed instead, so demo --seed S is the house of sim --seed S --rooms %(default)s)")
-    demo.add_argument("--question-index", type=int, default=None, metavar="N",
-                      help="which generated question (default: one whose target is not visible from the start)")
-    demo.add_argument("--max-steps", type=int, metavar="N", default=defaults.max_steps,
-                      help="move budget (default %(default)s, as 3D-Mem)")
-    demo.add_argument("--method", choices=list(METHODS), default=defaults.method,
-                      help="agent method (default %(default)s)")
-    demo.add_argument("--width", type=int, metavar="PX", default=defaults.width, help="rig image width in pixels (default %(default)s)")
-    demo.add_argument("--height", type=int, metavar="PX", default=defaults.height,
-                      help="rig image height in pixels (default %(default)s)")
-    demo.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=defaults.renderer,
-                      help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)")
-    demo.add_argument("--text-embedder", choices=TEXT_EMBEDDERS.names(), default=defaults.text_embedder,
-                      help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"))
-    demo.add_argument("--out", type=Path, default=Path("obsgraph-demo"), metavar="DIR",
-                      help=f"output folder: the report, the trace, the graph, the house and {DEMO_FILE} (the "
-                           "settings) (default %(default)s)")
-    add_rerun_option(demo, "the episode (the trajectory and each step's options and choice on a 'step' timeline, "
-                           "the graph at the end)")
+    demo.add_argument(
+        "--seed", type=int, metavar="S", default=defaults.seed, help="house and question seed (default %(default)s)"
+    )
+    demo.add_argument(
+        "--rooms",
+        type=int,
+        metavar="N",
+        default=defaults.n_rooms,
+        help="rooms of the house (default %(default)s for every seed; obsgraph sim draws the number "
+        "from the seed instead, so demo --seed S is the house of sim --seed S --rooms %(default)s)",
+    )
+    demo.add_argument(
+        "--question-index",
+        type=int,
+        default=None,
+        metavar="N",
+        help="which generated question (default: one whose target is not visible from the start)",
+    )
+    demo.add_argument(
+        "--max-steps",
+        type=int,
+        metavar="N",
+        default=defaults.max_steps,
+        help="move budget (default %(default)s, as 3D-Mem)",
+    )
+    demo.add_argument(
+        "--method", choices=list(METHODS), default=defaults.method, help="agent method (default %(default)s)"
+    )
+    demo.add_argument(
+        "--width",
+        type=int,
+        metavar="PX",
+        default=defaults.width,
+        help="rig image width in pixels (default %(default)s)",
+    )
+    demo.add_argument(
+        "--height",
+        type=int,
+        metavar="PX",
+        default=defaults.height,
+        help="rig image height in pixels (default %(default)s)",
+    )
+    demo.add_argument(
+        "--renderer",
+        choices=["auto", "mujoco", "numpy"],
+        default=defaults.renderer,
+        help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)",
+    )
+    demo.add_argument(
+        "--text-embedder",
+        choices=TEXT_EMBEDDERS.names(),
+        default=defaults.text_embedder,
+        help="the offline reasoner's text similarity: " + TEXT_EMBEDDERS.describe(default="minilm"),
+    )
+    demo.add_argument(
+        "--out",
+        type=Path,
+        default=Path("obsgraph-demo"),
+        metavar="DIR",
+        help=f"output folder: the report, the trace, the graph, the house and {DEMO_FILE} (the "
+        "settings) (default %(default)s)",
+    )
+    add_rerun_option(
+        demo,
+        "the episode (the trajectory and each step's options and choice on a 'step' timeline, the graph at the end)",
+    )
     add_config_option(demo)
     demo.set_defaults(handler=_cmd_demo)
 
 
 #: The flags of :class:`DemoConfig`'s fields (and of the house and rig settings it checks), for errors.
-DEMO_FLAGS: dict[str, str] = {"seed": "--seed", "n_rooms": "--rooms", "question_index": "--question-index",
-                              "max_steps": "--max-steps", "method": "--method", "RigConfig.width": "--width",
-                              "RigConfig.height": "--height", "text_embedder": "--text-embedder", " or None": ""}
+DEMO_FLAGS: dict[str, str] = {
+    "seed": "--seed",
+    "n_rooms": "--rooms",
+    "question_index": "--question-index",
+    "max_steps": "--max-steps",
+    "method": "--method",
+    "RigConfig.width": "--width",
+    "RigConfig.height": "--height",
+    "text_embedder": "--text-embedder",
+    " or None": "",
+}
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     with naming_flags(DEMO_FLAGS):
-        config = DemoConfig(seed=args.seed, n_rooms=args.rooms, question_index=args.question_index,
-                            max_steps=args.max_steps, method=args.method, width=args.width, height=args.height,
-                            renderer=args.renderer, text_embedder=args.text_embedder)
+        config = DemoConfig(
+            seed=args.seed,
+            n_rooms=args.rooms,
+            question_index=args.question_index,
+            max_steps=args.max_steps,
+            method=args.method,
+            width=args.width,
+            height=args.height,
+            renderer=args.renderer,
+            text_embedder=args.text_embedder,
+        )
     started = time.perf_counter()
     run_demo(config, args.out, rerun=args.rerun)
     print(f"done in {time.perf_counter() - started:.1f} s")

@@ -33,16 +33,22 @@ _OPEN_WITH = {
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add ``obsgraph export``."""
-    export = subparsers.add_parser("export", help="write a saved scene graph as networkx node-link JSON or a Spark-DSG file")
+    export = subparsers.add_parser(
+        "export", help="write a saved scene graph as networkx node-link JSON or a Spark-DSG file"
+    )
     export.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
-    export.add_argument("--format", choices=EXPORT_FORMATS, required=True,
-                        help="networkx: node-link JSON (any file name); spark-dsg: a Spark-DSG file named "
-                             f"{', '.join('*' + e for e in SPARK_DSG_EXTENSIONS)} (needs the export extra) "
-                             "(required, no default)")
-    export.add_argument("--out", type=Path, required=True, metavar="FILE",
-                        help="the file to write (required, no default)")
-    export.add_argument("--overwrite", action="store_true",
-                        help="replace an existing --out file (default: refuse to)")
+    export.add_argument(
+        "--format",
+        choices=EXPORT_FORMATS,
+        required=True,
+        help="networkx: node-link JSON (any file name); spark-dsg: a Spark-DSG file named "
+        f"{', '.join('*' + e for e in SPARK_DSG_EXTENSIONS)} (needs the export extra) "
+        "(required, no default)",
+    )
+    export.add_argument(
+        "--out", type=Path, required=True, metavar="FILE", help="the file to write (required, no default)"
+    )
+    export.add_argument("--overwrite", action="store_true", help="replace an existing --out file (default: refuse to)")
     add_config_option(export)
     export.set_defaults(handler=_cmd_export)
 
@@ -56,6 +62,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     graph = SceneGraph.load(args.graph)
     write_export(graph, out, args.format)
     summary = graph.summary()
-    print(f"exported {summary.rooms} rooms, {summary.views} views and {summary.objects} objects of {args.graph} "
-          f"to {out} ({args.format}); open it with {_OPEN_WITH[args.format].format(out=out)}")
+    print(
+        f"exported {summary.rooms} rooms, {summary.views} views and {summary.objects} objects of {args.graph} "
+        f"to {out} ({args.format}); open it with {_OPEN_WITH[args.format].format(out=out)}"
+    )
     return 0

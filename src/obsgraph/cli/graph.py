@@ -70,8 +70,7 @@ def _summary_line(graph: SceneGraph) -> str:
     types = Counter(room.room_type or "untyped" for room in graph.rooms.values())
     listed = ", ".join(t if n == 1 else f"{t} x{n}" for t, n in sorted(types.items()))
     rooms = f"rooms: {summary.rooms}" + (f" ({listed})" if listed else "")
-    return (f"{rooms}, views: {summary.views} kept of {summary.frames_seen} frames seen, "
-            f"objects: {summary.objects}")
+    return f"{rooms}, views: {summary.views} kept of {summary.frames_seen} frames seen, objects: {summary.objects}"
 
 
 # ----------------------------------------------------------------------------------- commands
@@ -82,36 +81,73 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     defaults = BuildConfig()
     build = subparsers.add_parser("build", help="build the scene graph of a recorded episode")
     build.add_argument("episode", type=Path, metavar="EPISODE_DIR", help="recorded episode folder")
-    build.add_argument("--out", type=Path, required=True, metavar="GRAPH_DIR",
-                       help=f"output graph folder (the graph, {PLAIN_EXPORT_FILE} and {BUILD_FILE}: the episode and "
-                            "the resolved settings)")
-    build.add_argument("--format", choices=["auto", *(name for name, _ in SUPPORTED_LAYOUTS)], default="auto",
-                       help="episode layout (default %(default)s: recognised from the folder)")
+    build.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="GRAPH_DIR",
+        help=f"output graph folder (the graph, {PLAIN_EXPORT_FILE} and {BUILD_FILE}: the episode and "
+        "the resolved settings)",
+    )
+    build.add_argument(
+        "--format",
+        choices=["auto", *(name for name, _ in SUPPORTED_LAYOUTS)],
+        default="auto",
+        help="episode layout (default %(default)s: recognised from the folder)",
+    )
     build.add_argument("--stride", type=int, default=1, metavar="N", help="use every N-th frame (default %(default)s)")
-    build.add_argument("--max-frames", type=int, default=None, metavar="N",
-                       help="use at most N frames, after --stride (default: all)")
+    build.add_argument(
+        "--max-frames", type=int, default=None, metavar="N", help="use at most N frames, after --stride (default: all)"
+    )
     add_detector_options(build)
-    build.add_argument("--embedder", choices=CROP_EMBEDDERS.names(), default=defaults.embedder,
-                       help="crop embedder (clip needs --embedder-weights): "
-                            + CROP_EMBEDDERS.describe(default=defaults.embedder))
-    build.add_argument("--embedder-weights", default=None, metavar="FILE",
-                       help="clip: local open_clip weights, a checkpoint file or local-dir:FOLDER (nothing is "
-                            "downloaded)")
-    build.add_argument("--room-classifier", choices=[AUTO_ROOM_CLASSIFIER, *ROOM_CLASSIFIERS.names()],
-                       default=defaults.room_classifier,
-                       help=f"{AUTO_ROOM_CLASSIFIER} (default): oracle when the episode has a ground truth, else "
-                            "minilm; " + ROOM_CLASSIFIERS.describe())
-    build.add_argument("--view-layer", choices=["obsgraph", "3dmem"], default=defaults.view_layer,
-                       help="obsgraph: co-visibility view layer; 3dmem: 3D-Mem snapshots (default %(default)s)")
-    build.add_argument("--voxel-size-m", type=float, default=defaults.voxel_size_m, metavar="M",
-                       help=f"object voxel edge in metres (default {default_voxel_size_m(COARSE_VOXEL_MAX_WIDTH_PX)} "
-                            f"for frames up to {COARSE_VOXEL_MAX_WIDTH_PX} px wide, else "
-                            f"{default_voxel_size_m(COARSE_VOXEL_MAX_WIDTH_PX + 1)})")
-    build.add_argument("--steps-of", type=int, default=defaults.steps_of, metavar="N",
-                       help="frames per builder update (default %(default)s: an embedded tour step's views)")
-    build.add_argument("--floor-z-m", type=float, default=defaults.floor_z_m, metavar="Z",
-                       help="world z of the floor in metres, for the occupancy map of episodes without a house "
-                            "(default %(default)s)")
+    build.add_argument(
+        "--embedder",
+        choices=CROP_EMBEDDERS.names(),
+        default=defaults.embedder,
+        help="crop embedder (clip needs --embedder-weights): " + CROP_EMBEDDERS.describe(default=defaults.embedder),
+    )
+    build.add_argument(
+        "--embedder-weights",
+        default=None,
+        metavar="FILE",
+        help="clip: local open_clip weights, a checkpoint file or local-dir:FOLDER (nothing is downloaded)",
+    )
+    build.add_argument(
+        "--room-classifier",
+        choices=[AUTO_ROOM_CLASSIFIER, *ROOM_CLASSIFIERS.names()],
+        default=defaults.room_classifier,
+        help=f"{AUTO_ROOM_CLASSIFIER} (default): oracle when the episode has a ground truth, else "
+        "minilm; " + ROOM_CLASSIFIERS.describe(),
+    )
+    build.add_argument(
+        "--view-layer",
+        choices=["obsgraph", "3dmem"],
+        default=defaults.view_layer,
+        help="obsgraph: co-visibility view layer; 3dmem: 3D-Mem snapshots (default %(default)s)",
+    )
+    build.add_argument(
+        "--voxel-size-m",
+        type=float,
+        default=defaults.voxel_size_m,
+        metavar="M",
+        help=f"object voxel edge in metres (default {default_voxel_size_m(COARSE_VOXEL_MAX_WIDTH_PX)} "
+        f"for frames up to {COARSE_VOXEL_MAX_WIDTH_PX} px wide, else "
+        f"{default_voxel_size_m(COARSE_VOXEL_MAX_WIDTH_PX + 1)})",
+    )
+    build.add_argument(
+        "--steps-of",
+        type=int,
+        default=defaults.steps_of,
+        metavar="N",
+        help="frames per builder update (default %(default)s: an embedded tour step's views)",
+    )
+    build.add_argument(
+        "--floor-z-m",
+        type=float,
+        default=defaults.floor_z_m,
+        metavar="Z",
+        help="world z of the floor in metres, for the occupancy map of episodes without a house (default %(default)s)",
+    )
     build.add_argument("--overwrite", action="store_true", help="replace an existing graph folder")
     build.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_option(build)
@@ -119,10 +155,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     show = subparsers.add_parser("show", help="write the HTML page and pictures of a built scene graph")
     show.add_argument("graph", type=Path, metavar="GRAPH_DIR", help="a folder written by obsgraph build")
-    show.add_argument("--out", type=Path, default=None, metavar="DIR",
-                      help=f"report folder (default GRAPH_DIR/{REPORT_DIR})")
-    add_rerun_option(show, "the graph (rooms, views as camera frustums with their pictures, objects as points and "
-                           "boxes, the hierarchy's edges)")
+    show.add_argument(
+        "--out", type=Path, default=None, metavar="DIR", help=f"report folder (default GRAPH_DIR/{REPORT_DIR})"
+    )
+    add_rerun_option(
+        show,
+        "the graph (rooms, views as camera frustums with their pictures, objects as points and "
+        "boxes, the hierarchy's edges)",
+    )
     show.set_defaults(handler=_cmd_show)
 
 
@@ -142,24 +182,37 @@ def _cmd_build(args: argparse.Namespace) -> int:
     _check_output(args.out, args.overwrite)
     with naming_flags(BUILD_FLAGS):
         config = BuildConfig(
-            **detector_settings(args), embedder=args.embedder,
-            embedder_weights=args.embedder_weights, room_classifier=args.room_classifier, view_layer=args.view_layer,
-            voxel_size_m=args.voxel_size_m, steps_of=args.steps_of, floor_z_m=args.floor_z_m,
+            **detector_settings(args),
+            embedder=args.embedder,
+            embedder_weights=args.embedder_weights,
+            room_classifier=args.room_classifier,
+            view_layer=args.view_layer,
+            voxel_size_m=args.voxel_size_m,
+            steps_of=args.steps_of,
+            floor_z_m=args.floor_z_m,
         )
         episode = open_episode(args.episode, args.format, stride=args.stride, max_frames=args.max_frames)
-    print(f"episode {episode.name} ({episode.source_format}): {len(episode)} frames, "
-          f"{episode.intrinsics.width}x{episode.intrinsics.height}")
+    print(
+        f"episode {episode.name} ({episode.source_format}): {len(episode)} frames, "
+        f"{episode.intrinsics.width}x{episode.intrinsics.height}"
+    )
     with naming_flags(BUILD_FLAGS):  # the backends' errors name the flags that set them
         builder, resolved = build_scene_graph(episode, config, progress=not args.no_progress)
-    house = save_build(args.out, builder, episode, resolved, episode_dir=args.episode, stride=args.stride,
-                       max_frames=args.max_frames)
+    house = save_build(
+        args.out, builder, episode, resolved, episode_dir=args.episode, stride=args.stride, max_frames=args.max_frames
+    )
     graph = builder.graph
     print(_summary_line(graph))
     if not graph.objects:
-        print("obsgraph: warning: the graph holds no object; check the episode's depth (0 or NaN is invalid, "
-              "so all-invalid depth leaves nothing to fuse) and the detector", file=sys.stderr)
-    print(f"saved to {args.out} ({GRAPH_FILE}, {PLAIN_EXPORT_FILE}, {BUILD_FILE}"
-          f"{', ' + HOUSE_FILE if house is not None else ''}); see it with: obsgraph show {args.out}")
+        print(
+            "obsgraph: warning: the graph holds no object; check the episode's depth (0 or NaN is invalid, "
+            "so all-invalid depth leaves nothing to fuse) and the detector",
+            file=sys.stderr,
+        )
+    print(
+        f"saved to {args.out} ({GRAPH_FILE}, {PLAIN_EXPORT_FILE}, {BUILD_FILE}"
+        f"{', ' + HOUSE_FILE if house is not None else ''}); see it with: obsgraph show {args.out}"
+    )
     return 0
 
 

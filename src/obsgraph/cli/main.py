@@ -59,15 +59,23 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 #: What ``obsgraph --help`` says the program is.
-_DESCRIPTION = ("ObsGraph: observation-centric hierarchical scene graphs (room, view, object) for embodied question "
-               "answering, with an embedded simulator, benchmarks and an offline reasoner.")
+_DESCRIPTION = (
+    "ObsGraph: observation-centric hierarchical scene graphs (room, view, object) for embodied question "
+    "answering, with an embedded simulator, benchmarks and an offline reasoner."
+)
 #: What ``obsgraph --help`` says after the commands.
-_EPILOG = ("Each command's --help lists its options and their defaults; a command with settings also reads them "
-          "from --config FILE.toml. Exit status: 0 success, 1 a run failure, 2 a usage error, 130 interrupted.")
+_EPILOG = (
+    "Each command's --help lists its options and their defaults; a command with settings also reads them "
+    "from --config FILE.toml. Exit status: 0 success, 1 a run failure, 2 a usage error, 130 interrupted."
+)
 
 #: Modules that contribute sub-commands, in the order they appear in ``--help``.
 COMMAND_MODULES: tuple[str, ...] = (
-    "obsgraph.cli.sim", "obsgraph.cli.graph", "obsgraph.cli.export", "obsgraph.cli.bench", "obsgraph.cli.ask",
+    "obsgraph.cli.sim",
+    "obsgraph.cli.graph",
+    "obsgraph.cli.export",
+    "obsgraph.cli.bench",
+    "obsgraph.cli.ask",
     "obsgraph.cli.demo",
 )
 
@@ -122,9 +130,14 @@ def add_rerun_option(parser: argparse.ArgumentParser, what: str) -> None:
     """Add ``--rerun FILE.rrd`` (``args.rerun``, default None): also write a Rerun recording of
     ``what`` there. A name without the ``.rrd`` suffix is a usage error; :func:`main` checks
     that the file can be written before the command runs."""
-    parser.add_argument("--rerun", type=_rrd_file, default=None, metavar="FILE.rrd",
-                        help=f"also write a Rerun recording of {what} to FILE.rrd (default: none); open it with "
-                             "'rerun FILE.rrd' (needs pip install 'obsgraph[viz]')")
+    parser.add_argument(
+        "--rerun",
+        type=_rrd_file,
+        default=None,
+        metavar="FILE.rrd",
+        help=f"also write a Rerun recording of {what} to FILE.rrd (default: none); open it with "
+        "'rerun FILE.rrd' (needs pip install 'obsgraph[viz]')",
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -70,10 +70,16 @@ _CONFIG_DEST = "config_file"
 def add_config_option(parser: argparse.ArgumentParser) -> None:
     """Add ``--config FILE.toml`` to a command's parser (module docstring); called after the
     command's other options, so that the help's example is one of them."""
-    parser.add_argument(CONFIG_OPTION, dest=_CONFIG_DEST, type=Path, default=None, metavar="FILE.toml",
-                        help="read settings from a TOML file whose keys are this command's long option names "
-                             f"without the dashes ({_example(parser)}); flags given on the command line override "
-                             "the file")
+    parser.add_argument(
+        CONFIG_OPTION,
+        dest=_CONFIG_DEST,
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="read settings from a TOML file whose keys are this command's long option names "
+        f"without the dashes ({_example(parser)}); flags given on the command line override "
+        "the file",
+    )
 
 
 def _example(parser: argparse.ArgumentParser) -> str:
@@ -92,7 +98,7 @@ def _example(parser: argparse.ArgumentParser) -> str:
     flag = next((k for k, a in actions.items() if isinstance(a, argparse._StoreTrueAction)), None)
     if flag is not None:
         lines.append(f"{flag} = true")
-    return "e.g. " + ", ".join(lines) if lines else "e.g. out = \"DIR\""
+    return "e.g. " + ", ".join(lines) if lines else 'e.g. out = "DIR"'
 
 
 # ------------------------------------------------------------------------------ settings files
@@ -199,8 +205,10 @@ def load_config_file(path: Path, parser: argparse.ArgumentParser, command: str) 
             close = difflib.get_close_matches(key.replace("_", "-"), list(settable), n=1)
             if close:
                 hint = f" (did you mean {close[0]!r}?)"
-            raise ConfigError(f"{path}: unknown key {key!r}{hint}: {command} has no option --{key}; the keys are its "
-                              f"long options without the dashes ({command} --help)")
+            raise ConfigError(
+                f"{path}: unknown key {key!r}{hint}: {command} has no option --{key}; the keys are its "
+                f"long options without the dashes ({command} --help)"
+            )
         defaults[action.dest] = _value(action, key, value, str(path))
     return defaults
 
@@ -232,8 +240,9 @@ def _without_required(parser: argparse.ArgumentParser) -> argparse.ArgumentParse
     return parser
 
 
-def parse_command_line(make_parser: Callable[[], argparse.ArgumentParser],
-                       argv: Sequence[str] | None) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
+def parse_command_line(
+    make_parser: Callable[[], argparse.ArgumentParser], argv: Sequence[str] | None
+) -> tuple[argparse.ArgumentParser, argparse.Namespace]:
     """Parse ``argv`` with the parser ``make_parser`` builds, with a ``--config`` file's values
     as the command's defaults (module docstring); returns the parser and the namespace.
 
@@ -312,23 +321,34 @@ def naming_flags(fields: Mapping[str, str]) -> Iterator[None]:
 #: config field (or phrase of a backend's message) each sets, for errors (:func:`naming_flags`).
 BUILD_FLAGS: dict[str, str] = {
     LEARNED_DETECTOR_SETTINGS: "--detector yolo-world --detector-weights yolov8s-worldv2.pt [--sam-weights sam2.1_b.pt] "
-                               "[--detector-classes FILE]",
+    "[--detector-classes FILE]",
     "the learned detector (yolo-world)": "the learned detector (--detector yolo-world)",
-    "detector_weights": "--detector-weights", "detector_classes": "--detector-classes", "sam_weights": "--sam-weights",
-    "embedder_weights": "--embedder-weights", "room_classifier": "--room-classifier",
-    "weights_path": "--detector-weights", "sam_weights_path": "--sam-weights",
-    "YoloWorldDetectorConfig.classes": "--detector-classes", "OpenClipEmbedder": "--embedder clip",
-    "pretrained=": "--embedder-weights ", " (with model_name='ViT-B-32')": "", "voxel_size_m": "--voxel-size-m",
-    "steps_of": "--steps-of", "floor_z_m": "--floor-z-m", "stride": "--stride", "max_frames": "--max-frames",
+    "detector_weights": "--detector-weights",
+    "detector_classes": "--detector-classes",
+    "sam_weights": "--sam-weights",
+    "embedder_weights": "--embedder-weights",
+    "room_classifier": "--room-classifier",
+    "weights_path": "--detector-weights",
+    "sam_weights_path": "--sam-weights",
+    "YoloWorldDetectorConfig.classes": "--detector-classes",
+    "OpenClipEmbedder": "--embedder clip",
+    "pretrained=": "--embedder-weights ",
+    " (with model_name='ViT-B-32')": "",
+    "voxel_size_m": "--voxel-size-m",
+    "steps_of": "--steps-of",
+    "floor_z_m": "--floor-z-m",
+    "stride": "--stride",
+    "max_frames": "--max-frames",
     " or None": "",
     # a 7-Scenes sequence without its gravity file: build has no flag for the reader's settings
-    "pass gravity_world=(gx, gy, gz) or align_gravity=False to keep the source world":
-        "write the source world's gravity direction (three numbers) to gravity-direction.txt there",
+    "pass gravity_world=(gx, gy, gz) or align_gravity=False to keep the source world": "write the source world's gravity direction (three numbers) to gravity-direction.txt there",
 }
 
 #: The reasoner's flags, by the setting each gives (``obsgraph ask`` and the benchmarks).
 REASONER_FLAGS: dict[str, str] = {
-    "OpenAIConfig.model": "--model", "OpenAIConfig.base_url": "--base-url", "OpenAIConfig.deadline_s": "--llm-deadline",
+    "OpenAIConfig.model": "--model",
+    "OpenAIConfig.base_url": "--base-url",
+    "OpenAIConfig.deadline_s": "--llm-deadline",
     "or pass api_key=...; for another server set OpenAIConfig.base_url": "or, for another server, pass --base-url URL",
 }
 
@@ -337,34 +357,56 @@ def add_detector_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--detector``, ``--detector-weights``, ``--detector-classes`` and ``--sam-weights``
     (read back by :func:`detector_settings`)."""
     default = BuildConfig().detector
-    parser.add_argument("--detector", choices=DETECTORS.names(), default=default,
-                        help=DETECTORS.describe(default=default))
-    parser.add_argument("--detector-weights", default=None, metavar="FILE",
-                        help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)")
-    parser.add_argument("--detector-classes", default=None, metavar="FILE",
-                        help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)")
-    parser.add_argument("--sam-weights", default=None, metavar="FILE",
-                        help="yolo-world: local SAM weights for masks (default: depth-band box masks)")
+    parser.add_argument(
+        "--detector", choices=DETECTORS.names(), default=default, help=DETECTORS.describe(default=default)
+    )
+    parser.add_argument(
+        "--detector-weights",
+        default=None,
+        metavar="FILE",
+        help="yolo-world: local ultralytics YOLO-World weights (yolov8s-worldv2.pt)",
+    )
+    parser.add_argument(
+        "--detector-classes",
+        default=None,
+        metavar="FILE",
+        help="yolo-world: vocabulary, one class per line (default: the embedded catalog's categories)",
+    )
+    parser.add_argument(
+        "--sam-weights",
+        default=None,
+        metavar="FILE",
+        help="yolo-world: local SAM weights for masks (default: depth-band box masks)",
+    )
 
 
 def detector_settings(args: argparse.Namespace) -> dict[str, Any]:
     """The :class:`~obsgraph.bench.graph_build.BuildConfig` fields of :func:`add_detector_options`' options."""
-    return {"detector": args.detector, "detector_weights": args.detector_weights,
-            "detector_classes": args.detector_classes, "sam_weights": args.sam_weights}
+    return {
+        "detector": args.detector,
+        "detector_weights": args.detector_weights,
+        "detector_classes": args.detector_classes,
+        "sam_weights": args.sam_weights,
+    }
 
 
 def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
     """The ``--reasoner``, ``--model``, ``--base-url`` and ``--llm-deadline`` options (shared by
     ``obsgraph ask`` and the benchmarks; read back by :func:`reasoner_settings`)."""
     openai = OpenAIConfig()
-    parser.add_argument("--reasoner", choices=REASONERS.names(), default="offline",
-                        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server) "
-                             "(default %(default)s)")
-    parser.add_argument("--model", default=openai.model,
-                        help="model name for --reasoner openai (default %(default)s)")
-    parser.add_argument("--base-url", default=None, metavar="URL",
-                        help=f"server of --reasoner openai (vLLM, Ollama...) (default OpenAI's); key from "
-                             f"{openai.api_key_env}")
+    parser.add_argument(
+        "--reasoner",
+        choices=REASONERS.names(),
+        default="offline",
+        help="offline (MiniLM + rules, no network) or openai (an OpenAI-compatible server) (default %(default)s)",
+    )
+    parser.add_argument("--model", default=openai.model, help="model name for --reasoner openai (default %(default)s)")
+    parser.add_argument(
+        "--base-url",
+        default=None,
+        metavar="URL",
+        help=f"server of --reasoner openai (vLLM, Ollama...) (default OpenAI's); key from {openai.api_key_env}",
+    )
 
     def positive_seconds(text: str) -> float:
         try:
@@ -375,15 +417,24 @@ def add_reasoner_options(parser: argparse.ArgumentParser) -> None:
             raise argparse.ArgumentTypeError(f"must be a positive, finite number of seconds, got {text!r}")
         return value
 
-    parser.add_argument("--llm-deadline", type=positive_seconds, default=None, metavar="SECONDS",
-                        help="most seconds one LLM call of --reasoner openai may take, retries and back-off "
-                             f"included (default {openai.deadline_s:g})")
+    parser.add_argument(
+        "--llm-deadline",
+        type=positive_seconds,
+        default=None,
+        metavar="SECONDS",
+        help="most seconds one LLM call of --reasoner openai may take, retries and back-off "
+        f"included (default {openai.deadline_s:g})",
+    )
 
 
 def reasoner_settings(args: argparse.Namespace) -> dict[str, Any]:
     """The arguments of :func:`~obsgraph.bench.reasoners.make_reasoner_factory` that parsed options
     give: those of :func:`add_reasoner_options` and, where the command has it, ``--text-embedder``
     (else MiniLM)."""
-    return {"reasoner": args.reasoner, "text_embedder": getattr(args, "text_embedder", "minilm"),
-            "model": getattr(args, "model", None), "base_url": getattr(args, "base_url", None),
-            "deadline_s": getattr(args, "llm_deadline", None)}
+    return {
+        "reasoner": args.reasoner,
+        "text_embedder": getattr(args, "text_embedder", "minilm"),
+        "model": getattr(args, "model", None),
+        "base_url": getattr(args, "base_url", None),
+        "deadline_s": getattr(args, "llm_deadline", None),
+    }

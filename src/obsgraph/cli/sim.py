@@ -28,9 +28,15 @@ __all__ = ["HOUSE_FLAGS", "RENDER_FILE", "register"]
 RENDER_FILE = "render.json"
 
 #: The flags of the house and camera settings, by the config field each sets (for errors).
-HOUSE_FLAGS: dict[str, str] = {"n_rooms": "--rooms", "object_density": "--density", "hfov_deg": "--hfov-deg",
-                               "RigConfig.width": "--width", "RigConfig.height": "--height",
-                               "overwrite=True": "--overwrite", " or None": ""}
+HOUSE_FLAGS: dict[str, str] = {
+    "n_rooms": "--rooms",
+    "object_density": "--density",
+    "hfov_deg": "--hfov-deg",
+    "RigConfig.width": "--width",
+    "RigConfig.height": "--height",
+    "overwrite=True": "--overwrite",
+    " or None": "",
+}
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -47,10 +53,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     render = commands.add_parser("render", help="render views, depth, instance ids and a top-down plan")
     _house_options(render)
     _render_options(render)
-    render.add_argument("--views", type=int, metavar="N", default=6,
-                        help="number of views, one from a point inside each room in turn (default %(default)s)")
-    render.add_argument("--out", type=Path, required=True, metavar="DIR",
-                        help=f"output folder (pictures and {RENDER_FILE}, the settings)")
+    render.add_argument(
+        "--views",
+        type=int,
+        metavar="N",
+        default=6,
+        help="number of views, one from a point inside each room in turn (default %(default)s)",
+    )
+    render.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help=f"output folder (pictures and {RENDER_FILE}, the settings)",
+    )
     add_config_option(render)
     render.set_defaults(handler=_cmd_render)
 
@@ -66,21 +82,44 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def _house_options(parser: argparse.ArgumentParser) -> None:
     low, high = HouseConfig().n_rooms_range
     parser.add_argument("--seed", type=int, metavar="S", default=0, help="house seed (default %(default)s)")
-    parser.add_argument("--rooms", type=int, metavar="N", default=None,
-                        help=f"number of rooms (default: drawn from the seed, {low} to {high}; obsgraph demo fixes "
-                             f"{DEMO_ROOMS}, so demo --seed S is the house of sim --seed S --rooms {DEMO_ROOMS})")
-    parser.add_argument("--density", type=float, metavar="X", default=HouseConfig().object_density,
-                        help="scales the objects per room (default %(default)s)")
+    parser.add_argument(
+        "--rooms",
+        type=int,
+        metavar="N",
+        default=None,
+        help=f"number of rooms (default: drawn from the seed, {low} to {high}; obsgraph demo fixes "
+        f"{DEMO_ROOMS}, so demo --seed S is the house of sim --seed S --rooms {DEMO_ROOMS})",
+    )
+    parser.add_argument(
+        "--density",
+        type=float,
+        metavar="X",
+        default=HouseConfig().object_density,
+        help="scales the objects per room (default %(default)s)",
+    )
 
 
 def _render_options(parser: argparse.ArgumentParser) -> None:
     rig = RigConfig()
-    parser.add_argument("--width", type=int, metavar="PX", default=rig.width, help="image width in pixels (default %(default)s)")
-    parser.add_argument("--height", type=int, metavar="PX", default=rig.height, help="image height in pixels (default %(default)s)")
-    parser.add_argument("--hfov-deg", type=float, metavar="DEG", default=rig.hfov_deg,
-                        help="horizontal field of view in degrees (default %(default)s)")
-    parser.add_argument("--renderer", choices=["auto", "mujoco", "numpy"], default=RenderConfig().backend,
-                        help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)")
+    parser.add_argument(
+        "--width", type=int, metavar="PX", default=rig.width, help="image width in pixels (default %(default)s)"
+    )
+    parser.add_argument(
+        "--height", type=int, metavar="PX", default=rig.height, help="image height in pixels (default %(default)s)"
+    )
+    parser.add_argument(
+        "--hfov-deg",
+        type=float,
+        metavar="DEG",
+        default=rig.hfov_deg,
+        help="horizontal field of view in degrees (default %(default)s)",
+    )
+    parser.add_argument(
+        "--renderer",
+        choices=["auto", "mujoco", "numpy"],
+        default=RenderConfig().backend,
+        help="auto: MuJoCo through EGL, else the numpy ray caster; mujoco; numpy (default %(default)s)",
+    )
 
 
 def _house(args: argparse.Namespace) -> House:
@@ -122,9 +161,15 @@ def _cmd_render(args: argparse.Namespace) -> int:
             Image.fromarray(ids_to_rgb(obs.instance_ids)).save(args.out / f"{stem}-ids.png")
             print(f"{stem}: camera at ({xy[0]:.2f}, {xy[1]:.2f}) m, yaw {math.degrees(yaw):.0f} deg")
     draw_house_top_down(floor_plan(house), camera_poses=poses).save(args.out / "top_down.png")
-    settings = {"format": "obsgraph-sim-render", "version": 1, "created_by": f"obsgraph {__version__}",
-                "seed": args.seed, "house": config_to_dict(house.config), "env": config_to_dict(config),
-                "views": len(poses)}
+    settings = {
+        "format": "obsgraph-sim-render",
+        "version": 1,
+        "created_by": f"obsgraph {__version__}",
+        "seed": args.seed,
+        "house": config_to_dict(house.config),
+        "env": config_to_dict(config),
+        "views": len(poses),
+    }
     (args.out / RENDER_FILE).write_text(json.dumps(settings, indent=1))
     print(f"wrote {len(poses)} views, top_down.png and {RENDER_FILE} to {args.out}")
     return 0

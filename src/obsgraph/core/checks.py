@@ -49,8 +49,9 @@ def is_real(value: Any) -> TypeGuard[float]:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def check_int(owner: str, name: str, value: Any, *, at_least: int | None = None, at_most: int | None = None,
-              or_none: bool = False) -> None:
+def check_int(
+    owner: str, name: str, value: Any, *, at_least: int | None = None, at_most: int | None = None, or_none: bool = False
+) -> None:
     """Raise :class:`ConfigError` unless ``value`` is an integer (not a ``bool``) in
     ``[at_least, at_most]`` (either bound may be left out), or None where ``or_none``.
 
@@ -79,8 +80,18 @@ def check_int(owner: str, name: str, value: Any, *, at_least: int | None = None,
     _refuse(owner, name, value, "an integer" + _range(at_least, at_most, False, False), or_none)
 
 
-def check_real(owner: str, name: str, value: Any, *, low: float | None = None, high: float | None = None,
-               low_open: bool = False, high_open: bool = False, finite: bool = True, or_none: bool = False) -> None:
+def check_real(
+    owner: str,
+    name: str,
+    value: Any,
+    *,
+    low: float | None = None,
+    high: float | None = None,
+    low_open: bool = False,
+    high_open: bool = False,
+    finite: bool = True,
+    or_none: bool = False,
+) -> None:
     """Raise :class:`ConfigError` unless ``value`` is a real number (an integer or a float, not a
     ``bool``, never NaN) between ``low`` and ``high`` (either may be left out), or None where
     ``or_none``.
@@ -110,9 +121,13 @@ def check_real(owner: str, name: str, value: Any, *, low: float | None = None, h
     """
     if value is None and or_none:
         return
-    if is_real(value) and not math.isnan(value) and (not finite or math.isfinite(value)) and (
-        low is None or (value > low if low_open else value >= low)
-    ) and (high is None or (value < high if high_open else value <= high)):
+    if (
+        is_real(value)
+        and not math.isnan(value)
+        and (not finite or math.isfinite(value))
+        and (low is None or (value > low if low_open else value >= low))
+        and (high is None or (value < high if high_open else value <= high))
+    ):
         return
     bounded = low is not None and high is not None
     kind = "a finite number" if finite and not bounded else "a number"

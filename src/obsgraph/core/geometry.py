@@ -293,9 +293,7 @@ class Intrinsics:
     def __post_init__(self) -> None:
         if self.width <= 0 or self.height <= 0:
             raise FormatError(f"image size must be positive, got {self.width}x{self.height}")
-        if not (self.fx > 0 and self.fy > 0) or not all(
-            math.isfinite(v) for v in (self.fx, self.fy, self.cx, self.cy)
-        ):
+        if not (self.fx > 0 and self.fy > 0) or not all(math.isfinite(v) for v in (self.fx, self.fy, self.cx, self.cy)):
             raise FormatError(f"focal lengths must be positive and finite: fx={self.fx}, fy={self.fy}")
 
     @classmethod

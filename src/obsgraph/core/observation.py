@@ -51,10 +51,14 @@ class Observation:
                 object.__setattr__(self, "instance_ids", self.instance_ids.astype(np.int32))
         if not isinstance(self.world_T_cam, Pose):
             raise FormatError(f"world_T_cam must be a Pose, got {type(self.world_T_cam).__name__}")
-        if isinstance(self.time_s, bool) or not isinstance(self.time_s, (int, float, np.integer, np.floating)) or not (
-            math.isfinite(float(self.time_s))
+        if (
+            isinstance(self.time_s, bool)
+            or not isinstance(self.time_s, (int, float, np.integer, np.floating))
+            or not (math.isfinite(float(self.time_s)))
         ):
-            raise FormatError(f"frame {self.frame_index}: time_s must be a finite number of seconds, got {self.time_s!r}")
+            raise FormatError(
+                f"frame {self.frame_index}: time_s must be a finite number of seconds, got {self.time_s!r}"
+            )
 
     @property
     def has_instance_ids(self) -> bool:

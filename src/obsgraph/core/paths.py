@@ -23,8 +23,10 @@ def _check_not_absolute(text: str, what: str, root: Path | None) -> None:
     if not text or "\x00" in text:
         raise FormatError(f"{what} entry {text!r} is not a file name" + ("" if root is None else f" (in {root})"))
     if PurePosixPath(text).is_absolute() or PureWindowsPath(text).is_absolute() or PureWindowsPath(text).drive:
-        raise FormatError(f"{what} entry {text!r} is an absolute path; entries must be relative"
-                          + ("" if root is None else f" to {root}"))
+        raise FormatError(
+            f"{what} entry {text!r} is an absolute path; entries must be relative"
+            + ("" if root is None else f" to {root}")
+        )
 
 
 def relative_name(name: str | os.PathLike[str], what: str) -> str:

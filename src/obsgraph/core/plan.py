@@ -76,7 +76,9 @@ class PlanBox:
 
     def __post_init__(self) -> None:
         if not (_finite(*self.min_xy, *self.max_xy, self.top_z) and len(self.min_xy) == len(self.max_xy) == 2):
-            raise FormatError(f"a plan box needs finite corners and top, got {self.min_xy}, {self.max_xy}, {self.top_z}")
+            raise FormatError(
+                f"a plan box needs finite corners and top, got {self.min_xy}, {self.max_xy}, {self.top_z}"
+            )
         if self.min_xy[0] > self.max_xy[0] or self.min_xy[1] > self.max_xy[1]:
             raise FormatError(f"a plan box's min corner {self.min_xy} exceeds its max corner {self.max_xy}")
         if len(self.rgb) != 3 or not all(_finite(c) and 0.0 <= c <= 1.0 for c in self.rgb):
@@ -173,8 +175,12 @@ class PlanRoom:
             inside ^= crosses & (x < x_cross)
             length = math.hypot(bx - ax, by - ay)
             distance = np.abs((bx - ax) * (y - ay) - (by - ay) * (x - ax)) / max(length, 1e-300)
-            within = ((x >= min(ax, bx) - _EDGE_TOLERANCE_M) & (x <= max(ax, bx) + _EDGE_TOLERANCE_M)
-                      & (y >= min(ay, by) - _EDGE_TOLERANCE_M) & (y <= max(ay, by) + _EDGE_TOLERANCE_M))
+            within = (
+                (x >= min(ax, bx) - _EDGE_TOLERANCE_M)
+                & (x <= max(ax, bx) + _EDGE_TOLERANCE_M)
+                & (y >= min(ay, by) - _EDGE_TOLERANCE_M)
+                & (y <= max(ay, by) + _EDGE_TOLERANCE_M)
+            )
             on_edge |= within & (distance <= _EDGE_TOLERANCE_M)
         return inside | on_edge
 
@@ -304,8 +310,9 @@ class FloorPlan:
         if header.get("format") != PLAN_FORMAT:
             raise FormatError(f"expected format {PLAN_FORMAT!r}, got {header.get('format')!r}")
         if header.get("version") != PLAN_VERSION:
-            raise FormatError(f"unsupported {PLAN_FORMAT} version {header.get('version')!r} "
-                              f"(this code reads version {PLAN_VERSION})")
+            raise FormatError(
+                f"unsupported {PLAN_FORMAT} version {header.get('version')!r} (this code reads version {PLAN_VERSION})"
+            )
         try:
             doc = _PlanDocument.model_validate_json(text)
             return cls(
@@ -313,8 +320,10 @@ class FloorPlan:
                 tuple(PlanRoom(r.name, r.room_type, r.polygon_xy) for r in doc.rooms),
                 tuple(_box(b) for b in doc.walls),
                 tuple(_box(b) for b in doc.door_frames),
-                tuple(PlanItem(i.label, i.min_xy, i.max_xy, tuple(_box(b) for b in i.parts), i.labelled)
-                      for i in doc.furniture),
+                tuple(
+                    PlanItem(i.label, i.min_xy, i.max_xy, tuple(_box(b) for b in i.parts), i.labelled)
+                    for i in doc.furniture
+                ),
                 tuple(_box(b) for b in doc.windows),
             )
         except pydantic.ValidationError as exc:

@@ -104,8 +104,10 @@ class RegistryEntry:
             if not module or not attribute or ":" in attribute:
                 raise ConfigError(f"the factory of {self.name!r} must be 'module:attribute', got {self.factory!r}")
         elif not callable(self.factory):
-            raise ConfigError(f"the factory of {self.name!r} must be 'module:attribute' or a callable, "
-                              f"got {type(self.factory).__name__}")
+            raise ConfigError(
+                f"the factory of {self.name!r} must be 'module:attribute' or a callable, "
+                f"got {type(self.factory).__name__}"
+            )
         if not isinstance(self.description, str) or not self.description.strip() or "\n" in self.description:
             raise ConfigError(f"the description of {self.name!r} must be one non-empty line")
         for label, value in (("extra", self.extra), ("install", self.install)):
@@ -170,8 +172,10 @@ class Registry(Generic[T]):
         """
         entry = RegistryEntry(name, factory, description, extra, install)
         if name in self._entries:
-            raise ConfigError(f"a {self.kind} named {name!r} is already registered "
-                              f"({self._entries[name].factory!r}); unregister it first")
+            raise ConfigError(
+                f"a {self.kind} named {name!r} is already registered "
+                f"({self._entries[name].factory!r}); unregister it first"
+            )
         self._entries[name] = entry
 
     def unregister(self, name: str) -> RegistryEntry:
@@ -257,11 +261,14 @@ class Registry(Generic[T]):
         except ImportError as exc:
             missing = exc.name or ""
             if missing and (module_name == missing or module_name.startswith(missing + ".")):
-                raise ConfigError(f"{self.kind} {name!r}: its module {module_name!r} cannot be imported: {exc}") from exc
+                raise ConfigError(
+                    f"{self.kind} {name!r}: its module {module_name!r} cannot be imported: {exc}"
+                ) from exc
             if entry.install_hint is None:
                 raise
-            raise BackendUnavailable(f"the {self.kind} {name!r}", entry.extra or "", str(exc),
-                                     install=entry.install) from exc
+            raise BackendUnavailable(
+                f"the {self.kind} {name!r}", entry.extra or "", str(exc), install=entry.install
+            ) from exc
         try:
             factory: Callable[..., T] = getattr(module, attribute)
         except AttributeError as exc:
@@ -326,8 +333,9 @@ def _check_settings(kind: str, name: str, signature: inspect.Signature, settings
     named = [p for p in parameters if p.kind in _KEYWORD_KINDS]
     positional = [p.name for p in parameters if p.kind is inspect.Parameter.POSITIONAL_ONLY and p.default is p.empty]
     if positional:
-        raise ConfigError(f"{kind} {name!r}: its factory needs positional arguments {positional}; "
-                          "a factory takes keyword settings")
+        raise ConfigError(
+            f"{kind} {name!r}: its factory needs positional arguments {positional}; a factory takes keyword settings"
+        )
     if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters):
         unknown = sorted(set(settings) - {p.name for p in named})
         if unknown:
@@ -342,52 +350,92 @@ def _check_settings(kind: str, name: str, signature: inspect.Signature, settings
 
 #: Detectors: an observation to its detections.
 DETECTORS: Registry[Any] = Registry("detector")
-DETECTORS.register("oracle", "obsgraph.perception.oracle:make_oracle_detector",
-                   "ground-truth instance ids and their label table, for embedded tours and simulators")
-DETECTORS.register("yolo-world", "obsgraph.perception.yolo:make_yolo_world_detector",
-                   "the learned open-vocabulary detector: YOLO-World boxes, SAM or depth-band masks, for "
-                   "frames without instance ids", extra="perception")
+DETECTORS.register(
+    "oracle",
+    "obsgraph.perception.oracle:make_oracle_detector",
+    "ground-truth instance ids and their label table, for embedded tours and simulators",
+)
+DETECTORS.register(
+    "yolo-world",
+    "obsgraph.perception.yolo:make_yolo_world_detector",
+    "the learned open-vocabulary detector: YOLO-World boxes, SAM or depth-band masks, for frames without instance ids",
+    extra="perception",
+)
 
 #: Crop embedders: detection crops to vectors (the object layer's visual similarity).
 CROP_EMBEDDERS: Registry[Any] = Registry("crop embedder")
-CROP_EMBEDDERS.register("histogram", "obsgraph.perception.embedders:make_histogram_embedder",
-                        "colour histograms over a grid plus the detector's label, no weights")
-CROP_EMBEDDERS.register("clip", "obsgraph.perception.clip:make_clip_embedder",
-                        "open_clip image embeddings from local weights", extra="perception")
+CROP_EMBEDDERS.register(
+    "histogram",
+    "obsgraph.perception.embedders:make_histogram_embedder",
+    "colour histograms over a grid plus the detector's label, no weights",
+)
+CROP_EMBEDDERS.register(
+    "clip",
+    "obsgraph.perception.clip:make_clip_embedder",
+    "open_clip image embeddings from local weights",
+    extra="perception",
+)
 
 #: Text embedders: the offline reasoner's text similarity.
 TEXT_EMBEDDERS: Registry[TextEmbedFn] = Registry("text embedder")
-TEXT_EMBEDDERS.register("minilm", "obsgraph.perception.text:make_minilm_text_embedder",
-                        "all-MiniLM-L6-v2 sentence embeddings, bundled weights", extra="embedded")
-TEXT_EMBEDDERS.register("words", "obsgraph.perception.text:HashedWordEmbedder",
-                        "bags of hashed words, needs no model")
+TEXT_EMBEDDERS.register(
+    "minilm",
+    "obsgraph.perception.text:make_minilm_text_embedder",
+    "all-MiniLM-L6-v2 sentence embeddings, bundled weights",
+    extra="embedded",
+)
+TEXT_EMBEDDERS.register("words", "obsgraph.perception.text:HashedWordEmbedder", "bags of hashed words, needs no model")
 
 #: Room classifiers: a view's room types and its objects' room likelihoods.
 ROOM_CLASSIFIERS: Registry[Any] = Registry("room classifier")
-ROOM_CLASSIFIERS.register("oracle", "obsgraph.perception.rooms:make_oracle_room_classifier",
-                          "each instance's ground-truth room type")
-ROOM_CLASSIFIERS.register("minilm", "obsgraph.perception.rooms:make_minilm_room_classifier",
-                          "MiniLM similarity of the object labels to room descriptions", extra="embedded")
+ROOM_CLASSIFIERS.register(
+    "oracle", "obsgraph.perception.rooms:make_oracle_room_classifier", "each instance's ground-truth room type"
+)
+ROOM_CLASSIFIERS.register(
+    "minilm",
+    "obsgraph.perception.rooms:make_minilm_room_classifier",
+    "MiniLM similarity of the object labels to room descriptions",
+    extra="embedded",
+)
 
 #: Segmenters: the mask of the object a description names (view refinement).
 SEGMENTERS: Registry[Segmenter] = Registry("segmenter")
-SEGMENTERS.register("oracle", "obsgraph.perception.segmentation:make_oracle_segmenter",
-                    "ground-truth instance ids, for embedded houses and simulators")
-SEGMENTERS.register("sam", "obsgraph.perception.segmentation:make_sam_segmenter",
-                    "SAM grounded by YOLO-World boxes, from local weights", extra="perception")
+SEGMENTERS.register(
+    "oracle",
+    "obsgraph.perception.segmentation:make_oracle_segmenter",
+    "ground-truth instance ids, for embedded houses and simulators",
+)
+SEGMENTERS.register(
+    "sam",
+    "obsgraph.perception.segmentation:make_sam_segmenter",
+    "SAM grounded by YOLO-World boxes, from local weights",
+    extra="perception",
+)
 
 #: Reasoners: the queries of retrieval, exploration and answering.
 REASONERS: Registry[Any] = Registry("reasoner")
-REASONERS.register("offline", "obsgraph.reasoning.offline:make_offline_reasoner",
-                   "text similarity and rules, no network; eyes from a visual answerer")
-REASONERS.register("openai", "obsgraph.reasoning.openai_client:make_openai_reasoner",
-                   "a VLM on an OpenAI-compatible server, key from OPENAI_API_KEY", extra="openai")
+REASONERS.register(
+    "offline",
+    "obsgraph.reasoning.offline:make_offline_reasoner",
+    "text similarity and rules, no network; eyes from a visual answerer",
+)
+REASONERS.register(
+    "openai",
+    "obsgraph.reasoning.openai_client:make_openai_reasoner",
+    "a VLM on an OpenAI-compatible server, key from OPENAI_API_KEY",
+    extra="openai",
+)
 
 #: Environments: where an agent moves and observes.
 ENVIRONMENTS: Registry[Any] = Registry("environment")
-ENVIRONMENTS.register("embedded", "obsgraph.envs.embedded.env:make_embedded_env",
-                      "a generated house, rendered by MuJoCo or numpy")
-ENVIRONMENTS.register("habitat", "obsgraph.envs.habitat:make_habitat_env",
-                      "an HM3D scene rendered by habitat-sim", extra="habitat",
-                      install="install habitat-sim with conda or from source (it is not on PyPI): "
-                              "conda install habitat-sim headless -c conda-forge -c aihabitat")
+ENVIRONMENTS.register(
+    "embedded", "obsgraph.envs.embedded.env:make_embedded_env", "a generated house, rendered by MuJoCo or numpy"
+)
+ENVIRONMENTS.register(
+    "habitat",
+    "obsgraph.envs.habitat:make_habitat_env",
+    "an HM3D scene rendered by habitat-sim",
+    extra="habitat",
+    install="install habitat-sim with conda or from source (it is not on PyPI): "
+    "conda install habitat-sim headless -c conda-forge -c aihabitat",
+)

@@ -21,8 +21,16 @@ __all__ = [
 #: The room types of the embedded world, and the default room vocabulary of the room layer and
 #: the room classifiers (lower case, as they appear in prompts and questions).
 DEFAULT_ROOM_TYPES: tuple[str, ...] = (
-    "living room", "kitchen", "bedroom", "bathroom", "dining room", "office", "hallway", "laundry room",
-    "garage", "closet",
+    "living room",
+    "kitchen",
+    "bedroom",
+    "bathroom",
+    "dining room",
+    "office",
+    "hallway",
+    "laundry room",
+    "garage",
+    "closet",
 )
 
 #: The three exploration options of the paper (§3.3).

@@ -29,7 +29,14 @@ SAM_WEIGHTS_HINT = (
 #: What torch and ultralytics raise on a weights file they cannot load (garbage bytes give
 #: pickle's UnpicklingError, an empty file EOFError, a broken archive RuntimeError).
 WEIGHTS_LOAD_ERRORS: tuple[type[Exception], ...] = (
-    pickle.UnpicklingError, EOFError, RuntimeError, OSError, ValueError, KeyError, TypeError, AttributeError,
+    pickle.UnpicklingError,
+    EOFError,
+    RuntimeError,
+    OSError,
+    ValueError,
+    KeyError,
+    TypeError,
+    AttributeError,
     NotImplementedError,
 )
 

@@ -292,7 +292,9 @@ class HabitatEnv:
         try:
             import habitat_sim
         except ImportError as exc:
-            raise BackendUnavailable("habitat_sim", "habitat", f"import error: {exc}", install=HABITAT_INSTALL_HINT) from exc
+            raise BackendUnavailable(
+                "habitat_sim", "habitat", f"import error: {exc}", install=HABITAT_INSTALL_HINT
+            ) from exc
         self._habitat_sim = habitat_sim
         self.scene_paths = get_hm3d_scene_paths(cfg.scene_dataset_root, cfg.scene_id, cfg.split)
         dataset_config = cfg.scene_dataset_config_path
@@ -610,8 +612,7 @@ class HabitatEnv:
         if distance_m > self.config.snap_radius_m:
             where = np.round(world_from_habitat(point_habitat), 3).tolist()
             raise TargetNotNavigable(
-                f"the {what} {where} is {distance_m:.2f} m from the navmesh "
-                f"(snap_radius_m={self.config.snap_radius_m})"
+                f"the {what} {where} is {distance_m:.2f} m from the navmesh (snap_radius_m={self.config.snap_radius_m})"
             )
         return snapped
 
@@ -623,8 +624,6 @@ class HabitatEnv:
         if not self._pathfinder.find_path(path) or len(path.points) == 0:
             return None
         return np.asarray(path.points, dtype=np.float64).reshape(-1, 3)
-
-
 
 
 def _base_pose(translation: ArrayLike, yaw: float) -> Pose:

@@ -107,8 +107,14 @@ class FrontierConfig:
         check_int("FrontierConfig", "min_unexplored_neighbours", self.min_unexplored_neighbours, at_least=1, at_most=9)
         check_int("FrontierConfig", "min_frontier_cells", self.min_frontier_cells, at_least=1)
         check_int("FrontierConfig", "seed", self.seed, at_least=0)
-        check_real("FrontierConfig", "max_frontier_angle_range_deg", self.max_frontier_angle_range_deg, low=0,
-                   high=360, low_open=True)
+        check_real(
+            "FrontierConfig",
+            "max_frontier_angle_range_deg",
+            self.max_frontier_angle_range_deg,
+            low=0,
+            high=360,
+            low_open=True,
+        )
         check_real("FrontierConfig", "view_tilt_deg", self.view_tilt_deg, low=-89, high=89)
         for name in ("iou_same_id", "iou_keep_image"):
             check_fraction("FrontierConfig", name, getattr(self, name))
@@ -206,8 +212,9 @@ class Frontier:
         if self.image_instance_ids is not None:
             ids = np.asarray(self.image_instance_ids)
             if self.image is None or ids.shape != self.image.shape[:2] or not np.issubdtype(ids.dtype, np.integer):
-                raise FormatError(f"image_instance_ids must be integer ids of the image's shape, got {ids.dtype} "
-                                  f"{ids.shape}")
+                raise FormatError(
+                    f"image_instance_ids must be integer ids of the image's shape, got {ids.dtype} {ids.shape}"
+                )
             ids = ids.astype(np.int32)
             ids.setflags(write=False)
             object.__setattr__(self, "image_instance_ids", ids)

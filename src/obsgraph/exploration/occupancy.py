@@ -230,9 +230,7 @@ class OccupancyGrid:
         self._navigable_cache: NDArray[np.bool_] | None = None
 
     @classmethod
-    def covering(
-        cls, points_xy: ArrayLike, margin_m: float, config: OccupancyConfig | None = None
-    ) -> OccupancyGrid:
+    def covering(cls, points_xy: ArrayLike, margin_m: float, config: OccupancyConfig | None = None) -> OccupancyGrid:
         """A grid over the bounding box of ``(N, 2)`` world positions grown by ``margin_m``.
 
         For inputs without a known extent (a recorded trajectory: pass the camera positions and

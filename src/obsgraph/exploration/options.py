@@ -216,12 +216,14 @@ class ExplorationOption:
             images.append(array)
         object.__setattr__(self, "images", tuple(images))
         if self.image_instance_ids and len(self.image_instance_ids) != len(images):
-            raise FormatError(f"option {self.option_id}: {len(self.image_instance_ids)} instance-id buffers for "
-                              f"{len(images)} images")
+            raise FormatError(
+                f"option {self.option_id}: {len(self.image_instance_ids)} instance-id buffers for {len(images)} images"
+            )
         for image, ids in zip(images, self.image_instance_ids):
             if ids is not None and np.shape(ids) != image.shape[:2]:
-                raise FormatError(f"option {self.option_id}: instance ids of shape {np.shape(ids)} for an image of "
-                                  f"{image.shape[:2]}")
+                raise FormatError(
+                    f"option {self.option_id}: instance ids of shape {np.shape(ids)} for an image of {image.shape[:2]}"
+                )
         _check_labels(self.labels, f"labels of option {self.option_id}")
         has_target = self.target_xy is not None
         if has_target != (self.target_yaw is not None) or has_target == (self.kind == "view_refinement"):
@@ -311,8 +313,10 @@ class OptionSet:
         wanted = normalise_option_id(option_id)
         view = next((v for v in self.refinement_views if str(v.view_id) == wanted), None)
         if view is None:
-            raise NodeNotFound(f"no refinement option {option_id!r} (refinement options: "
-                               f"{', '.join(str(v.view_id) for v in self.refinement_views) or 'none'})")
+            raise NodeNotFound(
+                f"no refinement option {option_id!r} (refinement options: "
+                f"{', '.join(str(v.view_id) for v in self.refinement_views) or 'none'})"
+            )
         return view
 
 
@@ -439,7 +443,11 @@ def resolve_choice(
     if option.has_target:
         x, y, yaw = option.get_target()
         return NavigationTarget(
-            x=x, y=y, yaw=yaw, option_id=option.option_id, kind=option.kind,
+            x=x,
+            y=y,
+            yaw=yaw,
+            option_id=option.option_id,
+            kind=option.kind,
             reason=f"the precomputed target of {option.kind.replace('_', ' ')} {option.option_id}",
         )
     if refinement_request is None:
@@ -458,13 +466,22 @@ def resolve_choice(
     if segmentation.mask is None:
         raise NavigationError(f"the segmenter found no {description!r} in view {option.option_id}")
     target = refinement_target(
-        segmentation.mask, frame.depth, frame.world_T_cam, frame.intrinsics,
+        segmentation.mask,
+        frame.depth,
+        frame.world_T_cam,
+        frame.intrinsics,
         refinement_request.strategy,
-        grid, config.refinement,
+        grid,
+        config.refinement,
     )
     return NavigationTarget(
-        x=target.target_xy[0], y=target.target_xy[1], yaw=target.target_yaw, option_id=option.option_id,
-        kind=option.kind, reason=f"refine {option.option_id} ({description}): {target.reason}", refinement=target,
+        x=target.target_xy[0],
+        y=target.target_xy[1],
+        yaw=target.target_yaw,
+        option_id=option.option_id,
+        kind=option.kind,
+        reason=f"refine {option.option_id} ({description}): {target.reason}",
+        refinement=target,
     )
 
 

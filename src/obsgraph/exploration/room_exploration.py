@@ -162,8 +162,9 @@ class RoomExplorationConfig:
                 f"observe_distance_m ({self.observe_distance_m})"
             )
         check_fraction("RoomExplorationConfig", "fill_opacity", self.fill_opacity)
-        check_real("RoomExplorationConfig", "label_height_fraction", self.label_height_fraction, low=0, high=0.5,
-                   low_open=True)
+        check_real(
+            "RoomExplorationConfig", "label_height_fraction", self.label_height_fraction, low=0, high=0.5, low_open=True
+        )
         for name in ("min_cluster_cells", "min_projected_pixels", "map_cell_px", "map_label_size_px"):
             check_int("RoomExplorationConfig", name, getattr(self, name), at_least=1)
 
@@ -528,7 +529,8 @@ def room_exploration_targets(
         return ()
     cells_xy = grid.cell_to_world(cells_rc)
     clusters = [
-        c for c in cluster_unexplored(cells_xy, config.max_cluster_size_m, cell_size_m=grid.config.cell_size_m)
+        c
+        for c in cluster_unexplored(cells_xy, config.max_cluster_size_m, cell_size_m=grid.config.cell_size_m)
         if len(c.member_indices) >= config.min_cluster_cells
     ]
     geodesic = geodesic_distance_field(grid, agent)
@@ -631,7 +633,9 @@ def project_targets_onto_view(
         # to the image, where "nearest" pads both alike) give what they give on the whole image there.
         top, left = max(int(filled_rows.min()) - 2, 0), max(int(filled_cols.min()) - 2, 0)
         box = pixel_labels[top : int(filled_rows.max()) + 3, left : int(filled_cols.max()) + 3]
-        edge = ndimage.maximum_filter(box, size=5, mode="nearest") != ndimage.minimum_filter(box, size=5, mode="nearest")
+        edge = ndimage.maximum_filter(box, size=5, mode="nearest") != ndimage.minimum_filter(
+            box, size=5, mode="nearest"
+        )
         on_edge = edge[filled_rows - top, filled_cols - left]
         pixels[filled_rows[on_edge], filled_cols[on_edge]] = palette[filled_labels[on_edge]].astype(np.uint8)
     annotated = Image.fromarray(pixels)
@@ -649,14 +653,24 @@ def project_targets_onto_view(
         colour = _colour(k)
         point_cam = cam_T_world.transform([target.target_xy[0], target.target_xy[1], floor_z])
         (u, v), in_front = project(point_cam, intrinsics)
-        if bool(in_front) and 0.0 <= u < width and 0.0 <= v < height and _is_visible(
-            depth, int(v), int(u), float(point_cam[2]), config.occlusion_tolerance_m
+        if (
+            bool(in_front)
+            and 0.0 <= u < width
+            and 0.0 <= v < height
+            and _is_visible(depth, int(v), int(u), float(point_cam[2]), config.occlusion_tolerance_m)
         ):
             draw.ellipse((u - dot_px, v - dot_px, u + dot_px, v + dot_px), fill=colour, outline=_RIM, width=2)
         x = min(max(mean_col[k + 1] / counts[k + 1] + 0.5, label_px), width - label_px)
         y = min(max(mean_row[k + 1] / counts[k + 1] + 0.5, label_px / 2), height - label_px / 2)
-        draw.text((x, y), target.cluster_id, fill=(255, 255, 255), font=font, anchor="mm",
-                  stroke_width=max(2, label_px // 8), stroke_fill=colour)
+        draw.text(
+            (x, y),
+            target.cluster_id,
+            fill=(255, 255, 255),
+            font=font,
+            anchor="mm",
+            stroke_width=max(2, label_px // 8),
+            stroke_fill=colour,
+        )
     return ProjectedTargets(
         image=np.asarray(annotated),
         projected_ids=tuple(targets[k].cluster_id for k in shown),
@@ -783,8 +797,15 @@ def draw_room_exploration_map(
         tx, ty = to_px(*target.target_xy)
         draw.ellipse((tx - dot_px, ty - dot_px, tx + dot_px, ty + dot_px), fill=_colour(k), outline=_RIM, width=2)
         cx, cy = to_px(*target.centre_xy)
-        draw.text((cx, cy), target.cluster_id, fill=(255, 255, 255), font=font, anchor="mm", stroke_width=2,
-                  stroke_fill=_colour(k))
+        draw.text(
+            (cx, cy),
+            target.cluster_id,
+            fill=(255, 255, 255),
+            font=font,
+            anchor="mm",
+            stroke_width=2,
+            stroke_fill=_colour(k),
+        )
     ax, ay = to_px(float(agent[0]), float(agent[1]))
     length = max(12.0, 5.0 * cell_px)
     forward = np.array([math.cos(agent_yaw), -math.sin(agent_yaw)])  # image rows grow downwards
@@ -797,8 +818,11 @@ def draw_room_exploration_map(
 
 
 def _map_window(
-    grid: OccupancyGrid, targets: Sequence[RoomExplorationTarget], agent: NDArray[np.float64],
-    room: NDArray[np.bool_], margin_m: float,
+    grid: OccupancyGrid,
+    targets: Sequence[RoomExplorationTarget],
+    agent: NDArray[np.float64],
+    room: NDArray[np.bool_],
+    margin_m: float,
 ) -> tuple[slice, slice]:
     """Rows and columns of the map: the room, agent and targets' cells, grown by the margin."""
     points = [grid.world_to_cell(agent)[None, :], np.argwhere(room)]

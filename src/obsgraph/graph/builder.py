@@ -296,7 +296,9 @@ class GraphBuilder:
             else:
                 view_selector = SnapshotMemory(self._config.snapshots)
         elif not isinstance(view_selector, ViewSelector):
-            raise ConfigError(f"view_selector must implement ViewSelector.select_views, got {type(view_selector).__name__}")
+            raise ConfigError(
+                f"view_selector must implement ViewSelector.select_views, got {type(view_selector).__name__}"
+            )
         self._selector = view_selector
         self._room_classifier = room_classifier
         self._embed_crops = embed_crops
@@ -421,7 +423,9 @@ class GraphBuilder:
         """
         selector = self._selector
         if not isinstance(selector, PersistentViewSelector):
-            raise FormatError(f"the view selector {type(selector).__name__} has no to_state(); the builder cannot be saved")
+            raise FormatError(
+                f"the view selector {type(selector).__name__} has no to_state(); the builder cannot be saved"
+            )
         kinds = [kind for kind, cls in _SELECTOR_KINDS.items() if type(selector) is cls]
         kind = kinds[0] if kinds else f"{type(selector).__module__}.{type(selector).__qualname__}"
         objects, rooms, views = self._objects.to_state(), self._rooms.to_state(), selector.to_state()
@@ -519,9 +523,7 @@ class GraphBuilder:
     ) -> list[tuple[Observation, list[Detection]]]:
         observation_list, detection_lists = list(observations), [list(d) for d in detections]
         if len(observation_list) != len(detection_lists):
-            raise FormatError(
-                f"got {len(observation_list)} observations but {len(detection_lists)} detection lists"
-            )
+            raise FormatError(f"got {len(observation_list)} observations but {len(detection_lists)} detection lists")
         seen: set[int] = set()
         for observation, frame_detections in zip(observation_list, detection_lists):
             if not isinstance(observation, Observation):
@@ -532,7 +534,9 @@ class GraphBuilder:
             seen.add(index)
             for k, detection in enumerate(frame_detections):
                 if not isinstance(detection, Detection):
-                    raise FormatError(f"detection {k} of frame {index} is a {type(detection).__name__}, not a Detection")
+                    raise FormatError(
+                        f"detection {k} of frame {index} is a {type(detection).__name__}, not a Detection"
+                    )
                 if detection.frame_index != index:
                     raise FormatError(f"detection {k} of frame {index} belongs to frame {detection.frame_index}")
         return list(zip(observation_list, detection_lists))
@@ -594,9 +598,7 @@ class GraphBuilder:
         visibility = layer.visibility()
         coo = visibility.tocoo()
         sightings = [layer.find_sighting(frames[r], c) for r, c in zip(coo.row.tolist(), coo.col.tolist())]
-        scores = np.array(
-            [s.confidence for s in sightings], np.float64  # type: ignore[union-attr]  # every entry has a sighting
-        )
+        scores = np.array([s.confidence for s in sightings], np.float64)  # type: ignore[union-attr]  # every entry has a sighting
         confidences = sp.csr_matrix((scores, (coo.row, coo.col)), shape=visibility.shape)
         centers = np.zeros((layer.n_object_slots, 2))
         for index, obj in layer.objects.items():
@@ -613,8 +615,10 @@ class GraphBuilder:
             embeddings=embedding,
         )
         self._selected = tuple(
-            sorted((_Selected(frames[s.view], frozenset(s.represented_objects)) for s in selection.views),
-                   key=lambda selected: selected.frame_index)
+            sorted(
+                (_Selected(frames[s.view], frozenset(s.represented_objects)) for s in selection.views),
+                key=lambda selected: selected.frame_index,
+            )
         )
 
     def _classify_new_views(self, images: Mapping[int, NDArray[np.uint8]]) -> tuple[NodeId, ...]:
@@ -650,8 +654,10 @@ class GraphBuilder:
     def _check_evidence_objects(self, frame_index: int, object_indices: Sequence[int]) -> None:
         unseen = sorted(set(object_indices) - set(self._objects.objects_in_frame(frame_index)))
         if unseen:
-            raise FormatError(f"room evidence for {view_id(frame_index)} names objects it does not see: "
-                              f"{[str(object_id(o)) for o in unseen]}")
+            raise FormatError(
+                f"room evidence for {view_id(frame_index)} names objects it does not see: "
+                f"{[str(object_id(o)) for o in unseen]}"
+            )
 
     def _evict_frames(self) -> None:
         limit = self._config.frames.max_frames

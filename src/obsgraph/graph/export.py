@@ -140,49 +140,60 @@ def node_link_data(graph: SceneGraph) -> dict[str, Any]:
     nodes: list[dict[str, Any]] = []
     for room in graph.rooms.values():
         z_min, z_max = room_z[str(room.id)]
-        nodes.append({
-            **room_entry(room),
-            "layer": "room",
-            "position": [*room.centroid_xy, (z_min + z_max) / 2.0],
-            "region_label": room.region_label,
-            "type_scores": {t: room.type_scores[t] for t in graph.room_types},
-        })
+        nodes.append(
+            {
+                **room_entry(room),
+                "layer": "room",
+                "position": [*room.centroid_xy, (z_min + z_max) / 2.0],
+                "region_label": room.region_label,
+                "type_scores": {t: room.type_scores[t] for t in graph.room_types},
+            }
+        )
     for view in graph.views.values():
-        nodes.append({
-            **view_entry(view),
-            "layer": "view",
-            "position": view.camera_position.tolist(),
-            "world_T_cam": view.world_T_cam.to_list(),
-            "intrinsics": view.intrinsics.to_dict(),
-        })
+        nodes.append(
+            {
+                **view_entry(view),
+                "layer": "view",
+                "position": view.camera_position.tolist(),
+                "world_T_cam": view.world_T_cam.to_list(),
+                "intrinsics": view.intrinsics.to_dict(),
+            }
+        )
     for obj in graph.objects.values():
         crop = obj.best_crop
-        nodes.append({
-            **object_entry(obj),
-            "layer": "object",
-            "position": obj.center.tolist(),
-            "class_votes": [[v.label, v.count, v.confidence_sum] for v in obj.class_votes],
-            "instance_votes": [[v.instance_id, v.count] for v in obj.instance_votes],
-            "frame_indices": list(obj.frame_indices),
-            "room_posterior": dict(obj.room_posterior),
-            "n_points": len(obj.points),
-            "best_crop": {
-                "frame_index": crop.frame_index,
-                "box_xyxy": list(crop.box_xyxy),
-                "crop_box_xyxy": list(crop.crop_box_xyxy),
-                "mask_area_px": crop.mask_area_px,
-                "confidence": crop.confidence,
-                "touches_border": crop.touches_border,
-            },
-        })
+        nodes.append(
+            {
+                **object_entry(obj),
+                "layer": "object",
+                "position": obj.center.tolist(),
+                "class_votes": [[v.label, v.count, v.confidence_sum] for v in obj.class_votes],
+                "instance_votes": [[v.instance_id, v.count] for v in obj.instance_votes],
+                "frame_indices": list(obj.frame_indices),
+                "room_posterior": dict(obj.room_posterior),
+                "n_points": len(obj.points),
+                "best_crop": {
+                    "frame_index": crop.frame_index,
+                    "box_xyxy": list(crop.box_xyxy),
+                    "crop_box_xyxy": list(crop.crop_box_xyxy),
+                    "mask_area_px": crop.mask_area_px,
+                    "confidence": crop.confidence,
+                    "touches_border": crop.touches_border,
+                },
+            }
+        )
     edges: list[dict[str, Any]] = []
     for view in graph.views.values():
         edges += [{"source": str(r), "target": str(view.id), "kind": "room-view"} for r in view.room_ids]
     for view in graph.views.values():
         seen, represented = set(view.object_ids), set(view.represented_object_ids)
         edges += [
-            {"source": str(view.id), "target": str(o), "kind": "view-object",
-             "sees": o in seen, "represents": o in represented}
+            {
+                "source": str(view.id),
+                "target": str(o),
+                "kind": "view-object",
+                "sees": o in seen,
+                "represents": o in represented,
+            }
             for o in sorted(seen | represented)
         ]
     for room in graph.rooms.values():
@@ -204,6 +215,7 @@ def node_link_data(graph: SceneGraph) -> dict[str, Any]:
 
 def _room_height_ranges(graph: SceneGraph) -> dict[str, tuple[float, float]]:
     """``room id -> (z_min, z_max)`` of what each room holds (module docstring), in metres."""
+
     def height_range(objects: Sequence[ObjectNode], views: Sequence[ViewNode]) -> tuple[float, float] | None:
         heights = [h for o in objects for h in (float(o.bbox_min[2]), float(o.bbox_max[2]))]
         heights += [float(v.camera_position[2]) for v in views]
@@ -336,8 +348,10 @@ def write_export(graph: SceneGraph, path: str | Path, export_format: ExportForma
     if export_format not in EXPORT_FORMATS:
         raise ConfigError(f"unknown export format {export_format!r}; known: {', '.join(EXPORT_FORMATS)}")
     if export_format == "spark-dsg" and target.suffix not in SPARK_DSG_EXTENSIONS:
-        raise ConfigError(f"a Spark-DSG file's name ends in {', '.join(SPARK_DSG_EXTENSIONS)} (spark_dsg picks "
-                          f"its encoding by the extension), got {target.name!r}")
+        raise ConfigError(
+            f"a Spark-DSG file's name ends in {', '.join(SPARK_DSG_EXTENSIONS)} (spark_dsg picks "
+            f"its encoding by the extension), got {target.name!r}"
+        )
     if target.is_dir():
         raise FormatError(f"{target} is a folder; an export is written to a file")
     if export_format == "networkx":

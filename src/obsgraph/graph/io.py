@@ -170,7 +170,9 @@ def _read_png(payload: bytes, name: str, shape: tuple[int, ...]) -> NDArray[Any]
     try:
         with Image.open(io.BytesIO(payload)) as image:
             if image.format != "PNG" or image.mode != ("RGB" if len(shape) == 3 else "I;16"):
-                raise FormatError(f"{name} is not a {'RGB' if len(shape) == 3 else '16-bit'} PNG ({image.format} {image.mode})")
+                raise FormatError(
+                    f"{name} is not a {'RGB' if len(shape) == 3 else '16-bit'} PNG ({image.format} {image.mode})"
+                )
             array = np.asarray(image)
     except (OSError, ValueError, Image.DecompressionBombError) as exc:
         raise FormatError(f"cannot decode {name}: {exc}") from exc
@@ -410,9 +412,9 @@ def _node_arrays(graph: SceneGraph) -> dict[str, NDArray[Any]]:
         "objects.bbox_min": np.array([o.bbox_min for o in objects], np.float64).reshape(-1, 3),
         "objects.bbox_max": np.array([o.bbox_max for o in objects], np.float64).reshape(-1, 3),
         "objects.embeddings": embeddings,
-        "objects.room_posteriors": np.array(
-            [list(o.room_posterior.values()) for o in objects], np.float64
-        ).reshape(len(objects), len(graph.room_types)),
+        "objects.room_posteriors": np.array([list(o.room_posterior.values()) for o in objects], np.float64).reshape(
+            len(objects), len(graph.room_types)
+        ),
         "visibility.frame_indices": np.array([f for f, _ in pairs], np.int64),
         "visibility.object_indices": np.array([o for _, o in pairs], np.int64),
     }
@@ -432,7 +434,10 @@ def _write_frame(record: FrameRecord, target: Path) -> dict[str, Any]:
             ids_name = frame_image_file(record.frame_index, suffix)
             (target / ids_name).write_bytes(payload)
         image_document = {
-            "rgb": rgb_name, "rgb_codec": image.rgb_codec, "height": image.height, "width": image.width,
+            "rgb": rgb_name,
+            "rgb_codec": image.rgb_codec,
+            "height": image.height,
+            "width": image.width,
             "instance_ids": ids_name,
         }
     return {
@@ -517,7 +522,9 @@ def load_builder_state(directory: str | Path) -> GraphBuilderState:
 
     def layer(name: str, layer_document: dict[str, Any]) -> StoredLayerState:
         prefix = f"layers.{name}."
-        return StoredLayerState({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}, layer_document)
+        return StoredLayerState(
+            {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}, layer_document
+        )
 
     return GraphBuilderState(
         config=document.config,
@@ -553,8 +560,10 @@ def _read(root: Path) -> tuple[_GraphDoc, dict[str, NDArray[Any]]]:
     except pydantic.ValidationError as exc:  # one line: the CLI prints it as its error
         first = exc.errors()[0]
         where = ".".join(str(part) for part in first["loc"]) or "the document"
-        raise FormatError(f"{path} is malformed: {where}: {first['msg']}"
-                          f"{f' (and {exc.error_count() - 1} more)' if exc.error_count() > 1 else ''}") from exc
+        raise FormatError(
+            f"{path} is malformed: {where}: {first['msg']}"
+            f"{f' (and {exc.error_count() - 1} more)' if exc.error_count() > 1 else ''}"
+        ) from exc
     try:
         with np.load(contained_path(root, ARRAYS_FILE, "graph arrays"), allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
@@ -794,6 +803,7 @@ def export_json(graph: SceneGraph) -> dict[str, Any]:
     whose image was not kept. Views assigned to no room are listed under ``"unassigned_views"``;
     every object, with its box and room, under ``"objects"``.
     """
+
     def view_with_objects(view: ViewNode) -> dict[str, Any]:
         return {
             **view_entry(view),
@@ -807,8 +817,10 @@ def export_json(graph: SceneGraph) -> dict[str, Any]:
         "format": EXPORT_FORMAT,
         "version": EXPORT_VERSION,
         "summary": {
-            "rooms": len(graph.rooms), "views": len(graph.views),
-            "objects": len(graph.objects), "frames_seen": graph.n_frames_seen,
+            "rooms": len(graph.rooms),
+            "views": len(graph.views),
+            "objects": len(graph.objects),
+            "frames_seen": graph.n_frames_seen,
         },
         "rooms": [
             {

@@ -143,8 +143,10 @@ def decode_instance_ids(payload: bytes, codec: InstanceIdCodec, height: int, wid
         raise FormatError(f"unknown instance-id codec {codec!r}; known: {sorted(_ID_DTYPES)}")
     data = _inflate(payload)
     if len(data) != height * width * np.dtype(dtype).itemsize:
-        raise FormatError(f"{width}x{height} instance ids ({codec}) need {height * width * np.dtype(dtype).itemsize} "
-                          f"bytes, got {len(data)}")
+        raise FormatError(
+            f"{width}x{height} instance ids ({codec}) need {height * width * np.dtype(dtype).itemsize} "
+            f"bytes, got {len(data)}"
+        )
     ids = np.frombuffer(data, dtype).reshape(height, width).astype(np.int32)
     ids.setflags(write=False)
     return ids
@@ -387,8 +389,9 @@ class RoomSegmentation:
     def __post_init__(self) -> None:
         labels = np.asarray(self.labels)
         if labels.ndim != 2 or labels.size == 0 or not np.issubdtype(labels.dtype, np.integer):
-            raise FormatError(f"segmentation labels must be a non-empty 2-D integer array, got {labels.dtype} "
-                              f"{labels.shape}")
+            raise FormatError(
+                f"segmentation labels must be a non-empty 2-D integer array, got {labels.dtype} {labels.shape}"
+            )
         if labels.min() < 0:
             raise FormatError("segmentation labels must be non-negative")
         cell = float(self.cell_size_m)
@@ -434,8 +437,10 @@ class RoomSegmentation:
     def cell_centers_xy(self, rows: ArrayLike, cols: ArrayLike) -> NDArray[np.float64]:
         """``(N, 2)`` world ``(x, y)`` centres of the cells ``(rows[i], cols[i])``."""
         rows, cols = np.asarray(rows, np.float64), np.asarray(cols, np.float64)
-        return np.stack([self.origin_xy[0] + (cols + 0.5) * self.cell_size_m,
-                         self.origin_xy[1] + (rows + 0.5) * self.cell_size_m], axis=-1)
+        return np.stack(
+            [self.origin_xy[0] + (cols + 0.5) * self.cell_size_m, self.origin_xy[1] + (rows + 0.5) * self.cell_size_m],
+            axis=-1,
+        )
 
     def label_at(self, xy: ArrayLike) -> NDArray[np.int32]:
         """Label of the cell containing each ``(..., 2)`` world point; 0 outside the grid or regions."""
@@ -466,14 +471,19 @@ class RoomSegmentation:
 
     def __repr__(self) -> str:
         h, w = self.shape
-        return (f"RoomSegmentation({len(self.regions)} regions, {h}x{w} cells of {self.cell_size_m} m, "
-                f"origin {self.origin_xy})")
+        return (
+            f"RoomSegmentation({len(self.regions)} regions, {h}x{w} cells of {self.cell_size_m} m, "
+            f"origin {self.origin_xy})"
+        )
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, RoomSegmentation):
             return NotImplemented
-        return (self.cell_size_m == other.cell_size_m and self.origin_xy == other.origin_xy
-                and np.array_equal(self.labels, other.labels))
+        return (
+            self.cell_size_m == other.cell_size_m
+            and self.origin_xy == other.origin_xy
+            and np.array_equal(self.labels, other.labels)
+        )
 
     __hash__ = None  # type: ignore[assignment]  # unhashable; typeshed types object.__hash__ as a method
 
@@ -520,15 +530,19 @@ def _regions(labels: NDArray[np.int32], cell: float, origin: tuple[float, float]
         if slices is None:
             continue
         rs, cs = slices
-        regions.append(RoomRegion(
-            label=label,
-            cell_count=int(counts[label]),
-            area_m2=float(counts[label] * cell * cell),
-            centroid_xy=(float(origin[0] + sum_x[label] / counts[label] * cell),
-                         float(origin[1] + sum_y[label] / counts[label] * cell)),
-            bbox_min_xy=(origin[0] + cs.start * cell, origin[1] + rs.start * cell),
-            bbox_max_xy=(origin[0] + cs.stop * cell, origin[1] + rs.stop * cell),
-        ))
+        regions.append(
+            RoomRegion(
+                label=label,
+                cell_count=int(counts[label]),
+                area_m2=float(counts[label] * cell * cell),
+                centroid_xy=(
+                    float(origin[0] + sum_x[label] / counts[label] * cell),
+                    float(origin[1] + sum_y[label] / counts[label] * cell),
+                ),
+                bbox_min_xy=(origin[0] + cs.start * cell, origin[1] + rs.start * cell),
+                bbox_max_xy=(origin[0] + cs.stop * cell, origin[1] + rs.stop * cell),
+            )
+        )
     return tuple(regions)
 
 
@@ -795,15 +809,20 @@ class ObjectNode:
             if corner.dtype != np.float64 or corner.shape != (3,):
                 raise FormatError(f"{self.id}: {name} must be float64 (3,), got {corner.dtype} {corner.shape}")
         if self.embedding is not None and (self.embedding.dtype != np.float32 or self.embedding.ndim != 1):
-            raise FormatError(f"{self.id}: an embedding is a float32 vector, got {self.embedding.dtype} {self.embedding.shape}")
+            raise FormatError(
+                f"{self.id}: an embedding is a float32 vector, got {self.embedding.dtype} {self.embedding.shape}"
+            )
         if self.room_id is not None:
             _check_layer(self.room_id, Layer.ROOM, f"{self.id}.room_id")
         if self.best_crop.frame_index not in self.frame_indices:
-            raise FormatError(f"{self.id}: its best crop comes from frame {self.best_crop.frame_index}, "
-                              f"which did not detect it")
+            raise FormatError(
+                f"{self.id}: its best crop comes from frame {self.best_crop.frame_index}, which did not detect it"
+            )
         if self.crop_instance_ids is not None and self.crop_instance_ids.shape != self.best_crop.pixels.shape[:2]:
-            raise FormatError(f"{self.id}: crop instance ids {self.crop_instance_ids.shape} do not match the crop "
-                              f"{self.best_crop.pixels.shape[:2]}")
+            raise FormatError(
+                f"{self.id}: crop instance ids {self.crop_instance_ids.shape} do not match the crop "
+                f"{self.best_crop.pixels.shape[:2]}"
+            )
         object.__setattr__(self, "room_posterior", _read_only(self.room_posterior))
 
     @property

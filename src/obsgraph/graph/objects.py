@@ -207,8 +207,14 @@ class ObjectLayerConfig:
         check_real("ObjectLayerConfig", "voxel_size_m", self.voxel_size_m, low=MIN_VOXEL_SIZE_M, high=MAX_VOXEL_SIZE_M)
         for name in ("dbscan_eps_m", "overlap_radius_m", "merge_radius_m", "max_depth_m"):
             check_real("ObjectLayerConfig", name, getattr(self, name), low=0, low_open=True, finite=False)
-        for name in ("dbscan_cell_m", "min_depth_m", "box_expand_m", "max_detection_distance_m", "merge_stack_gap_m",
-                     "filter_far_distance_m"):
+        for name in (
+            "dbscan_cell_m",
+            "min_depth_m",
+            "box_expand_m",
+            "max_detection_distance_m",
+            "merge_stack_gap_m",
+            "filter_far_distance_m",
+        ):
             check_real("ObjectLayerConfig", name, getattr(self, name), low=0, finite=False)
         for name in ("cleanup_every_frames", "filter_far_min_detections", "crop_padding_px"):
             check_int("ObjectLayerConfig", name, getattr(self, name), at_least=0)
@@ -453,8 +459,19 @@ class _Object:
     """Mutable fusion state of one object (private to the layer)."""
 
     __slots__ = (
-        "index", "points", "bbox_min", "bbox_max", "votes", "instance_votes", "confidence",
-        "embedding", "n_embedded", "n_detections", "frames", "best_crop", "_tree",
+        "index",
+        "points",
+        "bbox_min",
+        "bbox_max",
+        "votes",
+        "instance_votes",
+        "confidence",
+        "embedding",
+        "n_embedded",
+        "n_detections",
+        "frames",
+        "best_crop",
+        "_tree",
     )
 
     def __init__(
@@ -780,9 +797,7 @@ class ObjectLayer:
             "object_point_counts": np.array([len(p) for p in points], np.int64),
             "object_embeddings": _stack_embeddings([obj.embedding for obj in objects], dim),
             "sighting_embeddings": _stack_embeddings([s.embedding for s in sightings], dim),
-            "crop_pixels": (
-                np.concatenate([c.pixels.ravel() for c in crops]) if crops else np.zeros(0, np.uint8)
-            ),
+            "crop_pixels": (np.concatenate([c.pixels.ravel() for c in crops]) if crops else np.zeros(0, np.uint8)),
         }
         document: dict[str, Any] = {
             "version": STATE_VERSION,
@@ -881,8 +896,10 @@ class ObjectLayer:
             )
         for k, sighting in enumerate(document.sightings):
             if sighting.frame_index not in layer._frame_rows or sighting.object_index not in layer._objects:
-                raise FormatError(f"sighting of {_object_label(sighting.object_index)} in frame "
-                                  f"{sighting.frame_index} refers to an unknown frame or object")
+                raise FormatError(
+                    f"sighting of {_object_label(sighting.object_index)} in frame "
+                    f"{sighting.frame_index} refers to an unknown frame or object"
+                )
             embedding = _read_only(arrays["sighting_embeddings"][k].copy()) if sighting.has_embedding else None
             layer._add_sighting(
                 ObjectSighting(
@@ -1287,4 +1304,3 @@ def _read_only(array: NDArray[Any]) -> NDArray[Any]:
 
 def _object_label(index: int) -> str:
     return str(object_id(index)) if index >= 0 else f"O{index}"
-

@@ -372,8 +372,11 @@ class ViewRoomEvidence:
     ) -> ViewRoomEvidence:
         """Evidence from a room classifier's prediction keyed by object index."""
         return cls(
-            view_index, xy_pair(camera_xy, "ViewRoomEvidence.camera_xy"), prediction.type_probs,
-            prediction.object_likelihoods, tuple(object_indices),
+            view_index,
+            xy_pair(camera_xy, "ViewRoomEvidence.camera_xy"),
+            prediction.type_probs,
+            prediction.object_likelihoods,
+            tuple(object_indices),
         )
 
 
@@ -663,7 +666,9 @@ class RoomLayer:
             "version": STATE_VERSION,
             "config": config_to_dict(self._config),
             "next_room_index": self._next_room_index,
-            "segmentation": None if seg is None else {
+            "segmentation": None
+            if seg is None
+            else {
                 **SegmentationDocument.of(seg).model_dump(mode="json"),
                 "room_of_label": [[label, index] for label, index in sorted(self._room_of_label.items())],
             },
@@ -845,11 +850,13 @@ class RoomLayer:
         evidence = self._evidence()
         n_types = len(config.room_types)
         label_row = {region.label: row for row, region in enumerate(seg.regions)}
-        camera_labels = seg.locate(np.array([self._views[v].camera_xy for v in view_ids]).reshape(-1, 2),
-                                   config.locate_radius_m)
+        camera_labels = seg.locate(
+            np.array([self._views[v].camera_xy for v in view_ids]).reshape(-1, 2), config.locate_radius_m
+        )
         center_ids = sorted(self._object_centers)
-        center_labels = seg.locate(np.array([self._object_centers[o] for o in center_ids]).reshape(-1, 2),
-                                   config.locate_radius_m)
+        center_labels = seg.locate(
+            np.array([self._object_centers[o] for o in center_ids]).reshape(-1, 2), config.locate_radius_m
+        )
         room_at_camera = {v: self._room_of_label.get(int(label)) for v, label in zip(view_ids, camera_labels)}
         room_at_center = {o: self._room_of_label.get(int(label)) for o, label in zip(center_ids, center_labels)}
         scores = np.zeros((len(seg.regions), n_types))
@@ -873,8 +880,10 @@ class RoomLayer:
             view = self._views[v]
             seen = {room_at_camera[v]} | {room_at_center.get(o) for o in view.object_indices}
             direct = {
-                r for r in seen
-                if r is not None and type_of_room[r] is not None
+                r
+                for r in seen
+                if r is not None
+                and type_of_room[r] is not None
                 and view.type_probs[type_of_room[r]] >= config.min_view_prob
             }
             cues = {room_of_object[o] for o in view.object_indices if room_of_object.get(o) is not None}
@@ -894,8 +903,10 @@ class RoomLayer:
     ) -> dict[int, Room]:
         types = self._config.room_types
         by_index = sorted((self._room_of_label[region.label], region, row) for region, row in zip(seg.regions, scores))
-        names = room_names([None if (k := type_of_room[i]) is None else types[k] for i, _, _ in by_index],
-                           [region.centroid_xy for _, region, _ in by_index])
+        names = room_names(
+            [None if (k := type_of_room[i]) is None else types[k] for i, _, _ in by_index],
+            [region.centroid_xy for _, region, _ in by_index],
+        )
         rooms = {}
         for (index, region, row), name in zip(by_index, names):
             k = type_of_room[index]

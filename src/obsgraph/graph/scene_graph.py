@@ -95,7 +95,13 @@ class SceneGraph:
     """
 
     __slots__ = (
-        "_rooms", "_views", "_objects", "_frames", "_room_types", "_segmentation", "_views_of_object",
+        "_rooms",
+        "_views",
+        "_objects",
+        "_frames",
+        "_room_types",
+        "_segmentation",
+        "_views_of_object",
     )
 
     def __init__(
@@ -146,7 +152,9 @@ class SceneGraph:
             if set(room.type_scores) != types or (room.room_type is not None and room.room_type not in types):
                 raise FormatError(f"{room.id}: type scores and type must use the graph's room types")
         for obj in self._objects.values():
-            if obj.room_id is not None and (obj.room_id not in self._rooms or obj.id not in self._rooms[obj.room_id].object_ids):
+            if obj.room_id is not None and (
+                obj.room_id not in self._rooms or obj.id not in self._rooms[obj.room_id].object_ids
+            ):
                 raise FormatError(f"{obj.id} is assigned to {obj.room_id}, which does not list it")
             if list(obj.room_posterior) != list(self._room_types):
                 raise FormatError(f"{obj.id}: the room posterior must cover the graph's room types in order")
@@ -211,7 +219,9 @@ class SceneGraph:
         """The node, or None (text ids that do not parse raise :class:`FormatError`)."""
         node_id = _as_id(node_id)
         table: Mapping[NodeId, Any] = {
-            Layer.ROOM: self._rooms, Layer.VIEW: self._views, Layer.OBJECT: self._objects,
+            Layer.ROOM: self._rooms,
+            Layer.VIEW: self._views,
+            Layer.OBJECT: self._objects,
         }[node_id.layer]
         return table.get(node_id)
 

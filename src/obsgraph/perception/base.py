@@ -95,9 +95,7 @@ def crop_detection(
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise FormatError(f"image must be uint8 (H, W, 3), got {image.dtype} {image.shape}")
     if image.shape[:2] != detection.mask.shape:
-        raise FormatError(
-            f"detection mask {detection.mask.shape} does not match the image {image.shape[:2]}"
-        )
+        raise FormatError(f"detection mask {detection.mask.shape} does not match the image {image.shape[:2]}")
     if padding_px < 0:
         raise FormatError(f"padding_px must be non-negative, got {padding_px}")
     height, width = detection.mask.shape

@@ -76,7 +76,7 @@ def _weights_source(pretrained: str | None) -> tuple[Path, bool]:
     if pretrained is None:
         raise ConfigError(f"OpenClipEmbedder needs local weights and never downloads them: {WEIGHTS_HINT}")
     if pretrained.startswith(LOCAL_DIR_PREFIX):
-        folder = Path(pretrained[len(LOCAL_DIR_PREFIX):]).expanduser()
+        folder = Path(pretrained[len(LOCAL_DIR_PREFIX) :]).expanduser()
         if not (folder / "open_clip_config.json").is_file():
             raise ConfigError(f"{pretrained!r}: {folder} has no open_clip_config.json; {WEIGHTS_HINT}")
         return folder, True

@@ -225,10 +225,12 @@ class SamSegmenter:
 
     def __init__(self, config: SamSegmenterConfig | None = None) -> None:
         self._config = SamSegmenterConfig() if config is None else config
-        sam_path = get_weights_file(self._config.sam_weights_path, "SamSegmenterConfig.sam_weights_path",
-                                    SAM_WEIGHTS_HINT)
-        detector_path = get_weights_file(self._config.detector_weights_path,
-                                         "SamSegmenterConfig.detector_weights_path", YOLO_WORLD_WEIGHTS_HINT)
+        sam_path = get_weights_file(
+            self._config.sam_weights_path, "SamSegmenterConfig.sam_weights_path", SAM_WEIGHTS_HINT
+        )
+        detector_path = get_weights_file(
+            self._config.detector_weights_path, "SamSegmenterConfig.detector_weights_path", YOLO_WORLD_WEIGHTS_HINT
+        )
         try:
             from ultralytics import SAM, YOLOWorld
         except ImportError as exc:

@@ -153,7 +153,10 @@ class MiniLMTextEmbedder:
         new = list(dict.fromkeys(text for text in texts if text not in known))
         if new:
             vectors = self._model.encode(
-                new, batch_size=self.config.batch_size, convert_to_numpy=True, normalize_embeddings=True,
+                new,
+                batch_size=self.config.batch_size,
+                convert_to_numpy=True,
+                normalize_embeddings=True,
                 show_progress_bar=False,
             ).astype(np.float32)
             for text, vector in zip(new, vectors):

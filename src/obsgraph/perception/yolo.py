@@ -336,9 +336,11 @@ class YoloWorldDetector:
             self._model.set_classes(list(config.classes))
         except ImportError as exc:
             raise BackendUnavailable(
-                "YOLO-World's CLIP text encoder", "perception", str(exc),
+                "YOLO-World's CLIP text encoder",
+                "perception",
+                str(exc),
                 install="pip install 'obsgraph[perception]' and the clip package: "
-                        "pip install git+https://github.com/ultralytics/CLIP.git",
+                "pip install git+https://github.com/ultralytics/CLIP.git",
             ) from exc
         except (OSError, RuntimeError) as exc:
             raise ConfigError(
@@ -360,8 +362,12 @@ class YoloWorldDetector:
         config = self._config
         bgr = np.ascontiguousarray(observation.rgb[..., ::-1])  # ultralytics reads numpy images as OpenCV BGR
         boxes = self._model.predict(
-            bgr, conf=config.min_confidence, imgsz=config.image_size_px, max_det=config.max_detections,
-            device=config.device, verbose=False,
+            bgr,
+            conf=config.min_confidence,
+            imgsz=config.image_size_px,
+            max_det=config.max_detections,
+            device=config.device,
+            verbose=False,
         )[0].boxes
         xyxy = boxes.xyxy.cpu().numpy()
         scores = boxes.conf.cpu().numpy()

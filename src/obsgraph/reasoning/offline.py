@@ -217,21 +217,79 @@ class OfflineReasonerConfig:
     stop_confidence: float = 0.5
     frontier_switch_margin: float = 0.1
     state_words: tuple[str, ...] = (
-        "open", "opened", "closed", "shut", "turned", "switched", "lit", "running", "plugged", "unplugged",
-        "empty", "full", "broken", "clean", "dirty", "unmade", "lifted", "raised", "lowered", "state",
+        "open",
+        "opened",
+        "closed",
+        "shut",
+        "turned",
+        "switched",
+        "lit",
+        "running",
+        "plugged",
+        "unplugged",
+        "empty",
+        "full",
+        "broken",
+        "clean",
+        "dirty",
+        "unmade",
+        "lifted",
+        "raised",
+        "lowered",
+        "state",
     )
     state_particles: tuple[str, ...] = ("on", "off", "up", "down", "made")
     colour_words: tuple[str, ...] = (
-        "colour", "color", "coloured", "colored", "red", "orange", "yellow", "green", "blue", "purple", "pink",
-        "brown", "beige", "white", "grey", "gray", "black",
+        "colour",
+        "color",
+        "coloured",
+        "colored",
+        "red",
+        "orange",
+        "yellow",
+        "green",
+        "blue",
+        "purple",
+        "pink",
+        "brown",
+        "beige",
+        "white",
+        "grey",
+        "gray",
+        "black",
     )
     material_words: tuple[str, ...] = (
-        "material", "made of", "wooden", "wood", "metal", "metallic", "glass", "leather", "fabric", "plastic",
-        "marble", "stone", "ceramic",
+        "material",
+        "made of",
+        "wooden",
+        "wood",
+        "metal",
+        "metallic",
+        "glass",
+        "leather",
+        "fabric",
+        "plastic",
+        "marble",
+        "stone",
+        "ceramic",
     )
     detail_words: tuple[str, ...] = (
-        "written", "writing", "say", "text", "brand", "label", "title", "logo", "pattern", "read", "sign",
-        "printed", "number on", "what time", "shape", "design",
+        "written",
+        "writing",
+        "say",
+        "text",
+        "brand",
+        "label",
+        "title",
+        "logo",
+        "pattern",
+        "read",
+        "sign",
+        "printed",
+        "number on",
+        "what time",
+        "shape",
+        "design",
     )
     count_phrases: tuple[str, ...] = ("how many", "number of", "count")
     synonyms: tuple[tuple[str, ...], ...] = (
@@ -410,7 +468,8 @@ class OfflineReasoner:
         reasons = ["search"] if task.is_search else []
         words = self._words(task.text)
         particle_states = [
-            w for i, w in enumerate(words)
+            w
+            for i, w in enumerate(words)
             if w in self._particles and (i + 1 == len(words) or words[i + 1] not in _NOT_A_STATE_AFTER)
         ]
         if self._state_words.intersection(words) or particle_states:
@@ -526,12 +585,18 @@ class OfflineReasoner:
         if self._prior is not None and not task.is_search and not evidence.views and not evidence.objects:
             guess = self._prior.answer(task.text)
             if guess is not None:
-                return Answer(guess, "blind: the most frequent answer to this form of question",
-                              self._trace("answer", f"blind prior {guess!r}", 0))
+                return Answer(
+                    guess,
+                    "blind: the most frequent answer to this form of question",
+                    self._trace("answer", f"blind prior {guess!r}", 0),
+                )
         visual = self._see(task, evidence)
         text = visual.answer if visual.answer is not None else self.config.unknown_answer
-        trace = self._trace("answer", f"visual answer {visual.answer!r} (confidence {visual.confidence:.2f})",
-                            len(evidence_images(task, evidence)))
+        trace = self._trace(
+            "answer",
+            f"visual answer {visual.answer!r} (confidence {visual.confidence:.2f})",
+            len(evidence_images(task, evidence)),
+        )
         return Answer(text, visual.reason, trace)
 
     def _option_labels(self, option: ExplorationOption) -> tuple[str, ...]:
@@ -607,8 +672,9 @@ class OfflineReasoner:
             strategy = _STRATEGY_FOR_LIMITATION[visual.limitation]
             request = RefinementRequest(chosen.option_id, self._region(task, chosen), strategy)
             reason = f"the evidence is limited ({visual.limitation}): {visual.reason}"
-            trace = self._trace("choose_exploration", f"refine {chosen.option_id} {strategy}",
-                                len(exploration_images(task, options)))
+            trace = self._trace(
+                "choose_exploration", f"refine {chosen.option_id} {strategy}", len(exploration_images(task, options))
+            )
             return ExplorationChoice(chosen.option_id, reason, request, trace)
         movable = [o for o in options if o.kind != "view_refinement"] or refinements
         scores = self._option_scores(task, movable, previous_option_id)
@@ -616,9 +682,11 @@ class OfflineReasoner:
         refinement = None
         if chosen.kind == "view_refinement":
             refinement = RefinementRequest(chosen.option_id, self._region(task, chosen), "different_angle")
-        trace = self._trace("choose_exploration", self._describe([o.option_id for o in movable], scores,
-                                                                  [movable.index(chosen)]),
-                            len(exploration_images(task, options)))
+        trace = self._trace(
+            "choose_exploration",
+            self._describe([o.option_id for o in movable], scores, [movable.index(chosen)]),
+            len(exploration_images(task, options)),
+        )
         return ExplorationChoice(chosen.option_id, f"best-scoring {chosen.kind} option", refinement, trace)
 
     def choose_snapshot(
@@ -657,8 +725,11 @@ class OfflineReasoner:
                 return SnapshotChoice(snapshot.view_id, "snapshot", answer=answer, reason=visual.reason, trace=trace)
         scores = self._option_scores(task, frontiers, previous_option_id)
         chosen = frontiers[int(np.argmax(scores))]
-        trace = self._trace("choose_snapshot", self._describe([f.option_id for f in frontiers], scores,
-                                                               [frontiers.index(chosen)]), n_images)
+        trace = self._trace(
+            "choose_snapshot",
+            self._describe([f.option_id for f in frontiers], scores, [frontiers.index(chosen)]),
+            n_images,
+        )
         return SnapshotChoice(chosen.option_id, "frontier", reason="no snapshot answers the task yet", trace=trace)
 
     def _answering_snapshot(self, task: Task, snapshots: Sequence[ViewEvidence], visual: VisualAnswer) -> ViewEvidence:
@@ -707,7 +778,6 @@ class OfflineReasoner:
         overlap = len(reference & candidate)
         f1 = 2 * overlap / (len(reference) + len(candidate))
         return 3 if overlap and f1 >= self.config.partial_match_f1 else 1
-
 
 
 def make_offline_reasoner(

@@ -172,8 +172,9 @@ class OpenAIConfig:
     def __post_init__(self) -> None:
         check_text("OpenAIConfig", "model", self.model)
         if self.base_url is not None and not self.base_url.startswith(("http://", "https://")):
-            raise ConfigError(f"OpenAIConfig.base_url must start with http:// or https://, got "
-                              f"{redacted_url(self.base_url)!r}")
+            raise ConfigError(
+                f"OpenAIConfig.base_url must start with http:// or https://, got {redacted_url(self.base_url)!r}"
+            )
         check_text("OpenAIConfig", "api_key_env", self.api_key_env)
         check_real("OpenAIConfig", "timeout_s", self.timeout_s, low=0, low_open=True, finite=False)
         check_real("OpenAIConfig", "deadline_s", self.deadline_s, low=0, low_open=True)
@@ -539,9 +540,7 @@ class OpenAICompatibleClient:
         finish_reason = choice.get("finish_reason")
         if content is None:
             refusal = message.get("refusal")
-            raise LLMError(
-                f"{where} has no text (finish_reason={_short(finish_reason)}, refusal={_short(refusal)})"
-            )
+            raise LLMError(f"{where} has no text (finish_reason={_short(finish_reason)}, refusal={_short(refusal)})")
         if not isinstance(content, str):
             raise LLMError(f"{where} is not a chat completion: the message content is a {type(content).__name__}")
         if len(content) > self._config.max_reply_chars:

@@ -44,7 +44,8 @@ _SECOND_WORDS = "table|stand|chair|cabinet|can|machine|basket|board|rack|box|lam
 _ROOM_PHRASE = re.compile(
     rf"\b(?:(?:in|of|from|to)\s+)?(?:the\s+)?(?:(?:small|large|smallest|largest)\s+)?(?:{_ROOMS})(?:\s+\d+)?"
     rf"(?:\s+with\s+(?:the\s+|a\s+|an\s+)?[a-z]+(?:\s+(?:{_SECOND_WORDS}))?"
-    rf"|\s+next\s+to\s+(?:the\s+)?(?:{_ROOMS}))?\b")
+    rf"|\s+next\s+to\s+(?:the\s+)?(?:{_ROOMS}))?\b"
+)
 
 
 def question_form(text: str) -> str:
@@ -99,8 +100,12 @@ class AnswerPrior:
 
     def to_json_dict(self) -> dict[str, Any]:
         """Plain JSON data; :meth:`from_json_dict` reads it back."""
-        return {"format": PRIOR_FORMAT, "source": self.source, "by_form": dict(sorted(self.by_form.items())),
-                "by_opening": dict(sorted(self.by_opening.items()))}
+        return {
+            "format": PRIOR_FORMAT,
+            "source": self.source,
+            "by_form": dict(sorted(self.by_form.items())),
+            "by_opening": dict(sorted(self.by_opening.items())),
+        }
 
     @classmethod
     def from_json_dict(cls, data: Any) -> AnswerPrior:
@@ -120,8 +125,9 @@ def learn_answer_prior(pairs: Iterable[tuple[str, str]], source: str = "") -> An
         form = question_form(question)
         forms.setdefault(form, Counter())[answer] += 1
         openings.setdefault(_opening(form), Counter())[answer] += 1
-    return AnswerPrior({f: _most_frequent(c) for f, c in forms.items()},
-                       {o: _most_frequent(c) for o, c in openings.items()}, source)
+    return AnswerPrior(
+        {f: _most_frequent(c) for f, c in forms.items()}, {o: _most_frequent(c) for o, c in openings.items()}, source
+    )
 
 
 def load_answer_prior(path: str | Path | None = None) -> AnswerPrior:

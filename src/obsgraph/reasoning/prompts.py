@@ -86,7 +86,7 @@ def parse_prompt(name: str, content: str) -> Prompt:
     match = _HEADER.match(content)
     if match is None:
         raise FormatError(f"prompt {name!r}: must start with a header comment <!-- ... -->")
-    template = content[match.end():].strip()
+    template = content[match.end() :].strip()
     if not template:
         raise FormatError(f"prompt {name!r}: has no text after its header")
     placeholders = set()

@@ -136,9 +136,7 @@ def _check_optional_image(image: NDArray[np.uint8] | None, what: str) -> None:
         check_rgb_image(image, what)
 
 
-def _check_instance_ids(
-    instance_ids: NDArray[np.int32] | None, image: NDArray[np.uint8] | None, what: str
-) -> None:
+def _check_instance_ids(instance_ids: NDArray[np.int32] | None, image: NDArray[np.uint8] | None, what: str) -> None:
     if instance_ids is None:
         return
     if image is None:
@@ -303,8 +301,12 @@ class Evidence:
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        for name, items, kind in (("views", self.views, ViewEvidence), ("objects", self.objects, ObjectCandidate),
-                                  ("rooms", self.rooms, RoomCandidate), ("notes", self.notes, str)):
+        for name, items, kind in (
+            ("views", self.views, ViewEvidence),
+            ("objects", self.objects, ObjectCandidate),
+            ("rooms", self.rooms, RoomCandidate),
+            ("notes", self.notes, str),
+        ):
             if not isinstance(items, tuple) or not all(isinstance(item, kind) for item in items):
                 raise FormatError(f"Evidence.{name} must be a tuple of {kind.__name__}")
         _check_unique([v.view_id for v in self.views], "Evidence view ids")
@@ -962,18 +964,14 @@ class _JudgeReply(_Reply):
 def _exploration_schema(options: Sequence[ExplorationOption]) -> type[_ExplorationReplyBase]:
     """A reply schema whose ``option_id`` must be one of ``options``' ids."""
     ids = tuple(o.option_id for o in options)
-    schema = pydantic.create_model(
-        "ExplorationReply", __base__=_ExplorationReplyBase, option_id=(Literal[ids], ...)
-    )
+    schema = pydantic.create_model("ExplorationReply", __base__=_ExplorationReplyBase, option_id=(Literal[ids], ...))
     schema.refinement_option_ids = frozenset(o.option_id for o in options if o.kind == "view_refinement")
     return schema
 
 
 def _snapshot_schema(ids: Sequence[str]) -> type[_SnapshotReplyBase]:
     """A reply schema whose ``choice`` must be one of ``ids``."""
-    return pydantic.create_model(
-        "SnapshotChoiceReply", __base__=_SnapshotReplyBase, choice=(Literal[tuple(ids)], ...)
-    )
+    return pydantic.create_model("SnapshotChoiceReply", __base__=_SnapshotReplyBase, choice=(Literal[tuple(ids)], ...))
 
 
 _BARE_SCORE = re.compile(r"^\s*(?:(?:your\s+)?(?:mark|score)\s*:?\s*)?([1-5])\s*\.?\s*$", re.IGNORECASE)
@@ -1079,8 +1077,9 @@ class LLMReasonerConfig:
             check_int("LLMReasonerConfig", name, getattr(self, name), at_least=1)
         for name in ("temperature", "judge_temperature"):
             check_real("LLMReasonerConfig", name, getattr(self, name), low=0, high=2)
-        check_fraction("LLMReasonerConfig", "min_room_likelihood", self.min_room_likelihood, low_open=True,
-                       high_open=True)
+        check_fraction(
+            "LLMReasonerConfig", "min_room_likelihood", self.min_room_likelihood, low_open=True, high_open=True
+        )
 
 
 #: The prompt files :class:`LLMReasoner` uses.
@@ -1252,9 +1251,7 @@ class LLMReasoner:
         ids, violations = filter_selection(reply.room_ids, [r.room_id for r in rooms], k, normalise_id, "room ids")
         return RoomSelection(ids, reply.reason, _noted(trace, violations))
 
-    def _select_classes(
-        self, query: str, task: Task, candidates: ClassCandidates, k: int
-    ) -> ClassSelection:
+    def _select_classes(self, query: str, task: Task, candidates: ClassCandidates, k: int) -> ClassSelection:
         check_selection_size(k)
         if not candidates.classes:
             return ClassSelection((), "no classes seen", self._no_call(query, query, "no candidates"))

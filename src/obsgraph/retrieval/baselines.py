@@ -162,8 +162,9 @@ class ThreeDMemRetriever:
         """Prefilter the classes of the snapshot clusters for ``task`` and keep the snapshots
         holding a kept class (one reasoner query; none when memory holds no object)."""
         spelling: dict[str, str] = {}
-        for label in sorted({graph.get_object(o).label for view in graph.views.values()
-                             for o in view.represented_object_ids}):
+        for label in sorted(
+            {graph.get_object(o).label for view in graph.views.values() for o in view.represented_object_ids}
+        ):
             spelling.setdefault(normalise_label(label), label)
         if not spelling:
             return SnapshotRetrieval(trace=(RetrievalNote("no objects in the snapshots: the prefilter was not asked"),))

@@ -156,8 +156,9 @@ class CoverStep:
 
     def __post_init__(self) -> None:
         if len(self.covered_room_ids) != len(self.covered_classes):
-            raise FormatError(f"CoverStep {self.view_id}: {len(self.covered_classes)} classes but "
-                              f"{len(self.covered_room_ids)} rooms")
+            raise FormatError(
+                f"CoverStep {self.view_id}: {len(self.covered_classes)} classes but {len(self.covered_room_ids)} rooms"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -407,13 +408,15 @@ def greedy_class_cover(
             break
         covered = np.flatnonzero(new_things[best])
         uncovered[covered] = False
-        steps.append(CoverStep(
-            views[best].id,
-            tuple(spellings[things[j][0]] for j in covered),
-            tuple(things[j][1] for j in covered),
-            float(shown[best]),
-            tuple(objects[j] for j in np.flatnonzero(sees[best] & unseen)),
-        ))
+        steps.append(
+            CoverStep(
+                views[best].id,
+                tuple(spellings[things[j][0]] for j in covered),
+                tuple(things[j][1] for j in covered),
+                float(shown[best]),
+                tuple(objects[j] for j in np.flatnonzero(sees[best] & unseen)),
+            )
+        )
         unseen &= ~sees[best]
     while len(steps) < k and unseen.any():  # then the instances no picked view shows yet
         new_objects = sees & unseen
@@ -421,8 +424,11 @@ def greedy_class_cover(
         best = pick(new_objects.sum(axis=1), shown)
         if best is None:
             break
-        steps.append(CoverStep(views[best].id, (), (), float(shown[best]),
-                               tuple(objects[j] for j in np.flatnonzero(new_objects[best]))))
+        steps.append(
+            CoverStep(
+                views[best].id, (), (), float(shown[best]), tuple(objects[j] for j in np.flatnonzero(new_objects[best]))
+            )
+        )
         unseen &= ~sees[best]
     return tuple(steps)
 
@@ -461,8 +467,7 @@ class HierarchicalRetriever:
         trace: list[TraceEntry] = []
         rooms, candidate_views, from_rooms, room_calls = self._rooms(task, graph, trace)
         classes, class_calls = self._classes(task, graph, candidate_views, trace)
-        steps = greedy_class_cover(graph, candidate_views, classes, self._config.k_views,
-                                   rooms if from_rooms else None)
+        steps = greedy_class_cover(graph, candidate_views, classes, self._config.k_views, rooms if from_rooms else None)
         trace.extend(steps)
         views = tuple(step.view_id for step in steps)
         objects, object_calls = self._objects(task, graph, views, classes, rooms if from_rooms else None, trace)
@@ -480,8 +485,15 @@ class HierarchicalRetriever:
             return (), all_views, False, 0
         candidates = [room_candidate(graph, r) for r in graph.rooms]
         reply = self._reasoner.select_rooms(task, candidates, k=self._config.k_rooms)
-        kept = _kept(reply.room_ids, [c.room_id for c in candidates], self._config.k_rooms, "room ids",
-                     normalise_id, reply.trace, trace)
+        kept = _kept(
+            reply.room_ids,
+            [c.room_id for c in candidates],
+            self._config.k_rooms,
+            "room ids",
+            normalise_id,
+            reply.trace,
+            trace,
+        )
         rooms = tuple(NodeId.parse(r) for r in kept)
         room_views = tuple(sorted({v.id for r in rooms for v in graph.views_of_room(r)}))
         if room_views:
@@ -502,8 +514,9 @@ class HierarchicalRetriever:
             return (), 0
         candidates = ClassCandidates(tuple(spelling.values()))
         reply = self._reasoner.select_classes(task, candidates, k=self._config.k_classes)
-        kept = _kept(reply.classes, candidates.classes, self._config.k_classes, "classes",
-                     normalise_label, reply.trace, trace)
+        kept = _kept(
+            reply.classes, candidates.classes, self._config.k_classes, "classes", normalise_label, reply.trace, trace
+        )
         return kept, 1
 
     def _objects(
@@ -520,22 +533,33 @@ class HierarchicalRetriever:
         if not self._config.include_crops or not views:
             return (), 0
         relevant = {normalise_label(c) for c in classes}
-        object_ids = sorted({
-            obj.id
-            for v in views
-            for obj in graph.objects_of_view(v)
-            if normalise_label(obj.label) in relevant
-            and (rooms is None or obj.room_id is None or obj.room_id in rooms)
-        })
+        object_ids = sorted(
+            {
+                obj.id
+                for v in views
+                for obj in graph.objects_of_view(v)
+                if normalise_label(obj.label) in relevant
+                and (rooms is None or obj.room_id is None or obj.room_id in rooms)
+            }
+        )
         if not object_ids:
-            trace.append(RetrievalNote(
-                "the selected views see no relevant object in the selected rooms: the object query was not asked"
-            ))
+            trace.append(
+                RetrievalNote(
+                    "the selected views see no relevant object in the selected rooms: the object query was not asked"
+                )
+            )
             return (), 0
         candidates = [object_evidence(graph, o) for o in object_ids]
         reply = self._reasoner.select_objects(task, candidates, k=self._config.k_objects)
-        kept = _kept(reply.object_ids, [c.object_id for c in candidates], self._config.k_objects, "object ids",
-                     normalise_id, reply.trace, trace)
+        kept = _kept(
+            reply.object_ids,
+            [c.object_id for c in candidates],
+            self._config.k_objects,
+            "object ids",
+            normalise_id,
+            reply.trace,
+            trace,
+        )
         return tuple(NodeId.parse(o) for o in kept), 1
 
 

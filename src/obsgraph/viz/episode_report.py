@@ -99,8 +99,9 @@ EPISODE_MAP_LEGEND: tuple[LegendEntry, ...] = (
 )
 
 
-def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float = 60.0, margin_px: int = 40,
-                     label_size_px: int = 10) -> Image.Image:
+def draw_episode_map(
+    plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float = 60.0, margin_px: int = 40, label_size_px: int = 10
+) -> Image.Image:
     """The map of ``plan`` with the trajectory, the offered option targets and the chosen targets
     (module docstring), with a legend band of the marker kinds (:data:`EPISODE_MAP_LEGEND`) below.
 
@@ -114,8 +115,9 @@ def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float =
     """
     if not pixels_per_m > 0:
         raise ConfigError(f"pixels_per_m must be positive, got {pixels_per_m}")
-    image = draw_house_top_down(plan, pixels_per_m=pixels_per_m, margin_px=margin_px, show_labels=False,
-                                label_size_px=label_size_px)
+    image = draw_house_top_down(
+        plan, pixels_per_m=pixels_per_m, margin_px=margin_px, show_labels=False, label_size_px=label_size_px
+    )
     draw = ImageDraw.Draw(image)
     x0, _, x1, y1 = plan.bounds_xy
 
@@ -149,8 +151,10 @@ def draw_episode_map(plan: FloorPlan, trace: EpisodeTrace, pixels_per_m: float =
         heading = (last.agent_xy[0] + 0.5 * math.cos(last.agent_yaw), last.agent_xy[1] + 0.5 * math.sin(last.agent_yaw))
         draw.line([points[-1], px(*heading)], fill=(0, 0, 0), width=2)
     labels = plan_labels(plan, px, label_size_px)
-    steps = [MapLabel(str(step.step), xy, label_size_px + 1, (0, 0, 0), 2, centred=False)
-             for step, xy in zip(trace.steps, points)]
+    steps = [
+        MapLabel(str(step.step), xy, label_size_px + 1, (0, 0, 0), 2, centred=False)
+        for step, xy in zip(trace.steps, points)
+    ]
     n_rooms = len(plan.rooms)
     draw_labels(image, [*labels[:n_rooms], *steps, *labels[n_rooms:]], obstacles)
     return append_legend(image, EPISODE_MAP_LEGEND)
@@ -168,10 +172,15 @@ def _option_rows(trace: EpisodeTrace) -> list[list[dict[str, Any]]]:
             same = earlier is not None and earlier[0] == option.description
             if not same:
                 shown[option.option_id] = (option.description, step.step)
-            options.append({"id": option.option_id, "kind": option.kind.replace("_", " "),
-                            "text": None if same else option.description,
-                            "same_as": earlier[1] if same and earlier is not None else None,
-                            "n_images": option.n_images})
+            options.append(
+                {
+                    "id": option.option_id,
+                    "kind": option.kind.replace("_", " "),
+                    "text": None if same else option.description,
+                    "same_as": earlier[1] if same and earlier is not None else None,
+                    "n_images": option.n_images,
+                }
+            )
         rows.append(options)
     return rows
 
@@ -229,22 +238,38 @@ def _evidence_files(graph: SceneGraph, step: StepTrace | None) -> list[tuple[Pag
         crop_h, crop_w = obj.best_crop.pixels.shape[:2]
         width, height = fit_size(crop_w, crop_h, EVIDENCE_CROP_PX)
         image = PageImage(f"{IMAGES_DIR}/{obj.id}.jpg", width, height, f"{obj.id} {obj.label}")
-        files.append((PageFile(image, functools.partial(fitted, obj.best_crop.pixels, EVIDENCE_CROP_PX)), str(obj.id),
-                      obj.label))
+        files.append(
+            (PageFile(image, functools.partial(fitted, obj.best_crop.pixels, EVIDENCE_CROP_PX)), str(obj.id), obj.label)
+        )
     return files
 
 
 def _map_file(picture: Image.Image) -> PageFile:
-    return PageFile(PageImage(EPISODE_MAP_FILE, picture.width, picture.height, "top-down map of the episode"),
-                    lambda: picture)
+    return PageFile(
+        PageImage(EPISODE_MAP_FILE, picture.width, picture.height, "top-down map of the episode"), lambda: picture
+    )
 
 
-def _page(trace: EpisodeTrace, graph: SceneGraph, map_file: PageFile | None,
-          evidence: list[tuple[PageFile, str, str]], outcome: EpisodeOutcome, title: str) -> str:
+def _page(
+    trace: EpisodeTrace,
+    graph: SceneGraph,
+    map_file: PageFile | None,
+    evidence: list[tuple[PageFile, str, str]],
+    outcome: EpisodeOutcome,
+    title: str,
+) -> str:
     summary = graph.summary()
-    rooms = [{"id": str(room.id), "name": room.name, "room_type": room.room_type or "unknown", "area_m2": room.area_m2,
-              "objects": ", ".join(graph.get_object(o).label for o in room.object_ids),
-              "views": " ".join(str(v) for v in room.view_ids)} for room in graph.rooms.values()]
+    rooms = [
+        {
+            "id": str(room.id),
+            "name": room.name,
+            "room_type": room.room_type or "unknown",
+            "area_m2": room.area_m2,
+            "objects": ", ".join(graph.get_object(o).label for o in room.object_ids),
+            "views": " ".join(str(v) for v in room.view_ids),
+        }
+        for room in graph.rooms.values()
+    ]
     return render_page(
         "episode_report.html.j2",
         title=title,

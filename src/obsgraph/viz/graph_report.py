@@ -130,8 +130,14 @@ class GraphReportConfig:
     def __post_init__(self) -> None:
         for name in ("pixels_per_m", "arrow_length_m"):
             check_real("GraphReportConfig", name, getattr(self, name), low=0, low_open=True)
-        for name in ("label_size_px", "thumbnail_width_px", "crop_size_px", "crops_per_row", "page_thumbnail_width_px",
-                     "page_crop_px"):
+        for name in (
+            "label_size_px",
+            "thumbnail_width_px",
+            "crop_size_px",
+            "crops_per_row",
+            "page_thumbnail_width_px",
+            "page_crop_px",
+        ):
             check_int("GraphReportConfig", name, getattr(self, name), at_least=1)
         for name in ("margin_px", "max_views_per_room_png"):
             check_int("GraphReportConfig", name, getattr(self, name), at_least=0)
@@ -169,8 +175,10 @@ class _Canvas:
     @property
     def size(self) -> tuple[int, int]:
         x0, y0, x1, y1 = self.bounds_xy
-        return (math.ceil((x1 - x0) * self.pixels_per_m) + 2 * self.margin_px,
-                math.ceil((y1 - y0) * self.pixels_per_m) + 2 * self.margin_px)
+        return (
+            math.ceil((x1 - x0) * self.pixels_per_m) + 2 * self.margin_px,
+            math.ceil((y1 - y0) * self.pixels_per_m) + 2 * self.margin_px,
+        )
 
     def px(self, x: float, y: float) -> tuple[float, float]:
         x0, _, _, y1 = self.bounds_xy
@@ -211,8 +219,11 @@ def _segmentation_layer(graph: SceneGraph, canvas: _Canvas, fill: bool, edge_alp
     rows, cols = segmentation.shape
     cell_px = segmentation.cell_size_m * canvas.pixels_per_m
     size = (max(1, round(cols * cell_px)), max(1, round(rows * cell_px)))
-    labels = np.asarray(Image.fromarray(np.ascontiguousarray(segmentation.labels[::-1], np.int32)).resize(
-        size, Image.Resampling.NEAREST)).astype(np.int64)
+    labels = np.asarray(
+        Image.fromarray(np.ascontiguousarray(segmentation.labels[::-1], np.int32)).resize(
+            size, Image.Resampling.NEAREST
+        )
+    ).astype(np.int64)
     colours = np.zeros((int(labels.max()) + 1, 4), np.uint8)
     if fill:
         for room in graph.rooms.values():
@@ -248,10 +259,16 @@ def _view_label_xy(canvas: _Canvas, pose: Pose, length_m: float) -> tuple[float,
 
 def graph_map_legend(with_plan: bool) -> tuple[LegendEntry, ...]:
     """The marker kinds of :func:`draw_graph_top_down`'s map, as drawn in its legend band."""
-    objects = (LegendEntry("object (centre)", _OBJECT, "dot") if with_plan
-               else LegendEntry("object (footprint, id and label)", _WHITE, "box"))
-    return (LegendEntry("view: camera and heading, id", _VIEW, "arrow"), objects,
-            LegendEntry("graph room region (id and name)", _REGION_EDGE, "line"))
+    objects = (
+        LegendEntry("object (centre)", _OBJECT, "dot")
+        if with_plan
+        else LegendEntry("object (footprint, id and label)", _WHITE, "box")
+    )
+    return (
+        LegendEntry("view: camera and heading, id", _VIEW, "arrow"),
+        objects,
+        LegendEntry("graph room region (id and name)", _REGION_EDGE, "line"),
+    )
 
 
 def draw_graph_top_down(
@@ -281,8 +298,14 @@ def draw_graph_top_down(
     size = config.label_size_px
     if plan is not None:
         canvas = _Canvas(plan.bounds_xy, config.pixels_per_m, config.margin_px)
-        image = draw_house_top_down(plan, config.pixels_per_m, camera_poses=[v.world_T_cam for v in views],
-                                    show_labels=False, margin_px=config.margin_px, label_size_px=size)
+        image = draw_house_top_down(
+            plan,
+            config.pixels_per_m,
+            camera_poses=[v.world_T_cam for v in views],
+            show_labels=False,
+            margin_px=config.margin_px,
+            label_size_px=size,
+        )
     else:
         canvas = _Canvas(_graph_bounds(graph), config.pixels_per_m, config.margin_px)
         image = Image.new("RGB", canvas.size, _WHITE)
@@ -356,8 +379,10 @@ def _hierarchy_groups(graph: SceneGraph) -> list[tuple[str, tuple[ViewNode, ...]
     """``(title, views)`` per room in id order, then the views assigned to no room."""
     groups = [
         (
-            (f"{room.id} {room.name} ({room.room_type or 'untyped'}, {room.area_m2:.1f} m2, "
-             f"{len(room.object_ids)} objects, {len(room.view_ids)} views)"),
+            (
+                f"{room.id} {room.name} ({room.room_type or 'untyped'}, {room.area_m2:.1f} m2, "
+                f"{len(room.object_ids)} objects, {len(room.view_ids)} views)"
+            ),
             graph.views_of_room(room.id),
         )
         for room in graph.rooms.values()
@@ -378,7 +403,9 @@ def draw_graph_hierarchy(graph: SceneGraph, config: GraphReportConfig = GraphRep
     placements: list[tuple[int, Callable[[Image.Image, ImageDraw.ImageDraw, int], None]]] = []
 
     def title(text: str) -> None:
-        placements.append((line + pad, lambda image, draw, y: draw.text((pad, y + pad // 2), text, fill=_ROOM_TEXT, font=font)))
+        placements.append(
+            (line + pad, lambda image, draw, y: draw.text((pad, y + pad // 2), text, fill=_ROOM_TEXT, font=font))
+        )
 
     def view_row(view: ViewNode) -> None:
         thumb = _thumbnail(view, config)
@@ -434,8 +461,11 @@ def _page_thumbnail(view: ViewNode, config: GraphReportConfig) -> Image.Image:
     return Image.fromarray(np.ascontiguousarray(view.image.rgb)).resize(size, Image.Resampling.BILINEAR)
 
 
-def _page_files(graph: SceneGraph, top_down: Image.Image | tuple[int, int], config: GraphReportConfig,
-                ) -> tuple[PageFile, dict[NodeId, PageFile], dict[NodeId, PageFile]]:
+def _page_files(
+    graph: SceneGraph,
+    top_down: Image.Image | tuple[int, int],
+    config: GraphReportConfig,
+) -> tuple[PageFile, dict[NodeId, PageFile], dict[NodeId, PageFile]]:
     """The page's map, thumbnails (by view id) and crops (by object id) as :class:`PageFile` records."""
     size = top_down.size if isinstance(top_down, Image.Image) else top_down
     drawn = top_down if isinstance(top_down, Image.Image) else None
@@ -451,15 +481,20 @@ def _page_files(graph: SceneGraph, top_down: Image.Image | tuple[int, int], conf
         name = f"{view.id}.jpg" if view.image is not None else "no_image.png"
         width, height = _page_thumbnail_size(view, config)
         alt = str(view.id) if view.image is not None else f"{view.id}: no image kept"
-        thumbnails[view.id] = PageFile(PageImage(f"{IMAGES_DIR}/{name}", width, height, alt),
-                                       functools.partial(_page_thumbnail, view, config), config.jpeg_quality)
+        thumbnails[view.id] = PageFile(
+            PageImage(f"{IMAGES_DIR}/{name}", width, height, alt),
+            functools.partial(_page_thumbnail, view, config),
+            config.jpeg_quality,
+        )
     crops = {}
     for obj in graph.objects.values():
         crop_h, crop_w = obj.best_crop.pixels.shape[:2]
         width, height = fit_size(crop_w, crop_h, config.page_crop_px)
-        crops[obj.id] = PageFile(PageImage(f"{IMAGES_DIR}/{obj.id}.jpg", width, height, f"{obj.id} {obj.label}"),
-                                 functools.partial(fitted, obj.best_crop.pixels, config.page_crop_px),
-                                 config.jpeg_quality)
+        crops[obj.id] = PageFile(
+            PageImage(f"{IMAGES_DIR}/{obj.id}.jpg", width, height, f"{obj.id} {obj.label}"),
+            functools.partial(fitted, obj.best_crop.pixels, config.page_crop_px),
+            config.jpeg_quality,
+        )
     return top, thumbnails, crops
 
 
@@ -480,8 +515,9 @@ def house_room_of(graph: SceneGraph, room: RoomNode, plan: FloorPlan) -> str | N
     return plan.rooms[best].name if counts[best] > 0 else None
 
 
-def _view_context(graph: SceneGraph, view: ViewNode, thumbnails: Mapping[NodeId, PageFile],
-                  crops: Mapping[NodeId, PageFile]) -> dict[str, Any]:
+def _view_context(
+    graph: SceneGraph, view: ViewNode, thumbnails: Mapping[NodeId, PageFile], crops: Mapping[NodeId, PageFile]
+) -> dict[str, Any]:
     represented = set(view.represented_object_ids)
     objects = graph.objects_of_view(view.id)
     return {
@@ -492,13 +528,16 @@ def _view_context(graph: SceneGraph, view: ViewNode, thumbnails: Mapping[NodeId,
         "position": ", ".join(f"{v:.2f}" for v in view.camera_position),
         "heading_deg": math.degrees(view.world_T_cam.yaw),
         "rooms": " ".join(str(r) for r in view.room_ids) or "no room",
-        "objects": [{"id": str(o.id), "label": o.label, "image": crops[o.id].image, "represented": o.id in represented}
-                    for o in objects],
+        "objects": [
+            {"id": str(o.id), "label": o.label, "image": crops[o.id].image, "represented": o.id in represented}
+            for o in objects
+        ],
     }
 
 
-def _room_context(graph: SceneGraph, room: RoomNode, views: Mapping[NodeId, dict[str, Any]],
-                  plan: FloorPlan | None) -> dict[str, Any]:
+def _room_context(
+    graph: SceneGraph, room: RoomNode, views: Mapping[NodeId, dict[str, Any]], plan: FloorPlan | None
+) -> dict[str, Any]:
     scores = sorted(room.type_scores.items(), key=lambda item: -item[1])[:3]
     return {
         "id": str(room.id),
@@ -542,8 +581,9 @@ def graph_report_html(
         hierarchy_png=HIERARCHY_FILE,
         rooms=[_room_context(graph, room, views, plan) for room in graph.rooms.values()],
         unassigned=[views[v.id] for v in graph.views.values() if not v.room_ids],
-        unshown=[{"id": str(o.id), "label": o.label, "image": crops[o.id].image, "represented": False}
-                 for o in unshown],
+        unshown=[
+            {"id": str(o.id), "label": o.label, "image": crops[o.id].image, "represented": False} for o in unshown
+        ],
     )
 
 
@@ -565,8 +605,9 @@ def write_graph_report(
     folder = Path(out_dir)
     report_files = (INDEX_FILE, TOP_DOWN_FILE, HIERARCHY_FILE)
     if folder.is_dir() and any(folder.iterdir()) and not all((folder / name).is_file() for name in report_files):
-        raise FormatError(f"{folder} holds files but no obsgraph report ({', '.join(report_files)}); "
-                          "give --out a new or empty folder")
+        raise FormatError(
+            f"{folder} holds files but no obsgraph report ({', '.join(report_files)}); give --out a new or empty folder"
+        )
     folder.mkdir(parents=True, exist_ok=True)
     clear_page_images(folder)
     top_down = draw_graph_top_down(graph, plan, config)
@@ -575,5 +616,6 @@ def write_graph_report(
     draw_graph_hierarchy(graph, config).save(folder / HIERARCHY_FILE)
     page = folder / INDEX_FILE
     page.write_text(graph_report_html(graph, top_down, title, config, plan), encoding="utf-8")
-    return GraphReport(page, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE,
-                       tuple(p for p in written if p.name != TOP_DOWN_FILE))
+    return GraphReport(
+        page, folder / TOP_DOWN_FILE, folder / HIERARCHY_FILE, tuple(p for p in written if p.name != TOP_DOWN_FILE)
+    )

@@ -80,8 +80,10 @@ def draw_house_top_down(
         of :attr:`FloorPlan.bounds_xy`.
     """
     if not pixels_per_m > 0 or margin_px < 0 or label_size_px < 1:
-        raise ConfigError(f"need pixels_per_m > 0, margin_px >= 0, label_size_px >= 1, got "
-                          f"{pixels_per_m}, {margin_px}, {label_size_px}")
+        raise ConfigError(
+            f"need pixels_per_m > 0, margin_px >= 0, label_size_px >= 1, got "
+            f"{pixels_per_m}, {margin_px}, {label_size_px}"
+        )
     x0, y0, x1, y1 = plan.bounds_xy
     width = math.ceil((x1 - x0) * pixels_per_m) + 2 * margin_px
     height = math.ceil((y1 - y0) * pixels_per_m) + 2 * margin_px
@@ -95,8 +97,11 @@ def draw_house_top_down(
         (bx0, by0), (bx1, by1) = box.min_xy, box.max_xy
         left, top = px(bx0, by1)
         right, bottom = px(bx1, by0)
-        draw.rectangle([left, top, max(left, right - 1), max(top, bottom - 1)], fill=fill,
-                       outline=outline if right - left >= 4 and bottom - top >= 4 else None)
+        draw.rectangle(
+            [left, top, max(left, right - 1), max(top, bottom - 1)],
+            fill=fill,
+            outline=outline if right - left >= 4 and bottom - top >= 4 else None,
+        )
 
     for room in plan.rooms:
         colour = ROOM_TYPE_COLOURS.get(room.room_type, _UNKNOWN_ROOM)
@@ -118,14 +123,21 @@ def draw_house_top_down(
 
     draw_scale_bar(draw, height, margin_px, pixels_per_m, x1 - x0)
     if show_labels:
-        draw_labels(image, plan_labels(plan, px, label_size_px), obstacles=[scale_bar_box(height, margin_px, pixels_per_m, x1 - x0)])
+        draw_labels(
+            image,
+            plan_labels(plan, px, label_size_px),
+            obstacles=[scale_bar_box(height, margin_px, pixels_per_m, x1 - x0)],
+        )
     for pose in camera_poses:
         _draw_camera(draw, px, pose, pixels_per_m)
     return image
 
 
-def plan_labels(plan: FloorPlan, to_px: Callable[[float, float], tuple[float, float]], label_size_px: int = 9,
-                ) -> list[MapLabel]:
+def plan_labels(
+    plan: FloorPlan,
+    to_px: Callable[[float, float], tuple[float, float]],
+    label_size_px: int = 9,
+) -> list[MapLabel]:
     """The labels of a map of ``plan``, most important first: the room names (1.5× larger, a
     little above the room's centre), then the furniture's labels (those marked ``labelled``) at
     their centres; ``to_px`` maps world ``(x, y)`` to pixels."""
@@ -137,7 +149,9 @@ def plan_labels(plan: FloorPlan, to_px: Callable[[float, float], tuple[float, fl
     return labels
 
 
-def _scale_bar(height: int, margin_px: int, pixels_per_m: float, plan_width_m: float) -> tuple[float, float, float, float]:
+def _scale_bar(
+    height: int, margin_px: int, pixels_per_m: float, plan_width_m: float
+) -> tuple[float, float, float, float]:
     """``(left, base, length_px, length_m)`` of the scale bar: 1, 2, 5 or 10 m (the largest not
     longer than a fifth of the plan) in the bottom margin."""
     length_m = max([1.0] + [v for v in (2.0, 5.0, 10.0) if v <= plan_width_m / 5.0])
@@ -152,8 +166,9 @@ def scale_bar_box(height: int, margin_px: int, pixels_per_m: float, plan_width_m
     return (left - 1, base - 7, left + length_px + 8 + text, base + 7)
 
 
-def draw_scale_bar(draw: ImageDraw.ImageDraw, height: int, margin_px: int, pixels_per_m: float,
-                   plan_width_m: float) -> None:
+def draw_scale_bar(
+    draw: ImageDraw.ImageDraw, height: int, margin_px: int, pixels_per_m: float, plan_width_m: float
+) -> None:
     """Draw a scale bar in the bottom margin of a map ``height`` pixels high that shows
     ``plan_width_m`` metres across: 1, 2, 5 or 10 m (the largest not longer than a fifth of the
     width), its ends ticked and its length written after it."""
@@ -165,8 +180,9 @@ def draw_scale_bar(draw: ImageDraw.ImageDraw, height: int, margin_px: int, pixel
     draw.text((left + length_px + 6, base), f"{length_m:g} m", fill=_TEXT, font=font, anchor="lm")
 
 
-def _draw_camera(draw: ImageDraw.ImageDraw, to_px: Callable[[float, float], tuple[float, float]], pose: Pose,
-                 pixels_per_m: float) -> None:
+def _draw_camera(
+    draw: ImageDraw.ImageDraw, to_px: Callable[[float, float], tuple[float, float]], pose: Pose, pixels_per_m: float
+) -> None:
     """An arrow from the camera centre along the optical axis projected on the floor."""
     x, y = float(pose.translation[0]), float(pose.translation[1])
     yaw = pose.yaw

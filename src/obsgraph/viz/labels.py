@@ -41,8 +41,9 @@ def boxes_overlap(a: Box, b: Box, gap_px: float = 0.0) -> bool:
     return a[0] < b[2] + gap_px and b[0] < a[2] + gap_px and a[1] < b[3] + gap_px and b[1] < a[3] + gap_px
 
 
-def candidate_offsets(width: float, height: float, centred: bool = True,
-                      distances_px: Sequence[float] = (2.0, 6.0, 12.0, 20.0)) -> list[tuple[float, float]]:
+def candidate_offsets(
+    width: float, height: float, centred: bool = True, distances_px: Sequence[float] = (2.0, 6.0, 12.0, 20.0)
+) -> list[tuple[float, float]]:
     """Where a ``width`` x ``height`` box may go, as offsets of its centre from its anchor, best
     first: on the anchor (when ``centred``), then beside it to the right, left, above, below
     and on the diagonals, each time ``distances_px`` further from the anchor."""
@@ -131,16 +132,28 @@ def draw_labels(image: Image.Image, labels: Sequence[MapLabel], obstacles: Itera
         font = fonts.setdefault(label.size_px, ImageFont.load_default(size=label.size_px))
         extents.append(draw.textbbox((0.0, 0.0), label.text, font=font, anchor="mm", stroke_width=label.stroke_px))
     sizes = [(r - left, b - t) for left, t, r, b in extents]
-    boxes = place_labels([lab.anchor_xy for lab in labels], sizes, (0.0, 0.0, float(image.width), float(image.height)),
-                         obstacles, [lab.centred for lab in labels])
+    boxes = place_labels(
+        [lab.anchor_xy for lab in labels],
+        sizes,
+        (0.0, 0.0, float(image.width), float(image.height)),
+        obstacles,
+        [lab.centred for lab in labels],
+    )
     for label, extent, box in zip(labels, extents, boxes):
         if box is None:
             continue
         # the text's own box, centred on the place found: its draw point is offset by the extent's centre
         x = (box[0] + box[2]) / 2.0 - (extent[0] + extent[2]) / 2.0
         y = (box[1] + box[3]) / 2.0 - (extent[1] + extent[3]) / 2.0
-        draw.text((x, y), label.text, fill=label.fill, font=fonts[label.size_px], anchor="mm",
-                  stroke_width=label.stroke_px, stroke_fill=_WHITE)
+        draw.text(
+            (x, y),
+            label.text,
+            fill=label.fill,
+            font=fonts[label.size_px],
+            anchor="mm",
+            stroke_width=label.stroke_px,
+            stroke_fill=_WHITE,
+        )
     return boxes
 
 
@@ -163,8 +176,11 @@ _SWATCH_PX = 18
 _LEGEND_PAD_PX = 6
 
 
-def _legend_rows(entries: Sequence[LegendEntry], width: int, font: ImageFont.FreeTypeFont | ImageFont.ImageFont,
-                 ) -> list[list[tuple[LegendEntry, float]]]:
+def _legend_rows(
+    entries: Sequence[LegendEntry],
+    width: int,
+    font: ImageFont.FreeTypeFont | ImageFont.ImageFont,
+) -> list[list[tuple[LegendEntry, float]]]:
     """The entries flowed into rows of at most ``width`` pixels, each with its x."""
     rows: list[list[tuple[LegendEntry, float]]] = [[]]
     x = float(_LEGEND_PAD_PX)
@@ -209,8 +225,11 @@ def append_legend(image: Image.Image, entries: Sequence[LegendEntry], size_px: i
                 draw.ellipse([cx - s / 2, cy - s / 2, cx + s / 2, cy + s / 2], outline=entry.colour, width=2)
             elif entry.marker == "arrow":
                 draw.line([(x, cy), (x + _SWATCH_PX, cy)], fill=entry.colour, width=2)
-                draw.line([(x + _SWATCH_PX - 5, cy - 4), (x + _SWATCH_PX, cy), (x + _SWATCH_PX - 5, cy + 4)],
-                          fill=entry.colour, width=2)
+                draw.line(
+                    [(x + _SWATCH_PX - 5, cy - 4), (x + _SWATCH_PX, cy), (x + _SWATCH_PX - 5, cy + 4)],
+                    fill=entry.colour,
+                    width=2,
+                )
             else:
                 draw.rectangle([x + 2, cy - s + 2, x + _SWATCH_PX - 2, cy + s - 2], fill=entry.colour, outline=_TEXT)
             draw.text((x + _SWATCH_PX + 4, cy), entry.text, fill=_TEXT, font=font, anchor="lm")

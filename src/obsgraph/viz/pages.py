@@ -145,8 +145,9 @@ def write_page_files(folder: str | Path, files: Iterable[PageFile]) -> list[Path
         path.parent.mkdir(parents=True, exist_ok=True)
         picture = file.draw().convert("RGB")
         if picture.size != (file.image.width, file.image.height):
-            raise ConfigError(f"{file.image.src}: drawn {picture.size}, the page names "
-                              f"{(file.image.width, file.image.height)}")
+            raise ConfigError(
+                f"{file.image.src}: drawn {picture.size}, the page names {(file.image.width, file.image.height)}"
+            )
         if path.suffix == ".jpg":
             picture.save(path, format="JPEG", quality=file.jpeg_quality)
         else:

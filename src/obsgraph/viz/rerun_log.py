@@ -126,10 +126,26 @@ _HIERARCHY_VIEW_OBJECT: RGB255 = (120, 120, 120)
 _OTHER_KIND: RGB255 = (90, 90, 90)
 #: Distinct colours for object labels (Tableau 20), picked by a hash of the label.
 _PALETTE: tuple[RGB255, ...] = (
-    (31, 119, 180), (174, 199, 232), (255, 127, 14), (255, 187, 120), (44, 160, 44), (152, 223, 138),
-    (214, 39, 40), (255, 152, 150), (148, 103, 189), (197, 176, 213), (140, 86, 75), (196, 156, 148),
-    (227, 119, 194), (247, 182, 210), (127, 127, 127), (199, 199, 199), (188, 189, 34), (219, 219, 141),
-    (23, 190, 207), (158, 218, 229),
+    (31, 119, 180),
+    (174, 199, 232),
+    (255, 127, 14),
+    (255, 187, 120),
+    (44, 160, 44),
+    (152, 223, 138),
+    (214, 39, 40),
+    (255, 152, 150),
+    (148, 103, 189),
+    (197, 176, 213),
+    (140, 86, 75),
+    (196, 156, 148),
+    (227, 119, 194),
+    (247, 182, 210),
+    (127, 127, 127),
+    (199, 199, 199),
+    (188, 189, 34),
+    (219, 219, 141),
+    (23, 190, 207),
+    (158, 218, 229),
 )
 
 
@@ -202,10 +218,10 @@ def region_outlines(segmentation: RoomSegmentation, label: int) -> list[NDArray[
     # corners in (col, row) grid units; the cell (r, c) spans [c, c + 1] x [r, r + 1], rows along +y
     edges: dict[tuple[int, int], list[tuple[int, int]]] = {}
     sides = (
-        (mask[rows, cols + 1], (0, 0), (1, 0)),      # the row below is outside: bottom edge, +x
+        (mask[rows, cols + 1], (0, 0), (1, 0)),  # the row below is outside: bottom edge, +x
         (mask[rows + 1, cols + 2], (1, 0), (1, 1)),  # right
         (mask[rows + 2, cols + 1], (1, 1), (0, 1)),  # top, -x
-        (mask[rows + 1, cols], (0, 1), (0, 0)),      # left
+        (mask[rows + 1, cols], (0, 1), (0, 0)),  # left
     )
     for neighbour_inside, start, end in sides:
         for r, c in zip(rows[~neighbour_inside].tolist(), cols[~neighbour_inside].tolist()):
@@ -275,8 +291,9 @@ def _room_anchor(room: RoomNode, config: RerunConfig) -> list[float]:
 # ------------------------------------------------------------------------------- logging
 
 
-def log_graph(rec: RecordingStream, graph: SceneGraph, config: RerunConfig = RerunConfig(), *,
-              static: bool = True) -> None:
+def log_graph(
+    rec: RecordingStream, graph: SceneGraph, config: RerunConfig = RerunConfig(), *, static: bool = True
+) -> None:
     """Log ``graph`` into the recording stream ``rec`` (the module docstring's entities).
 
     Args:
@@ -295,27 +312,55 @@ def log_graph(rec: RecordingStream, graph: SceneGraph, config: RerunConfig = Rer
         colour = _room_colour(room)
         strips = [np.column_stack([loop, np.full(len(loop), config.floor_z_m)]) for loop in _room_loops(graph, room)]
         rec.log(f"world/rooms/{room.id}", rr.LineStrips3D(strips, colors=[colour] * len(strips)), static=static)
-        rec.log(f"world/rooms/{room.id}/name",
-                rr.Points3D([_room_anchor(room, config)], colors=[colour], labels=[f"{room.id} {room.name}"],
-                            radii=[config.marker_radius_m]), static=static)
+        rec.log(
+            f"world/rooms/{room.id}/name",
+            rr.Points3D(
+                [_room_anchor(room, config)],
+                colors=[colour],
+                labels=[f"{room.id} {room.name}"],
+                radii=[config.marker_radius_m],
+            ),
+            static=static,
+        )
     for view in graph.views.values():
         _log_view(rr, rec, view, config, static)
     for obj in graph.objects.values():
         colour = _label_colour(obj.label)
-        rec.log(f"world/objects/{obj.id}",
-                rr.Boxes3D(centers=[obj.center], half_sizes=[(obj.bbox_max - obj.bbox_min) / 2.0], colors=[colour],
-                           labels=[f"{obj.id} {obj.label}"]), static=static)
-        rec.log(f"world/objects/{obj.id}/points",
-                rr.Points3D(_object_points(obj, config.max_points_per_object), colors=[colour],
-                            radii=[config.point_radius_m]), static=static)
-    room_view = [[_room_anchor(room, config), graph.get_view(v).camera_position.tolist()]
-                 for room in graph.rooms.values() for v in room.view_ids]
-    view_object = [[view.camera_position.tolist(), graph.get_object(o).center.tolist()]
-                   for view in graph.views.values() for o in view.object_ids]
-    rec.log("world/hierarchy/room_view", rr.LineStrips3D(_strips(room_view), colors=[_HIERARCHY_ROOM_VIEW]),
-            static=static)
-    rec.log("world/hierarchy/view_object", rr.LineStrips3D(_strips(view_object), colors=[_HIERARCHY_VIEW_OBJECT]),
-            static=static)
+        rec.log(
+            f"world/objects/{obj.id}",
+            rr.Boxes3D(
+                centers=[obj.center],
+                half_sizes=[(obj.bbox_max - obj.bbox_min) / 2.0],
+                colors=[colour],
+                labels=[f"{obj.id} {obj.label}"],
+            ),
+            static=static,
+        )
+        rec.log(
+            f"world/objects/{obj.id}/points",
+            rr.Points3D(
+                _object_points(obj, config.max_points_per_object), colors=[colour], radii=[config.point_radius_m]
+            ),
+            static=static,
+        )
+    room_view = [
+        [_room_anchor(room, config), graph.get_view(v).camera_position.tolist()]
+        for room in graph.rooms.values()
+        for v in room.view_ids
+    ]
+    view_object = [
+        [view.camera_position.tolist(), graph.get_object(o).center.tolist()]
+        for view in graph.views.values()
+        for o in view.object_ids
+    ]
+    rec.log(
+        "world/hierarchy/room_view", rr.LineStrips3D(_strips(room_view), colors=[_HIERARCHY_ROOM_VIEW]), static=static
+    )
+    rec.log(
+        "world/hierarchy/view_object",
+        rr.LineStrips3D(_strips(view_object), colors=[_HIERARCHY_VIEW_OBJECT]),
+        static=static,
+    )
 
 
 def _strips(segments: list[list[list[float]]]) -> NDArray[np.float64]:
@@ -326,14 +371,25 @@ def _strips(segments: list[list[list[float]]]) -> NDArray[np.float64]:
 def _log_view(rr: ModuleType, rec: RecordingStream, view: ViewNode, config: RerunConfig, static: bool) -> None:
     k = view.intrinsics
     path = f"world/views/{view.id}"
-    rec.log(path, rr.Transform3D(translation=view.world_T_cam.translation, mat3x3=view.world_T_cam.rotation),
-            static=static)
-    rec.log(path, rr.Pinhole(image_from_camera=[[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
-                             resolution=[k.width, k.height], camera_xyz=rr.ViewCoordinates.RDF,
-                             image_plane_distance=config.image_plane_distance_m), static=static)
+    rec.log(
+        path, rr.Transform3D(translation=view.world_T_cam.translation, mat3x3=view.world_T_cam.rotation), static=static
+    )
+    rec.log(
+        path,
+        rr.Pinhole(
+            image_from_camera=[[k.fx, 0.0, k.cx], [0.0, k.fy, k.cy], [0.0, 0.0, 1.0]],
+            resolution=[k.width, k.height],
+            camera_xyz=rr.ViewCoordinates.RDF,
+            image_plane_distance=config.image_plane_distance_m,
+        ),
+        static=static,
+    )
     if config.images and view.image is not None:
-        rec.log(f"{path}/image", rr.EncodedImage(contents=_jpeg(view.image.rgb, config.jpeg_quality),
-                                                 media_type="image/jpeg"), static=static)
+        rec.log(
+            f"{path}/image",
+            rr.EncodedImage(contents=_jpeg(view.image.rgb, config.jpeg_quality), media_type="image/jpeg"),
+            static=static,
+        )
 
 
 def _option_xyz(option: OptionRecord, graph: SceneGraph, z: float) -> list[float] | None:
@@ -367,8 +423,9 @@ def step_text(step: StepTrace) -> str:
     return "; ".join(parts)
 
 
-def log_episode(rec: RecordingStream, trace: EpisodeTrace, graph: SceneGraph,
-                config: RerunConfig = RerunConfig()) -> None:
+def log_episode(
+    rec: RecordingStream, trace: EpisodeTrace, graph: SceneGraph, config: RerunConfig = RerunConfig()
+) -> None:
     """Log an episode into ``rec``: its steps on the :data:`STEP_TIMELINE` timeline and the
     graph as it stood at the end (``graph``, at the last step), as the module docstring lists.
 
@@ -384,23 +441,45 @@ def log_episode(rec: RecordingStream, trace: EpisodeTrace, graph: SceneGraph,
         rec.set_time(STEP_TIMELINE, sequence=step.step)
         here = [step.agent_xy[0], step.agent_xy[1], z]
         positions.append(here)
-        rec.log("world/episode/agent", rr.Points3D([here], colors=[_TRAJECTORY], labels=[f"step {step.step}"],
-                                                   radii=[1.5 * config.marker_radius_m]))
+        rec.log(
+            "world/episode/agent",
+            rr.Points3D(
+                [here], colors=[_TRAJECTORY], labels=[f"step {step.step}"], radii=[1.5 * config.marker_radius_m]
+            ),
+        )
         heading = [0.5 * math.cos(step.agent_yaw), 0.5 * math.sin(step.agent_yaw), 0.0]
         rec.log("world/episode/agent/heading", rr.Arrows3D(origins=[here], vectors=[heading], colors=[_TRAJECTORY]))
         rec.log("world/episode/trajectory", rr.LineStrips3D([positions], colors=[_TRAJECTORY]))
         for kind in EXPLORATION_KINDS:
-            placed = [(o, xyz) for o in step.options if o.kind == kind
-                      for xyz in (_option_xyz(o, graph, z),) if xyz is not None]
+            placed = [
+                (o, xyz)
+                for o in step.options
+                if o.kind == kind
+                for xyz in (_option_xyz(o, graph, z),)
+                if xyz is not None
+            ]
             colour = KIND_COLOURS.get(kind, _OTHER_KIND)
-            rec.log(f"world/episode/options/{kind}",
-                    rr.Points3D([xyz for _, xyz in placed] or empty, colors=[colour], radii=[config.marker_radius_m],
-                                labels=[f"{o.option_id} ({kind.replace('_', ' ')})" for o, _ in placed]))
+            rec.log(
+                f"world/episode/options/{kind}",
+                rr.Points3D(
+                    [xyz for _, xyz in placed] or empty,
+                    colors=[colour],
+                    radii=[config.marker_radius_m],
+                    labels=[f"{o.option_id} ({kind.replace('_', ' ')})" for o, _ in placed],
+                ),
+            )
         if step.choice is not None:
             target = [step.choice.target_xy[0], step.choice.target_xy[1], z]
             colour = KIND_COLOURS.get(step.choice.kind, _OTHER_KIND)
-            rec.log("world/episode/choice", rr.Points3D([target], colors=[colour], labels=[f"chose {step.choice.option_id}"],
-                                                        radii=[1.5 * config.marker_radius_m]))
+            rec.log(
+                "world/episode/choice",
+                rr.Points3D(
+                    [target],
+                    colors=[colour],
+                    labels=[f"chose {step.choice.option_id}"],
+                    radii=[1.5 * config.marker_radius_m],
+                ),
+            )
             rec.log("world/episode/choice/line", rr.LineStrips3D([[here, target]], colors=[colour]))
         else:
             rec.log("world/episode/choice", rr.Points3D(empty))
@@ -417,9 +496,11 @@ def log_episode(rec: RecordingStream, trace: EpisodeTrace, graph: SceneGraph,
 
 
 def _task_markdown(trace: EpisodeTrace) -> str:
-    return (f"**{trace.task_kind}**: {trace.task_text}\n\n"
-            f"- method: {trace.method}\n- answer: {trace.answer}\n- stopped by: {trace.stopped_by}\n"
-            f"- steps: {len(trace.steps)}, path {trace.path_length_m:.2f} m, {trace.n_queries} reasoner queries\n")
+    return (
+        f"**{trace.task_kind}**: {trace.task_text}\n\n"
+        f"- method: {trace.method}\n- answer: {trace.answer}\n- stopped by: {trace.stopped_by}\n"
+        f"- steps: {len(trace.steps)}, path {trace.path_length_m:.2f} m, {trace.n_queries} reasoner queries\n"
+    )
 
 
 # ------------------------------------------------------------------------------- files
@@ -451,8 +532,9 @@ def _recording_file(path: str | Path, name: str | None) -> Iterator[RecordingStr
         partial.unlink(missing_ok=True)
 
 
-def write_graph_recording(path: str | Path, graph: SceneGraph, config: RerunConfig = RerunConfig(),
-                          name: str | None = None) -> Path:
+def write_graph_recording(
+    path: str | Path, graph: SceneGraph, config: RerunConfig = RerunConfig(), name: str | None = None
+) -> Path:
     """Write a Rerun recording of ``graph`` (:func:`log_graph`, static) to ``path``; returns it.
 
     Args:
@@ -470,8 +552,13 @@ def write_graph_recording(path: str | Path, graph: SceneGraph, config: RerunConf
     return Path(path)
 
 
-def write_episode_recording(path: str | Path, trace: EpisodeTrace, graph: SceneGraph,
-                            config: RerunConfig = RerunConfig(), name: str | None = None) -> Path:
+def write_episode_recording(
+    path: str | Path,
+    trace: EpisodeTrace,
+    graph: SceneGraph,
+    config: RerunConfig = RerunConfig(),
+    name: str | None = None,
+) -> Path:
     """Write a Rerun recording of an episode (:func:`log_episode`) to ``path``; returns it.
 
     Args:

@@ -63,12 +63,21 @@ def _bbox(part_boxes: tuple[PartBox, ...]) -> tuple[np.ndarray, np.ndarray]:
 
 def test_catalogue_has_the_room_types_categories_and_colours_the_world_needs() -> None:
     room_types = {r.name for r in ROOM_TYPES}
-    assert {"kitchen", "living room", "bedroom", "bathroom", "dining room", "office", "hallway",
-            "laundry room"} <= room_types and len(room_types) >= 8
+    assert {
+        "kitchen",
+        "living room",
+        "bedroom",
+        "bathroom",
+        "dining room",
+        "office",
+        "hallway",
+        "laundry room",
+    } <= room_types and len(room_types) >= 8
     names = [c.name for c in CATEGORIES]
     assert len(names) == len(set(names)) >= 50
-    assert {"red", "blue", "white", "black", "brown", "green", "yellow", "grey", "orange", "pink",
-            "purple"} <= set(COLOURS)
+    assert {"red", "blue", "white", "black", "brown", "green", "yellow", "grey", "orange", "pink", "purple"} <= set(
+        COLOURS
+    )
     assert {k.value for k in BackgroundKind} == {"wall", "floor", "ceiling", "door frame"}
     assert not set(names) & {k.value for k in BackgroundKind}
     for category in ("window", "door", "lamp", "chair", "picture", "plant", "shelf", "cabinet", "rug", "clock"):
@@ -82,8 +91,9 @@ def test_catalogue_has_the_room_types_categories_and_colours_the_world_needs() -
 def test_catalogue_references_are_consistent() -> None:
     for category in CATEGORIES:
         assert all(t in {r.name for r in ROOM_TYPES} for t, _ in category.room_weights), category.name
-        assert all(has_category(s) and get_category(s).placement is not Placement.SUPPORT
-                   for s in category.supports), category.name
+        assert all(has_category(s) and get_category(s).placement is not Placement.SUPPORT for s in category.supports), (
+            category.name
+        )
         for other in category.similar:
             assert category.name in get_category(other).similar, (category.name, other)
         if category.placement in (Placement.WALL, Placement.EXTERIOR_WALL):
@@ -165,10 +175,17 @@ def test_same_seed_same_document_and_different_seeds_differ() -> None:
 
 
 def test_generation_does_not_depend_on_the_process() -> None:
-    script = ("import hashlib; from obsgraph.envs.embedded.house import generate_house; "
-              "print(hashlib.sha256(generate_house(2).to_json().encode()).hexdigest())")
-    other = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True,
-                           env={**os.environ, "PYTHONHASHSEED": "12345"}).stdout.strip()
+    script = (
+        "import hashlib; from obsgraph.envs.embedded.house import generate_house; "
+        "print(hashlib.sha256(generate_house(2).to_json().encode()).hexdigest())"
+    )
+    other = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={**os.environ, "PYTHONHASHSEED": "12345"},
+    ).stdout.strip()
     assert other == hashlib.sha256(house(2).to_json().encode()).hexdigest()
 
 
@@ -183,8 +200,9 @@ def test_room_counts_types_and_names() -> None:
         for room_type, n in Counter(r.room_type for r in h.rooms).items():
             names = [r.name for r in h.rooms if r.room_type == room_type]
             assert sorted(names) == ([room_type] if n == 1 else [f"{room_type} {i}" for i in range(1, n + 1)])
-        assert [r.name for r in h.rooms] == list(room_names([r.room_type for r in h.rooms],
-                                                            [tuple(np.mean(r.polygon_xy, axis=0)) for r in h.rooms]))
+        assert [r.name for r in h.rooms] == list(
+            room_names([r.room_type for r in h.rooms], [tuple(np.mean(r.polygon_xy, axis=0)) for r in h.rooms])
+        )
     assert set(counts) <= set(range(4, 11)) and len(counts) >= 4
     assert len(seen_types) >= 8
     sizes = [len(generate_house(0, HouseConfig(n_rooms=n, object_density=0.0)).rooms) for n in (1, 5, 12)]
@@ -252,7 +270,7 @@ def test_free_space_is_one_walkable_component(seed: int) -> None:
     for bx0, by0, bx1, by1 in h.obstacle_footprints():
         i0, i1 = int(np.floor((bx0 - x0) / cell)), int(np.ceil((bx1 - x0) / cell))
         j0, j1 = int(np.floor((by0 - y0) / cell)), int(np.ceil((by1 - y0) / cell))
-        occupied[max(j0, 0):j1, max(i0, 0):i1] = True
+        occupied[max(j0, 0) : j1, max(i0, 0) : i1] = True
     free = ndimage.distance_transform_edt(~occupied) * cell > h.config.agent_radius_m
     labels, _ = ndimage.label(free)
     main = np.bincount(labels[labels > 0]).argmax()
@@ -302,9 +320,13 @@ def test_doorways_stay_clear_and_open_in_the_walls(seed: int) -> None:
         # nothing of the walls in the opening, below the door height
         for p in wall_boxes:
             lo, hi = p.min_corner, p.max_corner
-            inside = (lo[along] < d.center_xy[along] + half - 1e-6 and hi[along] > d.center_xy[along] - half + 1e-6
-                      and lo[across] < d.center_xy[across] + 1e-6 and hi[across] > d.center_xy[across] - 1e-6
-                      and lo[2] < d.height_m - 1e-6)
+            inside = (
+                lo[along] < d.center_xy[along] + half - 1e-6
+                and hi[along] > d.center_xy[along] - half + 1e-6
+                and lo[across] < d.center_xy[across] + 1e-6
+                and hi[across] > d.center_xy[across] - 1e-6
+                and lo[2] < d.height_m - 1e-6
+            )
             assert not inside, f"wall box in doorway {d.index}"
         # no furniture in the 1 m zone in front of the doorway, on either side
         for o in floor:
@@ -354,14 +376,24 @@ def test_objects_are_axis_aligned_compositions_with_attributes(seed: int) -> Non
 def test_windows_sit_in_exterior_walls_and_rooms_get_their_anchors() -> None:
     for seed in SEEDS:
         h = house(seed)
-        lines = (min(r.min_xy[0] for r in h.rooms), max(r.max_xy[0] for r in h.rooms),
-                 min(r.min_xy[1] for r in h.rooms), max(r.max_xy[1] for r in h.rooms))
+        lines = (
+            min(r.min_xy[0] for r in h.rooms),
+            max(r.max_xy[0] for r in h.rooms),
+            min(r.min_xy[1] for r in h.rooms),
+            max(r.max_xy[1] for r in h.rooms),
+        )
         for w in (o for o in h.objects if o.category == "window"):
             cx, cy = w.position[0], w.position[1]
             assert min(abs(cx - lines[0]), abs(cx - lines[1]), abs(cy - lines[2]), abs(cy - lines[3])) < 1e-6
             assert h.rooms[w.room_index].room_type != "closet"
-    anchor_of = {"bedroom": "bed", "kitchen": "fridge", "bathroom": "toilet", "living room": "sofa",
-                 "dining room": "dining table", "office": "desk"}
+    anchor_of = {
+        "bedroom": "bed",
+        "kitchen": "fridge",
+        "bathroom": "toilet",
+        "living room": "sofa",
+        "dining room": "dining table",
+        "office": "desk",
+    }
     with_anchor, rooms = Counter(), Counter()
     for seed in SEEDS:
         h = house(seed)
@@ -429,8 +461,10 @@ def test_lookups_labels_and_boxes() -> None:
 def test_obstacle_footprints_cover_walls_furniture_and_closed_doors_only() -> None:
     h = house(1)
     footprints = set(h.obstacle_footprints())
+
     def fp(p: SceneBox) -> tuple[float, float, float, float]:
         return (p.min_corner[0], p.min_corner[1], p.max_corner[0], p.max_corner[1])
+
     assert all(fp(p) in footprints for w in h.walls for p in w.parts if p.min_corner[2] < 1.5)
     for o in h.objects:
         parts = {fp(p) for p in o.parts}
@@ -525,8 +559,14 @@ def test_config_is_strict() -> None:
     assert config_from_dict(HouseConfig, {"n_rooms": 5}).n_rooms == 5
     with pytest.raises(ConfigError):
         config_from_dict(HouseConfig, {"rooms": 5})
-    for bad in ({"n_rooms": 0}, {"wall_thickness_m": 0.3}, {"object_density": -1.0}, {"n_rooms_range": (6, 5)},
-                {"doorway_height_m": 2.65}, {"door_probability": 1.5}):
+    for bad in (
+        {"n_rooms": 0},
+        {"wall_thickness_m": 0.3},
+        {"object_density": -1.0},
+        {"n_rooms_range": (6, 5)},
+        {"doorway_height_m": 2.65},
+        {"door_probability": 1.5},
+    ):
         with pytest.raises(ConfigError):
             HouseConfig(**bad)  # type: ignore[arg-type]
     with pytest.raises(ConfigError):
@@ -549,10 +589,14 @@ def test_room_types_have_floor_colours() -> None:
 #: of the house document without its ``config`` entry, computed before the dense preset existed:
 #: new HouseConfig fields must leave every default house byte-identical.
 _PINNED_DEFAULT_HOUSES = {
-    0: ("b60a68d3c5877bdbf46810205c3b16d31afa781ad9e6ed843b2c413723e3238d",
-        "6f5eefdd49e6defc29d9cafd47b012c812923c3b46260bce528627b4474b1f0c"),
-    1003: ("e4159ac33abbf1060764037d291204183eed965520cca260544c14ef709086d4",
-           "589a50027128d72d0d59cff367938580c4ae0b2a3bef56e314c952ca842686ad"),
+    0: (
+        "b60a68d3c5877bdbf46810205c3b16d31afa781ad9e6ed843b2c413723e3238d",
+        "6f5eefdd49e6defc29d9cafd47b012c812923c3b46260bce528627b4474b1f0c",
+    ),
+    1003: (
+        "e4159ac33abbf1060764037d291204183eed965520cca260544c14ef709086d4",
+        "589a50027128d72d0d59cff367938580c4ae0b2a3bef56e314c952ca842686ad",
+    ),
 }
 
 
@@ -563,8 +607,10 @@ def test_default_houses_are_pinned(seed: int) -> None:
     document = h.to_json_dict()
     document.pop("config")
     geometry = json.dumps(document, sort_keys=True)
-    assert (hashlib.sha256(truth.encode()).hexdigest(), hashlib.sha256(geometry.encode()).hexdigest()) \
-        == _PINNED_DEFAULT_HOUSES[seed]
+    assert (
+        hashlib.sha256(truth.encode()).hexdigest(),
+        hashlib.sha256(geometry.encode()).hexdigest(),
+    ) == _PINNED_DEFAULT_HOUSES[seed]
 
 
 # The dense preset (HouseConfig.hm3d) ------------------------------------------------------------
@@ -589,8 +635,12 @@ def test_the_hm3d_preset_switches_on_only_new_fields() -> None:
     assert hm3d.n_rooms_range == (8, 20) and hm3d.open_plan and hm3d.long_tail and hm3d.clutter_per_m2 > 0
     with pytest.raises(ConfigError):
         HouseConfig.preset("palace")
-    for bad in ({"clutter_per_m2": 5.0}, {"l_shape_probability": 1.5}, {"long_tail": True, "clutter_per_m2": 99.0},
-                {"half_open_door_probability": -0.1}):
+    for bad in (
+        {"clutter_per_m2": 5.0},
+        {"l_shape_probability": 1.5},
+        {"long_tail": True, "clutter_per_m2": 99.0},
+        {"half_open_door_probability": -0.1},
+    ):
         with pytest.raises(ConfigError):
             HouseConfig(**bad)  # type: ignore[arg-type]
     # A default house's document leaves the dense fields out (byte-identical to the first generator's).
@@ -679,10 +729,12 @@ def test_no_two_objects_interpenetrate(seed: int) -> None:
     owner = np.array([o.instance_id for o in h.objects for p in o.parts])
     tolerance = 0.01
     for i in range(len(owner)):
-        depth = np.minimum(hi[i], hi[i + 1:]) - np.maximum(lo[i], lo[i + 1:])
-        bad = (depth > tolerance).all(axis=1) & (owner[i + 1:] != owner[i])
-        assert not bad.any(), (h.get_object(int(owner[i])).category,
-                               [h.get_object(int(j)).category for j in owner[i + 1:][bad]])
+        depth = np.minimum(hi[i], hi[i + 1 :]) - np.maximum(lo[i], lo[i + 1 :])
+        bad = (depth > tolerance).all(axis=1) & (owner[i + 1 :] != owner[i])
+        assert not bad.any(), (
+            h.get_object(int(owner[i])).category,
+            [h.get_object(int(j)).category for j in owner[i + 1 :][bad]],
+        )
 
 
 def test_open_plan_rooms_share_a_boundary_without_a_wall() -> None:
@@ -710,9 +762,13 @@ def test_open_plan_rooms_share_a_boundary_without_a_wall() -> None:
                 assert bool(a.contains(point)) and bool(b.contains(point))
             for p in wall_boxes:  # no wall box anywhere in the opening, at any height
                 lo_, hi_ = p.min_corner, p.max_corner
-                in_span = lo_[along] < d.center_xy[along] + d.width_m / 2 - 1e-6 and \
-                    hi_[along] > d.center_xy[along] - d.width_m / 2 + 1e-6
-                on_line = lo_[1 - along] < d.center_xy[1 - along] + 1e-6 and hi_[1 - along] > d.center_xy[1 - along] - 1e-6
+                in_span = (
+                    lo_[along] < d.center_xy[along] + d.width_m / 2 - 1e-6
+                    and hi_[along] > d.center_xy[along] - d.width_m / 2 + 1e-6
+                )
+                on_line = (
+                    lo_[1 - along] < d.center_xy[1 - along] + 1e-6 and hi_[1 - along] > d.center_xy[1 - along] - 1e-6
+                )
                 assert not (in_span and on_line), (seed, d.index)
             # two room areas: each room has its own floor instance, covering its own polygon only
             assert floors[a.index].instance_id != floors[b.index].instance_id
@@ -814,29 +870,45 @@ def test_support_surfaces_are_tops_of_parts() -> None:
         for size in ((s.depth_m[0], s.width_m[0], s.height_m[0]), (s.depth_m[1], s.width_m[1], s.height_m[1])):
             surfaces = support_surfaces(category, size)
             with_surfaces += bool(surfaces)
-            parts = build_parts(category, size, category.palette[0], category.state.values[0] if category.state else None)
+            parts = build_parts(
+                category, size, category.palette[0], category.state.values[0] if category.state else None
+            )
             for surface in surfaces:
                 # the top of one part (within 1 cm below: a stove's burners stand 8 mm proud) carries it all,
                 # or the tops of parts level with it together span it (a washer's body and control panel)
-                under = [p for p in parts if -1e-6 <= surface.z - p.max_xyz[2] <= 0.01
-                         and p.min_xyz[0] <= surface.min_xy[0] + 1e-6 and surface.max_xy[0] <= p.max_xyz[0] + 1e-6
-                         and p.min_xyz[1] <= surface.min_xy[1] + 1e-6 and surface.max_xy[1] <= p.max_xyz[1] + 1e-6]
+                under = [
+                    p
+                    for p in parts
+                    if -1e-6 <= surface.z - p.max_xyz[2] <= 0.01
+                    and p.min_xyz[0] <= surface.min_xy[0] + 1e-6
+                    and surface.max_xy[0] <= p.max_xyz[0] + 1e-6
+                    and p.min_xyz[1] <= surface.min_xy[1] + 1e-6
+                    and surface.max_xy[1] <= p.max_xyz[1] + 1e-6
+                ]
                 level = [p for p in parts if abs(p.max_xyz[2] - surface.z) < 1e-6]
-                spans = level and (min(p.min_xyz[0] for p in level) <= surface.min_xy[0] + 1e-6
-                                   and max(p.max_xyz[0] for p in level) >= surface.max_xy[0] - 1e-6
-                                   and min(p.min_xyz[1] for p in level) <= surface.min_xy[1] + 1e-6
-                                   and max(p.max_xyz[1] for p in level) >= surface.max_xy[1] - 1e-6)
+                spans = level and (
+                    min(p.min_xyz[0] for p in level) <= surface.min_xy[0] + 1e-6
+                    and max(p.max_xyz[0] for p in level) >= surface.max_xy[0] - 1e-6
+                    and min(p.min_xyz[1] for p in level) <= surface.min_xy[1] + 1e-6
+                    and max(p.max_xyz[1] for p in level) >= surface.max_xy[1] - 1e-6
+                )
                 assert under or spans, category.name
                 if surface.is_level:  # nothing of the shelf in the free space above a level
                     for p in parts:
-                        overlap = [min(p.max_xyz[a], hi) - max(p.min_xyz[a], lo) for a, lo, hi in
-                                   ((0, surface.min_xy[0], surface.max_xy[0]), (1, surface.min_xy[1], surface.max_xy[1]),
-                                    (2, surface.z, surface.z + surface.clear_m))]
+                        overlap = [
+                            min(p.max_xyz[a], hi) - max(p.min_xyz[a], lo)
+                            for a, lo, hi in (
+                                (0, surface.min_xy[0], surface.max_xy[0]),
+                                (1, surface.min_xy[1], surface.max_xy[1]),
+                                (2, surface.z, surface.z + surface.clear_m),
+                            )
+                        ]
                         assert min(overlap) <= 1e-6, category.name
     assert with_surfaces >= 20
     for category in CATEGORIES:
-        assert all(has_category(c) and get_category(c).placement is not Placement.SUPPORT
-                   for c in category.dense_supports), category.name
+        assert all(
+            has_category(c) and get_category(c).placement is not Placement.SUPPORT for c in category.dense_supports
+        ), category.name
         assert all(t in {r.name for r in ROOM_TYPES} for t, _ in category.dense_room_weights), category.name
 
 

@@ -352,8 +352,13 @@ def test_config_is_strict_and_round_trips() -> None:
     assert config_from_dict(NavGridConfig, config_to_dict(config)) == config
     with pytest.raises(ConfigError):
         config_from_dict(NavGridConfig, {"cell_size": 0.1})
-    for bad in ({"cell_size_m": 0.0}, {"agent_radius_m": -0.1}, {"step_length_m": math.inf},
-                {"snap_radius_m": -1.0}, {"distance_cache_size": 0}):
+    for bad in (
+        {"cell_size_m": 0.0},
+        {"agent_radius_m": -0.1},
+        {"step_length_m": math.inf},
+        {"snap_radius_m": -1.0},
+        {"distance_cache_size": 0},
+    ):
         with pytest.raises(ConfigError):
             config_from_dict(NavGridConfig, bad)
     with pytest.raises(ConfigError):
@@ -461,8 +466,9 @@ def test_dense_houses_stay_navigable_in_every_room(seed: int) -> None:
     from obsgraph.envs.embedded.house import HouseConfig, generate_house
 
     house = generate_house(seed, HouseConfig.hm3d())
-    grid = NavGrid.from_footprints(house.obstacle_footprints(), house.bounds_xy,
-                                   NavGridConfig(agent_radius_m=house.config.agent_radius_m))
+    grid = NavGrid.from_footprints(
+        house.obstacle_footprints(), house.bounds_xy, NavGridConfig(agent_radius_m=house.config.agent_radius_m)
+    )
     rows, cols = np.indices(grid.shape)
     xy = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1)).reshape(*grid.shape, 2)
     main = grid.largest_component_mask

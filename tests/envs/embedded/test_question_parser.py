@@ -42,9 +42,14 @@ PARAPHRASES = Path(__file__).resolve().parent / "data" / "paraphrases.json"
 #: written with them, never tuned on; probe: houses 3000-3003, written after the parser was
 #: frozen, never tuned on (its miss: "Where do I go to sleep?" holds one of the two content words
 #: of "sleep for the night", below the share a function phrase needs).
-MEASURED = {("tuning", "words"): 1.0, ("tuning", "minilm"): 1.0,
-            ("held_out", "words"): 1.0, ("held_out", "minilm"): 1.0,
-            ("probe", "words"): 14 / 15, ("probe", "minilm"): 14 / 15}
+MEASURED = {
+    ("tuning", "words"): 1.0,
+    ("tuning", "minilm"): 1.0,
+    ("held_out", "words"): 1.0,
+    ("held_out", "minilm"): 1.0,
+    ("probe", "words"): 14 / 15,
+    ("probe", "minilm"): 14 / 15,
+}
 
 
 @cache
@@ -92,8 +97,11 @@ def measure(set_name: str, text_embedder: str) -> list[Outcome]:
             outcomes.append(Outcome(entry["question"], spec is None, spec is None, parsed, None))
             continue
         named = None if spec is None else (spec.category or spec.reference)
-        parsed_right = spec is not None and (spec.kind, named, spec.room) == (entry["kind"], entry["object"],
-                                                                              entry["room"])
+        parsed_right = spec is not None and (spec.kind, named, spec.room) == (
+            entry["kind"],
+            entry["object"],
+            entry["room"],
+        )
         answer = None
         if spec is not None:
             source = _generated(seed)[entry["source"]]
@@ -109,10 +117,17 @@ def report(set_name: str, text_embedder: str, outcomes: list[Outcome]) -> str:
     """A summary line and one line per miss."""
     n = len(outcomes)
     right = sum(o.right for o in outcomes)
-    lines = [(f"{set_name} ({text_embedder}): parse {sum(o.parsed_right for o in outcomes)}/{n}, answer "
-              f"{sum(o.answered_right for o in outcomes)}/{n}, both {right}/{n} = {right / n:.1%}")]
-    lines += [f"  miss: {o.question!r} -> {o.parsed.spec} ({o.parsed.reason}); answer {o.answer!r}"
-              for o in outcomes if not o.right]
+    lines = [
+        (
+            f"{set_name} ({text_embedder}): parse {sum(o.parsed_right for o in outcomes)}/{n}, answer "
+            f"{sum(o.answered_right for o in outcomes)}/{n}, both {right}/{n} = {right / n:.1%}"
+        )
+    ]
+    lines += [
+        f"  miss: {o.question!r} -> {o.parsed.spec} ({o.parsed.reason}); answer {o.answer!r}"
+        for o in outcomes
+        if not o.right
+    ]
     return "\n".join(lines)
 
 
@@ -149,14 +164,27 @@ def test_the_paraphrase_file_covers_three_development_houses_and_a_held_out_one(
 def test_every_generated_question_reads_as_its_own_spec(seed: int) -> None:
     """Word for word, the generator's questions parse to the spec the generator wrote."""
     parser = QuestionParser(_house(seed), "words")
-    wrong = [(q.text, q.spec, parser.parse(q.text).spec) for q in _generated(seed).values()
-             if parser.parse(q.text).spec != q.spec]
+    wrong = [
+        (q.text, q.spec, parser.parse(q.text).spec)
+        for q in _generated(seed).values()
+        if parser.parse(q.text).spec != q.spec
+    ]
     assert not wrong, wrong[:5]
 
 
-@pytest.mark.parametrize("text", ["What is the meaning of life?", "What is the meaning of the painting?",
-                                  "Why is the fridge open?", "How old is the house?", "How many chairs are there?",
-                                  "Is the sofa open?", "What colour is the sky?", ""])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "What is the meaning of life?",
+        "What is the meaning of the painting?",
+        "Why is the fridge open?",
+        "How old is the house?",
+        "How many chairs are there?",
+        "Is the sofa open?",
+        "What colour is the sky?",
+        "",
+    ],
+)
 def test_outside_questions_are_refused_plainly_with_examples(text: str) -> None:
     house = _house(3002)
     parsed = parse_question(text, house, text_embedder="words")
@@ -168,7 +196,7 @@ def test_outside_questions_are_refused_plainly_with_examples(text: str) -> None:
 
 
 def test_rooms_by_content_size_and_neighbour() -> None:
-    """"The room with the bed" takes the bedroom's type; a size is the generator's size word; a
+    """ "The room with the bed" takes the bedroom's type; a size is the generator's size word; a
     description of the only room of a type is dropped."""
     house = _house(3003)  # two bedrooms (only one with a bed), two offices
     parser = QuestionParser(house, None)
@@ -181,7 +209,8 @@ def test_rooms_by_content_size_and_neighbour() -> None:
     spec = parser.parse("What's on the table in the dining room?").spec  # a head noun, by the room's furniture
     assert spec == QuestionSpec("what_on", None, "dining room", "dining table")
     assert parser.parse("What colour is the fridge in the garage with the car?").spec == QuestionSpec(
-        "colour", "fridge", "garage")
+        "colour", "fridge", "garage"
+    )
     assert parser.parse("Is there a mug in bedroom 2?").spec == QuestionSpec("presence", "mug", "bedroom 2")
     refused = parser.parse("What's on the table?")
     assert refused.spec is None and "dining table" in refused.reason and "say which" in refused.reason

@@ -63,21 +63,38 @@ def twenty(seed: int) -> tuple[EmbeddedQuestion, ...]:
 
 
 def _named(h: House, name: str, room_index: int | None = None) -> list[int]:
-    return [o.instance_id for o in h.objects if o.category != "door" and names_category(name, o.category)
-            and (room_index is None or o.room_index == room_index)]
+    return [
+        o.instance_id
+        for o in h.objects
+        if o.category != "door"
+        and names_category(name, o.category)
+        and (room_index is None or o.room_index == room_index)
+    ]
 
 
 def test_categories_match_openeqa_and_every_kind_has_one() -> None:
-    assert OPENEQA_CATEGORIES == ("object recognition", "attribute recognition", "object state recognition",
-                                  "object localization", "spatial understanding", "functional reasoning",
-                                  "world knowledge")
+    assert OPENEQA_CATEGORIES == (
+        "object recognition",
+        "attribute recognition",
+        "object state recognition",
+        "object localization",
+        "spatial understanding",
+        "functional reasoning",
+        "world knowledge",
+    )
     assert set(CATEGORY_OF_KIND) == set(QUESTION_KINDS)
     assert set(CATEGORY_OF_KIND.values()) == set(OPENEQA_CATEGORIES)
     assert {CATEGORY_OF_KIND[k] for k in QUESTION_KINDS[:7]} == set(OPENEQA_CATEGORIES)
     # open-eqa-v0.json, all 1,636 questions (shared/reference/benchmarks.md §2).
     assert dict(OPENEQA_CATEGORY_COUNTS) == {
-        "object localization": 263, "object state recognition": 252, "attribute recognition": 240,
-        "object recognition": 231, "spatial understanding": 220, "functional reasoning": 217, "world knowledge": 213}
+        "object localization": 263,
+        "object state recognition": 252,
+        "attribute recognition": 240,
+        "object recognition": 231,
+        "spatial understanding": 220,
+        "functional reasoning": 217,
+        "world knowledge": 213,
+    }
     assert tuple(OPENEQA_CATEGORY_COUNTS) == OPENEQA_CATEGORIES
 
 
@@ -104,8 +121,10 @@ def test_the_mix_is_openeqas() -> None:
     assert mix.largest_deviation_points < 1.5
     for seed in MANY:
         per_house = question_mix_report(twenty(seed))
-        assert all(abs(n - 20 * openeqa[c]) <= 2.5 for c, n in per_house.by_category.items()), (seed,
-                                                                                                 per_house.format())
+        assert all(abs(n - 20 * openeqa[c]) <= 2.5 for c, n in per_house.by_category.items()), (
+            seed,
+            per_house.format(),
+        )
     table = mix.format()
     assert "object localization" in table and "16.1%" in table and "1636" in table
 
@@ -149,8 +168,12 @@ def test_answers_agree_with_the_ground_truth(seed: int) -> None:
             assert "covisibility" in q.needs
         elif q.kind == "above":
             rows = h.ground_truth()
-            assert hangs_above(rows.find_object(q.evidence[0]), rows.find_object(q.evidence[1]),
-                               config.above_margin_m, config.above_max_gap_m)
+            assert hangs_above(
+                rows.find_object(q.evidence[0]),
+                rows.find_object(q.evidence[1]),
+                config.above_margin_m,
+                config.above_max_gap_m,
+            )
             assert q.answer == target.category
         elif q.kind == "count":
             counted = _named(h, q.spec.category, q.room_index)
@@ -200,17 +223,26 @@ def _wall_between(h: House, a: int, b: int) -> float:
     """Metres of wall rooms ``a`` and ``b`` share (their rectangles touch along a side)."""
     ax0, ay0, ax1, ay1 = _rect(h, a)
     bx0, by0, bx1, by1 = _rect(h, b)
-    along_y = min(ay1, by1) - max(ay0, by0) if math.isclose(ax1, bx0, abs_tol=1e-3) or math.isclose(
-        bx1, ax0, abs_tol=1e-3) else 0.0
-    along_x = min(ax1, bx1) - max(ax0, bx0) if math.isclose(ay1, by0, abs_tol=1e-3) or math.isclose(
-        by1, ay0, abs_tol=1e-3) else 0.0
+    along_y = (
+        min(ay1, by1) - max(ay0, by0)
+        if math.isclose(ax1, bx0, abs_tol=1e-3) or math.isclose(bx1, ax0, abs_tol=1e-3)
+        else 0.0
+    )
+    along_x = (
+        min(ax1, bx1) - max(ax0, bx0)
+        if math.isclose(ay1, by0, abs_tol=1e-3) or math.isclose(by1, ay0, abs_tol=1e-3)
+        else 0.0
+    )
     return max(along_x, along_y, 0.0)
 
 
 def _holds(h: House, index: int, name: str) -> int:
     """How many objects of room ``index`` a person would call ``name`` (the category or its head noun)."""
-    return sum(1 for o in h.objects if o.room_index == index and o.category != "door"
-               and (o.category == name or o.category.endswith(" " + name)))
+    return sum(
+        1
+        for o in h.objects
+        if o.room_index == index and o.category != "door" and (o.category == name or o.category.endswith(" " + name))
+    )
 
 
 def _rooms_described(h: House, room_type: str, described_by: tuple[str, str] | None) -> list[int]:
@@ -232,8 +264,9 @@ def _rooms_described(h: House, room_type: str, described_by: tuple[str, str] | N
     return [by_area[0]] if max(one, next_one) >= 1.5 * min(one, next_one) else same
 
 
-_ROOM_ANSWER = re.compile(r"the (?:(small|large|smallest|largest) )?(" + "|".join(DEFAULT_ROOM_TYPES)
-                          + r")(?: (with|next to) the (.+))?")
+_ROOM_ANSWER = re.compile(
+    r"the (?:(small|large|smallest|largest) )?(" + "|".join(DEFAULT_ROOM_TYPES) + r")(?: (with|next to) the (.+))?"
+)
 
 
 def _many() -> list[EmbeddedQuestion]:
@@ -264,8 +297,13 @@ def test_every_room_a_question_names_is_the_only_one_its_words_fit() -> None:
         if relation == "with":
             # "the bedroom with the desk": one desk there, and it is none of the question's own things.
             assert _holds(h, q.room_index, value) == 1, q.text
-            own = {q.spec.category, q.spec.reference, q.answer, *q.spec.phrase_categories,
-                   *(h.get_object(i).category for i in q.evidence)} - {None}
+            own = {
+                q.spec.category,
+                q.spec.reference,
+                q.answer,
+                *q.spec.phrase_categories,
+                *(h.get_object(i).category for i in q.evidence),
+            } - {None}
             assert not any(names_category(value, c) or names_category(c, value) for c in own), q.text
         elif relation == "next to":
             # "the bathroom next to the kitchen": the only kitchen, a real shared wall.
@@ -305,12 +343,14 @@ def test_a_second_lamp_in_the_room_makes_the_lamp_questions_ambiguous() -> None:
     bedroom_1 = next(r.index for r in h.rooms if r.name == "bedroom 1")
     assert not [q for q in every_question(7) if q.spec.category == "lamp" and q.room_index == bedroom_1]
     new_id = max(max(o.instance_id for o in h.objects), max(b.instance_id for b in h.background)) + 1
-    twin = dataclasses.replace(lamp, instance_id=new_id,
-                               parts=tuple(dataclasses.replace(p, instance_id=new_id) for p in lamp.parts))
+    twin = dataclasses.replace(
+        lamp, instance_id=new_id, parts=tuple(dataclasses.replace(p, instance_id=new_id) for p in lamp.parts)
+    )
     doubled = House(h.seed, h.config, h.rooms, h.doorways, h.objects + (twin,), h.background)
     after = generate_questions(doubled, seed=0, config=ALL)
-    assert not [q for q in after if q.spec.category == "lamp" and q.spec.room == "living room"
-                and q.kind in ("colour", "state")]
+    assert not [
+        q for q in after if q.spec.category == "lamp" and q.spec.room == "living room" and q.kind in ("colour", "state")
+    ]
     assert [q for q in after if q.kind == "count" and q.spec.category == "lamp" and q.answer == "two"]
 
 
@@ -357,18 +397,25 @@ def test_records_reject_inconsistent_fields() -> None:
         QuestionSpec("function_room", phrase="fly to the moon")
     spec = QuestionSpec("colour", "sofa")
     with pytest.raises(FormatError):
-        EmbeddedQuestion("0-000", 0, "What colour is the sofa?", "red", "world knowledge", "colour", spec, (1,), 1,
-                         None)
+        EmbeddedQuestion(
+            "0-000", 0, "What colour is the sofa?", "red", "world knowledge", "colour", spec, (1,), 1, None
+        )
     with pytest.raises(FormatError):
-        EmbeddedQuestion("0-000", 0, "What colour is the sofa?", "Red", "attribute recognition", "colour", spec, (1,),
-                         1, None)
+        EmbeddedQuestion(
+            "0-000", 0, "What colour is the sofa?", "Red", "attribute recognition", "colour", spec, (1,), 1, None
+        )
 
 
 def test_helpers() -> None:
     assert names_category("lamp", "table lamp") and names_category("chair", "office chair")
     assert not names_category("chair", "armchair") and not names_category("table", "tablet")
     assert [plural_of(w) for w in ("chair", "shelf", "bench", "storage box", "glass")] == [
-        "chairs", "shelves", "benches", "storage boxes", "glasses"]
+        "chairs",
+        "shelves",
+        "benches",
+        "storage boxes",
+        "glasses",
+    ]
     assert number_word(4) == "four"
     with pytest.raises(FormatError):
         number_word(21)
@@ -379,8 +426,20 @@ def test_helpers() -> None:
 
 
 def _question(answer: str, extra: tuple[str, ...] = ()) -> EmbeddedQuestion:
-    return EmbeddedQuestion("0-000", 0, "What colour is the sofa?", answer, "attribute recognition", "colour",
-                            QuestionSpec("colour", "sofa"), (1,), 1, None, (), extra)
+    return EmbeddedQuestion(
+        "0-000",
+        0,
+        "What colour is the sofa?",
+        answer,
+        "attribute recognition",
+        "colour",
+        QuestionSpec("colour", "sofa"),
+        (1,),
+        1,
+        None,
+        (),
+        extra,
+    )
 
 
 def test_exact_match_normalises_case_articles_synonyms_and_numbers() -> None:
@@ -403,12 +462,17 @@ def test_exact_match_normalises_case_articles_synonyms_and_numbers() -> None:
     upper=st.booleans(),
     trailing=st.sampled_from(["", ".", "!", " ."]),
 )
-def test_exact_match_accepts_surface_variants_of_every_answer(index: int, article: str, upper: bool,
-                                                              trailing: str) -> None:
+def test_exact_match_accepts_surface_variants_of_every_answer(
+    index: int, article: str, upper: bool, trailing: str
+) -> None:
     questions = every_question(0)
     q = questions[index % len(questions)]
     text = article + (q.answer.upper() if upper else q.answer) + trailing
     assert exact_match(text, q)
-    other = next(o for o in questions if normalise_answer(o.answer) not in
-                 {normalise_answer(a) for a in (q.answer, *q.extra_answers)} | {normalise_answer(plural_of(q.answer))})
+    other = next(
+        o
+        for o in questions
+        if normalise_answer(o.answer)
+        not in {normalise_answer(a) for a in (q.answer, *q.extra_answers)} | {normalise_answer(plural_of(q.answer))}
+    )
     assert not exact_match(other.answer, q)

@@ -30,8 +30,13 @@ from obsgraph.envs.embedded.scene import SceneBox
 FLOOR, CEILING, WEST, EAST, SOUTH, NORTH, TABLE, SOFA, CABINET, LAMP, CUP, RUG = range(1, 13)
 
 
-def box(lo: tuple[float, float, float], hi: tuple[float, float, float], rgb: tuple[float, float, float],
-        instance_id: int, emissive: bool = False) -> SceneBox:
+def box(
+    lo: tuple[float, float, float],
+    hi: tuple[float, float, float],
+    rgb: tuple[float, float, float],
+    instance_id: int,
+    emissive: bool = False,
+) -> SceneBox:
     """A SceneBox from its corners."""
     center = tuple((a + b) / 2 for a, b in zip(lo, hi))
     half = tuple((b - a) / 2 for a, b in zip(lo, hi))
@@ -274,8 +279,10 @@ def _fail_with(error: Exception):  # noqa: ANN202 - a stand-in constructor
 
 @pytest.mark.parametrize(
     ("error", "reason"),
-    [(RenderError("no GL context in this test"), "no GL context in this test"),
-     (BackendUnavailable("mujoco", "embedded"), r"obsgraph\[embedded\]")],
+    [
+        (RenderError("no GL context in this test"), "no GL context in this test"),
+        (BackendUnavailable("mujoco", "embedded"), r"obsgraph\[embedded\]"),
+    ],
 )
 def test_auto_falls_back_to_numpy_with_a_warning(
     room: list[SceneBox], monkeypatch: pytest.MonkeyPatch, error: Exception, reason: str
@@ -325,8 +332,9 @@ def assert_frames_agree(mujoco_frame: RenderedFrame, numpy_frame: RenderedFrame)
         assert np.median(np.abs(mujoco_frame.depth[both] - numpy_frame.depth[both])) <= 1e-3
 
 
-def test_mujoco_model_has_one_named_geom_per_box(mujoco_renderer: render_mujoco.MujocoBoxRenderer,
-                                                 room: list[SceneBox]) -> None:
+def test_mujoco_model_has_one_named_geom_per_box(
+    mujoco_renderer: render_mujoco.MujocoBoxRenderer, room: list[SceneBox]
+) -> None:
     import mujoco
 
     model = mujoco.MjModel.from_xml_string(render_mujoco.box_world_mjcf(BoxTable.from_boxes(room), RenderConfig()))

@@ -51,21 +51,31 @@ def questions(house: House) -> tuple[EmbeddedQuestion, ...]:
 
 
 def _instance(house: House, category: str, room_name: str) -> int:
-    return next(o.instance_id for o in house.objects if o.category == category
-                and house.rooms[o.room_index].name == room_name)
+    return next(
+        o.instance_id for o in house.objects if o.category == category and house.rooms[o.room_index].name == room_name
+    )
 
 
-def _question(questions: tuple[EmbeddedQuestion, ...], kind: str, category: str | None, room: str | None,
-              reference: str | None = None) -> EmbeddedQuestion:
+def _question(
+    questions: tuple[EmbeddedQuestion, ...],
+    kind: str,
+    category: str | None,
+    room: str | None,
+    reference: str | None = None,
+) -> EmbeddedQuestion:
     """The question of ``kind`` about ``category`` (or ``reference``) in the room the house names
     ``room`` (the question itself says it by type and description: ``room_index`` tells)."""
     index = None if room is None else next(r.index for r in generate_house(SEED).rooms if r.name == room)
-    return next(q for q in questions if q.kind == kind and q.spec.category == category and q.room_index == index
-                and q.spec.reference == reference)
+    return next(
+        q
+        for q in questions
+        if q.kind == kind and q.spec.category == category and q.room_index == index and q.spec.reference == reference
+    )
 
 
-def look_at(env: EmbeddedEnv, house: House, instance_id: int, distance_m: float,
-            intrinsics: Intrinsics | None = None) -> Observation:
+def look_at(
+    env: EmbeddedEnv, house: House, instance_id: int, distance_m: float, intrinsics: Intrinsics | None = None
+) -> Observation:
     """A view from the navigable cell of the object's room nearest ``distance_m`` from its centre
     that shows it, the camera 1.5 m high aimed at the centre."""
     obj = house.get_object(instance_id)
@@ -219,14 +229,25 @@ def test_shrinking_a_real_view_takes_the_state_away(env, house, oracle, question
 
 
 def test_it_reads_nothing_it_does_not_see(env, house, questions) -> None:
-    images = [view(look_at(env, house, _instance(house, "lamp", "living room"), 1.0)),
-              view(look_at(env, house, _instance(house, "dryer", "laundry room"), 1.5))]
+    images = [
+        view(look_at(env, house, _instance(house, "lamp", "living room"), 1.0)),
+        view(look_at(env, house, _instance(house, "dryer", "laundry room"), 1.5)),
+    ]
     visible = {int(i) for image in images for i in np.unique(image.instance_ids)}
     table = house.ground_truth()
-    scrambled = GroundTruthTable(table.house_seed, tuple(
-        o if o.instance_id in visible else dataclasses.replace(o, colour="pink", state="open", room_index=0,
-                                                               room_name=table.rooms[0].name, support_id=None)
-        for o in table.objects), table.rooms, table.background)
+    scrambled = GroundTruthTable(
+        table.house_seed,
+        tuple(
+            o
+            if o.instance_id in visible
+            else dataclasses.replace(
+                o, colour="pink", state="open", room_index=0, room_name=table.rooms[0].name, support_id=None
+            )
+            for o in table.objects
+        ),
+        table.rooms,
+        table.background,
+    )
     honest, blind = VisualOracle(table), VisualOracle(scrambled)
     for q in questions:
         assert honest.answer(q, images) == blind.answer(q, images), q.text
@@ -254,6 +275,7 @@ def test_plain_triples_and_bad_input(env, house, oracle, questions) -> None:
 
 # -- perfect evidence: synthetic id buffers ------------------------------------------------------
 
+
 @pytest.mark.parametrize("seed", [7, 1000, 1001, 1002, 3000, 3001, 3002, 3003])
 def test_perfect_evidence_answers_every_generated_question(seed: int) -> None:
     """Given views that show exactly a question's evidence (and what names its room), the oracle
@@ -269,7 +291,7 @@ def test_perfect_evidence_answers_every_generated_question(seed: int) -> None:
 
 
 def test_a_described_room_is_found_by_what_the_views_show() -> None:
-    """"The bedroom with the mirror": a view of the other bedroom, or of this one without the
+    """ "The bedroom with the mirror": a view of the other bedroom, or of this one without the
     mirror, does not say which bedroom it is; the views with the mirror do."""
     house = generate_house(SEED)
     questions = generate_questions(house, seed=0, config=QuestionConfig(max_per_kind=1000))
@@ -284,7 +306,7 @@ def test_a_described_room_is_found_by_what_the_views_show() -> None:
     # The other bedroom with its own nightstands: it shows no mirror, so it is not the bedroom meant.
     ids = np.full((240, 320), floors[other], np.int32)
     for k, o in enumerate(o for o in house.objects if o.room_index == other and o.category == count.spec.category):
-        ids[:BLOCK, k * BLOCK:(k + 1) * BLOCK] = o.instance_id
+        ids[:BLOCK, k * BLOCK : (k + 1) * BLOCK] = o.instance_id
     assert (ids != floors[other]).any()
     elsewhere = oracle.answer(count, [OracleImage(np.zeros((240, 320, 3), np.uint8), ids, "view")])
     assert (elsewhere.answer, elsewhere.reason) == (None, "cannot tell: no view shows the bedroom with the mirror")

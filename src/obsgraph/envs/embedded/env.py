@@ -79,8 +79,11 @@ class RigConfig:
 
     def view_yaw_offsets(self, first_step: bool) -> NDArray[np.float64]:
         """Yaw offsets (radians) of one step's views around the heading, forward view last."""
-        n, spacing = (self.first_step_views, self.first_step_spacing_deg) if first_step else (
-            self.views_per_step, self.view_spacing_deg)
+        n, spacing = (
+            (self.first_step_views, self.first_step_spacing_deg)
+            if first_step
+            else (self.views_per_step, self.view_spacing_deg)
+        )
         offsets = (np.arange(n) - (n - 1) / 2.0) * spacing
         order = np.lexsort((offsets, -np.abs(offsets)))  # widest first (left before right), forward last
         return np.radians(offsets[order])

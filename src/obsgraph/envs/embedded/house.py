@@ -215,9 +215,19 @@ class HouseConfig:
         about 24–25); a kitchen island, free-standing sofas and doors ajar as occluders. See
         ``benchmarks/house_stats.py`` for the measured figures.
         """
-        return cls(n_rooms_range=(8, 20), object_density=2.0, room_area_scale=1.15, open_plan=True,
-                   l_shape_probability=0.35, long_corridors=True, long_tail=True, clutter_per_m2=20.0,
-                   kitchen_island_probability=0.75, floating_sofa_probability=0.6, half_open_door_probability=0.4)
+        return cls(
+            n_rooms_range=(8, 20),
+            object_density=2.0,
+            room_area_scale=1.15,
+            open_plan=True,
+            l_shape_probability=0.35,
+            long_corridors=True,
+            long_tail=True,
+            clutter_per_m2=20.0,
+            kitchen_island_probability=0.75,
+            floating_sofa_probability=0.6,
+            half_open_door_probability=0.4,
+        )
 
     @classmethod
     def preset(cls, name: str) -> HouseConfig:
@@ -251,9 +261,15 @@ class HouseConfig:
                 f"doorway_height_m must be in [1.9, wall_height_m - 0.2], got {self.doorway_height_m} "
                 f"with wall_height_m={self.wall_height_m}"
             )
-        for name in ("door_probability", "extra_doorway_probability", "extra_door_closed_probability",
-                     "l_shape_probability", "kitchen_island_probability", "floating_sofa_probability",
-                     "half_open_door_probability"):
+        for name in (
+            "door_probability",
+            "extra_doorway_probability",
+            "extra_door_closed_probability",
+            "l_shape_probability",
+            "kitchen_island_probability",
+            "floating_sofa_probability",
+            "half_open_door_probability",
+        ):
             check_fraction("HouseConfig", name, getattr(self, name))
         check_real("HouseConfig", "clearance_m", self.clearance_m, low=0, high=0.5)
         check_real("HouseConfig", "agent_radius_m", self.agent_radius_m, low=0.1, high=0.4)
@@ -270,11 +286,18 @@ HOUSE_PRESETS: tuple[str, ...] = ("default", "hm3d")
 #: The dense-house fields of :class:`HouseConfig` with the defaults that keep the first generator;
 #: a house document leaves them out while they keep these values, so a default house's document
 #: is byte-identical to one written before they existed.
-_DENSE_DEFAULTS: Mapping[str, Any] = MappingProxyType({
-    "open_plan": False, "l_shape_probability": 0.0, "long_corridors": False, "long_tail": False,
-    "clutter_per_m2": 0.0, "kitchen_island_probability": 0.0, "floating_sofa_probability": 0.0,
-    "half_open_door_probability": 0.0,
-})
+_DENSE_DEFAULTS: Mapping[str, Any] = MappingProxyType(
+    {
+        "open_plan": False,
+        "l_shape_probability": 0.0,
+        "long_corridors": False,
+        "long_tail": False,
+        "clutter_per_m2": 0.0,
+        "kitchen_island_probability": 0.0,
+        "floating_sofa_probability": 0.0,
+        "half_open_door_probability": 0.0,
+    }
+)
 
 
 # --------------------------------------------------------------------------------------------
@@ -695,16 +718,22 @@ class House:
         for d in self.doorways:
             rooms_ok = 0 <= d.room_a < len(self.rooms) and (d.room_b is None or 0 <= d.room_b < len(self.rooms))
             door_ok = d.door_id is None or (d.door_id in by_id and by_id[d.door_id].category == "door")
-            frame_ok = (labels.get(d.frame_id) == BackgroundKind.DOOR_FRAME.value if d.frame_id is not None
-                        else d.door_id is None and d.room_b is not None)
+            frame_ok = (
+                labels.get(d.frame_id) == BackgroundKind.DOOR_FRAME.value
+                if d.frame_id is not None
+                else d.door_id is None and d.room_b is not None
+            )
             if not rooms_ok or not door_ok or not frame_ok:
                 raise FormatError(f"doorway {d.index}: bad rooms, door or frame id")
         object.__setattr__(self, "_objects_by_id", MappingProxyType(by_id))
         object.__setattr__(self, "_labels", MappingProxyType(labels))
         lows = [p.min_corner for b in self.background for p in b.parts] + [o.bbox_min for o in self.objects]
         highs = [p.max_corner for b in self.background for p in b.parts] + [o.bbox_max for o in self.objects]
-        object.__setattr__(self, "_bounds_xy", (min(c[0] for c in lows), min(c[1] for c in lows),
-                                                max(c[0] for c in highs), max(c[1] for c in highs)))
+        object.__setattr__(
+            self,
+            "_bounds_xy",
+            (min(c[0] for c in lows), min(c[1] for c in lows), max(c[0] for c in highs), max(c[1] for c in highs)),
+        )
 
     # Lookups ---------------------------------------------------------------------------------
 
@@ -769,10 +798,12 @@ class House:
         bottom is below ``max_bottom_z_m`` (door panels open or closed included, rugs excluded;
         objects on supports lie inside their support's footprint and are skipped).
         """
-        boxes = [p for b in self.background if b.kind in (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME)
-                 for p in b.parts]
-        boxes += [p for o in self.objects if o.support_id is None and get_category(o.category).blocks_walking
-                  for p in o.parts]
+        boxes = [
+            p for b in self.background if b.kind in (BackgroundKind.WALL, BackgroundKind.DOOR_FRAME) for p in b.parts
+        ]
+        boxes += [
+            p for o in self.objects if o.support_id is None and get_category(o.category).blocks_walking for p in o.parts
+        ]
         out = []
         for p in boxes:
             (x0, y0, z0), (x1, y1, _) = p.min_corner, p.max_corner
@@ -785,8 +816,19 @@ class House:
     def ground_truth(self) -> GroundTruthTable:
         """The ground-truth table of every object, room and background id."""
         objects = tuple(
-            GroundTruthObject(o.instance_id, o.category, o.attributes.colour, o.attributes.state, o.room_index,
-                              self.rooms[o.room_index].name, o.position, o.yaw, o.bbox_min, o.bbox_max, o.support_id)
+            GroundTruthObject(
+                o.instance_id,
+                o.category,
+                o.attributes.colour,
+                o.attributes.state,
+                o.room_index,
+                self.rooms[o.room_index].name,
+                o.position,
+                o.yaw,
+                o.bbox_min,
+                o.bbox_max,
+                o.support_id,
+            )
             for o in self.objects
         )
         rooms = tuple(GroundTruthRoom(r.index, r.room_type, r.name, r.polygon_xy) for r in self.rooms)
@@ -925,8 +967,9 @@ _L_SHAPE_ROOMS = ("living room", "kitchen", "dining room", "bedroom", "office", 
 #: The shortest leg of an L-shaped room (metres).
 _L_LEG_MIN_M = 1.2
 #: The hallway of ``HouseConfig.long_corridors``: a long corridor.
-CORRIDOR_SPEC: RoomTypeSpec = replace(get_room_type("hallway"), area_m2=(7.0, 14.0), aspect=(3.5, 9.0),
-                                      min_side_m=1.2, max_side_m=1.8)
+CORRIDOR_SPEC: RoomTypeSpec = replace(
+    get_room_type("hallway"), area_m2=(7.0, 14.0), aspect=(3.5, 9.0), min_side_m=1.2, max_side_m=1.8
+)
 _WALL_COLOURS = ((0.93, 0.92, 0.88), (0.90, 0.90, 0.92), (0.94, 0.90, 0.82), (0.88, 0.91, 0.88))
 _TRIM_RGB = (0.95, 0.94, 0.91)
 _CEILING_RGB = (0.97, 0.97, 0.96)
@@ -944,8 +987,11 @@ def generate_house(seed: int, config: HouseConfig = HouseConfig()) -> House:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     seed = int(seed)
     rng = np.random.default_rng(seed)
-    n_rooms = config.n_rooms if config.n_rooms is not None else int(rng.integers(config.n_rooms_range[0],
-                                                                                  config.n_rooms_range[1] + 1))
+    n_rooms = (
+        config.n_rooms
+        if config.n_rooms is not None
+        else int(rng.integers(config.n_rooms_range[0], config.n_rooms_range[1] + 1))
+    )
     types = _choose_room_types(rng, n_rooms, config)
     rects = _layout(rng, types, config)
     polygons = [_rect_polygon(r) for r in rects]
@@ -990,8 +1036,9 @@ def _choose_room_types(rng: np.random.Generator, n_rooms: int, config: HouseConf
 def _name_rooms(types: list[str], polygons: list[Polygon], config: HouseConfig) -> tuple[RoomSpec, ...]:
     shapes = [RoomSpec(i, t, t, p, 0.0, config.wall_height_m) for i, (t, p) in enumerate(zip(types, polygons))]
     names = room_names(types, [r.centre_xy for r in shapes])
-    return tuple(RoomSpec(r.index, r.room_type, name, r.polygon_xy, 0.0, config.wall_height_m)
-                 for r, name in zip(shapes, names))
+    return tuple(
+        RoomSpec(r.index, r.room_type, name, r.polygon_xy, 0.0, config.wall_height_m) for r, name in zip(shapes, names)
+    )
 
 
 # Room shapes ----------------------------------------------------------------------------------
@@ -1047,9 +1094,14 @@ def _cells_polygon(add: list[RectXY], remove: Sequence[RectXY] = ()) -> Polygon:
         return any(r[0] < x < r[2] and r[1] < y < r[3] for r in rects)
 
     nx, ny = len(xs) - 1, len(ys) - 1
-    inside = [[covered(add, (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2)
-               and not covered(remove, (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2) for i in range(nx)]
-              for j in range(ny)]
+    inside = [
+        [
+            covered(add, (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2)
+            and not covered(remove, (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2)
+            for i in range(nx)
+        ]
+        for j in range(ny)
+    ]
 
     def full(i: int, j: int) -> bool:
         return 0 <= i < nx and 0 <= j < ny and inside[j][i]
@@ -1104,8 +1156,12 @@ def _room_cost(rect: RectXY, spec: RoomTypeSpec) -> float:
     if short <= 0:
         return 1e6
     aspect = long / short
-    return (max(0.0, aspect - spec.aspect[1]) + max(0.0, spec.aspect[0] - aspect)
-            + 4.0 * max(0.0, spec.min_side_m - short) + 4.0 * max(0.0, short - spec.max_side_m))
+    return (
+        max(0.0, aspect - spec.aspect[1])
+        + max(0.0, spec.aspect[0] - aspect)
+        + 4.0 * max(0.0, spec.min_side_m - short)
+        + 4.0 * max(0.0, short - spec.max_side_m)
+    )
 
 
 def _group_cost(rect: RectXY, members: list[int], specs: list[RoomTypeSpec]) -> float:
@@ -1117,8 +1173,7 @@ def _group_cost(rect: RectXY, members: list[int], specs: list[RoomTypeSpec]) -> 
     return 0.5 * max(0.0, max(w, h) / min(w, h) - 2.5)
 
 
-def _split(rect: RectXY, members: list[int], areas: list[float], specs: list[RoomTypeSpec],
-           out: list[RectXY]) -> None:
+def _split(rect: RectXY, members: list[int], areas: list[float], specs: list[RoomTypeSpec], out: list[RectXY]) -> None:
     if len(members) == 1:
         out[members[0]] = rect
         return
@@ -1203,8 +1258,9 @@ def _spanned_edges(nodes: list[int], edges: list[tuple[int, int]]) -> int:
     return joined
 
 
-def _trade_corners(rng: np.random.Generator, rects: list[RectXY], types: list[str],
-                   config: HouseConfig) -> list[Polygon]:
+def _trade_corners(
+    rng: np.random.Generator, rects: list[RectXY], types: list[str], config: HouseConfig
+) -> list[Polygon]:
     """Make L-shaped rooms: neighbours aligned at one end of their shared wall trade a corner block.
 
     The taker gains a block of the giver at that end (both become L-shaped); a trade is kept only
@@ -1223,8 +1279,7 @@ def _trade_corners(rng: np.random.Generator, rects: list[RectXY], types: list[st
         if rng.random() >= config.l_shape_probability:
             continue
         taker, giver = (a, b) if rng.random() < 0.5 else (b, a)
-        block = _corner_block(rng, rects[taker], rects[giver], shared[(a, b)], _room_spec(types[giver], config),
-                              config)
+        block = _corner_block(rng, rects[taker], rects[giver], shared[(a, b)], _room_spec(types[giver], config), config)
         if block is None:
             continue
         trial = list(polygons)
@@ -1236,15 +1291,24 @@ def _trade_corners(rng: np.random.Generator, rects: list[RectXY], types: list[st
     return polygons
 
 
-def _corner_block(rng: np.random.Generator, taker: RectXY, giver: RectXY, wall: _SharedWall, giver_spec: RoomTypeSpec,
-                  config: HouseConfig) -> RectXY | None:
+def _corner_block(
+    rng: np.random.Generator,
+    taker: RectXY,
+    giver: RectXY,
+    wall: _SharedWall,
+    giver_spec: RoomTypeSpec,
+    config: HouseConfig,
+) -> RectXY | None:
     """A block of ``giver`` at an end of ``wall`` where both rooms have a corner, or None."""
     eps = 1e-6
     along = 1 if wall.axis == "y" else 0  # index of the along-wall coordinate in (x, y)
     t_lo, t_hi = taker[along], taker[along + 2]
     g_lo, g_hi = giver[along], giver[along + 2]
-    ends = [e for e, t_end, g_end in ((wall.lo, t_lo, g_lo), (wall.hi, t_hi, g_hi))
-            if abs(e - t_end) < eps and abs(e - g_end) < eps]
+    ends = [
+        e
+        for e, t_end, g_end in ((wall.lo, t_lo, g_lo), (wall.hi, t_hi, g_hi))
+        if abs(e - t_end) < eps and abs(e - g_end) < eps
+    ]
     if not ends:
         return None
     end = ends[int(rng.integers(len(ends)))]
@@ -1270,8 +1334,11 @@ def _corner_block(rng: np.random.Generator, taker: RectXY, giver: RectXY, wall: 
 
 def _open_plan_pairs(polygons: list[Polygon], types: list[str], config: HouseConfig) -> frozenset[tuple[int, int]]:
     """Pairs of open-plan rooms (kitchen, dining, living) that share at least ``OPEN_PLAN_MIN_WALL_M``."""
-    return frozenset(key for key in _shared_walls(polygons, OPEN_PLAN_MIN_WALL_M)
-                     if types[key[0]] in _OPEN_PLAN_ROOMS and types[key[1]] in _OPEN_PLAN_ROOMS)
+    return frozenset(
+        key
+        for key in _shared_walls(polygons, OPEN_PLAN_MIN_WALL_M)
+        if types[key[0]] in _OPEN_PLAN_ROOMS and types[key[1]] in _OPEN_PLAN_ROOMS
+    )
 
 
 def _min_shared_wall(config: HouseConfig) -> float:
@@ -1313,8 +1380,9 @@ def _is_connected(n: int, edges: list[tuple[int, int]]) -> bool:
     if not edges:
         return False
     rows, cols = zip(*edges)
-    graph = coo_matrix((np.ones(len(edges)), (np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64))),
-                       shape=(n, n))
+    graph = coo_matrix(
+        (np.ones(len(edges)), (np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64))), shape=(n, n)
+    )
     return int(connected_components(graph, directed=False)[0]) == 1
 
 
@@ -1347,8 +1415,13 @@ def _room_depth_from(rect: RectXY, axis: str) -> float:
     return rect[2] - rect[0] if axis == "y" else rect[3] - rect[1]
 
 
-def _plan_doorways(rng: np.random.Generator, polygons: list[Polygon], types: list[str],
-                   open_pairs: frozenset[tuple[int, int]], config: HouseConfig) -> list[_DoorwayPlan]:
+def _plan_doorways(
+    rng: np.random.Generator,
+    polygons: list[Polygon],
+    types: list[str],
+    open_pairs: frozenset[tuple[int, int]],
+    config: HouseConfig,
+) -> list[_DoorwayPlan]:
     n = len(polygons)
     rects = [_bbox(p) for p in polygons]
     t = config.wall_thickness_m
@@ -1365,9 +1438,13 @@ def _plan_doorways(rng: np.random.Generator, polygons: list[Polygon], types: lis
                 bias += 0.6
             weight = 2.0 + float(rng.uniform()) + bias  # kept positive: 0 means no edge
             weights.append(0.1 if (a, b) in open_pairs else weight)  # open-plan joins come first
-        graph = coo_matrix((np.asarray(weights, dtype=np.float64), (np.array([a for a, _ in keys], dtype=np.int64),
-                                                                  np.array([b for _, b in keys], dtype=np.int64))),
-                           shape=(n, n)).tocsr()
+        graph = coo_matrix(
+            (
+                np.asarray(weights, dtype=np.float64),
+                (np.array([a for a, _ in keys], dtype=np.int64), np.array([b for _, b in keys], dtype=np.int64)),
+            ),
+            shape=(n, n),
+        ).tocsr()
         spanning = minimum_spanning_tree(graph).tocoo()
         tree = {(min(int(i), int(j)), max(int(i), int(j))) for i, j in zip(spanning.row, spanning.col)}
     plans: list[_DoorwayPlan] = []
@@ -1391,8 +1468,19 @@ def _plan_doorways(rng: np.random.Generator, polygons: list[Polygon], types: lis
         # the wall stays for half a thickness and a stub at each end, so that the opening's edge
         # is not coplanar with the face of the wall it meets (coplanar faces z-fight in GL)
         width = round(wall.hi - wall.lo - t - 2 * _OPEN_PLAN_STUB_M, 6)
-        plans.append(_DoorwayPlan(wall.a, wall.b, wall.axis, wall.line, round((wall.lo + wall.hi) / 2.0, 6),
-                                  on_tree, None, width=width, open_plan=True))
+        plans.append(
+            _DoorwayPlan(
+                wall.a,
+                wall.b,
+                wall.axis,
+                wall.line,
+                round((wall.lo + wall.hi) / 2.0, 6),
+                on_tree,
+                None,
+                width=width,
+                open_plan=True,
+            )
+        )
 
     for key in sorted(tree):
         if key in open_pairs:
@@ -1426,8 +1514,9 @@ def _outline(rects: list[RectXY]) -> RectXY:
     return (min(r[0] for r in rects), min(r[1] for r in rects), max(r[2] for r in rects), max(r[3] for r in rects))
 
 
-def _front_door(rng: np.random.Generator, polygons: list[Polygon], types: list[str],
-                config: HouseConfig) -> _DoorwayPlan | None:
+def _front_door(
+    rng: np.random.Generator, polygons: list[Polygon], types: list[str], config: HouseConfig
+) -> _DoorwayPlan | None:
     outline = _outline([_bbox(p) for p in polygons])
     need = _min_shared_wall(config)
     for wanted in ("hallway", "living room", "kitchen"):
@@ -1600,9 +1689,15 @@ class _RoomFurnisher:
         self._cell = ((ix1 - ix0) / self._nx, (iy1 - iy0) / self._ny)
         self._blocked = np.zeros((self._ny, self._nx), dtype=bool)
         for a, b, c, d in self._notches:  # the cells whose centres lie in a notch
-            i0, i1 = int(math.ceil((a - ix0) / self._cell[0] - 0.5)), int(math.floor((c - ix0) / self._cell[0] - 0.5)) + 1
-            j0, j1 = int(math.ceil((b - iy0) / self._cell[1] - 0.5)), int(math.floor((d - iy0) / self._cell[1] - 0.5)) + 1
-            self._blocked[max(0, j0):j1, max(0, i0):i1] = True
+            i0, i1 = (
+                int(math.ceil((a - ix0) / self._cell[0] - 0.5)),
+                int(math.floor((c - ix0) / self._cell[0] - 0.5)) + 1,
+            )
+            j0, j1 = (
+                int(math.ceil((b - iy0) / self._cell[1] - 0.5)),
+                int(math.floor((d - iy0) / self._cell[1] - 0.5)) + 1,
+            )
+            self._blocked[max(0, j0) : j1, max(0, i0) : i1] = True
         self._approach: list[tuple[int, int]] = []
         self._openings: list[tuple[int, int]] = []
         self.open_sides: list[int] = []  # walls with an open-plan opening
@@ -1649,15 +1744,17 @@ class _RoomFurnisher:
         wanted = (self._walls[side].side + 2) % 4
         along = self._along(side, xy)
         across = xy[1] if self._walls[side].side in (0, 2) else xy[0]
-        candidates = [(abs(w.face - across), i) for i, w in enumerate(self._walls)
-                      if w.side == wanted and w.lo <= along <= w.hi]
+        candidates = [
+            (abs(w.face - across), i) for i, w in enumerate(self._walls) if w.side == wanted and w.lo <= along <= w.hi
+        ]
         return min(candidates)[1] if candidates else None
 
     def _in_notch(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> bool:
         """Whether the footprint ``lo..hi`` reaches into a notch of an L-shaped room."""
         eps = 1e-9
-        return any(lo[0] < c - eps and hi[0] > a + eps and lo[1] < d - eps and hi[1] > b + eps
-                   for a, b, c, d in self._notches)
+        return any(
+            lo[0] < c - eps and hi[0] > a + eps and lo[1] < d - eps and hi[1] > b + eps for a, b, c, d in self._notches
+        )
 
     # Registration of fixed things -------------------------------------------------------------
 
@@ -1739,8 +1836,9 @@ class _RoomFurnisher:
             self._openings.extend((b, int(i)) for b in lines for i in inside)
             self._approach.append((border, middle))
 
-    def add_fixed(self, spec: ObjectSpec, category: CategorySpec, size: Vec3, side: int | None,
-                  zone_allowance_m: float = 0.0) -> None:
+    def add_fixed(
+        self, spec: ObjectSpec, category: CategorySpec, size: Vec3, side: int | None, zone_allowance_m: float = 0.0
+    ) -> None:
         """Register an object placed by the house (a door swinging in, a window) for collisions.
 
         A wall item (``side`` given) reserves its view zone, starting ``zone_allowance_m`` above
@@ -1768,8 +1866,9 @@ class _RoomFurnisher:
         self._paint(grid, list(zip(lo_parts.tolist(), hi_parts.tolist())))
         return self._walkable(grid)
 
-    def _with_wall_zone(self, lo: NDArray[np.float64], hi: NDArray[np.float64],
-                        side: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def _with_wall_zone(
+        self, lo: NDArray[np.float64], hi: NDArray[np.float64], side: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         lo, hi = lo.copy(), hi.copy()
         _, _, _, (nx, ny) = self._side_geometry(side)
         axis = 0 if nx else 1
@@ -1793,8 +1892,9 @@ class _RoomFurnisher:
         his = [hi for _, hi in boxes] + ([] if self._hard is None else self._hard[1].tolist())
         self._hard = (np.array(los, dtype=np.float64).reshape(-1, 3), np.array(his, dtype=np.float64).reshape(-1, 3))
 
-    def _collides(self, lo: NDArray[np.float64], hi: NDArray[np.float64], clearance: float,
-                  exclude: int | None) -> bool:
+    def _collides(
+        self, lo: NDArray[np.float64], hi: NDArray[np.float64], clearance: float, exclude: int | None
+    ) -> bool:
         if self._hard is not None:
             hard_lo, hard_hi = self._hard
             if ((lo < hard_hi - 1e-6) & (hi > hard_lo + 1e-6)).all(axis=1).any():
@@ -1802,9 +1902,14 @@ class _RoomFurnisher:
         if not self._n:
             return False
         los, his, owners = self._los[: self._n], self._his[: self._n], self._owners[: self._n]
-        overlap = ((lo[0] - clearance < his[:, 0]) & (hi[0] + clearance > los[:, 0])
-                   & (lo[1] - clearance < his[:, 1]) & (hi[1] + clearance > los[:, 1])
-                   & (lo[2] < his[:, 2]) & (hi[2] > los[:, 2]))
+        overlap = (
+            (lo[0] - clearance < his[:, 0])
+            & (hi[0] + clearance > los[:, 0])
+            & (lo[1] - clearance < his[:, 1])
+            & (hi[1] + clearance > los[:, 1])
+            & (lo[2] < his[:, 2])
+            & (hi[2] > los[:, 2])
+        )
         if exclude is not None:
             overlap &= owners != exclude
         return bool(overlap.any())
@@ -1855,8 +1960,14 @@ class _RoomFurnisher:
             state = category.state.values[_weighted_index(category.state.weights, float(u[4]))]
         return size, colour, state
 
-    def place(self, category: CategorySpec, attempts: int, relation: Relation = Relation.PLACE,
-              ref: _Placed | None = None, gap_m: tuple[float, float] = (0.05, 0.15)) -> _Placed | None:
+    def place(
+        self,
+        category: CategorySpec,
+        attempts: int,
+        relation: Relation = Relation.PLACE,
+        ref: _Placed | None = None,
+        gap_m: tuple[float, float] = (0.05, 0.15),
+    ) -> _Placed | None:
         """Try to place one instance; returns it, or None after ``attempts`` candidates."""
         for attempt in range(attempts):
             size, colour, state = self._sample(category, attempt / attempts)
@@ -1866,8 +1977,9 @@ class _RoomFurnisher:
             if candidate is None:
                 continue
             position, k, side, support, *surface = candidate  # a dense support names its surface
-            placed = self._try(category, size, colour, state, position, k, side, support,
-                               surface[0] if surface else None)
+            placed = self._try(
+                category, size, colour, state, position, k, side, support, surface[0] if surface else None
+            )
             if placed is not None:
                 return placed
         return None
@@ -1900,8 +2012,15 @@ class _RoomFurnisher:
             if self._try(category, size, colour, state, (x, y, 0.0), k, None, None) is not None:
                 placed += 1
 
-    def _candidate(self, category: CategorySpec, relation: Relation, ref: _Placed | None, size: Vec3,
-                   gap_m: tuple[float, float], progress: float) -> tuple[Any, ...] | None:
+    def _candidate(
+        self,
+        category: CategorySpec,
+        relation: Relation,
+        ref: _Placed | None,
+        size: Vec3,
+        gap_m: tuple[float, float],
+        progress: float,
+    ) -> tuple[Any, ...] | None:
         """A position, yaw, wall side and support to try; ``progress`` in [0, 1) is the share of
         attempts spent (free-standing things keep away from the walls in the first half)."""
         rng = self.rng
@@ -1946,13 +2065,18 @@ class _RoomFurnisher:
         if category.placement is Placement.FLOOR_WALL:
             return self._against_wall(size, int(rng.integers(len(self._walls))), None)
         if category.placement is Placement.WALL:
-            return self._on_wall(size, int(rng.integers(len(self._walls))), None,
-                                 float(rng.uniform(*category.mount_z_m)))
+            return self._on_wall(
+                size, int(rng.integers(len(self._walls))), None, float(rng.uniform(*category.mount_z_m))
+            )
         if category.placement is Placement.FLOOR_FREE:
             ix0, iy0, ix1, iy1 = self.interior
             clearance = self.config.clearance_m
-            fitting = [k for k in range(4) if ix1 - ix0 >= 2 * (_half_xy(size, k)[0] + clearance)
-                       and iy1 - iy0 >= 2 * (_half_xy(size, k)[1] + clearance)]
+            fitting = [
+                k
+                for k in range(4)
+                if ix1 - ix0 >= 2 * (_half_xy(size, k)[0] + clearance)
+                and iy1 - iy0 >= 2 * (_half_xy(size, k)[1] + clearance)
+            ]
             if not fitting:
                 return None
             k = fitting[int(rng.integers(len(fitting)))]
@@ -1998,8 +2122,7 @@ class _RoomFurnisher:
                 best = (ahead, i)
         return None if best is None else best[1]
 
-    def _on_support(self, category: CategorySpec, size: Vec3,
-                    support: _Placed | None) -> tuple[Any, ...] | None:
+    def _on_support(self, category: CategorySpec, size: Vec3, support: _Placed | None) -> tuple[Any, ...] | None:
         if self.dense:
             return self._on_surface(category, size, support)
         if support is None:
@@ -2016,8 +2139,9 @@ class _RoomFurnisher:
         y = _uniform(self.rng, fy0 + hy + 0.01, fy1 - hy - 0.01)
         return (x, y, support.spec.bbox_max[2]), k, None, support
 
-    def _on_surface(self, category: CategorySpec, size: Vec3,
-                    support: _Placed | None) -> tuple[Vec3, int, None, _Placed, _WorldSurface] | None:
+    def _on_surface(
+        self, category: CategorySpec, size: Vec3, support: _Placed | None
+    ) -> tuple[Vec3, int, None, _Placed, _WorldSurface] | None:
         """A spot on one of the support surfaces of ``support`` (or of a random support) that fits."""
         if support is None:
             options = [p for p in self.placed if p.spec.category in category.supports_in(True)]
@@ -2046,14 +2170,23 @@ class _RoomFurnisher:
                 lo, hi = _world_aabbs((part,), support.spec.position, support.k)
                 z = float(lo[0, 2])
                 top = min(top_limit, z + s.clear_m) if s.clear_m is not None else top_limit
-                out.append(_WorldSurface((float(lo[0, 0]), float(lo[0, 1]), float(hi[0, 0]), float(hi[0, 1])), z, top,
-                                         s.is_level))
+                out.append(
+                    _WorldSurface(
+                        (float(lo[0, 0]), float(lo[0, 1]), float(hi[0, 0]), float(hi[0, 1])), z, top, s.is_level
+                    )
+                )
             self._surface_cache[key] = out
         return self._surface_cache[key]
 
-    def _reserved_box(self, category: CategorySpec, lo: NDArray[np.float64], hi: NDArray[np.float64],
-                      side: int | None, support: _Placed | None,
-                      clearance: float) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    def _reserved_box(
+        self,
+        category: CategorySpec,
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        side: int | None,
+        support: _Placed | None,
+        clearance: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
         """The box an object at ``lo..hi`` reserves (with a wall item's view zone), or None when it
         leaves the room or meets something."""
         ix0, iy0, ix1, iy1 = self.interior
@@ -2068,8 +2201,18 @@ class _RoomFurnisher:
             return None
         return lo, hi
 
-    def _try(self, category: CategorySpec, size: Vec3, colour: str, state: str | None, position: Vec3, k: int,
-             side: int | None, support: _Placed | None, surface: _WorldSurface | None = None) -> _Placed | None:
+    def _try(
+        self,
+        category: CategorySpec,
+        size: Vec3,
+        colour: str,
+        state: str | None,
+        position: Vec3,
+        k: int,
+        side: int | None,
+        support: _Placed | None,
+        surface: _WorldSurface | None = None,
+    ) -> _Placed | None:
         """Place one instance at ``position`` if it fits (inside ``surface`` when given); None otherwise."""
         on_floor = category.placement in (Placement.FLOOR_WALL, Placement.FLOOR_FREE) and support is None
         clearance = self.config.clearance_m if on_floor else _SMALL_CLEARANCE_M
@@ -2092,8 +2235,18 @@ class _RoomFurnisher:
             if not self._walkable(grid):
                 return None
             self._blocked = grid
-        spec = self.builder.make_object(category, self.room_index, colour, state, position, k, parts, lo_parts,
-                                        hi_parts, support.spec.instance_id if support else None)
+        spec = self.builder.make_object(
+            category,
+            self.room_index,
+            colour,
+            state,
+            position,
+            k,
+            parts,
+            lo_parts,
+            hi_parts,
+            support.spec.instance_id if support else None,
+        )
         placed = _Placed(spec, category, size, side)
         self._register(placed, zone_lo, zone_hi)
         return placed
@@ -2104,8 +2257,11 @@ class _RoomFurnisher:
         rng = self.rng
         for anchor in self.room_type.anchors:
             self._place_anchor(anchor)
-        if (self.room_type.name == "kitchen" and self.config.kitchen_island_probability > 0.0
-                and rng.random() < self.config.kitchen_island_probability):
+        if (
+            self.room_type.name == "kitchen"
+            and self.config.kitchen_island_probability > 0.0
+            and rng.random() < self.config.kitchen_island_probability
+        ):
             self._place_kitchen_island()
         if self.dense:
             for anchor in dense_anchors(self.room_type.name):
@@ -2116,13 +2272,23 @@ class _RoomFurnisher:
         area = (ix1 - ix0) * (iy1 - iy0) if self.is_rectangle else self.floor_area_m2
         expected = self.config.object_density * area * self.room_type.extras_per_m2
         wanted = int(rng.poisson(expected))
-        pool = [c for c in CATEGORIES if c.weight_in(room, dense) > 0
-                and c.placement not in (Placement.DOORWAY, Placement.EXTERIOR_WALL)]
+        pool = [
+            c
+            for c in CATEGORIES
+            if c.weight_in(room, dense) > 0 and c.placement not in (Placement.DOORWAY, Placement.EXTERIOR_WALL)
+        ]
         added = 0
         while added < wanted:
-            feasible = [c for c in pool if c.name not in self._exhausted and self.count(c.name) < c.max_in_room(dense)
-                        and (c.placement is not Placement.SUPPORT
-                             or any(p.spec.category in c.supports_in(dense) for p in self.placed))]
+            feasible = [
+                c
+                for c in pool
+                if c.name not in self._exhausted
+                and self.count(c.name) < c.max_in_room(dense)
+                and (
+                    c.placement is not Placement.SUPPORT
+                    or any(p.spec.category in c.supports_in(dense) for p in self.placed)
+                )
+            ]
             if not feasible:
                 break
             pick = feasible[_weighted_index([c.weight_in(room, dense) for c in feasible], float(rng.random()))]
@@ -2146,10 +2312,14 @@ class _RoomFurnisher:
         if anchor.relation is Relation.AROUND and ref is not None:
             self.place_around(alternatives[0], ref, count, anchor.gap_m)
             return
-        if (self.config.floating_sofa_probability > 0.0 and self.room_type.name == "living room"
-                and anchor.relation is Relation.PLACE and alternatives[0].name == "sofa"
-                and rng.random() < self.config.floating_sofa_probability
-                and self._place_free_standing(alternatives[0], self.config.anchor_attempts) is not None):
+        if (
+            self.config.floating_sofa_probability > 0.0
+            and self.room_type.name == "living room"
+            and anchor.relation is Relation.PLACE
+            and alternatives[0].name == "sofa"
+            and rng.random() < self.config.floating_sofa_probability
+            and self._place_free_standing(alternatives[0], self.config.anchor_attempts) is not None
+        ):
             count -= 1
         for _ in range(count):
             for category in alternatives:  # the first that fits: a shower where no bathtub fits
@@ -2199,16 +2369,22 @@ class _RoomFurnisher:
                 wanted = int(rng.poisson(self.config.clutter_per_m2 * surface.area_m2))
                 failed: set[str] = set()
                 for _ in range(wanted):
-                    feasible = [c for c in candidates if c.name not in failed and self.count(c.name) < c.max_in_room(True)
-                                and surface.z + c.size.height_m[0] <= surface.top]
+                    feasible = [
+                        c
+                        for c in candidates
+                        if c.name not in failed
+                        and self.count(c.name) < c.max_in_room(True)
+                        and surface.z + c.size.height_m[0] <= surface.top
+                    ]
                     if not feasible:
                         break
                     pick = feasible[_weighted_index([c.weight_in(room, True) for c in feasible], float(rng.random()))]
                     if self._place_on_surface(pick, support, surface, self.config.extra_attempts) is None:
                         failed.add(pick.name)
 
-    def _place_on_surface(self, category: CategorySpec, support: _Placed, surface: _WorldSurface,
-                          attempts: int) -> _Placed | None:
+    def _place_on_surface(
+        self, category: CategorySpec, support: _Placed, surface: _WorldSurface, attempts: int
+    ) -> _Placed | None:
         """One instance at a random spot of ``surface``: facing the support's front when its front
         matters (a picture frame, a laptop), else in any of the four yaws."""
         rng = self.rng
@@ -2255,9 +2431,25 @@ class _WorldSurface:
 
 
 #: Shapes placed facing the front of their support (their front is what one looks at).
-_FACING_SHAPES = frozenset({Shape.FRAME, Shape.SCREEN, Shape.LAPTOP, Shape.DESK_LAMP, Shape.ROUTER, Shape.COFFEE_MAKER,
-                            Shape.MICROWAVE, Shape.TOASTER, Shape.PRINTER, Shape.TOWER, Shape.KNIFE_BLOCK,
-                            Shape.CLOCK, Shape.KETTLE, Shape.BLENDER, Shape.CAN})
+_FACING_SHAPES = frozenset(
+    {
+        Shape.FRAME,
+        Shape.SCREEN,
+        Shape.LAPTOP,
+        Shape.DESK_LAMP,
+        Shape.ROUTER,
+        Shape.COFFEE_MAKER,
+        Shape.MICROWAVE,
+        Shape.TOASTER,
+        Shape.PRINTER,
+        Shape.TOWER,
+        Shape.KNIFE_BLOCK,
+        Shape.CLOCK,
+        Shape.KETTLE,
+        Shape.BLENDER,
+        Shape.CAN,
+    }
+)
 #: Distance kept between a small thing and the edge of its surface.
 _SURFACE_MARGIN_M = 0.005
 
@@ -2265,8 +2457,14 @@ _SURFACE_MARGIN_M = 0.005
 class _HouseBuilder:
     """Assembles a house: doors, windows, furniture, then walls, frames, floors and ceiling."""
 
-    def __init__(self, rng: np.random.Generator, config: HouseConfig, polygons: list[Polygon], types: list[str],
-                 plans: list[_DoorwayPlan]) -> None:
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        config: HouseConfig,
+        polygons: list[Polygon],
+        types: list[str],
+        plans: list[_DoorwayPlan],
+    ) -> None:
         self.rng = rng
         self.config = config
         self.polygons = polygons
@@ -2285,20 +2483,43 @@ class _HouseBuilder:
         self._next_id += 1
         return value
 
-    def make_object(self, category: CategorySpec, room_index: int, colour: str, state: str | None, position: Vec3,
-                    k: int, parts: tuple[PartBox, ...], lo_parts: NDArray[np.float64], hi_parts: NDArray[np.float64],
-                    support_id: int | None) -> ObjectSpec:
+    def make_object(
+        self,
+        category: CategorySpec,
+        room_index: int,
+        colour: str,
+        state: str | None,
+        position: Vec3,
+        k: int,
+        parts: tuple[PartBox, ...],
+        lo_parts: NDArray[np.float64],
+        hi_parts: NDArray[np.float64],
+        support_id: int | None,
+    ) -> ObjectSpec:
         """Create an object with the next instance id from its local parts and their world corners."""
         instance_id = self._new_id()
         boxes = tuple(
-            SceneBox(tuple((a + b) / 2.0 for a, b in zip(lo, hi)), tuple((b - a) / 2.0 for a, b in zip(lo, hi)),
-                     part.rgb, instance_id, part.emissive)
+            SceneBox(
+                tuple((a + b) / 2.0 for a, b in zip(lo, hi)),
+                tuple((b - a) / 2.0 for a, b in zip(lo, hi)),
+                part.rgb,
+                instance_id,
+                part.emissive,
+            )
             for lo, hi, part in zip(lo_parts.tolist(), hi_parts.tolist(), parts)
         )
-        spec = ObjectSpec(instance_id, category.name, room_index, ObjectAttributes(colour, state),
-                          (float(position[0]), float(position[1]), float(position[2])), k,
-                          tuple(lo_parts.min(axis=0).tolist()),
-                          tuple(hi_parts.max(axis=0).tolist()), boxes, support_id)
+        spec = ObjectSpec(
+            instance_id,
+            category.name,
+            room_index,
+            ObjectAttributes(colour, state),
+            (float(position[0]), float(position[1]), float(position[2])),
+            k,
+            tuple(lo_parts.min(axis=0).tolist()),
+            tuple(hi_parts.max(axis=0).tolist()),
+            boxes,
+            support_id,
+        )
         self.objects.append(spec)
         return spec
 
@@ -2311,8 +2532,9 @@ class _HouseBuilder:
                     furnishers[room].add_doorway(plan)
             width = plan.width_m(self.config)
             top = self.config.wall_height_m if plan.open_plan else self.config.doorway_height_m
-            self._add_opening(plan.axis, plan.line, plan.centre - width / 2.0, plan.centre + width / 2.0, 0.0, top,
-                              index)
+            self._add_opening(
+                plan.axis, plan.line, plan.centre - width / 2.0, plan.centre + width / 2.0, 0.0, top, index
+            )
         for plan in self.plans:
             if plan.door_state is not None:
                 self._add_door(plan, furnishers)
@@ -2323,9 +2545,18 @@ class _HouseBuilder:
             furnisher.furnish()
         background = self._background(rooms)
         doorways = tuple(
-            DoorwaySpec(i, (p.centre, p.line) if p.axis == "x" else (p.line, p.centre), p.axis,
-                        p.width_m(self.config), self.config.wall_height_m if p.open_plan else self.config.doorway_height_m,
-                        p.room_a, p.room_b, p.on_tree, p.door_id, p.frame_id)
+            DoorwaySpec(
+                i,
+                (p.centre, p.line) if p.axis == "x" else (p.line, p.centre),
+                p.axis,
+                p.width_m(self.config),
+                self.config.wall_height_m if p.open_plan else self.config.doorway_height_m,
+                p.room_a,
+                p.room_b,
+                p.on_tree,
+                p.door_id,
+                p.frame_id,
+            )
             for i, p in enumerate(self.plans)
         )
         return House(seed, self.config, rooms, doorways, tuple(self.objects), tuple(background))
@@ -2333,8 +2564,9 @@ class _HouseBuilder:
     def room_type(self, index: int) -> RoomTypeSpec:
         return get_room_type(self.types[index])
 
-    def _add_opening(self, axis: str, line: float, lo: float, hi: float, z0: float, z1: float,
-                     doorway: int | None) -> None:
+    def _add_opening(
+        self, axis: str, line: float, lo: float, hi: float, z0: float, z1: float, doorway: int | None
+    ) -> None:
         self._openings.setdefault((axis, round(line, 6)), []).append((lo, hi, z0, z1, doorway))
 
     def _add_door(self, plan: _DoorwayPlan, furnishers: list[_RoomFurnisher]) -> None:
@@ -2347,8 +2579,11 @@ class _HouseBuilder:
         size = (0.04, width, round(self.config.doorway_height_m - 0.02, 6))
         colour = category.palette[int(self.rng.integers(len(category.palette)))]
         variants = [build_parts(category, size, colour, plan.door_state)]
-        if (plan.door_state == "open" and self.config.half_open_door_probability > 0.0
-                and self.rng.random() < self.config.half_open_door_probability):
+        if (
+            plan.door_state == "open"
+            and self.config.half_open_door_probability > 0.0
+            and self.rng.random() < self.config.half_open_door_probability
+        ):
             variants.insert(0, build_ajar_door(size, colour, _AJAR_DEG))
         rooms = plan.swing_rooms if plan.door_state == "open" else (plan.room_a,)
         for room in rooms:
@@ -2423,8 +2658,9 @@ class _HouseBuilder:
         for key in sorted(lines):
             axis, line = key
             for run_lo, run_hi in _merge_intervals(lines[key]):
-                openings = sorted(o for o in self._openings.get(key, [])
-                                  if o[0] >= run_lo - 1e-6 and o[1] <= run_hi + 1e-6)
+                openings = sorted(
+                    o for o in self._openings.get(key, []) if o[0] >= run_lo - 1e-6 and o[1] <= run_hi + 1e-6
+                )
                 wall_id = self._new_id()
                 boxes: list[tuple[float, float, float, float, float]] = []
                 # Runs along x cover the corners; runs along y stop at the x runs' faces. Both
@@ -2462,15 +2698,23 @@ class _HouseBuilder:
         for room in rooms:
             floor_id = self._new_id()
             boxes_of_floor = tuple(
-                SceneBox(((x0 + x1) / 2.0, (y0 + y1) / 2.0, -0.025), ((x1 - x0) / 2.0, (y1 - y0) / 2.0, 0.025),
-                         get_room_type(room.room_type).floor_rgb, floor_id)
+                SceneBox(
+                    ((x0 + x1) / 2.0, (y0 + y1) / 2.0, -0.025),
+                    ((x1 - x0) / 2.0, (y1 - y0) / 2.0, 0.025),
+                    get_room_type(room.room_type).floor_rgb,
+                    floor_id,
+                )
                 for x0, y0, x1, y1 in room.pieces_xy  # one box, two for an L-shaped room
             )
             background.append(BackgroundSpec(floor_id, BackgroundKind.FLOOR, room.index, boxes_of_floor))
         ceiling_id = self._new_id()
         ox0, oy0, ox1, oy1 = _outline(self.rects)
-        ceiling = SceneBox(((ox0 + ox1) / 2.0, (oy0 + oy1) / 2.0, h + 0.025),
-                           ((ox1 - ox0) / 2.0 + t / 2.0, (oy1 - oy0) / 2.0 + t / 2.0, 0.025), _CEILING_RGB, ceiling_id)
+        ceiling = SceneBox(
+            ((ox0 + ox1) / 2.0, (oy0 + oy1) / 2.0, h + 0.025),
+            ((ox1 - ox0) / 2.0 + t / 2.0, (oy1 - oy0) / 2.0 + t / 2.0, 0.025),
+            _CEILING_RGB,
+            ceiling_id,
+        )
         background.append(BackgroundSpec(ceiling_id, BackgroundKind.CEILING, None, (ceiling,)))
         return background
 
@@ -2489,11 +2733,14 @@ def _merge_intervals(intervals: list[tuple[float, float]]) -> list[tuple[float, 
     return [(a, b) for a, b in merged]
 
 
-def _line_box(axis: str, line: float, a: float, b: float, z0: float, z1: float, thickness: float, rgb: Any,
-              instance_id: int) -> SceneBox:
+def _line_box(
+    axis: str, line: float, a: float, b: float, z0: float, z1: float, thickness: float, rgb: Any, instance_id: int
+) -> SceneBox:
     """A box spanning ``[a, b]`` along ``axis`` on the wall line, ``thickness`` across it."""
     if axis == "x":
-        return SceneBox(((a + b) / 2.0, line, (z0 + z1) / 2.0), ((b - a) / 2.0, thickness / 2.0, (z1 - z0) / 2.0),
-                        rgb, instance_id)
-    return SceneBox((line, (a + b) / 2.0, (z0 + z1) / 2.0), (thickness / 2.0, (b - a) / 2.0, (z1 - z0) / 2.0),
-                    rgb, instance_id)
+        return SceneBox(
+            ((a + b) / 2.0, line, (z0 + z1) / 2.0), ((b - a) / 2.0, thickness / 2.0, (z1 - z0) / 2.0), rgb, instance_id
+        )
+    return SceneBox(
+        (line, (a + b) / 2.0, (z0 + z1) / 2.0), (thickness / 2.0, (b - a) / 2.0, (z1 - z0) / 2.0), rgb, instance_id
+    )

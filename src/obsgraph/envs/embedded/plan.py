@@ -38,12 +38,23 @@ def floor_plan(house: House) -> FloorPlan:
     """
     rooms = tuple(PlanRoom(r.name, r.room_type, r.polygon_xy) for r in house.rooms)
     walls = tuple(_box(p) for w in house.walls for p in w.parts)
-    door_frames = tuple(_box(p) for b in house.background if b.kind is BackgroundKind.DOOR_FRAME for p in b.parts
-                        if p.min_corner[2] < MAX_BOTTOM_Z_M)
+    door_frames = tuple(
+        _box(p)
+        for b in house.background
+        if b.kind is BackgroundKind.DOOR_FRAME
+        for p in b.parts
+        if p.min_corner[2] < MAX_BOTTOM_Z_M
+    )
     furniture = tuple(
-        PlanItem(o.category, (o.bbox_min[0], o.bbox_min[1]), (o.bbox_max[0], o.bbox_max[1]),
-                 tuple(_box(p) for p in o.parts if p.min_corner[2] < MAX_BOTTOM_Z_M), o.category not in _UNLABELLED)
-        for o in house.objects if o.category != "window"
+        PlanItem(
+            o.category,
+            (o.bbox_min[0], o.bbox_min[1]),
+            (o.bbox_max[0], o.bbox_max[1]),
+            tuple(_box(p) for p in o.parts if p.min_corner[2] < MAX_BOTTOM_Z_M),
+            o.category not in _UNLABELLED,
+        )
+        for o in house.objects
+        if o.category != "window"
     )
     windows = tuple(_box(p) for o in house.objects if o.category == "window" for p in o.parts)
     return FloorPlan(house.bounds_xy, rooms, walls, door_frames, furniture, windows)

@@ -180,31 +180,91 @@ ROOM_SYNONYMS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 
 #: Words that name a part of the object before them ("the fridge door", "the toilet seat"): the
 #: question is about that object.
-PART_WORDS: frozenset[str] = frozenset({"door", "doors", "seat", "lid", "screen", "frame", "drawer", "drawers",
-                                         "handle", "top", "surface", "light", "lights", "bulb"})
+PART_WORDS: frozenset[str] = frozenset(
+    {
+        "door",
+        "doors",
+        "seat",
+        "lid",
+        "screen",
+        "frame",
+        "drawer",
+        "drawers",
+        "handle",
+        "top",
+        "surface",
+        "light",
+        "lights",
+        "bulb",
+    }
+)
 
 #: The phrase thesaurus: a word (stemmed) and the word it counts as when a text is matched to
 #: a function phrase or a knowledge fact.
 PHRASE_WORDS: Mapping[str, str] = MappingProxyType(
     {
-        "warm": "heat", "reheat": "heat", "hot": "heat",
-        "meal": "food", "dinner": "food", "lunch": "food", "breakfast": "food", "leftover": "food", "soup": "food",
-        "beverage": "drink", "beer": "drink", "soda": "drink", "juice": "drink", "milk": "drink",
-        "cool": "cold", "chill": "cold", "chilled": "cold", "fresh": "cold",
-        "clean": "wash", "rinse": "wash", "scrub": "wash",
-        "plate": "dish", "crockery": "dish",
-        "bathe": "bath", "soak": "bath", "tub": "bath", "bathtub": "bath",
-        "clothing": "clothes", "garment": "clothes", "laundry": "clothes", "jacket": "coat",
-        "boot": "shoe", "sneaker": "shoe", "trainer": "shoe",
-        "appearance": "look", "reflection": "look", "hair": "look",
-        "paper": "document", "letter": "document", "printout": "document",
-        "trash": "rubbish", "garbage": "rubbish", "waste": "rubbish", "litter": "rubbish", "junk": "rubbish",
-        "dispose": "throw", "discard": "throw", "toss": "throw",
-        "movie": "film", "tv": "film", "television": "film", "show": "film", "telly": "film",
-        "song": "music", "tune": "music",
-        "tell": "read", "check": "check",
-        "nap": "sleep", "rest": "sleep",
-        "fix": "repair", "mend": "repair", "bike": "bicycle",
+        "warm": "heat",
+        "reheat": "heat",
+        "hot": "heat",
+        "meal": "food",
+        "dinner": "food",
+        "lunch": "food",
+        "breakfast": "food",
+        "leftover": "food",
+        "soup": "food",
+        "beverage": "drink",
+        "beer": "drink",
+        "soda": "drink",
+        "juice": "drink",
+        "milk": "drink",
+        "cool": "cold",
+        "chill": "cold",
+        "chilled": "cold",
+        "fresh": "cold",
+        "clean": "wash",
+        "rinse": "wash",
+        "scrub": "wash",
+        "plate": "dish",
+        "crockery": "dish",
+        "bathe": "bath",
+        "soak": "bath",
+        "tub": "bath",
+        "bathtub": "bath",
+        "clothing": "clothes",
+        "garment": "clothes",
+        "laundry": "clothes",
+        "jacket": "coat",
+        "boot": "shoe",
+        "sneaker": "shoe",
+        "trainer": "shoe",
+        "appearance": "look",
+        "reflection": "look",
+        "hair": "look",
+        "paper": "document",
+        "letter": "document",
+        "printout": "document",
+        "trash": "rubbish",
+        "garbage": "rubbish",
+        "waste": "rubbish",
+        "litter": "rubbish",
+        "junk": "rubbish",
+        "dispose": "throw",
+        "discard": "throw",
+        "toss": "throw",
+        "movie": "film",
+        "tv": "film",
+        "television": "film",
+        "show": "film",
+        "telly": "film",
+        "song": "music",
+        "tune": "music",
+        "tell": "read",
+        "check": "check",
+        "nap": "sleep",
+        "rest": "sleep",
+        "fix": "repair",
+        "mend": "repair",
+        "bike": "bicycle",
         "toasted": "toast",
     }
 )
@@ -215,9 +275,16 @@ PHRASE_WORDS: Mapping[str, str] = MappingProxyType(
 KIND_TEMPLATES: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {
         "colour": ("what colour is X in R", "which colour is X", "what is the colour of X"),
-        "state": ("is X in R open or closed", "is X currently open or shut", "has X been left open or is it closed",
-                  "is X on or off", "is X switched on or off", "is X turned on right now or off",
-                  "is the seat of X up or down", "has the seat of X been left up or is it down"),
+        "state": (
+            "is X in R open or closed",
+            "is X currently open or shut",
+            "has X been left open or is it closed",
+            "is X on or off",
+            "is X switched on or off",
+            "is X turned on right now or off",
+            "is the seat of X up or down",
+            "has the seat of X been left up or is it down",
+        ),
         "what_on": ("what is on X", "what is standing on X in R", "what object sits on top of X"),
         "above": ("what is hanging above X", "what is on the wall above X in R", "what hangs on the wall over X"),
         "count": ("how many X are in R", "how many X are there in R", "count X in R how many are there"),
@@ -225,8 +292,11 @@ KIND_TEMPLATES: Mapping[str, tuple[str, ...]] = MappingProxyType(
         "room_of": ("which room is X in", "where is X", "in which room can i find X", "which room has X"),
         "next_to": ("what is next to X", "what stands beside X in R", "what piece of furniture is right next to X"),
         "on_which": ("what is X standing on", "what piece of furniture is X in R on", "on what is X placed"),
-        "function_object": ("what can i use to F in R", "if i want to F in R what should i use",
-                            "what is there in R that i could use to F"),
+        "function_object": (
+            "what can i use to F in R",
+            "if i want to F in R what should i use",
+            "what is there in R that i could use to F",
+        ),
         "function_room": ("where could i F", "which room should i go to if i want to F", "where in the house can i F"),
         "knowledge": ("which K in R F", "what K in R F", "in R which K F"),
     }
@@ -240,29 +310,60 @@ _STATE_END = r"(?:\s+(?:or\b.*|in R|right now|at the moment|now|currently|still|
 KIND_CUES: Mapping[str, tuple[str, ...]] = MappingProxyType(
     {
         "colour": (r"\bcolours?\b", r"\b(?:shade|hue|tint)\b", r"\bcoloured\b"),
-        "state": (r"\b(?:open|opened|closed|shut|ajar)\b", r"\b(?:switched|turned|lit|running|working|plugged)\b",
-                  _YES_NO + r"\b(?:on|off)" + _STATE_END, _YES_NO + r"\b(?:up|down)" + _STATE_END, r"\bseat\b"),
-        "what_on": (r"\bwhat\b.*\bon (?:top of )?X",
-                    (r"\b(?:sits|sitting|stands|standing|lies|lying|placed|resting|rests|kept|put|sat) on "
-                     r"(?:top of )?X"),
-                    r"\bon top of X"),
+        "state": (
+            r"\b(?:open|opened|closed|shut|ajar)\b",
+            r"\b(?:switched|turned|lit|running|working|plugged)\b",
+            _YES_NO + r"\b(?:on|off)" + _STATE_END,
+            _YES_NO + r"\b(?:up|down)" + _STATE_END,
+            r"\bseat\b",
+        ),
+        "what_on": (
+            r"\bwhat\b.*\bon (?:top of )?X",
+            (
+                r"\b(?:sits|sitting|stands|standing|lies|lying|placed|resting|rests|kept|put|sat) on "
+                r"(?:top of )?X"
+            ),
+            r"\bon top of X",
+        ),
         "above": (r"\b(?:above|over) X", r"\bhang(?:s|ing)?\b|\bhung\b", r"\bon (?:the )?wall\b", r"\bmounted\b"),
         "count": (r"\bhow many\b", r"\bcount\b", r"\bnumber of\b"),
-        "presence": (r"^(?:is|are) there\b", r"^(?:does|do) R (?:have|has|contain|hold)\b",
-                     r"^(?:can|could|do|did) (?:you|i|we) (?:see|spot|find|notice)\b",
-                     r"^(?:is|are) (?:any |some )?X (?:in|inside) R\s*$", r"\bany X\b"),
-        "room_of": (r"\b(?:which|what) room\b", r"^where\b", r"\bwhere (?:is|are|can|could|would|do|does|might)\b",
-                    r"\bin (?:which|what) room\b", r"\bwhere\b.*\bfind\b"),
-        "next_to": (r"\b(?:next to|beside|besides|alongside|near|nearby|adjacent to|close to|by) X",
-                    r"\bright next to\b"),
-        "on_which": ((r"\bwhat\b.*X(?: in R)?(?: is)?(?: (?:standing|sitting|placed|resting|lying|kept|put|stands|"
-                      r"sits|rests|lies|sat|stand|sit|rest|lie))? on(?: top of)?(?: in R)?\s*$"),
-                     r"^on what\b",
-                     r"\bwhat (?:K|furniture) is X\b", r"\bwhat (?:supports|holds up) X"),
-        "function_object": (r"\b(?:use|used|using)\b", r"\bwhat (?:should|could|can|would|do|might|must) (?:i|we|one)\b",
-                            r"\bwith(?: in R)?\s*$"),
-        "function_room": (r"^where\b", r"\bwhere (?:could|can|should|would|do|might|must) (?:i|we|one)\b",
-                          r"\b(?:which|what) room (?:should|could|can|would|do|must) (?:i|we)\b"),
+        "presence": (
+            r"^(?:is|are) there\b",
+            r"^(?:does|do) R (?:have|has|contain|hold)\b",
+            r"^(?:can|could|do|did) (?:you|i|we) (?:see|spot|find|notice)\b",
+            r"^(?:is|are) (?:any |some )?X (?:in|inside) R\s*$",
+            r"\bany X\b",
+        ),
+        "room_of": (
+            r"\b(?:which|what) room\b",
+            r"^where\b",
+            r"\bwhere (?:is|are|can|could|would|do|does|might)\b",
+            r"\bin (?:which|what) room\b",
+            r"\bwhere\b.*\bfind\b",
+        ),
+        "next_to": (
+            r"\b(?:next to|beside|besides|alongside|near|nearby|adjacent to|close to|by) X",
+            r"\bright next to\b",
+        ),
+        "on_which": (
+            (
+                r"\bwhat\b.*X(?: in R)?(?: is)?(?: (?:standing|sitting|placed|resting|lying|kept|put|stands|"
+                r"sits|rests|lies|sat|stand|sit|rest|lie))? on(?: top of)?(?: in R)?\s*$"
+            ),
+            r"^on what\b",
+            r"\bwhat (?:K|furniture) is X\b",
+            r"\bwhat (?:supports|holds up) X",
+        ),
+        "function_object": (
+            r"\b(?:use|used|using)\b",
+            r"\bwhat (?:should|could|can|would|do|might|must) (?:i|we|one)\b",
+            r"\bwith(?: in R)?\s*$",
+        ),
+        "function_room": (
+            r"^where\b",
+            r"\bwhere (?:could|can|should|would|do|might|must) (?:i|we|one)\b",
+            r"\b(?:which|what) room (?:should|could|can|would|do|must) (?:i|we)\b",
+        ),
         "knowledge": (r"\b(?:which|what) (?:K|kind of K|type of K)\b",),
     }
 )
@@ -271,14 +372,81 @@ KIND_CUES: Mapping[str, tuple[str, ...]] = MappingProxyType(
 OUTSIDE_MESSAGE = "this question is outside what I can answer offline"
 
 # Words every kind may hold without a cue (articles, question words, pronouns, fillers).
-_FILLER = frozenset([
-    "a", "an", "the", "any", "some", "this", "that", "these", "those", "of", "in", "inside", "at",
-    "to", "for", "from", "with", "by", "is", "are", "was", "were", "be", "been", "being", "do",
-    "does", "did", "has", "have", "had", "can", "could", "would", "should", "will", "shall", "may",
-    "might", "must", "i", "me", "my", "we", "our", "you", "your", "it", "its", "there", "here",
-    "what", "which", "where", "how", "who", "please", "tell", "kindly", "know", "just", "currently",
-    "right", "now", "still", "house", "home", "X", "R", "K", "F",
-])
+_FILLER = frozenset(
+    [
+        "a",
+        "an",
+        "the",
+        "any",
+        "some",
+        "this",
+        "that",
+        "these",
+        "those",
+        "of",
+        "in",
+        "inside",
+        "at",
+        "to",
+        "for",
+        "from",
+        "with",
+        "by",
+        "is",
+        "are",
+        "was",
+        "were",
+        "be",
+        "been",
+        "being",
+        "do",
+        "does",
+        "did",
+        "has",
+        "have",
+        "had",
+        "can",
+        "could",
+        "would",
+        "should",
+        "will",
+        "shall",
+        "may",
+        "might",
+        "must",
+        "i",
+        "me",
+        "my",
+        "we",
+        "our",
+        "you",
+        "your",
+        "it",
+        "its",
+        "there",
+        "here",
+        "what",
+        "which",
+        "where",
+        "how",
+        "who",
+        "please",
+        "tell",
+        "kindly",
+        "know",
+        "just",
+        "currently",
+        "right",
+        "now",
+        "still",
+        "house",
+        "home",
+        "X",
+        "R",
+        "K",
+        "F",
+    ]
+)
 _ARTICLES = frozenset({"a", "an", "the", "any", "some", "my", "our", "your"})
 _DROPPED = frozenset({"a", "an", "the"})
 _OUT_OPENERS = frozenset({"why", "who", "whom", "whose", "when"})
@@ -287,19 +455,65 @@ _KIND_NOUNS: Mapping[tuple[str, ...], str] = MappingProxyType(
     {tuple(n.split()): n for n in sorted({k for k, _ in KNOWLEDGE_FACTS.values()} | {"item", "device", "machine"})}
 )
 _SMALL = {"small": "small", "smaller": "small", "little": "small", "tiny": "small", "smallest": "smallest"}
-_LARGE = {"large": "large", "larger": "large", "big": "large", "bigger": "large", "main": "large",
-          "master": "large", "largest": "largest", "biggest": "largest"}
-_WITH = (("with",), ("that", "has"), ("which", "has"), ("that", "have"), ("containing",), ("that", "contains"),
-         ("which", "contains"), ("holding",), ("that", "holds"), ("where", "there", "is"), ("having",))
-_NEXT_TO = (("next", "to"), ("beside",), ("besides",), ("by",), ("near",), ("adjacent", "to"), ("alongside",),
-            ("off",), ("close", "to"), ("that", "is", "next", "to"), ("which", "is", "next", "to"),
-            ("bordering",), ("that", "borders"), ("connected", "to"), ("joined", "to"), ("that", "is", "beside"))
+_LARGE = {
+    "large": "large",
+    "larger": "large",
+    "big": "large",
+    "bigger": "large",
+    "main": "large",
+    "master": "large",
+    "largest": "largest",
+    "biggest": "largest",
+}
+_WITH = (
+    ("with",),
+    ("that", "has"),
+    ("which", "has"),
+    ("that", "have"),
+    ("containing",),
+    ("that", "contains"),
+    ("which", "contains"),
+    ("holding",),
+    ("that", "holds"),
+    ("where", "there", "is"),
+    ("having",),
+)
+_NEXT_TO = (
+    ("next", "to"),
+    ("beside",),
+    ("besides",),
+    ("by",),
+    ("near",),
+    ("adjacent", "to"),
+    ("alongside",),
+    ("off",),
+    ("close", "to"),
+    ("that", "is", "next", "to"),
+    ("which", "is", "next", "to"),
+    ("bordering",),
+    ("that", "borders"),
+    ("connected", "to"),
+    ("joined", "to"),
+    ("that", "is", "beside"),
+)
 _GENERIC_ROOM = frozenset({"room", "one", "area", "space"})
 _CONTRACTIONS = (
-    (r"\bwhat's\b", "what is"), (r"\bwhere's\b", "where is"), (r"\bthere's\b", "there is"), (r"\bit's\b", "it is"),
-    (r"\bthat's\b", "that is"), (r"\bwho's\b", "who is"), (r"\bhow's\b", "how is"), (r"\bisn't\b", "is not"),
-    (r"\baren't\b", "are not"), (r"\bdoesn't\b", "does not"), (r"\bdon't\b", "do not"), (r"\bcan't\b", "can not"),
-    (r"\bcannot\b", "can not"), (r"\bi'd\b", "i would"), (r"\bi'm\b", "i am"), (r"\bwhich's\b", "which is"),
+    (r"\bwhat's\b", "what is"),
+    (r"\bwhere's\b", "where is"),
+    (r"\bthere's\b", "there is"),
+    (r"\bit's\b", "it is"),
+    (r"\bthat's\b", "that is"),
+    (r"\bwho's\b", "who is"),
+    (r"\bhow's\b", "how is"),
+    (r"\bisn't\b", "is not"),
+    (r"\baren't\b", "are not"),
+    (r"\bdoesn't\b", "does not"),
+    (r"\bdon't\b", "do not"),
+    (r"\bcan't\b", "can not"),
+    (r"\bcannot\b", "can not"),
+    (r"\bi'd\b", "i would"),
+    (r"\bi'm\b", "i am"),
+    (r"\bwhich's\b", "which is"),
     (r"'s\b", ""),
 )
 _SPELLING = {"color": "colour", "colors": "colours", "colored": "coloured", "gray": "grey"}
@@ -400,12 +614,53 @@ def _stem(word: str) -> str:
     return word
 
 
-_LIGHT = frozenset([
-    "a", "an", "the", "my", "your", "our", "some", "to", "for", "of", "in", "on", "up", "with",
-    "while", "when", "its", "it", "i", "that", "get", "have", "take", "make", "do", "put", "be",
-    "is", "are", "can", "should", "after", "from", "through", "or", "and", "has", "had", "does",
-    "did", "will", "would", "could",
-])
+_LIGHT = frozenset(
+    [
+        "a",
+        "an",
+        "the",
+        "my",
+        "your",
+        "our",
+        "some",
+        "to",
+        "for",
+        "of",
+        "in",
+        "on",
+        "up",
+        "with",
+        "while",
+        "when",
+        "its",
+        "it",
+        "i",
+        "that",
+        "get",
+        "have",
+        "take",
+        "make",
+        "do",
+        "put",
+        "be",
+        "is",
+        "are",
+        "can",
+        "should",
+        "after",
+        "from",
+        "through",
+        "or",
+        "and",
+        "has",
+        "had",
+        "does",
+        "did",
+        "will",
+        "would",
+        "could",
+    ]
+)
 
 
 def _phrase_words(text: str) -> frozenset[str]:
@@ -488,7 +743,7 @@ class _Reading:
 def _match(words: list[str], i: int, table: Mapping[tuple[str, ...], str]) -> tuple[int, str] | None:
     """The longest phrase of ``table`` starting at ``words[i]``: ``(length, value)``."""
     for n in range(min(_MAX_PHRASE, len(words) - i), 0, -1):
-        value = table.get(tuple(words[i:i + n]))
+        value = table.get(tuple(words[i : i + n]))
         if value is not None:
             return n, value
     return None
@@ -496,7 +751,7 @@ def _match(words: list[str], i: int, table: Mapping[tuple[str, ...], str]) -> tu
 
 def _starts(words: list[str], i: int, options: Sequence[tuple[str, ...]]) -> int:
     """The length of the longest of ``options`` at ``words[i]`` (0: none)."""
-    return max((len(o) for o in options if tuple(words[i:i + len(o)]) == o), default=0)
+    return max((len(o) for o in options if tuple(words[i : i + len(o)]) == o), default=0)
 
 
 def _tokens(words: list[str]) -> list[object]:
@@ -507,10 +762,11 @@ def _tokens(words: list[str]) -> list[object]:
     while i < len(words):
         found_object, found_room = _match(words, i, _OBJECTS), _match(words, i, _ROOMS)
         found_kind = _match(words, i, _KIND_NOUNS)
-        best = max((f for f in (found_object, found_room, found_kind) if f is not None), key=lambda f: f[0],
-                   default=None)
+        best = max(
+            (f for f in (found_object, found_room, found_kind) if f is not None), key=lambda f: f[0], default=None
+        )
         if best is not None and found_object is not None and found_object[0] == best[0]:
-            items.append(_Object(" ".join(words[i:i + best[0]]), (found_object[1],)))
+            items.append(_Object(" ".join(words[i : i + best[0]]), (found_object[1],)))
         elif best is not None and found_room is not None and found_room[0] == best[0]:
             items.append(_Room(found_room[1]))
         elif best is not None and found_kind is not None:
@@ -640,8 +896,12 @@ class QuestionParser:
         BackendUnavailable: ``"minilm"`` without its packages.
     """
 
-    def __init__(self, house: House, text_embedder: Callable[[Sequence[str]], Any] | str | None = "minilm",
-                 config: QuestionParserConfig | None = None) -> None:
+    def __init__(
+        self,
+        house: House,
+        text_embedder: Callable[[Sequence[str]], Any] | str | None = "minilm",
+        config: QuestionParserConfig | None = None,
+    ) -> None:
         self.house = house
         self.config = QuestionParserConfig() if config is None else config
         if isinstance(text_embedder, str):
@@ -650,11 +910,13 @@ class QuestionParser:
             text_embedder = TEXT_EMBEDDERS.create(text_embedder)
         self._embed = text_embedder
         self._kinds_of_template = [k for k in QUESTION_KINDS for _ in KIND_TEMPLATES[k]]
-        self._templates = None if text_embedder is None else self._unit(
-            [t for k in QUESTION_KINDS for t in KIND_TEMPLATES[k]])
+        self._templates = (
+            None if text_embedder is None else self._unit([t for k in QUESTION_KINDS for t in KIND_TEMPLATES[k]])
+        )
         self._types = Counter(r.room_type for r in house.rooms)
-        self._known_words = frozenset(
-            w for texts in KIND_TEMPLATES.values() for t in texts for w in t.split()) | _FILLER
+        self._known_words = (
+            frozenset(w for texts in KIND_TEMPLATES.values() for t in texts for w in t.split()) | _FILLER
+        )
         self._examples: tuple[str, ...] | None = None
 
     def __repr__(self) -> str:
@@ -672,8 +934,9 @@ class QuestionParser:
             self._examples = tuple(example_questions(self.house, self.config.n_examples))
         return self._examples
 
-    def _refuse(self, text: str, reason: str, scores: Mapping[str, float] | None = None,
-                notes: Sequence[str] = ()) -> ParsedQuestion:
+    def _refuse(
+        self, text: str, reason: str, scores: Mapping[str, float] | None = None, notes: Sequence[str] = ()
+    ) -> ParsedQuestion:
         return ParsedQuestion(text, None, reason, dict(scores or {}), tuple(notes), self.examples())
 
     def parse(self, text: str) -> ParsedQuestion:
@@ -685,8 +948,9 @@ class QuestionParser:
             return self._refuse(text, "the question is empty")
         if words[0] in _OUT_OPENERS or (words[0] == "how" and words[1:2] != ["many"]):
             opener = " ".join(words[:2]) if words[0] == "how" else words[0]
-            return self._refuse(text, f"'{opener}' questions are not among the kinds I answer (what, which, where, "
-                                      "is there, how many)")
+            return self._refuse(
+                text, f"'{opener}' questions are not among the kinds I answer (what, which, where, is there, how many)"
+            )
         reading = _read(words)
         masked = _masked(reading.items)
         room, problem = self._resolve_room(reading)
@@ -730,8 +994,12 @@ class QuestionParser:
             unknown = sorted({w for w in masked.split() if w not in self._known_words and not w.isdigit()})
             if similarity.get(kind, 0.0) < self.config.min_similarity or unknown:
                 what = f"'{' '.join(unknown)}'" if unknown else "the question"
-                return self._refuse(text, f"I do not know what {what} asks" + (
-                    f" about the {subject.said}" if subject is not None else ""), scores, notes)
+                return self._refuse(
+                    text,
+                    f"I do not know what {what} asks" + (f" about the {subject.said}" if subject is not None else ""),
+                    scores,
+                    notes,
+                )
         return self._spec(text, kind, category, room, function, fact, scores, notes)
 
     # -- slots ----------------------------------------------------------------------------------
@@ -755,13 +1023,18 @@ class QuestionParser:
                 if len(types) > 1 and candidates:  # the type most likely to hold the object asked about
                     likely = min(types, key=lambda t: (-_room_prior(t, candidates[0]), t))
                     if _room_prior(likely, candidates[0]) > 0.0:
-                        reading.notes.append(f"the rooms next to the {described[1]} are of types {', '.join(types)}; "
-                                             f"read as the {likely}, the likeliest to hold a {candidates[0]}")
+                        reading.notes.append(
+                            f"the rooms next to the {described[1]} are of types {', '.join(types)}; "
+                            f"read as the {likely}, the likeliest to hold a {candidates[0]}"
+                        )
                         types = [likely]
                 if len(types) != 1:
-                    return None, (f"the rooms next to the {described[1]} are of several types "
-                                  f"({', '.join(types)}); name the room type" if types else
-                                  f"no room shares a wall with a {described[1]} in this house")
+                    return None, (
+                        f"the rooms next to the {described[1]} are of several types "
+                        f"({', '.join(types)}); name the room type"
+                        if types
+                        else f"no room shares a wall with a {described[1]} in this house"
+                    )
                 room.room_type = types[0]
             else:
                 return None, "the question names a room by its size alone; name its type too"
@@ -783,15 +1056,21 @@ class QuestionParser:
             else:
                 room.described_by = ("size", "smallest" if small else "largest")
         if room.described_by is None:
-            reading.notes.append(f"the house has {n} rooms of type {room.room_type}; "
-                                 f"'the {room.room_type}' may mean any of them")
+            reading.notes.append(
+                f"the house has {n} rooms of type {room.room_type}; 'the {room.room_type}' may mean any of them"
+            )
         return room, None
 
     def _neighbour_types(self, room_type: str) -> list[str]:
         """The room types that share a wall with a room of ``room_type`` (floor plan)."""
         rooms = self.house.rooms
-        found = {o.room_type for r in rooms if r.room_type == room_type for o in rooms
-                 if o.room_type != room_type and shared_wall_m(r.polygon_xy, o.polygon_xy) > 0.0}
+        found = {
+            o.room_type
+            for r in rooms
+            if r.room_type == room_type
+            for o in rooms
+            if o.room_type != room_type and shared_wall_m(r.polygon_xy, o.polygon_xy) > 0.0
+        }
         return sorted(found)
 
     def _category(self, subject: _Object | None, room: _Room | None) -> tuple[str | None, str | None]:
@@ -808,8 +1087,9 @@ class QuestionParser:
                 return best, None
         return None, (f"'{subject.said}' could be a {', a '.join(subject.categories)}: say which")
 
-    def _best_phrase(self, words: frozenset[str], phrases: Sequence[str], text: str,
-                     object_words: frozenset[str]) -> tuple[str, float, int] | None:
+    def _best_phrase(
+        self, words: frozenset[str], phrases: Sequence[str], text: str, object_words: frozenset[str]
+    ) -> tuple[str, float, int] | None:
         """The phrase whose content words the text holds most (at least ``min_phrase_share``):
         ``(phrase, share, n words held)``, ties broken by more words held, then similarity. The
         share is given as 0 (no :attr:`~QuestionParserConfig.phrase_bonus`) when all the words
@@ -846,19 +1126,32 @@ class QuestionParser:
             out[kind] = max(out.get(kind, -1.0), float(cosine))
         return out
 
-    def _spec(self, text: str, kind: str, category: str | None, room: _Room | None,
-              function: tuple[str, float, int] | None, fact: tuple[str, float, int] | None,
-              scores: Mapping[str, float], notes: list[str]) -> ParsedQuestion:
+    def _spec(
+        self,
+        text: str,
+        kind: str,
+        category: str | None,
+        room: _Room | None,
+        function: tuple[str, float, int] | None,
+        fact: tuple[str, float, int] | None,
+        scores: Mapping[str, float],
+        notes: list[str],
+    ) -> ParsedQuestion:
         """The spec of ``kind`` with its slots, or a refusal when a slot the oracle needs is missing."""
         room_type = None if room is None else (room.name or room.room_type)
         described = None if room is None or room.name is not None else room.described_by
         if kind in ("count", "presence") and room_type is None:
-            return self._refuse(text, f"a {'count' if kind == 'count' else 'yes/no question'} needs a room: I look "
-                                      "in the views of one room (e.g. 'How many chairs are in the dining room?')",
-                                scores, notes)
+            return self._refuse(
+                text,
+                f"a {'count' if kind == 'count' else 'yes/no question'} needs a room: I look "
+                "in the views of one room (e.g. 'How many chairs are in the dining room?')",
+                scores,
+                notes,
+            )
         if kind == "state" and category is not None and get_category(category).state is None:
-            return self._refuse(text, f"a {category} has no state I can see (open or closed, on or off, up or down)",
-                                scores, notes)
+            return self._refuse(
+                text, f"a {category} has no state I can see (open or closed, on or off, up or down)", scores, notes
+            )
         if kind in ("room_of", "function_room"):
             room_type, described = None, None
         subject = category if kind in ("colour", "state", "room_of", "count", "presence", "on_which") else None
@@ -868,14 +1161,22 @@ class QuestionParser:
             phrase = fact[0]
         spec = QuestionSpec(kind, subject, room_type, reference, phrase, described)  # type: ignore[arg-type]  # kind is one of QUESTION_KINDS, matched above
         what = f"'{phrase}'" if phrase is not None else f"the {subject or reference}"
-        where = f" in {room_phrase(room_type, described)}" if room_type is not None and room is not None \
-            and room.name is None else (f" in {room_type}" if room_type is not None else "")
-        return ParsedQuestion(text, spec, f"read as a question of kind {kind!r} about {what}{where}", dict(scores),
-                              tuple(notes))
+        where = (
+            f" in {room_phrase(room_type, described)}"
+            if room_type is not None and room is not None and room.name is None
+            else (f" in {room_type}" if room_type is not None else "")
+        )
+        return ParsedQuestion(
+            text, spec, f"read as a question of kind {kind!r} about {what}{where}", dict(scores), tuple(notes)
+        )
 
 
-def parse_question(text: str, house: House, text_embedder: Callable[[Sequence[str]], Any] | str | None = "minilm",
-                   config: QuestionParserConfig | None = None) -> ParsedQuestion:
+def parse_question(
+    text: str,
+    house: House,
+    text_embedder: Callable[[Sequence[str]], Any] | str | None = "minilm",
+    config: QuestionParserConfig | None = None,
+) -> ParsedQuestion:
     """Read ``text`` about ``house`` into a :class:`ParsedQuestion` (module doc): a
     :class:`QuestionSpec` the visual oracle answers, or None and why. Build a
     :class:`QuestionParser` to read several questions of one house."""

@@ -177,8 +177,18 @@ OPENEQA_CATEGORY_COUNTS: Mapping[str, int] = MappingProxyType(
 
 #: The question templates (see the module table).
 QuestionKind = Literal[
-    "colour", "state", "what_on", "room_of", "next_to", "function_object", "knowledge",
-    "count", "on_which", "function_room", "above", "presence",
+    "colour",
+    "state",
+    "what_on",
+    "room_of",
+    "next_to",
+    "function_object",
+    "knowledge",
+    "count",
+    "on_which",
+    "function_room",
+    "above",
+    "presence",
 ]
 #: The accepted :data:`QuestionKind` values; the first seven cover all seven OpenEQA categories.
 QUESTION_KINDS: tuple[str, ...] = get_args(QuestionKind)
@@ -299,8 +309,27 @@ SYNONYMS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 
 #: Number words by value, ``NUMBER_WORDS[3] == "three"``.
 NUMBER_WORDS: tuple[str, ...] = (
-    "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
-    "eleven", "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen", "nineteen", "twenty",
+    "zero",
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+    "twenty",
 )
 
 #: Default footprint gap (metres) within which floor furniture is "next to" a reference.
@@ -375,11 +404,18 @@ class QuestionSpec:
         if described is not None:
             if self.room is None:
                 raise FormatError("a room description needs the room type it describes (room)")
-            if (not isinstance(described, tuple) or len(described) != 2 or described[0] not in ROOM_RELATIONS
-                    or not isinstance(described[1], str) or not described[1]
-                    or (described[0] == "size" and described[1] not in ROOM_SIZES)):
-                raise FormatError(f"room_described_by must be (relation, value) with a relation of {ROOM_RELATIONS} "
-                                  f"(a size of {ROOM_SIZES} for 'size'), got {described!r}")
+            if (
+                not isinstance(described, tuple)
+                or len(described) != 2
+                or described[0] not in ROOM_RELATIONS
+                or not isinstance(described[1], str)
+                or not described[1]
+                or (described[0] == "size" and described[1] not in ROOM_SIZES)
+            ):
+                raise FormatError(
+                    f"room_described_by must be (relation, value) with a relation of {ROOM_RELATIONS} "
+                    f"(a size of {ROOM_SIZES} for 'size'), got {described!r}"
+                )
         if self.kind in ("function_object", "function_room") and self.phrase not in FUNCTION_PHRASES:
             raise FormatError(f"a {self.kind} question needs a phrase of FUNCTION_PHRASES, got {self.phrase!r}")
         if self.kind == "knowledge" and self.phrase not in {fact for _, fact in KNOWLEDGE_FACTS.values()}:
@@ -439,8 +475,10 @@ class EmbeddedQuestion:
         if self.category not in OPENEQA_CATEGORIES:
             raise FormatError(f"category must be one of {OPENEQA_CATEGORIES}, got {self.category!r}")
         if self.kind != self.spec.kind or CATEGORY_OF_KIND[self.kind] != self.category:
-            raise FormatError(f"question {self.question_id}: kind {self.kind!r}, spec kind {self.spec.kind!r} and "
-                              f"category {self.category!r} disagree")
+            raise FormatError(
+                f"question {self.question_id}: kind {self.kind!r}, spec kind {self.spec.kind!r} and "
+                f"category {self.category!r} disagree"
+            )
         unknown = [t for t in self.needs if t not in NEEDS_TAGS]
         if unknown:
             raise FormatError(f"question {self.question_id}: unknown needs tags {unknown}; known: {NEEDS_TAGS}")
@@ -496,14 +534,21 @@ class QuestionConfig:
         if not self.kinds or unknown or len(set(self.kinds)) != len(self.kinds):
             raise ConfigError(f"kinds must be distinct kinds of {QUESTION_KINDS}, got {self.kinds}")
         check_int("QuestionConfig", "max_per_kind", self.max_per_kind, at_least=1)
-        for name in ("min_attribute_size_m", "small_object_size_m", "next_to_radius_m", "above_margin_m",
-                     "above_max_gap_m"):
+        for name in (
+            "min_attribute_size_m",
+            "small_object_size_m",
+            "next_to_radius_m",
+            "above_margin_m",
+            "above_max_gap_m",
+        ):
             check_real("QuestionConfig", name, getattr(self, name), low=0, high=5)
         for name in ("optional_room_probability", "absent_fraction"):
             check_fraction("QuestionConfig", name, getattr(self, name))
         if not 1 <= self.min_count <= self.max_count <= len(NUMBER_WORDS) - 1:
-            raise ConfigError(f"counts need 1 <= min_count <= max_count <= {len(NUMBER_WORDS) - 1}, got "
-                              f"{self.min_count}, {self.max_count}")
+            raise ConfigError(
+                f"counts need 1 <= min_count <= max_count <= {len(NUMBER_WORDS) - 1}, got "
+                f"{self.min_count}, {self.max_count}"
+            )
         unknown_categories = [c for c in self.excluded_categories if c not in {s.name for s in CATEGORIES}]
         if unknown_categories:
             raise ConfigError(f"excluded_categories names unknown categories {unknown_categories}")
@@ -546,8 +591,11 @@ class QuestionMix:
         the templates."""
         openeqa = self.openeqa_shares
         lines = [f"{'category':26s} {'n':>5s} {'share':>6s} {'OpenEQA':>8s} {'share':>6s}"]
-        lines += [f"{name:26s} {count:5d} {100 * self.shares[name]:5.1f}% {OPENEQA_CATEGORY_COUNTS[name]:8d} "
-                  f"{100 * openeqa[name]:5.1f}%" for name, count in self.by_category.items()]
+        lines += [
+            f"{name:26s} {count:5d} {100 * self.shares[name]:5.1f}% {OPENEQA_CATEGORY_COUNTS[name]:8d} "
+            f"{100 * openeqa[name]:5.1f}%"
+            for name, count in self.by_category.items()
+        ]
         lines.append(f"{'total':26s} {self.total:5d} {'':6s} {sum(OPENEQA_CATEGORY_COUNTS.values()):8d}")
         lines.append("kinds: " + ", ".join(f"{k}={n}" for k, n in self.by_kind.items()))
         return "\n".join(lines)
@@ -596,8 +644,10 @@ def hangs_above(item: GroundTruthObject, furniture: GroundTruthObject, margin_m:
     5 cm) and ``max_gap_m`` above it (metres, world frame)."""
     cx = (item.bbox_min[0] + item.bbox_max[0]) / 2.0
     cy = (item.bbox_min[1] + item.bbox_max[1]) / 2.0
-    inside = (furniture.bbox_min[0] - margin_m <= cx <= furniture.bbox_max[0] + margin_m
-              and furniture.bbox_min[1] - margin_m <= cy <= furniture.bbox_max[1] + margin_m)
+    inside = (
+        furniture.bbox_min[0] - margin_m <= cx <= furniture.bbox_max[0] + margin_m
+        and furniture.bbox_min[1] - margin_m <= cy <= furniture.bbox_max[1] + margin_m
+    )
     gap = item.bbox_min[2] - furniture.bbox_max[2]
     return inside and -0.05 <= gap <= max_gap_m
 
@@ -768,16 +818,20 @@ class _Context:
             return ()
         found: list[RoomDescription] = []
         for category in sorted({o.category for o in self.by_room[room_index]}):
-            if (is_landmark(category) and len(self.named(category, room_index)) == 1
-                    and not any(self.named(category, i) for i in others)):
+            if (
+                is_landmark(category)
+                and len(self.named(category, room_index)) == 1
+                and not any(self.named(category, i) for i in others)
+            ):
                 found.append(("with", category))
         for other_type in sorted(self.rooms_of_type):
             members = self.rooms_of_type[other_type]
             if other_type == room.room_type or len(members) != 1:
                 continue
             neighbour = rooms[members[0]].polygon_xy
-            if (shared_wall_m(room.polygon_xy, neighbour) >= NEXT_TO_WALL_M
-                    and not any(shared_wall_m(rooms[i].polygon_xy, neighbour) > 0.0 for i in others)):
+            if shared_wall_m(room.polygon_xy, neighbour) >= NEXT_TO_WALL_M and not any(
+                shared_wall_m(rooms[i].polygon_xy, neighbour) > 0.0 for i in others
+            ):
                 found.append(("next to", other_type))
         by_area = sorted(self.rooms_of_type[room.room_type], key=lambda i: (_area_m2(rooms[i].polygon_xy), i))
         areas = [_area_m2(rooms[i].polygon_xy) for i in by_area]
@@ -807,8 +861,7 @@ class _Context:
 
     def usable(self, room_index: int, avoid: Sequence[str]) -> list[RoomDescription]:
         """The room's descriptions that mention none of the question's categories ``avoid``."""
-        return [d for d in self.descriptions[room_index]
-                if d[0] != "with" or not any(_related(d[1], a) for a in avoid)]
+        return [d for d in self.descriptions[room_index] if d[0] != "with" or not any(_related(d[1], a) for a in avoid)]
 
     def can_name(self, room_index: int, avoid: Sequence[str] = ()) -> bool:
         """Whether a question avoiding ``avoid`` can name the room unambiguously."""
@@ -829,8 +882,9 @@ class _Context:
         values = [d[1] for d in usable if d[0] == relation]
         return _RoomRef(room_index, room_type, (relation, self.pick(values)))
 
-    def naming(self, row: GroundTruthObject,
-               avoid: Sequence[str] = ()) -> tuple[_RoomRef | None, tuple[NeedsTag, ...]] | None:
+    def naming(
+        self, row: GroundTruthObject, avoid: Sequence[str] = ()
+    ) -> tuple[_RoomRef | None, tuple[NeedsTag, ...]] | None:
         """How a question names ``row`` by category: ``(the room named, needs)`` (the room None
         when none is named), or None when it cannot be named unambiguously (module doc). A room
         description mentions neither ``row``'s category nor ``avoid``."""
@@ -870,10 +924,21 @@ def _qualified(category: str, ref: _RoomRef | None) -> str:
     return f"{category} {_in_room(ref)}" if ref is not None else category
 
 
-def _spec(kind: QuestionKind, category: str | None, ref: _RoomRef | None, reference: str | None = None,
-          phrase: str | None = None) -> QuestionSpec:
-    return QuestionSpec(kind, category, None if ref is None else ref.room_type, reference, phrase,
-                        None if ref is None else ref.described_by)
+def _spec(
+    kind: QuestionKind,
+    category: str | None,
+    ref: _RoomRef | None,
+    reference: str | None = None,
+    phrase: str | None = None,
+) -> QuestionSpec:
+    return QuestionSpec(
+        kind,
+        category,
+        None if ref is None else ref.room_type,
+        reference,
+        phrase,
+        None if ref is None else ref.described_by,
+    )
 
 
 def _index(ref: _RoomRef | None) -> int | None:
@@ -885,8 +950,12 @@ def _article(noun: str) -> str:
 
 
 def _colour(ctx: _Context) -> list[_Draft]:
-    templates = ("What colour is the {x}?", "What color is the {x}?", "Which colour is the {x}?",
-                 "What is the colour of the {x}?")
+    templates = (
+        "What colour is the {x}?",
+        "What color is the {x}?",
+        "Which colour is the {x}?",
+        "What is the colour of the {x}?",
+    )
     drafts = []
     for row in ctx.objects:
         if _size_m(row) < ctx.config.min_attribute_size_m:
@@ -897,20 +966,39 @@ def _colour(ctx: _Context) -> list[_Draft]:
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(_COLOUR_NOUNS.get(row.category, row.category), ref))
         needs = needs + (("crop",) if ctx.is_small(row) else ())
-        drafts.append(_Draft("colour", text, row.colour, _spec("colour", row.category, ref),
-                             (row.instance_id,), row.instance_id, _index(ref), needs,
-                             SYNONYMS.get(row.colour, ())))
+        drafts.append(
+            _Draft(
+                "colour",
+                text,
+                row.colour,
+                _spec("colour", row.category, ref),
+                (row.instance_id,),
+                row.instance_id,
+                _index(ref),
+                needs,
+                SYNONYMS.get(row.colour, ()),
+            )
+        )
     return drafts
 
 
 def _state(ctx: _Context) -> list[_Draft]:
     templates = {
-        "closed": ("Is the {c}{r} open or closed?", "Is the {c}{r} currently open or shut?",
-                   "Has the {c}{r} been left open, or is it closed?"),
-        "off": ("Is the {c}{r} on or off?", "Is the {c}{r} switched on or off?",
-                "Is the {c}{r} turned on right now, or off?"),
-        "down": ("Is the seat of the {c}{r} up or down?", "Is the {c} seat{r} up or down?",
-                 "Has the seat of the {c}{r} been left up, or is it down?"),
+        "closed": (
+            "Is the {c}{r} open or closed?",
+            "Is the {c}{r} currently open or shut?",
+            "Has the {c}{r} been left open, or is it closed?",
+        ),
+        "off": (
+            "Is the {c}{r} on or off?",
+            "Is the {c}{r} switched on or off?",
+            "Is the {c}{r} turned on right now, or off?",
+        ),
+        "down": (
+            "Is the seat of the {c}{r} up or down?",
+            "Is the {c} seat{r} up or down?",
+            "Has the seat of the {c}{r} been left up, or is it down?",
+        ),
     }
     drafts = []
     for row in ctx.objects:
@@ -923,9 +1011,19 @@ def _state(ctx: _Context) -> list[_Draft]:
         ref, needs = naming
         suffix = f" {_in_room(ref)}" if ref is not None else ""
         text = ctx.pick(templates[spec.values[0]]).format(c=row.category, r=suffix)
-        drafts.append(_Draft("state", text, row.state, _spec("state", row.category, ref),
-                             (row.instance_id,), row.instance_id, _index(ref), ("crop", *needs),
-                             SYNONYMS.get(row.state, ())))
+        drafts.append(
+            _Draft(
+                "state",
+                text,
+                row.state,
+                _spec("state", row.category, ref),
+                (row.instance_id,),
+                row.instance_id,
+                _index(ref),
+                ("crop", *needs),
+                SYNONYMS.get(row.state, ()),
+            )
+        )
     return drafts
 
 
@@ -947,21 +1045,38 @@ def _what_on(ctx: _Context) -> list[_Draft]:
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(support.category, ref))
         needs = ("covisibility", *needs, *(("crop",) if all(ctx.is_small(o) for o in items) else ()))
-        drafts.append(_Draft("what_on", text, answer, _spec("what_on", None, ref, support.category),
-                             (items[0].instance_id, support.instance_id), items[0].instance_id, _index(ref), needs,
-                             SYNONYMS.get(answer, ())))
+        drafts.append(
+            _Draft(
+                "what_on",
+                text,
+                answer,
+                _spec("what_on", None, ref, support.category),
+                (items[0].instance_id, support.instance_id),
+                items[0].instance_id,
+                _index(ref),
+                needs,
+                SYNONYMS.get(answer, ()),
+            )
+        )
     return drafts
 
 
 def _above(ctx: _Context) -> list[_Draft]:
-    templates = ("What is hanging above the {x}?", "What is on the wall above the {x}?",
-                 "What hangs on the wall over the {x}?")
+    templates = (
+        "What is hanging above the {x}?",
+        "What is on the wall above the {x}?",
+        "What hangs on the wall over the {x}?",
+    )
     drafts = []
     for furniture in ctx.objects:
         if not is_furniture(furniture.category):
             continue
-        items = [o for o in ctx.by_room[furniture.room_index] if is_wall_item(o.category)
-                 and hangs_above(o, furniture, ctx.config.above_margin_m, ctx.config.above_max_gap_m)]
+        items = [
+            o
+            for o in ctx.by_room[furniture.room_index]
+            if is_wall_item(o.category)
+            and hangs_above(o, furniture, ctx.config.above_margin_m, ctx.config.above_max_gap_m)
+        ]
         if not items or len({o.category for o in items}) != 1:
             continue
         answer = items[0].category
@@ -970,9 +1085,19 @@ def _above(ctx: _Context) -> list[_Draft]:
             continue
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(furniture.category, ref))
-        drafts.append(_Draft("above", text, answer, _spec("above", None, ref, furniture.category),
-                             (items[0].instance_id, furniture.instance_id), items[0].instance_id, _index(ref),
-                             ("covisibility", *needs), SYNONYMS.get(answer, ())))
+        drafts.append(
+            _Draft(
+                "above",
+                text,
+                answer,
+                _spec("above", None, ref, furniture.category),
+                (items[0].instance_id, furniture.instance_id),
+                items[0].instance_id,
+                _index(ref),
+                ("covisibility", *needs),
+                SYNONYMS.get(answer, ()),
+            )
+        )
     return drafts
 
 
@@ -992,8 +1117,19 @@ def _count(ctx: _Context) -> list[_Draft]:
             needs: tuple[NeedsTag, ...] = ("room_exploration",)
             if len(ctx.named(category)) > len(rows):
                 needs = ("room_context", *needs)
-            drafts.append(_Draft("count", text, number_word(len(rows)), _spec("count", category, ref),
-                                 tuple(o.instance_id for o in rows), None, room.index, needs, (str(len(rows)),)))
+            drafts.append(
+                _Draft(
+                    "count",
+                    text,
+                    number_word(len(rows)),
+                    _spec("count", category, ref),
+                    tuple(o.instance_id for o in rows),
+                    None,
+                    room.index,
+                    needs,
+                    (str(len(rows)),),
+                )
+            )
     return drafts
 
 
@@ -1009,8 +1145,11 @@ def _presence(ctx: _Context) -> list[_Draft]:
             rows = ctx.named(spec.name, room.index)
             if spec.name in here and all(o.category == spec.name for o in rows):
                 present.append((room.index, spec.name))
-            elif (not rows and spec.weight_in(room.room_type, dense=ctx.house.config.long_tail) > 0
-                  and not _is_anchor_of(spec.name, room.room_type)):
+            elif (
+                not rows
+                and spec.weight_in(room.room_type, dense=ctx.house.config.long_tail) > 0
+                and not _is_anchor_of(spec.name, room.room_type)
+            ):
                 absent.append((room.index, spec.name))
     n_each = ctx.config.max_per_kind
     n_absent = round(n_each * ctx.config.absent_fraction)
@@ -1024,18 +1163,32 @@ def _presence(ctx: _Context) -> list[_Draft]:
         words = ref.words
         text = ctx.pick(templates).format(a=_article(category), r=_in_room(ref), n=words, p=plural_of(category))
         rows = ctx.named(category, room_index)
-        needs: tuple[NeedsTag, ...] = ("room_exploration", "termination") if not is_there else (
-            ("room_context",) if len(ctx.named(category)) > len(rows) else ())
-        drafts.append(_Draft("presence", text, "yes" if is_there else "no", _spec("presence", category, ref),
-                             tuple(o.instance_id for o in rows), rows[0].instance_id if rows else None, room_index,
-                             needs))
+        needs: tuple[NeedsTag, ...] = (
+            ("room_exploration", "termination")
+            if not is_there
+            else (("room_context",) if len(ctx.named(category)) > len(rows) else ())
+        )
+        drafts.append(
+            _Draft(
+                "presence",
+                text,
+                "yes" if is_there else "no",
+                _spec("presence", category, ref),
+                tuple(o.instance_id for o in rows),
+                rows[0].instance_id if rows else None,
+                room_index,
+                needs,
+            )
+        )
     return drafts
 
 
 def _is_anchor_of(category: str, room_type: str) -> bool:
     """Whether every room of ``room_type`` is furnished with ``category`` (asking is pointless)."""
-    return any(category in a.categories and len(a.categories) == 1 and a.probability >= 1.0
-               for a in get_room_type(room_type).anchors)
+    return any(
+        category in a.categories and len(a.categories) == 1 and a.probability >= 1.0
+        for a in get_room_type(room_type).anchors
+    )
 
 
 def _sample(ctx: _Context, items: list[tuple[int, str]], n: int) -> list[tuple[int, str]]:
@@ -1044,8 +1197,12 @@ def _sample(ctx: _Context, items: list[tuple[int, str]], n: int) -> list[tuple[i
 
 
 def _room_of(ctx: _Context) -> list[_Draft]:
-    templates = ("Which room is the {x} in?", "Where is the {x}?", "In which room can I find the {x}?",
-                 "Which room has the {x}?")
+    templates = (
+        "Which room is the {x} in?",
+        "Where is the {x}?",
+        "In which room can I find the {x}?",
+        "Which room has the {x}?",
+    )
     drafts = []
     for category in sorted({o.category for o in ctx.objects}):
         rows = ctx.named(category)
@@ -1054,23 +1211,41 @@ def _room_of(ctx: _Context) -> list[_Draft]:
         row = rows[0]
         answer = ctx.room_type(row.room_index)
         text = ctx.pick(templates).format(x=category)
-        drafts.append(_Draft("room_of", text, answer, QuestionSpec("room_of", category), (row.instance_id,),
-                             row.instance_id, None, (), ctx.room_answers({row.room_index}, answer)))
+        drafts.append(
+            _Draft(
+                "room_of",
+                text,
+                answer,
+                QuestionSpec("room_of", category),
+                (row.instance_id,),
+                row.instance_id,
+                None,
+                (),
+                ctx.room_answers({row.room_index}, answer),
+            )
+        )
     return drafts
 
 
 def _next_to(ctx: _Context) -> list[_Draft]:
-    templates = ("What is next to the {x}?", "What stands beside the {x}?",
-                 "What piece of furniture is right next to the {x}?")
+    templates = (
+        "What is next to the {x}?",
+        "What stands beside the {x}?",
+        "What piece of furniture is right next to the {x}?",
+    )
     drafts = []
     for reference in ctx.objects:
         if not is_furniture(reference.category):
             continue
-        near = sorted((xy_gap_m(o, reference), o.instance_id) for o in ctx.by_room[reference.room_index]
-                      if o.support_id is None and is_furniture(o.category)
-                      and not names_category(reference.category, o.category)
-                      and not names_category(o.category, reference.category)
-                      and xy_gap_m(o, reference) <= ctx.config.next_to_radius_m)
+        near = sorted(
+            (xy_gap_m(o, reference), o.instance_id)
+            for o in ctx.by_room[reference.room_index]
+            if o.support_id is None
+            and is_furniture(o.category)
+            and not names_category(reference.category, o.category)
+            and not names_category(o.category, reference.category)
+            and xy_gap_m(o, reference) <= ctx.config.next_to_radius_m
+        )
         categories = {ctx.by_id[i].category for _, i in near}
         if len(categories) != 1:
             continue
@@ -1080,15 +1255,24 @@ def _next_to(ctx: _Context) -> list[_Draft]:
             continue
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(reference.category, ref))
-        drafts.append(_Draft("next_to", text, nearest.category, _spec("next_to", None, ref, reference.category),
-                             tuple(i for _, i in near) + (reference.instance_id,), nearest.instance_id, _index(ref),
-                             ("covisibility", *needs), SYNONYMS.get(nearest.category, ())))
+        drafts.append(
+            _Draft(
+                "next_to",
+                text,
+                nearest.category,
+                _spec("next_to", None, ref, reference.category),
+                tuple(i for _, i in near) + (reference.instance_id,),
+                nearest.instance_id,
+                _index(ref),
+                ("covisibility", *needs),
+                SYNONYMS.get(nearest.category, ()),
+            )
+        )
     return drafts
 
 
 def _on_which(ctx: _Context) -> list[_Draft]:
-    templates = ("What is the {x} standing on?", "What piece of furniture is the {x} on?",
-                 "On what is the {x} placed?")
+    templates = ("What is the {x} standing on?", "What piece of furniture is the {x} on?", "On what is the {x} placed?")
     drafts = []
     for row in ctx.objects:
         support = ctx.by_id.get(row.support_id) if row.support_id is not None else None
@@ -1100,15 +1284,28 @@ def _on_which(ctx: _Context) -> list[_Draft]:
         ref, needs = naming
         text = ctx.pick(templates).format(x=_qualified(row.category, ref))
         needs = ("covisibility", *needs, *(("crop",) if ctx.is_small(row) else ()))
-        drafts.append(_Draft("on_which", text, support.category, _spec("on_which", row.category, ref),
-                             (row.instance_id, support.instance_id), support.instance_id, _index(ref), needs,
-                             SYNONYMS.get(support.category, ())))
+        drafts.append(
+            _Draft(
+                "on_which",
+                text,
+                support.category,
+                _spec("on_which", row.category, ref),
+                (row.instance_id, support.instance_id),
+                support.instance_id,
+                _index(ref),
+                needs,
+                SYNONYMS.get(support.category, ()),
+            )
+        )
     return drafts
 
 
 def _function_object(ctx: _Context) -> list[_Draft]:
-    templates = ("What can I use to {f} {r}?", "If I want to {f} {r}, what should I use?",
-                 "What is there {r} that I could use to {f}?")
+    templates = (
+        "What can I use to {f} {r}?",
+        "If I want to {f} {r}, what should I use?",
+        "What is there {r} that I could use to {f}?",
+    )
     drafts = []
     for room in ctx.house.rooms:
         for phrase, categories in FUNCTION_PHRASES.items():
@@ -1121,11 +1318,22 @@ def _function_object(ctx: _Context) -> list[_Draft]:
             if ref is None:  # not reached: can_name above
                 continue
             text = ctx.pick(templates).format(f=phrase, r=_in_room(ref))
-            needs: tuple[NeedsTag, ...] = ("room_context",) if any(
-                o.room_index != room.index for c in categories for o in ctx.named(c)) else ()
-            drafts.append(_Draft("function_object", text, answer, _spec("function_object", None, ref, None, phrase),
-                                 tuple(o.instance_id for o in rows), rows[0].instance_id, room.index, needs,
-                                 SYNONYMS.get(answer, ())))
+            needs: tuple[NeedsTag, ...] = (
+                ("room_context",) if any(o.room_index != room.index for c in categories for o in ctx.named(c)) else ()
+            )
+            drafts.append(
+                _Draft(
+                    "function_object",
+                    text,
+                    answer,
+                    _spec("function_object", None, ref, None, phrase),
+                    tuple(o.instance_id for o in rows),
+                    rows[0].instance_id,
+                    room.index,
+                    needs,
+                    SYNONYMS.get(answer, ()),
+                )
+            )
     return drafts
 
 
@@ -1139,9 +1347,19 @@ def _function_room(ctx: _Context) -> list[_Draft]:
             continue
         answer = types.pop()
         text = ctx.pick(templates).format(f=phrase)
-        drafts.append(_Draft("function_room", text, answer, QuestionSpec("function_room", None, None, None, phrase),
-                             tuple(o.instance_id for o in rows), rows[0].instance_id, None, (),
-                             ctx.room_answers({o.room_index for o in rows}, answer)))
+        drafts.append(
+            _Draft(
+                "function_room",
+                text,
+                answer,
+                QuestionSpec("function_room", None, None, None, phrase),
+                tuple(o.instance_id for o in rows),
+                rows[0].instance_id,
+                None,
+                (),
+                ctx.room_answers({o.room_index for o in rows}, answer),
+            )
+        )
     return drafts
 
 
@@ -1159,9 +1377,19 @@ def _knowledge(ctx: _Context) -> list[_Draft]:
             in_room = _in_room(ref)
             text = ctx.pick(templates).format(k=kind_noun, r=in_room, f=fact, R=in_room[0].upper() + in_room[1:])
             needs: tuple[NeedsTag, ...] = ("room_context",) if len(ctx.named(category)) > len(rows) else ()
-            drafts.append(_Draft("knowledge", text, category, _spec("knowledge", None, ref, None, fact),
-                                 tuple(o.instance_id for o in rows), rows[0].instance_id, room.index, needs,
-                                 SYNONYMS.get(category, ())))
+            drafts.append(
+                _Draft(
+                    "knowledge",
+                    text,
+                    category,
+                    _spec("knowledge", None, ref, None, fact),
+                    tuple(o.instance_id for o in rows),
+                    rows[0].instance_id,
+                    room.index,
+                    needs,
+                    SYNONYMS.get(category, ()),
+                )
+            )
     return drafts
 
 
@@ -1238,8 +1466,9 @@ def generate_questions(
     ]
 
 
-def _draw(pools: dict[str, list[_Draft]], kinds: Sequence[str], offset: float, rng: np.random.Generator,
-          n: int | None) -> list[_Draft]:
+def _draw(
+    pools: dict[str, list[_Draft]], kinds: Sequence[str], offset: float, rng: np.random.Generator, n: int | None
+) -> list[_Draft]:
     """The drafts of ``pools`` (each a stack, next draft last) in the order of the category draw
     (module doc): the ``j``-th draw's category holds ``(offset + j·φ) mod 1`` in the slices of
     OpenEQA's shares; a category with nothing left is skipped; up to ``n`` drafts (all when None)."""

@@ -66,7 +66,13 @@ def box_world_mjcf(table: BoxTable, config: RenderConfig) -> str:
     # materials carry that grey: a grey box stays grey either way.
     for name, emission in (("matte", "0"), ("glow", "1")):
         ET.SubElement(
-            asset, "material", name=name, emission=emission, specular="0", shininess="0", reflectance="0",
+            asset,
+            "material",
+            name=name,
+            emission=emission,
+            specular="0",
+            shininess="0",
+            reflectance="0",
             rgba="0.5 0.5 0.5 1",
         )
     world = ET.SubElement(root, "worldbody")
@@ -255,7 +261,9 @@ class MujocoBoxRenderer(Renderer):
         # the scene has a geom per box. segid + 1 -> box index (a later geom wins a repeated
         # segid), then one gather of the boxes' instance ids.
         geom_type = int(self._mujoco.mjtObj.mjOBJ_GEOM)
-        boxes = {geom.segid + 1: geom.objid for geom in scene_geoms if geom.objtype == geom_type and 0 <= geom.segid < n}
+        boxes = {
+            geom.segid + 1: geom.objid for geom in scene_geoms if geom.objtype == geom_type and 0 <= geom.segid < n
+        }
         lookup = np.zeros(n + 1, dtype=np.int32)
         codes = np.fromiter(boxes.keys(), np.int64, len(boxes))
         lookup[codes] = self._table.instance_ids[np.fromiter(boxes.values(), np.int64, len(boxes))]

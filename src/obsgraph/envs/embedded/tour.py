@@ -88,11 +88,17 @@ def record_tour(env: EmbeddedEnv, out: Path, config: TourConfig | None = None, o
         "source": "obsgraph embedded tour",
         "house_seed": house.seed,
         "house": house.to_json_dict(),
-        "rig": {"width": rig.width, "height": rig.height, "hfov_deg": rig.hfov_deg,
-                "height_m": rig.height_m, "tilt_deg": rig.tilt_deg},
+        "rig": {
+            "width": rig.width,
+            "height": rig.height,
+            "hfov_deg": rig.hfov_deg,
+            "height_m": rig.height_m,
+            "tilt_deg": rig.tilt_deg,
+        },
     }
-    writer = EpisodeWriter(out, rig.intrinsics, metadata=metadata,
-                           ground_truth=house.ground_truth().to_json_dict(), overwrite=overwrite)
+    writer = EpisodeWriter(
+        out, rig.intrinsics, metadata=metadata, ground_truth=house.ground_truth().to_json_dict(), overwrite=overwrite
+    )
     with writer:
         for obs in env.reset():
             writer.add(obs)

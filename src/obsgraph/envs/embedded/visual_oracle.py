@@ -137,8 +137,10 @@ class OracleImage:
         if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
             raise FormatError(f"OracleImage.rgb must be a uint8 (H, W, 3) array, got {getattr(rgb, 'shape', rgb)!r}")
         if not isinstance(ids, np.ndarray) or not np.issubdtype(ids.dtype, np.integer) or ids.shape != rgb.shape[:2]:
-            raise FormatError(f"OracleImage.instance_ids must be an integer array of shape {rgb.shape[:2]}, got "
-                              f"{getattr(ids, 'dtype', type(ids).__name__)} {getattr(ids, 'shape', '')}")
+            raise FormatError(
+                f"OracleImage.instance_ids must be an integer array of shape {rgb.shape[:2]}, got "
+                f"{getattr(ids, 'dtype', type(ids).__name__)} {getattr(ids, 'shape', '')}"
+            )
         if ids.size == 0:
             raise FormatError("OracleImage must not be empty")
         if ids.min() < 0 or ids.max() > np.iinfo(np.int32).max:
@@ -146,8 +148,9 @@ class OracleImage:
         if self.kind not in IMAGE_KINDS:
             raise FormatError(f"OracleImage.kind must be one of {IMAGE_KINDS}, got {self.kind!r}")
         if self.resized_to is not None and (isinstance(self.resized_to, bool) or self.resized_to < 1):
-            raise FormatError(f"OracleImage.resized_to must be a positive side in pixels or None, "
-                              f"got {self.resized_to!r}")
+            raise FormatError(
+                f"OracleImage.resized_to must be a positive side in pixels or None, got {self.resized_to!r}"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -216,8 +219,10 @@ class VisualOracleConfig:
         for name in ("view_max_side_px", "crop_max_side_px"):
             check_int("VisualOracleConfig", name, getattr(self, name), at_least=8, or_none=True)
         if not 1 <= self.presence_px <= self.colour_px <= self.state_px:
-            raise ConfigError(f"need 1 <= presence_px <= colour_px <= state_px, got {self.presence_px}, "
-                              f"{self.colour_px}, {self.state_px}")
+            raise ConfigError(
+                f"need 1 <= presence_px <= colour_px <= state_px, got {self.presence_px}, "
+                f"{self.colour_px}, {self.state_px}"
+            )
         for name in ("confident", "conflicting", "coverage_per_view", "coverage_max"):
             check_fraction("VisualOracleConfig", name, getattr(self, name))
         if self.conflicting > self.confident:
@@ -285,8 +290,10 @@ class _Tables:
             return False
         relation, value = described_by
         if relation == "next to":
-            return any(o.room_type == value and o.index != room_index and shared_wall_m(r.polygon_xy, o.polygon_xy) > 0
-                       for o in self.rooms.values())
+            return any(
+                o.room_type == value and o.index != room_index and shared_wall_m(r.polygon_xy, o.polygon_xy) > 0
+                for o in self.rooms.values()
+            )
         if relation == "size":
             same = sorted((_area_m2(o.polygon_xy), o.index) for o in self.rooms.values() if o.room_type == room)
             return same[0][1] == room_index if value in ("small", "smallest") else same[-1][1] == room_index
@@ -300,8 +307,9 @@ class _Look:
     Object rows are reached only through :meth:`row`, for instances visible in the images.
     """
 
-    def __init__(self, tables: _Tables, id_buffers: Sequence[NDArray[np.int32]], kinds: Sequence[str],
-                 presence_px: int) -> None:
+    def __init__(
+        self, tables: _Tables, id_buffers: Sequence[NDArray[np.int32]], kinds: Sequence[str], presence_px: int
+    ) -> None:
         self._tables = tables
         self.pixels: list[dict[int, int]] = []
         for ids in id_buffers:
@@ -353,8 +361,9 @@ class _Look:
         if spec.room_described_by is None or spec.room_described_by[0] != "with":
             return True
         name = spec.room_described_by[1]
-        return any(room == room_index and names_category(name, self.row(i).category)
-                   for i, room in self.instance_rooms.items())
+        return any(
+            room == room_index and names_category(name, self.row(i).category) for i, room in self.instance_rooms.items()
+        )
 
     def room_views(self, spec: QuestionSpec) -> list[int]:
         """The views whose room is the one ``spec`` names."""
@@ -384,8 +393,13 @@ class VisualOracle:
         self._tables = _Tables(
             MappingProxyType({o.instance_id: o for o in table.objects}),
             MappingProxyType({r.index: r for r in table.rooms}),
-            MappingProxyType({b.instance_id: b.room_index for b in table.background
-                              if b.kind == "floor" and b.room_index is not None}),
+            MappingProxyType(
+                {
+                    b.instance_id: b.room_index
+                    for b in table.background
+                    if b.kind == "floor" and b.room_index is not None
+                }
+            ),
             frozenset(b.instance_id for b in table.background),
         )
 
@@ -423,8 +437,13 @@ class VisualOracle:
         pixels at model resolution), largest first, each once: what a VLM would name when asked
         what a picture shows (e.g. a frontier's view)."""
         look = _Look(self._tables, [self.model_instance_ids(image)], [image.kind], self.config.presence_px)
-        shown = sorted(((-count, i) for i, count in look.pixels[0].items()
-                        if look.is_object(i) and count >= self.config.presence_px))
+        shown = sorted(
+            (
+                (-count, i)
+                for i, count in look.pixels[0].items()
+                if look.is_object(i) and count >= self.config.presence_px
+            )
+        )
         return tuple(dict.fromkeys(look.row(i).category for _, i in shown))
 
     # -- answering --------------------------------------------------------------------------------
@@ -433,12 +452,17 @@ class VisualOracle:
         """What ``images`` show about ``question`` (only its :class:`QuestionSpec` is read)."""
         spec = question.spec if isinstance(question, EmbeddedQuestion) else question
         if not isinstance(spec, QuestionSpec):
-            raise FormatError(f"the oracle answers a QuestionSpec or an EmbeddedQuestion, "
-                              f"got {type(question).__name__}")
+            raise FormatError(
+                f"the oracle answers a QuestionSpec or an EmbeddedQuestion, got {type(question).__name__}"
+            )
         if not all(isinstance(image, OracleImage) for image in images):
             raise FormatError("the oracle's images must be OracleImage records")
-        look = _Look(self._tables, [self.model_instance_ids(image) for image in images], [i.kind for i in images],
-                     self.config.presence_px)
+        look = _Look(
+            self._tables,
+            [self.model_instance_ids(image) for image in images],
+            [i.kind for i in images],
+            self.config.presence_px,
+        )
         if spec.kind == "colour":
             return self._attribute(spec, look, self.config.colour_px, "colour", lambda row: row.colour)
         if spec.kind == "state":
@@ -471,22 +495,30 @@ class VisualOracle:
     def _coverage(self, n_views: int) -> float:
         return min(self.config.coverage_max, self.config.coverage_per_view * n_views)
 
-    def _unseen(self, what: str, look: _Look, matches: Callable[[str], bool],
-                spec: QuestionSpec | None) -> OracleAnswer:
+    def _unseen(
+        self, what: str, look: _Look, matches: Callable[[str], bool], spec: QuestionSpec | None
+    ) -> OracleAnswer:
         """No candidate in the named room: 'needs_context' when one was seen elsewhere."""
         elsewhere = [i for i in look.visible(matches) if look.best(i)[0] >= self.config.presence_px]
         if spec is not None and spec.room is not None and elsewhere:
             seen = tuple(sorted({look.best(i)[1] for i in elsewhere}))
-            return OracleAnswer(None, 0.0, f"cannot tell: saw a {what} but in no view that shows {_room_words(spec)}",
-                                seen, max(look.best(i)[0] for i in elsewhere), "needs_context")
+            return OracleAnswer(
+                None,
+                0.0,
+                f"cannot tell: saw a {what} but in no view that shows {_room_words(spec)}",
+                seen,
+                max(look.best(i)[0] for i in elsewhere),
+                "needs_context",
+            )
         small = look.visible(matches)
         if small:
             px, image = max(look.best(i) for i in small)
             return OracleAnswer(None, 0.0, f"cannot tell: the {what} covers only {px} px", (image,), px, "too_small")
         return OracleAnswer(None, 0.0, f"cannot tell: no {what} in the images")
 
-    def _attribute(self, spec: QuestionSpec, look: _Look, least_px: int, what: str,
-                   read: Callable[[GroundTruthObject], str | None]) -> OracleAnswer:
+    def _attribute(
+        self, spec: QuestionSpec, look: _Look, least_px: int, what: str, read: Callable[[GroundTruthObject], str | None]
+    ) -> OracleAnswer:
         category = spec.category or ""
         matches = _category_is(category)
         candidates = [i for i in look.visible(matches) if look.seen_in(i, spec)]
@@ -496,15 +528,26 @@ class VisualOracle:
         qualified = [(px, i) for px, i in sized if px >= least_px]
         if not qualified:
             px, i = sized[0]
-            return OracleAnswer(None, 0.0, f"cannot tell the {what} of the {category}: it covers {px} px, "
-                                f"{least_px} needed", (look.best(i)[1],), px, "too_small")
+            return OracleAnswer(
+                None,
+                0.0,
+                f"cannot tell the {what} of the {category}: it covers {px} px, {least_px} needed",
+                (look.best(i)[1],),
+                px,
+                "too_small",
+            )
         values = [read(look.row(i)) for _, i in qualified]
         px, chosen = qualified[0]
         value = values[0]
         if value is None:
             return OracleAnswer(None, 0.0, f"a {category} has no {what}", look.images_with(chosen, least_px), px)
-        return OracleAnswer(value, self._agreeing([str(v) for v in values]),
-                            f"the {category} looks {value} ({px} px)", look.images_with(chosen, least_px), px)
+        return OracleAnswer(
+            value,
+            self._agreeing([str(v) for v in values]),
+            f"the {category} looks {value} ({px} px)",
+            look.images_with(chosen, least_px),
+            px,
+        )
 
     def _room_of(self, spec: QuestionSpec, look: _Look) -> OracleAnswer:
         wanted = spec.phrase_categories if spec.kind == "function_room" else (spec.category or "",)
@@ -518,9 +561,14 @@ class VisualOracle:
             if i in look.instance_rooms:
                 votes[look.room_type(look.instance_rooms[i])] += look.best(i)[0]
         if not votes:
-            return OracleAnswer(None, 0.0, f"cannot tell: the {what} is seen only in crops, no view shows its room",
-                                tuple(sorted({look.best(i)[1] for i in candidates})), look.best(candidates[0])[0],
-                                "needs_context")
+            return OracleAnswer(
+                None,
+                0.0,
+                f"cannot tell: the {what} is seen only in crops, no view shows its room",
+                tuple(sorted({look.best(i)[1] for i in candidates})),
+                look.best(candidates[0])[0],
+                "needs_context",
+            )
         answer = min(votes, key=lambda t: (-votes[t], t))
         confidence = self.config.confident if len(votes) == 1 else self.config.conflicting
         shown = [i for i in candidates if i in look.instance_rooms and look.room_type(look.instance_rooms[i]) == answer]
@@ -538,12 +586,14 @@ class VisualOracle:
         sized = sorted(((look.best(i)[0], i) for i in candidates), reverse=True)
         px, chosen = sized[0]
         if px < least:
-            return OracleAnswer(None, 0.0, f"cannot tell: the {what} covers only {px} px", (look.best(chosen)[1],),
-                                px, "too_small")
+            return OracleAnswer(
+                None, 0.0, f"cannot tell: the {what} covers only {px} px", (look.best(chosen)[1],), px, "too_small"
+            )
         categories = [look.row(i).category for p, i in sized if p >= least]
         answer = categories[0]
-        return OracleAnswer(answer, self._agreeing(categories), f"a {answer} is the {what}",
-                            look.images_with(chosen, least), px)
+        return OracleAnswer(
+            answer, self._agreeing(categories), f"a {answer} is the {what}", look.images_with(chosen, least), px
+        )
 
     def _presence(self, spec: QuestionSpec, look: _Look) -> OracleAnswer:
         category, room = spec.category or "", _room_words(spec)
@@ -554,13 +604,13 @@ class VisualOracle:
         seen = [i for i in named if look.seen_in(i, spec)]
         if seen:
             px, image = max(look.best(i) for i in seen)
-            return OracleAnswer("yes", self.config.confident, f"a {category} is seen in a view of {room}",
-                                (image,), px)
+            return OracleAnswer("yes", self.config.confident, f"a {category} is seen in a view of {room}", (image,), px)
         small = self._too_small_in(look, named, views)
         if small is not None:
             return small
-        return OracleAnswer("no", self._coverage(len(views)),
-                            f"no {category} in {len(views)} view(s) of {room}", tuple(views))
+        return OracleAnswer(
+            "no", self._coverage(len(views)), f"no {category} in {len(views)} view(s) of {room}", tuple(views)
+        )
 
     def _count(self, spec: QuestionSpec, look: _Look) -> OracleAnswer:
         category, room = spec.category or "", _room_words(spec)
@@ -576,19 +626,33 @@ class VisualOracle:
             return OracleAnswer(None, 0.0, f"cannot tell: too many to count ({len(counted)})")
         px = min((look.best(i)[0] for i in counted), default=0)
         shown = tuple(v for v in views if any(look.pixels[v].get(i, 0) >= self.config.presence_px for i in counted))
-        return OracleAnswer(number_word(len(counted)), self._coverage(len(views)),
-                            f"{len(counted)} distinct {category}(s) in {len(views)} view(s) of {room}",
-                            shown or tuple(views), px)
+        return OracleAnswer(
+            number_word(len(counted)),
+            self._coverage(len(views)),
+            f"{len(counted)} distinct {category}(s) in {len(views)} view(s) of {room}",
+            shown or tuple(views),
+            px,
+        )
 
     def _too_small_in(self, look: _Look, instances: Sequence[int], views: Sequence[int]) -> OracleAnswer | None:
         """'too_small' when one of ``instances`` shows in ``views`` below the presence threshold."""
-        small = [(look.pixels[v][i], v, i) for v in views for i in instances
-                 if 0 < look.pixels[v].get(i, 0) < self.config.presence_px]
+        small = [
+            (look.pixels[v][i], v, i)
+            for v in views
+            for i in instances
+            if 0 < look.pixels[v].get(i, 0) < self.config.presence_px
+        ]
         if not small:
             return None
         px, image, instance = max(small)
-        return OracleAnswer(None, 0.0, f"cannot tell: something like a {look.row(instance).category} covers only "
-                            f"{px} px", (image,), px, "too_small")
+        return OracleAnswer(
+            None,
+            0.0,
+            f"cannot tell: something like a {look.row(instance).category} covers only {px} px",
+            (image,),
+            px,
+            "too_small",
+        )
 
     def _relation(self, spec: QuestionSpec, look: _Look) -> OracleAnswer:
         """``what_on``, ``on_which``, ``next_to``, ``above``: both objects in one image."""
@@ -613,21 +677,38 @@ class VisualOracle:
         if not found:
             px, image = max(look.best(i) for i in anchors)
             if px < least:
-                return OracleAnswer(None, 0.0, f"cannot tell: the {anchor_category} covers only {px} px", (image,),
-                                    px, "too_small")
+                return OracleAnswer(
+                    None, 0.0, f"cannot tell: the {anchor_category} covers only {px} px", (image,), px, "too_small"
+                )
             if too_small:
                 px, image = max(too_small)
-                return OracleAnswer(None, 0.0, f"cannot tell: what is {_RELATION_WORDS[spec.kind]} the "
-                                    f"{anchor_category} covers only {px} px", (image,), px, "too_small")
-            return OracleAnswer(None, 0.0, f"cannot tell: nothing {_RELATION_WORDS[spec.kind]} the {anchor_category} "
-                                "is visible together with it", (image,), px, "needs_context")
+                return OracleAnswer(
+                    None,
+                    0.0,
+                    f"cannot tell: what is {_RELATION_WORDS[spec.kind]} the {anchor_category} covers only {px} px",
+                    (image,),
+                    px,
+                    "too_small",
+                )
+            return OracleAnswer(
+                None,
+                0.0,
+                f"cannot tell: nothing {_RELATION_WORDS[spec.kind]} the {anchor_category} is visible together with it",
+                (image,),
+                px,
+                "needs_context",
+            )
         found.sort()
         _, neg_px, image, anchor, partner = found[0]
         answer_row = look.row(partner)
         answers = [look.row(p).category for *_, p in found]
-        return OracleAnswer(answer_row.category, self._agreeing(answers),
-                            f"the {answer_row.category} and the {anchor_category} are seen together",
-                            tuple(sorted({f[2] for f in found if f[4] == partner})), -neg_px)
+        return OracleAnswer(
+            answer_row.category,
+            self._agreeing(answers),
+            f"the {answer_row.category} and the {anchor_category} are seen together",
+            tuple(sorted({f[2] for f in found if f[4] == partner})),
+            -neg_px,
+        )
 
     def _partner_rule(
         self, spec: QuestionSpec, look: _Look
@@ -640,25 +721,33 @@ class VisualOracle:
             return [i for i in pixels if i != anchor and look.is_object(i)]
 
         if spec.kind == "what_on":
-            return lambda anchor, pixels: [(0.0, i) for i in objects(pixels, anchor)
-                                           if look.row(i).support_id == anchor]
+            return lambda anchor, pixels: [
+                (0.0, i) for i in objects(pixels, anchor) if look.row(i).support_id == anchor
+            ]
         if spec.kind == "on_which":
-            return lambda anchor, pixels: [(0.0, i) for i in objects(pixels, anchor)
-                                           if look.row(anchor).support_id == i]
+            return lambda anchor, pixels: [
+                (0.0, i) for i in objects(pixels, anchor) if look.row(anchor).support_id == i
+            ]
         if spec.kind == "above":
             return lambda anchor, pixels: [
-                (0.0, i) for i in objects(pixels, anchor) if is_wall_item(look.row(i).category)
-                and hangs_above(look.row(i), look.row(anchor), config.above_margin_m, config.above_max_gap_m)]
+                (0.0, i)
+                for i in objects(pixels, anchor)
+                if is_wall_item(look.row(i).category)
+                and hangs_above(look.row(i), look.row(anchor), config.above_margin_m, config.above_max_gap_m)
+            ]
 
         def neighbours(anchor: int, pixels: dict[int, int]) -> list[tuple[float, int]]:
             reference = look.row(anchor)
             out = []
             for i in objects(pixels, anchor):
                 row = look.row(i)
-                if (row.support_id is None and is_furniture(row.category)
-                        and not names_category(reference.category, row.category)
-                        and not names_category(row.category, reference.category)
-                        and look.instance_rooms.get(i) == look.instance_rooms.get(anchor)):
+                if (
+                    row.support_id is None
+                    and is_furniture(row.category)
+                    and not names_category(reference.category, row.category)
+                    and not names_category(row.category, reference.category)
+                    and look.instance_rooms.get(i) == look.instance_rooms.get(anchor)
+                ):
                     gap = xy_gap_m(row, reference)
                     if gap <= config.next_to_radius_m:
                         out.append((gap, i))

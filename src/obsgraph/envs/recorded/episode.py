@@ -342,7 +342,5 @@ def drop_non_finite_poses(
     skipped = [index for index, m in candidates if not np.all(np.isfinite(m))]
     if skipped:
         shown = ", ".join(str(i) for i in skipped[:10]) + (", ..." if len(skipped) > 10 else "")
-        warnings.warn(
-            f"{source}: skipping {len(skipped)} frame(s) with non-finite poses: {shown}", stacklevel=3
-        )
+        warnings.warn(f"{source}: skipping {len(skipped)} frame(s) with non-finite poses: {shown}", stacklevel=3)
     return kept

@@ -192,8 +192,9 @@ def _read_groundtruth(path: Path) -> NDArray[np.float64]:
     table = table.reshape(-1, 8)
     bad = ~np.isfinite(table[:, 0])
     if bad.any():
-        raise FormatError(f"{path}: the timestamp of pose {int(np.argmax(bad)) + 1} is {table[bad][0, 0]}, "
-                          "not a finite number")
+        raise FormatError(
+            f"{path}: the timestamp of pose {int(np.argmax(bad)) + 1} is {table[bad][0, 0]}, not a finite number"
+        )
     return table
 
 

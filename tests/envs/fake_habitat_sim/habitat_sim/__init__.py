@@ -176,19 +176,27 @@ class PathFinder:
         """The navigable extent as Habitat points ``(lower, upper)`` (float32) at the floor height."""
         if self._nav is not None:
             (x0, y0), (rows, cols), cell = self._nav.origin_xy, self._nav.shape, self._nav.cell_size_m
-            return (np.array([x0, 0.0, -(y0 + rows * cell)], np.float32),
-                    np.array([x0 + cols * cell, 0.0, -y0], np.float32))
+            return (
+                np.array([x0, 0.0, -(y0 + rows * cell)], np.float32),
+                np.array([x0 + cols * cell, 0.0, -y0], np.float32),
+            )
         if len(self._rectangles) == 0:
             return np.zeros(3, np.float32), np.zeros(3, np.float32)
         r = self._rectangles
-        return (np.array([r[:, 0].min(), self._floor_y, r[:, 1].min()], np.float32),
-                np.array([r[:, 2].max(), self._floor_y, r[:, 3].max()], np.float32))
+        return (
+            np.array([r[:, 0].min(), self._floor_y, r[:, 1].min()], np.float32),
+            np.array([r[:, 2].max(), self._floor_y, r[:, 3].max()], np.float32),
+        )
 
     def _containing(self, point: np.ndarray) -> np.ndarray:
         r = self._rectangles
         eps = 1e-5
-        return np.flatnonzero((r[:, 0] - eps <= point[0]) & (point[0] <= r[:, 2] + eps)
-                              & (r[:, 1] - eps <= point[2]) & (point[2] <= r[:, 3] + eps))
+        return np.flatnonzero(
+            (r[:, 0] - eps <= point[0])
+            & (point[0] <= r[:, 2] + eps)
+            & (r[:, 1] - eps <= point[2])
+            & (point[2] <= r[:, 3] + eps)
+        )
 
     def is_navigable(self, pt: Any, max_y_delta: float = 0.5) -> bool:
         point = np.asarray(pt, dtype=np.float64)
@@ -229,8 +237,10 @@ class PathFinder:
     def _find_path_embedded(self, path: ShortestPath) -> bool:
         from obsgraph.core.errors import NavigationError
 
-        ends = [self._snap_embedded(np.asarray(p, np.float64), largest_region=False)
-                for p in (path.requested_start, path.requested_end)]
+        ends = [
+            self._snap_embedded(np.asarray(p, np.float64), largest_region=False)
+            for p in (path.requested_start, path.requested_end)
+        ]
         if not all(np.isfinite(end).all() for end in ends):
             return False
         try:
@@ -335,11 +345,18 @@ class Simulator:
         body = self._agents[agent_ids]
         specs = body.agent_config.sensor_specifications
         if self.embedded is not None:
-            return self.embedded.render([
-                (spec.uuid, spec.sensor_type.name.lower(), self._habitat_T_sensor(spec, body),
-                 tuple(spec.resolution), spec.hfov)
-                for spec in specs
-            ])
+            return self.embedded.render(
+                [
+                    (
+                        spec.uuid,
+                        spec.sensor_type.name.lower(),
+                        self._habitat_T_sensor(spec, body),
+                        tuple(spec.resolution),
+                        spec.hfov,
+                    )
+                    for spec in specs
+                ]
+            )
         return {spec.uuid: self._render(spec, body) for spec in specs}
 
     @staticmethod

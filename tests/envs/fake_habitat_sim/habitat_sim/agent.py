@@ -89,8 +89,9 @@ class Agent:
         if state is not None:
             self.set_state(state, is_initial=True)
 
-    def set_state(self, state: AgentState, reset_sensors: bool = True, infer_sensor_states: bool = True,
-                  is_initial: bool = False) -> None:
+    def set_state(
+        self, state: AgentState, reset_sensors: bool = True, infer_sensor_states: bool = True, is_initial: bool = False
+    ) -> None:
         """Move the body to ``state``; with ``infer_sensor_states=False`` also place each sensor of
         ``state.sensor_states`` (uuid -> :class:`SixDOFPose`, world Habitat coordinates, rotation a
         :class:`Quaternion` or ``[x, y, z, w]``) at its given pose. ``reset_sensors`` first returns
@@ -104,8 +105,10 @@ class Agent:
                 if uuid not in known:
                     raise KeyError(f"the agent has no sensor {uuid!r} (it has {sorted(known)})")
                 sensor_position = _to_position(pose.position, f"sensor {uuid!r}")
-                offsets[uuid] = (rotation.inv().apply(sensor_position - position),
-                                 rotation.inv() * _to_rotation(pose.rotation))
+                offsets[uuid] = (
+                    rotation.inv().apply(sensor_position - position),
+                    rotation.inv() * _to_rotation(pose.rotation),
+                )
         self._position, self._rotation, self._sensor_offsets = position, rotation, offsets
         if is_initial:
             self.initial_state = state

@@ -133,7 +133,9 @@ class EmbeddedRenderer:
         self._renderer: Renderer = make_renderer(self.house.boxes(), RenderConfig(backend=spec.renderer))
         self.closed = False
 
-    def render(self, sensors: Iterable[tuple[str, str, NDArray[np.float64], tuple[int, int], float]]) -> dict[str, np.ndarray]:
+    def render(
+        self, sensors: Iterable[tuple[str, str, NDArray[np.float64], tuple[int, int], float]]
+    ) -> dict[str, np.ndarray]:
         """Observations of ``(uuid, kind, habitat_T_glcam, (height, width), hfov_deg)`` sensors, ``kind``
         one of ``"color"`` (RGBA uint8), ``"depth"`` (z-depth float32 metres) and ``"semantic"``
         (uint32 instance ids, 0 = none)."""
@@ -222,4 +224,3 @@ def write_embedded_scene(
     }
     (root / HM3D_SCENE_DATASET_CONFIG_NAME).write_text(json.dumps(dataset_config, indent=2))
     return root
-
