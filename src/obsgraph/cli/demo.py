@@ -16,7 +16,8 @@ It prints each step (the option chosen and why, the path so far), the answer, wh
 the reference (:func:`~obsgraph.envs.embedded.questions.exact_match`) and the path length, and
 writes to ``--out``: ``report.html`` (:mod:`obsgraph.viz.episode_report`), ``episode_map.png``,
 ``trace.json`` (:class:`~obsgraph.agent.trace.EpisodeTrace`), ``graph/`` (the builder's save,
-readable by ``obsgraph show``), ``house.json`` and ``demo.json`` (:data:`DEMO_FILE`: the
+readable by ``obsgraph show`` and ``obsgraph ask``, with the house beside it as
+``graph/house.json``) and ``demo.json`` (:data:`DEMO_FILE`: the
 settings it ran with, the question and the outcome). With ``--rerun FILE.rrd`` it also writes a
 Rerun recording of the episode (:func:`~obsgraph.viz.rerun_log.write_episode_recording`: the
 steps on a ``step`` timeline, the graph at the end; open it with ``rerun FILE.rrd``).
@@ -43,6 +44,7 @@ from obsgraph.bench.active import make_agent
 from obsgraph.bench.demo import DEMO_ROOMS, pick_question
 from obsgraph.bench.embedded_oracle import embedded_perception
 from obsgraph.bench.episode import EpisodeResult, run_episode
+from obsgraph.bench.graph_build import HOUSE_FILE
 from obsgraph.cli.main import add_rerun_option
 from obsgraph.cli.options import add_config_option, naming_flags
 from obsgraph.core.checks import check_choice, check_int
@@ -192,7 +194,7 @@ def run_demo(
                 raise FormatError(f"{graph_dir} exists and is not a graph folder; refusing to replace it")
             shutil.rmtree(graph_dir)
         agent.builder.save(graph_dir)
-        house.save(out / "house.json")
+        house.save(graph_dir / HOUSE_FILE)  # beside the graph, where `obsgraph ask` and `show` read it
         result.trace.write(out / "trace.json")
         document = {
             "format": "obsgraph-demo",
