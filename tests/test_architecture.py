@@ -201,3 +201,11 @@ def test_every_module_imports_with_core_dependencies_only() -> None:
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=110)
     assert result.returncode == 0, result.stderr[-3000:]
     assert result.stdout.startswith("ok")
+
+
+def test_test_modules_have_unique_file_names() -> None:
+    """pytest imports test modules by file name (the folders are not packages), so two
+    ``test_x.py`` in different folders stop the whole run at collection."""
+    tests = Path(__file__).resolve().parent
+    names = [p.name for p in tests.rglob("test_*.py")]
+    assert sorted({n for n in names if names.count(n) > 1}) == []
