@@ -57,7 +57,9 @@ def test_demo_runs_prints_steps_and_writes_the_report(tmp_path, capsys):
     assert texts and all(page.count(str(escape(text))) == 1 for text in texts)
     assert "<td></td>" not in page  # no empty cells, hence no empty column
     assert sum(line.startswith("step ") for line in printed.splitlines()) == len(trace.steps)
-    assert (out / "graph" / "graph.json").is_file() and json.loads((out / "graph" / "house.json").read_text())["seed"] == 0
+    assert (out / "graph" / "graph.json").is_file() and json.loads((out / "graph" / "house.json").read_text())[
+        "seed"
+    ] == 0
     picture = np.asarray(Image.open(out / "episode_map.png").convert("RGB"))
     assert (np.all(picture == (220, 30, 30), axis=-1)).sum() > 0  # the trajectory is drawn
 
