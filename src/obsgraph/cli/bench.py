@@ -127,6 +127,17 @@ def parse_agent_methods(text: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(by_lower[n.lower()] for n in names))
 
 
+def _add_look_around_option(parser: argparse.ArgumentParser, default: int) -> None:
+    """``--look-around-views N``: the tour's views turning in place in each room (EM-EQA and graph quality)."""
+    parser.add_argument(
+        "--look-around-views",
+        type=int,
+        default=default,
+        metavar="N",
+        help="views the tour takes turning in place in each room (default %(default)s)",
+    )
+
+
 def _add_house_options(
     parser: argparse.ArgumentParser, defaults: ActiveSuiteConfig | EmbeddedSuiteConfig | GraphQualityConfig, camera: str
 ) -> None:
@@ -444,13 +455,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="S",
         help="seed of the question draw (default %(default)s)",
     )
-    em.add_argument(
-        "--look-around-views",
-        type=int,
-        default=defaults.look_around_views,
-        metavar="N",
-        help="views the tour takes turning in place in each room (default %(default)s)",
-    )
+    _add_look_around_option(em, defaults.look_around_views)
     em.add_argument(
         "--openeqa-root",
         type=Path,
@@ -549,13 +554,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     graph.add_argument("--suite", choices=list(EMBEDDED_SUITES), default=EMBEDDED_SUITE, help=_EMBEDDED_HELP)
     graph.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="run folder (resumable)")
     _add_house_options(graph, graph_defaults, "tour")
-    graph.add_argument(
-        "--look-around-views",
-        type=int,
-        default=graph_defaults.look_around_views,
-        metavar="N",
-        help="views the tour takes turning in place in each room (default %(default)s)",
-    )
+    _add_look_around_option(graph, graph_defaults.look_around_views)
     graph.add_argument(
         "--min-pixels",
         type=int,
